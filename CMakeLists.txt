@@ -1,0 +1,105 @@
+cmake_minimum_required(VERSION 3.25)
+project(wmrlab VERSION 0.1.0 LANGUAGES CXX)
+
+# One library target per source folder; the arrows run one way: server -> controllers -> sim.
+# Sources are globbed per folder (CONFIGURE_DEPENDS) so that adding a file pair needs no edit here.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(WMRLAB_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(WMRLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(WMRLAB_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(WMRLAB_BUILD_BENCH "Build the benchmark programs in bench/" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(NLopt REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS system)
+
+# Warnings every target of ours takes; -Werror only when asked (CI asks).
+add_library(wmrlab_warnings INTERFACE)
+target_compile_options(wmrlab_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
+  -Woverloaded-virtual -Wconversion -Wno-sign-conversion -Wnull-dereference -Wdouble-promotion
+  -Wformat=2 -Wimplicit-fallthrough)
+if(WMRLAB_WERROR)
+  target_compile_options(wmrlab_warnings INTERFACE -Werror)
+endif()
+
+add_library(wmrlab_sanitizers INTERFACE)
+if(WMRLAB_SANITIZE)
+  target_compile_options(wmrlab_sanitizers INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                         -fno-sanitize-recover=undefined)
+  target_link_options(wmrlab_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()
+
+function(wmrlab_library name folder)
+  file(GLOB sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/${folder}/*.cc")
+  list(FILTER sources EXCLUDE REGEX "/main\\.cc$")
+  add_library(${name} STATIC ${sources})
+  target_include_directories(${name} PUBLIC "${PROJECT_SOURCE_DIR}")
+  target_link_libraries(${name} PUBLIC wmrlab_sanitizers PRIVATE wmrlab_warnings)
+endfunction()
+
+wmrlab_library(wmrlab_sim sim)
+target_link_libraries(wmrlab_sim PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
+
+wmrlab_library(wmrlab_controllers controllers)
+target_link_libraries(wmrlab_controllers PUBLIC wmrlab_sim NLopt::nlopt Threads::Threads)
+
+wmrlab_library(wmrlab_server server)
+target_link_libraries(wmrlab_server PUBLIC wmrlab_controllers SQLite::SQLite3 Boost::system Threads::Threads)
+target_compile_definitions(wmrlab_server PUBLIC
+  WMRLAB_VERSION="${PROJECT_VERSION}"
+  WMRLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(wmrlab server/main.cc)
+target_link_libraries(wmrlab PRIVATE wmrlab_server wmrlab_warnings)
+
+if(WMRLAB_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  # One test program per source folder; each *_test.cc under tests/<folder>/ joins it.
+  foreach(folder sim controllers server)
+    file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/${folder}/*_test.cc")
+    if(test_sources)
+      add_executable(${folder}_tests ${test_sources})
+      target_link_libraries(${folder}_tests PRIVATE wmrlab_server GTest::gtest_main GTest::gmock wmrlab_warnings)
+      target_compile_definitions(${folder}_tests PRIVATE WMRLAB_BINARY="$<TARGET_FILE:wmrlab>")
+      add_dependencies(${folder}_tests wmrlab)
+      gtest_discover_tests(${folder}_tests WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
+                           DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+    endif()
+  endforeach()
+endif()
+
+if(WMRLAB_BUILD_BENCH)
+  file(GLOB bench_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/bench/*.cc")
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(IPOPT QUIET IMPORTED_TARGET ipopt)
+  endif()
+  foreach(src ${bench_sources})
+    get_filename_component(bench_name "${src}" NAME_WE)
+    add_executable(${bench_name} "${src}")
+    target_link_libraries(${bench_name} PRIVATE wmrlab_server wmrlab_warnings)
+    if(IPOPT_FOUND)
+      target_link_libraries(${bench_name} PRIVATE PkgConfig::IPOPT)
+      target_compile_definitions(${bench_name} PRIVATE WMRLAB_HAVE_IPOPT=1)
+    endif()
+  endforeach()
+endif()

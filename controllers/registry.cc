@@ -1,0 +1,14 @@
+#include "controllers/registry.h"
+
+namespace wmrlab {
+
+const ControllerRegistry& Controllers() {
+  static const ControllerRegistry registry = [] {
+    ControllerRegistry r;
+    // Each module adds its own line here once it exists.
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace wmrlab

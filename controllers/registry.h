@@ -1,0 +1,32 @@
+#pragma once
+// The built-in controllers by name, each with its parameter declaration. A controller module
+// registers itself through one Register* function listed in registry.cc.
+
+#include <cstdint>
+
+#include "sim/controller.h"
+#include "sim/plant.h"
+#include "sim/registry.h"
+
+namespace wmrlab {
+
+// What a controller may know at construction: the plant it will drive (its type, its nominal
+// parameters for model-based laws) and the run's integration step and seed.
+struct ControllerContext {
+  const Plant& plant;
+  double dt = 1e-3;
+  std::uint64_t seed = 0;
+};
+
+using ControllerRegistry = Registry<Controller, const ControllerContext&>;
+
+const ControllerRegistry& Controllers();
+
+// One per controller module.
+void RegisterKanayamaController(ControllerRegistry& registry);
+void RegisterRmpcController(ControllerRegistry& registry);
+void RegisterComputedTorqueController(ControllerRegistry& registry);
+void RegisterOpenLoopController(ControllerRegistry& registry);
+void RegisterCascadeController(ControllerRegistry& registry);
+
+}  // namespace wmrlab

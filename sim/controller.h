@@ -1,0 +1,81 @@
+#pragma once
+// The Controller interface: the loop's port that controllers/ implements. The loop calls
+// Compute every period() seconds and holds the command in between (zero-order hold).
+//
+// Three failure kinds, three mechanisms: bad parameters -> ValidationError at construction or
+// in ValidateChanges; a broken invariant -> assert; a numerical outcome (a solver that did not
+// converge) -> a status in ControllerOutput, never an exception.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "sim/types.h"
+#include "sim/validation.h"
+
+namespace wmrlab {
+
+struct ControllerInput {
+  const Observation& observation;
+  const ReferencePoint& reference;
+  // Set by a cascade for its inner controller: the outer law's command (e.g. [v_d, ω_d]) and its
+  // time derivative; null for a controller that drives the plant directly from the reference.
+  const Eigen::VectorXd* desired = nullptr;
+  const Eigen::VectorXd* desired_rate = nullptr;
+};
+
+// One optimisation solve, for controllers that solve one per tick (MPC).
+struct SolverReport {
+  bool present = false;      // false for controllers without a solver
+  double solve_time_us = 0;  // wall time of the solve
+  int iterations = 0;
+  int status = 0;            // solver-specific code (NLopt's nlopt_result for NLopt solvers)
+  bool failed = false;       // our verdict after checking the constraints ourselves
+  bool used_fallback = false;  // the command came from the fallback (terminal) controller
+  double cost = 0;
+  double violation = 0;      // largest constraint violation of the applied solution (>= 0)
+};
+
+struct ControllerOutput {
+  Eigen::VectorXd command;      // the plant input (or, for an outer law, the desired velocity)
+  Eigen::VectorXd diagnostics;  // one value per diagnostic_names() entry, same order
+  SolverReport solver;
+  // Predicted horizon of an MPC in world coordinates [x, y, θ], for the canvas; empty if none.
+  std::vector<Eigen::Vector3d> predicted_poses;
+  // Set when the controller cannot go on (the run then ends as controller_failed).
+  bool failed = false;
+  std::string failure_message;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+
+  virtual std::string type() const = 0;
+  // Control period in seconds; 0 means "every integration step".
+  virtual double period() const = 0;
+  virtual int command_size() const = 0;
+  // Names of the extra values written to ControllerOutput::diagnostics, e.g. "mpc_cost".
+  virtual std::vector<std::string> diagnostic_names() const { return {}; }
+
+  // Restores all memory (integrals, estimates, warm starts, observers) for a run that starts
+  // with this observation and reference.
+  virtual void Reset(const Observation& first, const ReferencePoint& reference) = 0;
+
+  // Computes the command for this tick. `out.command` and `out.diagnostics` arrive sized by the
+  // loop (command_size(), diagnostic_names().size()); no allocation is needed on the hot path.
+  virtual void Compute(const ControllerInput& in, ControllerOutput& out) = 0;
+
+  // The resolved parameters currently in force.
+  virtual nlohmann::json parameters() const = 0;
+
+  // Live tuning in two halves so the I/O thread can answer at once while the change applies on
+  // the simulation thread at the next tick. ValidateChanges must be thread-safe (it reads only
+  // the immutable schema); ApplyChanges is called by the loop with changes that validated.
+  virtual ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const = 0;
+  virtual void ApplyChanges(const nlohmann::json& changes) = 0;
+};
+
+}  // namespace wmrlab

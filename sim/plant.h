@@ -1,0 +1,70 @@
+#pragma once
+// The Plant interface. Parameters are fixed at construction (const); the state vector is owned
+// by the simulation loop (MuJoCo's model/data split), so one Plant can serve many runs.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "sim/noise.h"
+#include "sim/types.h"
+
+namespace wmrlab {
+
+// Additive white Gaussian noise on what the sensors report, drawn from a counter-based stream
+// indexed by the observation number, so runs are reproducible for a seed.
+struct SensorNoise {
+  double position_std = 0.0;  // m, on x and y
+  double heading_std = 0.0;   // rad, on θ
+  double velocity_std = 0.0;  // m/s (or rad/s) on each measured velocity
+  NoiseStream stream;
+  bool active() const { return position_std > 0 || heading_std > 0 || velocity_std > 0; }
+};
+
+class Plant {
+ public:
+  virtual ~Plant() = default;
+
+  virtual std::string type() const = 0;
+  virtual int state_size() const = 0;
+  virtual int input_size() const = 0;
+  // Channel names for the state and the input, e.g. {"x","y","theta","v","omega"}, {"u0","u1"}.
+  virtual const std::vector<std::string>& state_names() const = 0;
+  virtual const std::vector<std::string>& input_names() const = 0;
+  // The resolved parameters (defaults filled in), as the run stores them.
+  virtual const nlohmann::json& parameters() const = 0;
+
+  virtual Eigen::VectorXd InitialState() const = 0;
+
+  // ẋ = f(t, x, u, d). Must not allocate: called four times per RK4 step.
+  virtual void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u,
+                          const PlantDisturbance& disturbance, Eigen::VectorXd& dx) const = 0;
+
+  // Clips the command to what the actuators can deliver (in place).
+  virtual void SaturateInput(Eigen::VectorXd& u) const { (void)u; }
+
+  // What the sensors report for state x; `index` numbers the observation for the noise stream.
+  virtual void Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
+                       Observation& out) const = 0;
+
+  // The (lead) robot's true pose [x, y, θ], for tracking errors and the canvas.
+  virtual Eigen::Vector3d Pose(const Eigen::VectorXd& x) const { return x.head<3>(); }
+
+  // False once the state has left the region where the model means anything (or is not
+  // finite): the loop then ends the run as diverged.
+  virtual bool WithinBounds(const Eigen::VectorXd& x) const;
+
+  // Kinetic energy, where the plant has one (tests and diagnostics); NaN otherwise.
+  virtual double KineticEnergy(const Eigen::VectorXd& x) const {
+    (void)x;
+    return std::nan("");
+  }
+};
+
+// Shared bound check: every element finite and |position| below `position_bound` metres.
+bool StateFiniteAndBounded(const Eigen::VectorXd& x, double position_bound);
+
+}  // namespace wmrlab

@@ -1,0 +1,27 @@
+#pragma once
+// How a run ended. Every run ends with exactly one status, a message and the time it ended.
+
+#include <string>
+
+namespace wmrlab {
+
+enum class RunStatus {
+  kFinished,          // reached its duration
+  kStopped,           // a stop was requested
+  kDiverged,          // state non-finite or out of the plant's bounds
+  kControllerFailed,  // the controller reported it cannot go on
+  kInterrupted,       // the server went down while it ran (set by the server, never the loop)
+};
+
+inline const char* ToString(RunStatus status) {
+  switch (status) {
+    case RunStatus::kFinished: return "finished";
+    case RunStatus::kStopped: return "stopped";
+    case RunStatus::kDiverged: return "diverged";
+    case RunStatus::kControllerFailed: return "controller_failed";
+    case RunStatus::kInterrupted: return "interrupted";
+  }
+  return "unknown";
+}
+
+}  // namespace wmrlab

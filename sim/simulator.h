@@ -1,0 +1,101 @@
+#pragma once
+// The simulation loop: integrates the plant with fixed-step RK4 at dt, calls the controller at
+// its own period with a zero-order hold between calls, paces to a real-time factor (0 = as fast
+// as possible), hands every recorded Sample to the sinks, and ends with a RunStatus. One loop
+// serves live viewing (paced) and batch runs.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "sim/controller.h"
+#include "sim/disturbance.h"
+#include "sim/integrator.h"
+#include "sim/metrics.h"
+#include "sim/plant.h"
+#include "sim/reference.h"
+#include "sim/sink.h"
+
+namespace wmrlab {
+
+struct SimulationConfig {
+  double duration = 10.0;        // s
+  double dt = 1e-3;              // integration step, s
+  std::uint64_t seed = 0;
+  double realtime_factor = 0.0;  // simulated s per wall s; 0 = as fast as possible
+  double record_rate = 0.0;      // Hz; 0 = every control tick of the controller
+  std::vector<std::string> record_channels;  // empty = all channels
+  std::vector<double> settling_bands = {0.05, 0.05, 0.05, 0.05};  // x_e, y_e, θ_e, position [m, m, rad, m]
+};
+
+class Simulation {
+ public:
+  Simulation(std::unique_ptr<Plant> plant, std::unique_ptr<Reference> reference,
+             std::unique_ptr<Controller> controller, std::vector<std::unique_ptr<Disturbance>> disturbances,
+             SensorNoise sensor_noise, SimulationConfig config);
+  ~Simulation();
+
+  // Channel names of the recorded samples: t, the plant state, the inputs u0.., the reference
+  // (x_ref, y_ref, theta_ref, v_ref, omega_ref), the errors (x_e, y_e, theta_e), the
+  // controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
+  // solver_status, solver_cost, solver_violation, solver_failed. Filtered by record_channels.
+  const ChannelLayout& layout() const { return layout_; }
+  const Plant& plant() const { return *plant_; }
+  const Controller& controller() const { return *controller_; }
+  const SimulationConfig& config() const { return config_; }
+
+  // Runs to the end (or stop, or divergence). Call once.
+  RunOutcome Run(std::span<SampleSink* const> sinks);
+
+  // Thread-safe: ends the run within one integration step.
+  void RequestStop() { stop_requested_.store(true, std::memory_order_relaxed); }
+
+  // Thread-safe: validates now; a valid change is applied at the next control tick and recorded
+  // as a "params_changed" event with the time it took effect. Returns the issues (empty = accepted).
+  ValidationIssues RequestParameterChange(const nlohmann::json& changes);
+
+  // Simulated time reached so far (thread-safe, for progress reports).
+  double progress_time() const { return progress_time_.load(std::memory_order_relaxed); }
+
+ private:
+  void BuildLayout();
+  void Integrate(double t, double dt);
+  void FillChannels(double t);
+
+  std::unique_ptr<Plant> plant_;
+  std::unique_ptr<Reference> reference_;
+  std::unique_ptr<Controller> controller_;
+  std::vector<std::unique_ptr<Disturbance>> disturbances_;
+  SensorNoise sensor_noise_;
+  SimulationConfig config_;
+
+  ChannelLayout layout_;
+  std::vector<int> recorded_index_;  // layout position -> index into all_values_
+  std::vector<std::string> all_names_;
+  std::vector<double> all_values_;
+  std::vector<double> recorded_values_;
+
+  // Loop state, preallocated.
+  Eigen::VectorXd x_, u_;
+  Rk4Workspace rk4_;
+  PlantDisturbance disturbance_;
+  ControllerOutput output_;
+  Observation observation_;
+  ReferencePoint reference_point_;
+
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<double> progress_time_{0.0};
+  std::mutex pending_mutex_;
+  std::vector<nlohmann::json> pending_changes_;
+  std::atomic<bool> has_pending_{false};
+  bool ran_ = false;
+};
+
+}  // namespace wmrlab
