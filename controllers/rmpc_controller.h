@@ -1,0 +1,111 @@
+#pragma once
+// C1 `rmpc` — robust tube MPC for the unicycle's tracking error (paper 000, section 3.1,
+// Algorithm 1, eqs. 5-10; simulation of section 4, Figs. 2-3).
+//
+// Law (Algorithm 1, the "fixed starting point" MPC). Every δ seconds (the controller's period):
+//   1. measure e_0 = [x_e, y_e, θ_e] = R(θ)ᵀ[x_r − x, y_r − y], wrap(θ_r − θ)   (eq. 5)
+//   2. solve over the horizon T = N δ, inputs u_i = [v_i, ω_i] held for δ each (single shooting):
+//        min_u  Σ_{i<N} δ (e_iᵀ Q e_i + u_e,iᵀ R u_e,i) + ½ (x_e,N² + y_e,N²) + w_θN θ_e,N²   (eq. 9)
+//        s.t.   e_{i+1} = f_δ(e_i, u_i)   exact flow of eq. 6 over δ with v_r, ω_r held
+//               |v_i|/a + |ω_i|/b ≤ λ_tube                (input tube U_tube, 4 linear faces)
+//               k1 |x_e,N| + k2 |y_e,N| ≤ a λ_tube        (terminal set Ω_tube, eq. 10)
+//      with u_e = [−v + v_r cos θ_e, v_r sin θ_e] (eq. 8); see controllers/tube_mpc_problem.h for
+//      the discretisation, the "tracking" cost reading and the soft/none terminal options;
+//   3. apply u_0 for δ;  4. shift and repeat.
+// The reference's v_r, ω_r are those of the current ReferencePoint, held over the horizon.
+//
+// Solver: NLopt (SLSQP by default) with exact gradients (adjoint) and exact constraint
+// Jacobians, warm-started from the shifted last solution; the first guess after Reset (or after
+// a failure) is the Kanayama terminal controller (controllers/kanayama_law.h, gains k1, k2, k3)
+// rolled out on the error model, each input scaled into the tube. Optionally a Gauss-Newton
+// real-time iteration (controllers/gauss_newton_rti.h): one Gauss-Newton QP per tick.
+// NLopt's verdict is not trusted (NLopt 2.7.1's SLSQP reports success on infeasible steps,
+// NLopt issue #368): after every solve the input tube and the hard terminal set are checked
+// here; a violation above `constraint_tolerance`, a non-finite result, or an NLopt failure or
+// exception (roundoff_limited, forced_stop, ...) makes the step fail and the Kanayama command,
+// scaled into the input tube, is applied instead (SolverReport.failed, .used_fallback).
+//
+// Inputs: the pose observation and the ReferencePoint (pose, v_r, ω_r).
+// Output: command [v (m/s), ω (rad/s)] for the `unicycle` plant, or the outer law of a cascade;
+// SolverReport per tick (solve time including guess and checks, NLopt objective evaluations,
+// nlopt_result status, cost, largest hard-constraint violation of the applied plan);
+// predicted_poses: the plan applied to the unicycle from the measured pose (N + 1 poses);
+// diagnostics tube_measure = |x_e| + |y_e| (paper 000 Fig. 2's tube, < 0.0542),
+// input_tube = |v|/a + |ω|/b of the command, terminal_measure = k1|x_e,N| + k2|y_e,N| of the
+// applied plan and terminal_excess = (terminal_measure − a λ_tube)⁺.
+//
+// Parameters (defaults = paper 000's run; a, b are not given there, paper 001 uses a = 2):
+//   horizon N = 10 [-], delta δ = 0.1 [s], cost_reading "paper-eq9" | "tracking",
+//   q = [0.4, 0.4] (Q on x_e, y_e) [1/(m²·s)], r = [0.2, 0.2] (R) [s/m²],
+//   heading_weight 0.4 [1/(rad²·s)] (tracking only), terminal_heading_weight w_θN = 0.01 [1/rad²],
+//   a = 2 [m/s], b = 2 [rad/s], lambda_tube = 0.6636 [-], k1 = k2 = 1.2 [1/s] (terminal set and
+//   Kanayama; k2 reads 1/m² in the Kanayama law), k3 = 1.2 [1/s] (Kanayama heading gain),
+//   terminal_constraint "hard" | "soft" | "none", slack_weight ρ = 1000, algorithm "SLSQP" |
+//   "MMA" | "CCSAQ" | "COBYLA", max_iterations 100 (objective evaluations), tolerance 1e-6
+//   (ftol_rel and xtol_rel), constraint_tolerance 1e-6, solver "nlopt" | "gauss-newton-rti",
+//   warm_start true. Tunable while running: q, r, heading_weight, terminal_heading_weight, k1, k2,
+//   k3, slack_weight (ApplyChanges takes effect at the next tick).
+//
+// Allocation: the controller's own per-tick work is preallocated; NLopt allocates its work
+// arrays inside every nlopt_optimize call, which no option of NLopt avoids.
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <nlopt.hpp>
+
+#include "controllers/kanayama_law.h"
+#include "controllers/registry.h"
+#include "controllers/tube_mpc_problem.h"
+
+namespace wmrlab {
+
+enum class RmpcSolver { kNlopt, kGaussNewtonRti };
+
+class RmpcController final : public Controller {
+ public:
+  RmpcController(const nlohmann::json& params, const ControllerContext& context);
+
+  // The declaration the registry, the catalog and live tuning read.
+  static const ParameterSchema& Schema();
+
+  std::string type() const override { return "rmpc"; }
+  double period() const override { return settings_.delta; }
+  int command_size() const override { return 2; }
+  std::vector<std::string> diagnostic_names() const override;
+
+  void Reset(const Observation& first, const ReferencePoint& reference) override;
+  void Compute(const ControllerInput& in, ControllerOutput& out) override;
+
+  nlohmann::json parameters() const override { return params_; }
+  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
+  void ApplyChanges(const nlohmann::json& changes) override;
+
+  // The plan applied at the last tick (z of tube_mpc_problem.h), for tests and benchmarks.
+  const std::vector<double>& last_plan() const { return plan_; }
+
+ private:
+  static double ObjectiveCallback(unsigned n, const double* z, double* gradient, void* data);
+  static void ConstraintCallback(unsigned m, double* values, unsigned n, const double* z, double* jacobian,
+                                 void* data);
+  void ReadTunables();
+  // Runs the chosen solver from `candidate_` (the guess) in place; returns its status code.
+  int Solve(SolverReport& report);
+
+  nlohmann::json params_;
+  TubeMpcSettings settings_;
+  KanayamaGains gains_;
+  RmpcSolver solver_ = RmpcSolver::kNlopt;
+  bool warm_start_ = true;
+  double constraint_tolerance_ = 1e-6;
+
+  TubeMpcProblem problem_;
+  nlopt::opt optimizer_;
+
+  std::vector<double> plan_;       // last applied plan (warm start)
+  bool have_plan_ = false;
+  std::vector<double> candidate_;  // the solve's iterate
+};
+
+}  // namespace wmrlab
