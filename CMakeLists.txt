@@ -62,12 +62,23 @@ target_link_libraries(wmrlab_controllers PUBLIC wmrlab_sim NLopt::nlopt Threads:
 
 wmrlab_library(wmrlab_server server)
 target_link_libraries(wmrlab_server PUBLIC wmrlab_controllers SQLite::SQLite3 Boost::system Threads::Threads)
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+                WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}" OUTPUT_VARIABLE WMRLAB_GIT_REVISION
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT WMRLAB_GIT_REVISION)
+  set(WMRLAB_GIT_REVISION "unknown")
+endif()
 target_compile_definitions(wmrlab_server PUBLIC
   WMRLAB_VERSION="${PROJECT_VERSION}"
+  WMRLAB_GIT_REVISION="${WMRLAB_GIT_REVISION}"
   WMRLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-add_executable(wmrlab server/main.cc)
-target_link_libraries(wmrlab PRIVATE wmrlab_server wmrlab_warnings)
+set(WMRLAB_HAVE_BINARY OFF)
+if(EXISTS "${PROJECT_SOURCE_DIR}/server/main.cc")
+  set(WMRLAB_HAVE_BINARY ON)
+  add_executable(wmrlab server/main.cc)
+  target_link_libraries(wmrlab PRIVATE wmrlab_server wmrlab_warnings)
+endif()
 
 if(WMRLAB_BUILD_TESTS)
   enable_testing()
@@ -79,8 +90,10 @@ if(WMRLAB_BUILD_TESTS)
     if(test_sources)
       add_executable(${folder}_tests ${test_sources})
       target_link_libraries(${folder}_tests PRIVATE wmrlab_server GTest::gtest_main GTest::gmock wmrlab_warnings)
-      target_compile_definitions(${folder}_tests PRIVATE WMRLAB_BINARY="$<TARGET_FILE:wmrlab>")
-      add_dependencies(${folder}_tests wmrlab)
+      if(WMRLAB_HAVE_BINARY)
+        target_compile_definitions(${folder}_tests PRIVATE WMRLAB_BINARY="$<TARGET_FILE:wmrlab>")
+        add_dependencies(${folder}_tests wmrlab)
+      endif()
       gtest_discover_tests(${folder}_tests WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
                            DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
     endif()

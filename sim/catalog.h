@@ -1,6 +1,7 @@
 #pragma once
 // The built-in plants, references and disturbances, by name. Each module registers its own
-// entries through one Register* function listed in catalog.cc.
+// entries through one Register* function listed in plant_catalog.cc, reference_catalog.cc
+// or disturbance_catalog.cc.
 
 #include <cstdint>
 

@@ -1,0 +1,11 @@
+#pragma once
+// The code version stored with every run, so a stored result can be traced to its source.
+
+#include <string>
+
+namespace wmrlab {
+
+// "0.1.0+<git short hash>[-dirty]" as of configure time; "0.1.0+unknown" outside a checkout.
+std::string CodeVersion();
+
+}  // namespace wmrlab

@@ -1,0 +1,129 @@
+#include "sim/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace wmrlab {
+
+namespace {
+// JSON never carries NaN/Inf: a value that is not finite is reported as null.
+nlohmann::json Finite(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
+
+double Percentile(std::vector<double> values, double fraction) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const std::size_t index =
+      std::min(values.size() - 1, static_cast<std::size_t>(std::ceil(fraction * static_cast<double>(values.size())) - 1));
+  return values[index];
+}
+}  // namespace
+
+MetricsAccumulator::MetricsAccumulator(std::vector<std::string> error_names, std::vector<std::string> input_names,
+                                       std::vector<double> settling_bands) {
+  for (std::size_t i = 0; i < error_names.size(); ++i) {
+    ErrorChannel channel;
+    channel.name = std::move(error_names[i]);
+    channel.band = i < settling_bands.size() ? settling_bands[i] : 0.05;
+    errors_.push_back(std::move(channel));
+  }
+  for (auto& name : input_names) {
+    InputChannel channel;
+    channel.name = std::move(name);
+    inputs_.push_back(std::move(channel));
+  }
+}
+
+void MetricsAccumulator::AddStep(double t, double dt, std::span<const double> errors, std::span<const double> inputs) {
+  if (!started_) {
+    first_t_ = t;
+    started_ = true;
+  }
+  duration_ += dt;
+  const double elapsed = t - first_t_;
+  const std::size_t n_errors = std::min(errors.size(), errors_.size());
+  for (std::size_t i = 0; i < n_errors; ++i) {
+    ErrorChannel& c = errors_[i];
+    const double e = errors[i], magnitude = std::fabs(e);
+    c.max_abs = std::max(c.max_abs, magnitude);
+    c.sum += e * dt;
+    c.sum_sq += e * e * dt;
+    c.iae += magnitude * dt;
+    c.itae += elapsed * magnitude * dt;
+    c.last = e;
+    if (magnitude > c.band) {
+      c.last_outside = elapsed;
+      c.ever_outside = true;
+    }
+  }
+  const std::size_t n_inputs = std::min(inputs.size(), inputs_.size());
+  for (std::size_t i = 0; i < n_inputs; ++i) {
+    InputChannel& c = inputs_[i];
+    c.sum += inputs[i] * dt;
+    c.sum_sq += inputs[i] * inputs[i] * dt;
+    c.peak = std::max(c.peak, std::fabs(inputs[i]));
+  }
+}
+
+void MetricsAccumulator::AddSolve(const SolverReport& report) {
+  if (!report.present) return;
+  ++solves_;
+  solve_times_us_.push_back(report.solve_time_us);
+  total_iterations_ += report.iterations;
+  if (report.failed) ++solver_failures_;
+  if (report.used_fallback) ++fallbacks_;
+  if (report.violation > 1e-6) ++violations_;
+  max_violation_ = std::max(max_violation_, report.violation);
+}
+
+nlohmann::json MetricsAccumulator::Finish() const {
+  const double T = duration_;
+  nlohmann::json errors = nlohmann::json::object();
+  for (const auto& c : errors_) {
+    const double mean = T > 0 ? c.sum / T : 0.0;
+    const double mean_square = T > 0 ? c.sum_sq / T : 0.0;
+    errors[c.name] = {
+        {"e_max", Finite(c.max_abs)},
+        {"mean", Finite(mean)},
+        {"s2", Finite(mean_square)},
+        {"rms", Finite(std::sqrt(mean_square))},
+        {"iae", Finite(c.iae)},
+        {"ise", Finite(c.sum_sq)},
+        {"itae", Finite(c.itae)},
+        {"final", Finite(c.last)},
+        {"settling_band", Finite(c.band)},
+        // Time after which |e| stayed inside the band; null when it was outside at the end.
+        {"settling_time", std::fabs(c.last) > c.band ? nlohmann::json(nullptr)
+                                                      : Finite(c.ever_outside ? c.last_outside : 0.0)},
+    };
+  }
+  nlohmann::json inputs = nlohmann::json::object();
+  double effort = 0, chattering = 0;
+  for (const auto& c : inputs_) {
+    const double mean = T > 0 ? c.sum / T : 0.0;
+    // ∫(u − ū)² dt / T = mean of u² − ū²; clamp the rounding that can make it slightly negative.
+    const double variance = T > 0 ? std::max(0.0, c.sum_sq / T - mean * mean) : 0.0;
+    effort += c.sum_sq;
+    chattering += variance;
+    inputs[c.name] = {{"mean", Finite(mean)}, {"peak", Finite(c.peak)}, {"effort", Finite(c.sum_sq)},
+                      {"chattering_l2", Finite(variance)}};
+  }
+  nlohmann::json out = {{"duration", Finite(T)},
+                        {"errors", std::move(errors)},
+                        {"inputs", std::move(inputs)},
+                        {"effort", Finite(effort)},
+                        {"chattering_l2", Finite(chattering)}};
+  if (solves_ > 0) {
+    out["solver"] = {{"solves", solves_},
+                     {"failures", solver_failures_},
+                     {"fallbacks", fallbacks_},
+                     {"constraint_violations", violations_},
+                     {"max_violation", Finite(max_violation_)},
+                     {"mean_iterations", Finite(total_iterations_ / solves_)},
+                     {"solve_us_median", Finite(Percentile(solve_times_us_, 0.5))},
+                     {"solve_us_p99", Finite(Percentile(solve_times_us_, 0.99))},
+                     {"solve_us_max", Finite(Percentile(solve_times_us_, 1.0))}};
+  }
+  return out;
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,16 @@
+// Kept in its own file so that linking one table does not pull in the others' modules.
+#include "sim/catalog.h"
+
+namespace wmrlab {
+
+const PlantRegistry& Plants() {
+  static const PlantRegistry registry = [] {
+    PlantRegistry r;
+    RegisterUnicyclePlant(r);
+    RegisterDiffDrivePlant(r);
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,15 @@
+// Kept in its own file so that linking one table does not pull in the others' modules.
+#include "sim/catalog.h"
+
+namespace wmrlab {
+
+const ReferenceRegistry& References() {
+  static const ReferenceRegistry registry = [] {
+    ReferenceRegistry r;
+    RegisterReferences(r);
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace wmrlab
