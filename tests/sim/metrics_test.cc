@@ -1,0 +1,69 @@
+#include "sim/metrics.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+namespace wmrlab {
+namespace {
+
+TEST(Metrics, IntegratesErrorStatisticsOverTheRun) {
+  MetricsAccumulator metrics({"e"}, {"u0"}, {0.1});
+  // e(t) = 1 − t on [0, 1] sampled at dt = 1e-4; u alternates ±2 (chattering) around 1.
+  const double dt = 1e-4;
+  const int steps = 10000;
+  for (int k = 0; k <= steps; ++k) {
+    const double t = k * dt;
+    const double e[] = {1.0 - t};
+    const double u[] = {1.0 + ((k % 2) ? 2.0 : -2.0)};
+    metrics.AddStep(t, k < steps ? dt : 0.0, e, u);
+  }
+  const nlohmann::json m = metrics.Finish();
+  const auto& e = m["errors"]["e"];
+  EXPECT_NEAR(m["duration"].get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(e["e_max"].get<double>(), 1.0, 1e-12);
+  EXPECT_NEAR(e["mean"].get<double>(), 0.5, 1e-3);       // ∫(1 − t) dt
+  EXPECT_NEAR(e["s2"].get<double>(), 1.0 / 3.0, 1e-3);   // ∫(1 − t)² dt
+  EXPECT_NEAR(e["rms"].get<double>(), std::sqrt(1.0 / 3.0), 1e-3);
+  EXPECT_NEAR(e["iae"].get<double>(), 0.5, 1e-3);
+  EXPECT_NEAR(e["itae"].get<double>(), 1.0 / 6.0, 1e-3);  // ∫t(1 − t) dt
+  EXPECT_NEAR(e["final"].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(e["settling_time"].get<double>(), 0.9, 1e-3);  // |e| ≤ 0.1 from t = 0.9 on
+  const auto& u = m["inputs"]["u0"];
+  EXPECT_NEAR(u["mean"].get<double>(), 1.0, 1e-3);
+  EXPECT_NEAR(u["chattering_l2"].get<double>(), 4.0, 1e-2);  // (u − ū)² = 4 at every step
+  EXPECT_NEAR(u["peak"].get<double>(), 3.0, 1e-12);
+  EXPECT_FALSE(m.contains("solver"));
+}
+
+TEST(Metrics, UnsettledChannelHasNoSettlingTime) {
+  MetricsAccumulator metrics({"e"}, {}, {0.1});
+  const double e[] = {1.0};
+  metrics.AddStep(0.0, 0.1, e, {});
+  metrics.AddStep(0.1, 0.0, e, {});
+  EXPECT_TRUE(metrics.Finish()["errors"]["e"]["settling_time"].is_null());
+}
+
+TEST(Metrics, SummarisesSolverReports) {
+  MetricsAccumulator metrics({}, {}, {});
+  for (int i = 1; i <= 100; ++i) {
+    SolverReport report;
+    report.present = true;
+    report.solve_time_us = i;
+    report.iterations = 4;
+    report.failed = (i % 25 == 0);
+    report.violation = i == 50 ? 0.2 : 0.0;
+    metrics.AddSolve(report);
+  }
+  const nlohmann::json s = metrics.Finish()["solver"];
+  EXPECT_EQ(s["solves"], 100);
+  EXPECT_EQ(s["failures"], 4);
+  EXPECT_EQ(s["constraint_violations"], 1);
+  EXPECT_DOUBLE_EQ(s["max_violation"].get<double>(), 0.2);
+  EXPECT_DOUBLE_EQ(s["solve_us_median"].get<double>(), 50.0);
+  EXPECT_DOUBLE_EQ(s["solve_us_p99"].get<double>(), 99.0);
+  EXPECT_DOUBLE_EQ(s["solve_us_max"].get<double>(), 100.0);
+}
+
+}  // namespace
+}  // namespace wmrlab
