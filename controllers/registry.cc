@@ -6,6 +6,7 @@ const ControllerRegistry& Controllers() {
   static const ControllerRegistry registry = [] {
     ControllerRegistry r;
     // Each module adds its own line here once it exists.
+    RegisterRmpcController(r);
     return r;
   }();
   return registry;

@@ -8,6 +8,7 @@
 #include <memory>
 #include <new>
 #include <stdexcept>
+#include <utility>
 
 namespace wmrlab {
 
@@ -243,16 +244,18 @@ void RmpcController::ApplyChanges(const nlohmann::json& changes) {
 }
 
 void RegisterRmpcController(ControllerRegistry& registry) {
-  registry.Add({"rmpc",
+  ControllerRegistry::Entry entry;
+  entry.name = "rmpc";
+  entry.description =
                 "Robust tube MPC for the unicycle's tracking error (paper 000, Algorithm 1, eqs. 5-10): single "
                 "shooting over N intervals of δ, input tube |v|/a + |ω|/b ≤ λ_tube, terminal set "
                 "k1|x_e| + k2|y_e| ≤ aλ_tube, NLopt SLSQP with exact gradients, Kanayama first guess and "
-                "fallback. Command [v, ω].",
-                Schema(),
-                [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-                  return std::make_unique<RmpcController>(params, context);
-                },
-                nullptr});
+                "fallback. Command [v, ω].";
+  entry.schema = RmpcController::Schema();
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<RmpcController>(params, context);
+  };
+  registry.Add(std::move(entry));
 }
 
 }  // namespace wmrlab

@@ -74,6 +74,7 @@ class RmpcController final : public Controller {
   double period() const override { return settings_.delta; }
   int command_size() const override { return 2; }
   std::vector<std::string> diagnostic_names() const override;
+  bool reports_solver() const override { return true; }
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
