@@ -82,7 +82,9 @@ const ParameterSchema& RmpcController::Schema() {
       Positive(Real("tolerance", 1e-6, "", "relative stopping tolerance on the cost and on the inputs (ftol_rel, xtol_rel)")),
       Positive(Real("constraint_tolerance", 1e-6, "",
                     "largest violation of the input tube and the hard terminal set accepted from a solve")),
-      Choice("solver", "nlopt", {"nlopt"}, "nlopt: the algorithm above to convergence"),
+      Choice("solver", "nlopt", {"nlopt", "gauss-newton-rti"},
+             "nlopt: the algorithm above to convergence; gauss-newton-rti: rti_iterations Gauss-Newton SQP steps per tick"),
+      Between(Integer("rti_iterations", 1, "gauss-newton-rti: SQP steps per tick (1 = real-time iteration)"), 1, 1000),
       Boolean("warm_start", true, "start each solve from the shifted last plan (else from the Kanayama rollout)"),
   };
   return schema;
@@ -93,10 +95,14 @@ RmpcController::RmpcController(const nlohmann::json& params, const ControllerCon
       settings_(SettingsFromParameters(params)),
       problem_(settings_),
       optimizer_(AlgorithmFromName(params.at("algorithm").get<std::string>()),
-                 static_cast<unsigned>(problem_.variable_count())) {
+                 static_cast<unsigned>(problem_.variable_count())),
+      rti_(problem_) {
   (void)context;  // the error model needs nothing from the plant: [v, ω] is the command either way
   ReadTunables();
-  solver_ = RmpcSolver::kNlopt;
+  solver_ = params_.at("solver").get<std::string>() == "gauss-newton-rti" ? RmpcSolver::kGaussNewtonRti
+                                                                          : RmpcSolver::kNlopt;
+  rti_options_.max_iterations = params_.at("rti_iterations").get<int>();
+  rti_options_.step_tolerance = params_.at("tolerance").get<double>();
   warm_start_ = params_.at("warm_start").get<bool>();
   constraint_tolerance_ = params_.at("constraint_tolerance").get<double>();
 
@@ -149,6 +155,11 @@ void RmpcController::ConstraintCallback(unsigned m, double* values, unsigned n, 
 }
 
 int RmpcController::Solve(SolverReport& report) {
+  if (solver_ == RmpcSolver::kGaussNewtonRti) {
+    const GaussNewtonStatus status = rti_.Solve(problem_, candidate_.data(), rti_options_);
+    report.iterations = rti_.iterations();
+    return static_cast<int>(status);
+  }
   double cost = 0.0;
   int status = 0;
   try {

@@ -55,6 +55,7 @@
 #include <nlohmann/json.hpp>
 #include <nlopt.hpp>
 
+#include "controllers/gauss_newton_rti.h"
 #include "controllers/kanayama_law.h"
 #include "controllers/registry.h"
 #include "controllers/tube_mpc_problem.h"
@@ -103,6 +104,8 @@ class RmpcController final : public Controller {
 
   TubeMpcProblem problem_;
   nlopt::opt optimizer_;
+  GaussNewtonRti rti_;
+  GaussNewtonOptions rti_options_;
 
   std::vector<double> plan_;       // last applied plan (warm start)
   bool have_plan_ = false;

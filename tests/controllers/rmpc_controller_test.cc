@@ -254,6 +254,111 @@ TEST(RmpcController, OtherNloptAlgorithmsKeepTheConstraints) {
   }
 }
 
+TEST(RmpcController, GaussNewtonRealTimeIterationTracksLikeTheFullSolve) {
+  const ClosedLoop loop = RunPaperScenario({{"solver", "gauss-newton-rti"}}, 30.0);
+  ASSERT_EQ(loop.outcome.status, RunStatus::kFinished);
+  const Recorder& r = loop.recorder;
+  ExpectInputsInTube(r, 2.0, 2.0);
+  double entry_time = -1.0;
+  for (std::size_t k = 0; k < r.rows.size(); ++k) {
+    const double tube = std::fabs(r.Value(k, "x_e")) + std::fabs(r.Value(k, "y_e"));
+    if (tube >= kTube) entry_time = -1.0;
+    else if (entry_time < 0) entry_time = r.Value(k, "t");
+    EXPECT_EQ(r.Value(k, "solver_failed"), 0.0) << "t = " << r.Value(k, "t");
+    EXPECT_EQ(r.Value(k, "solver_iterations"), 1.0);  // one SQP step per tick
+  }
+  EXPECT_GE(entry_time, 0.0);
+  EXPECT_LE(entry_time, 3.0);
+  const std::size_t last = r.rows.size() - 1;
+  EXPECT_LT(std::fabs(r.Value(last, "x_e")) + std::fabs(r.Value(last, "y_e")), 1e-3);
+  EXPECT_LT(std::fabs(r.Value(last, "theta_e")), 0.01);
+}
+
+// The Gauss-Newton SQP iterated to convergence and NLopt's SLSQP solved tightly, both from the
+// Kanayama rollout, reach the same optimum of the horizon problem at states along the run.
+// paper-eq9 barely penalises ω once the errors are small (curvature ~ r2 v_r² δ ≈ 5e-6), so
+// there SLSQP stops on its cost tolerance a little above the optimum: we require the
+// Gauss-Newton cost to be no worse and within 0.1 % of SLSQP's everywhere, and the commands to
+// agree while the problem is well conditioned (first 3 s, errors large).
+TEST(RmpcController, ConvergedGaussNewtonAgreesWithNlopt) {
+  auto plant = PaperPlant();
+  const ControllerContext context{*plant, 0.01, 1};
+  const nlohmann::json common = {{"warm_start", false}, {"tolerance", 1e-10}};
+  nlohmann::json nlopt_params = common, gauss_newton_params = common;
+  nlopt_params["max_iterations"] = 2000;
+  gauss_newton_params["solver"] = "gauss-newton-rti";
+  gauss_newton_params["rti_iterations"] = 200;
+  RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
+  RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
+  const ConstantTwistReference reference;
+
+  Observation observation;
+  observation.pose = kRobotStart;
+  nlopt_controller.Reset(observation, reference.At(0.0));
+  gauss_newton.Reset(observation, reference.At(0.0));
+  ControllerOutput a, b;
+  a.command = b.command = Eigen::VectorXd::Zero(2);
+  a.diagnostics = b.diagnostics = Eigen::VectorXd::Zero(4);
+  int compared = 0;
+  for (int k = 0; k <= 60; ++k) {
+    const ReferencePoint point = reference.At(0.1 * k);
+    nlopt_controller.Compute({observation, point}, a);
+    gauss_newton.Compute({observation, point}, b);
+    if (k % 5 == 0) {
+      SCOPED_TRACE("t = " + std::to_string(0.1 * k));
+      ASSERT_FALSE(a.solver.failed);
+      ASSERT_FALSE(b.solver.failed);
+      EXPECT_EQ(b.solver.status, static_cast<int>(GaussNewtonStatus::kConverged));
+      EXPECT_LE(b.solver.cost, a.solver.cost * (1.0 + 1e-9));
+      EXPECT_GE(b.solver.cost, a.solver.cost * (1.0 - 1e-3));
+      if (k <= 30) {
+        EXPECT_NEAR(a.command[0], b.command[0], 2e-3);
+        EXPECT_NEAR(a.command[1], b.command[1], 2e-3);
+      }
+      ++compared;
+    }
+    observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(a.command[0], a.command[1]), 0.1);
+  }
+  EXPECT_EQ(compared, 13);
+}
+
+// In the "tracking" reading every input is penalised, the optimum is sharp and the two solvers
+// must agree on the commands themselves.
+TEST(RmpcController, ConvergedGaussNewtonAgreesWithNloptOnTheTrackingReading) {
+  auto plant = PaperPlant();
+  const ControllerContext context{*plant, 0.01, 1};
+  const nlohmann::json common = {{"warm_start", false}, {"tolerance", 1e-10}, {"cost_reading", "tracking"}};
+  nlohmann::json nlopt_params = common, gauss_newton_params = common;
+  nlopt_params["max_iterations"] = 2000;
+  gauss_newton_params["solver"] = "gauss-newton-rti";
+  gauss_newton_params["rti_iterations"] = 200;
+  RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
+  RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
+  const ConstantTwistReference reference;
+  Observation observation;
+  observation.pose = kRobotStart;
+  nlopt_controller.Reset(observation, reference.At(0.0));
+  gauss_newton.Reset(observation, reference.At(0.0));
+  ControllerOutput a, b;
+  a.command = b.command = Eigen::VectorXd::Zero(2);
+  a.diagnostics = b.diagnostics = Eigen::VectorXd::Zero(4);
+  for (int k = 0; k <= 100; ++k) {
+    const ReferencePoint point = reference.At(0.1 * k);
+    nlopt_controller.Compute({observation, point}, a);
+    gauss_newton.Compute({observation, point}, b);
+    if (k % 10 == 0) {
+      SCOPED_TRACE("t = " + std::to_string(0.1 * k));
+      ASSERT_FALSE(a.solver.failed);
+      ASSERT_FALSE(b.solver.failed);
+      EXPECT_EQ(b.solver.status, static_cast<int>(GaussNewtonStatus::kConverged));
+      EXPECT_NEAR(a.solver.cost, b.solver.cost, 1e-8 * a.solver.cost);
+      EXPECT_NEAR(a.command[0], b.command[0], 1e-4);
+      EXPECT_NEAR(a.command[1], b.command[1], 1e-4);
+    }
+    observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(a.command[0], a.command[1]), 0.1);
+  }
+}
+
 TEST(RmpcController, ResetRestoresTheWarmStart) {
   auto plant = PaperPlant();
   const ControllerContext context{*plant, 0.01, 1};

@@ -1,0 +1,308 @@
+// bench_mpc: per-step solve time of the tube MPC (paper 000, Algorithm 1) in closed loop on the
+// rmpc-kinematic scenario (robot [0.4, −0.2, −π/2], reference unicycle from [0, 0, π/3] with
+// v_r = 0.015 m/s, ω_r = 0.04 rad/s, δ = 0.1 s, N = 10, 300 ticks = 30 s), repeated.
+//
+// The robot is moved between ticks by the exact zero-order-hold unicycle step, so the loop is
+// the same as the simulator's at any dt. Every applied input and plan is checked against the
+// input tube and the terminal set. When built with IPOPT (WMRLAB_HAVE_IPOPT), the same problems
+// (same measured error, same first guess) are solved with IPOPT — exact gradients and
+// constraint Jacobians, limited-memory quasi-Newton Hessian — and the ratio of the medians is
+// printed. The last line of output is one JSON object.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "controllers/rmpc_controller.h"
+#include "controllers/tube_mpc_problem.h"
+#include "sim/unicycle_plant.h"
+
+#ifdef WMRLAB_HAVE_IPOPT
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wconversion"
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wnon-virtual-dtor"
+#pragma GCC diagnostic ignored "-Wold-style-cast"
+#pragma GCC diagnostic ignored "-Woverloaded-virtual"
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+#pragma GCC diagnostic pop
+#endif
+
+namespace wmrlab {
+namespace {
+
+constexpr int kTicks = 300;
+constexpr int kRepetitions = 5;
+constexpr double kDelta = 0.1;
+const Eigen::Vector3d kRobotStart(0.4, -0.2, -M_PI / 2);
+const Eigen::Vector3d kReferenceStart(0.0, 0.0, M_PI / 3);
+const Eigen::Vector2d kReferenceTwist(0.015, 0.04);
+
+ReferencePoint ReferenceAt(double t) {
+  ReferencePoint p;
+  p.t = t;
+  p.pose = UnicycleArcStep(kReferenceStart, kReferenceTwist, t);
+  p.v = kReferenceTwist.x();
+  p.omega = kReferenceTwist.y();
+  return p;
+}
+
+double Percentile(std::vector<double> values, double q) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const auto index = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size()))) - 1;
+  return values[std::min(index, values.size() - 1)];
+}
+
+// One tick's problem as the controller saw it, so another solver can be given the same one.
+struct RecordedProblem {
+  Eigen::Vector3d error;
+  std::vector<double> guess;
+  double cost = 0;  // the cost of the plan the controller applied
+  bool failed = false;
+};
+
+struct LoopResult {
+  std::vector<double> solve_us;
+  std::vector<double> iterations;
+  std::vector<RecordedProblem> problems;  // from the first repetition
+  double max_violation = 0;               // over every applied plan (input tube, hard terminal set)
+  int failures = 0;
+  double tube_entry_time = -1;            // last entry into |x_e| + |y_e| < 0.0542
+  Eigen::Vector3d final_error = Eigen::Vector3d::Zero();
+};
+
+LoopResult RunClosedLoop(const nlohmann::json& overrides) {
+  ValidationIssues issues;
+  const nlohmann::json params = RmpcController::Schema().Resolve(overrides, "/controller/params", issues);
+  issues.ThrowIfAny();
+  UnicycleParams plant_params;
+  plant_params.initial_pose = kRobotStart;
+  const UnicyclePlant plant(plant_params, nlohmann::json::object());
+  const ControllerContext context{plant, 0.01, 1};
+  RmpcController controller(params, context);
+  // A copy of the horizon problem to rebuild the guess and to check plans independently.
+  TubeMpcProblem checker(TubeMpcSettings{});
+  const KanayamaGains gains{1.2, 1.2, 1.2};
+
+  LoopResult result;
+  for (int repetition = 0; repetition < kRepetitions; ++repetition) {
+    Observation observation;
+    observation.pose = kRobotStart;
+    controller.Reset(observation, ReferenceAt(0.0));
+    ControllerOutput out;
+    out.command = Eigen::VectorXd::Zero(2);
+    out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
+    bool previous_accepted = false;
+    std::vector<double> previous_plan;
+    for (int tick = 0; tick <= kTicks; ++tick) {
+      const ReferencePoint reference = ReferenceAt(kDelta * tick);
+      const Eigen::Vector3d error = TrackingError(observation.pose, reference.pose);
+      RecordedProblem problem;
+      if (repetition == 0) {
+        checker.SetMeasuredError(error, reference.v, reference.omega);
+        problem.error = error;
+        problem.guess.resize(static_cast<std::size_t>(checker.variable_count()));
+        if (previous_accepted)
+          checker.ShiftedPlan(previous_plan.data(), gains, problem.guess.data());
+        else
+          checker.TerminalControllerPlan(gains, problem.guess.data());
+      }
+      controller.Compute({observation, reference}, out);
+      result.solve_us.push_back(out.solver.solve_time_us);
+      result.iterations.push_back(out.solver.iterations);
+
+      checker.SetMeasuredError(error, reference.v, reference.omega);
+      const std::vector<double>& plan = controller.last_plan();
+      result.max_violation = std::max({result.max_violation, checker.InputViolation(plan.data()),
+                                       out.solver.used_fallback ? 0.0 : checker.TerminalExcess(plan.data())});
+      if (repetition == 0) {
+        if (out.solver.failed) ++result.failures;
+        problem.cost = out.solver.cost;
+        problem.failed = out.solver.failed;
+        result.problems.push_back(std::move(problem));
+        const double tube = std::fabs(error.x()) + std::fabs(error.y());
+        if (tube >= 0.0542) result.tube_entry_time = -1;
+        else if (result.tube_entry_time < 0) result.tube_entry_time = kDelta * tick;
+        result.final_error = error;
+      }
+      previous_accepted = !out.solver.failed;
+      previous_plan = plan;
+      observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(out.command[0], out.command[1]), kDelta);
+      observation.t = kDelta * (tick + 1);
+    }
+  }
+  return result;
+}
+
+#ifdef WMRLAB_HAVE_IPOPT
+// The horizon problem for IPOPT: dense Jacobian, c(z) ≤ 0 as g(z) ∈ [−∞, 0].
+class TubeMpcNlp final : public Ipopt::TNLP {
+ public:
+  TubeMpcNlp(TubeMpcProblem& problem, const std::vector<double>& guess) : problem_(problem), guess_(guess) {}
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g, Ipopt::Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = problem_.variable_count();
+    m = problem_.constraint_count();
+    nnz_jac_g = n * m;
+    nnz_h_lag = 0;
+    index_style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m, Ipopt::Number* g_l,
+                       Ipopt::Number* g_u) override {
+    (void)n;
+    problem_.Bounds(x_l, x_u);
+    for (Ipopt::Index i = 0; i < problem_.variable_count(); ++i) {
+      x_l[i] = std::max(x_l[i], -1e19);
+      x_u[i] = std::min(x_u[i], 1e19);
+    }
+    for (Ipopt::Index i = 0; i < m; ++i) {
+      g_l[i] = -1e19;
+      g_u[i] = 0.0;
+    }
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool, Ipopt::Number*, Ipopt::Number*,
+                          Ipopt::Index, bool, Ipopt::Number*) override {
+    if (init_x) std::copy(guess_.begin(), guess_.begin() + n, x);
+    return true;
+  }
+  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& obj_value) override {
+    obj_value = problem_.Objective(x, nullptr);
+    return std::isfinite(obj_value);
+  }
+  bool eval_grad_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number* grad_f) override {
+    problem_.Objective(x, grad_f);
+    return true;
+  }
+  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Number* g) override {
+    problem_.Constraints(x, g, nullptr);
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index, Ipopt::Index* iRow,
+                  Ipopt::Index* jCol, Ipopt::Number* values) override {
+    if (!values) {
+      for (Ipopt::Index i = 0; i < m; ++i)
+        for (Ipopt::Index j = 0; j < n; ++j) {
+          iRow[i * n + j] = i;
+          jCol[i * n + j] = j;
+        }
+      return true;
+    }
+    values_.resize(static_cast<std::size_t>(m));
+    problem_.Constraints(x, values_.data(), values);
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn status, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
+                         const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*,
+                         Ipopt::Number obj_value, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    status_ = status;
+    solution_.assign(x, x + n);
+    cost_ = obj_value;
+  }
+  const std::vector<double>& solution() const { return solution_; }
+  double cost() const { return cost_; }
+  Ipopt::SolverReturn status() const { return status_; }
+
+ private:
+  TubeMpcProblem& problem_;
+  const std::vector<double>& guess_;
+  std::vector<double> values_, solution_;
+  double cost_ = 0;
+  Ipopt::SolverReturn status_ = Ipopt::INTERNAL_ERROR;
+};
+
+struct IpoptResult {
+  std::vector<double> solve_us;
+  double max_violation = 0;
+  int failures = 0;
+  double worst_cost_gap = 0;  // max over ticks of (IPOPT cost − controller cost), both feasible
+};
+
+IpoptResult SolveWithIpopt(const std::vector<RecordedProblem>& problems) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", 0);
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+  app->Options()->SetNumericValue("tol", 1e-6);
+  app->Options()->SetNumericValue("constr_viol_tol", 1e-7);
+  app->Options()->SetIntegerValue("max_iter", 500);
+  IpoptResult result;
+  if (app->Initialize() != Ipopt::Solve_Succeeded) {
+    result.failures = static_cast<int>(problems.size());
+    return result;
+  }
+  TubeMpcProblem problem(TubeMpcSettings{});
+  for (int repetition = 0; repetition < 2; ++repetition) {
+    for (const RecordedProblem& recorded : problems) {
+      problem.SetMeasuredError(recorded.error, kReferenceTwist.x(), kReferenceTwist.y());
+      Ipopt::SmartPtr<TubeMpcNlp> nlp = new TubeMpcNlp(problem, recorded.guess);
+      const auto start = std::chrono::steady_clock::now();
+      const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
+      result.solve_us.push_back(
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+      if (repetition > 0) continue;
+      const bool solved = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+      if (!solved || nlp->solution().empty()) {
+        ++result.failures;
+        continue;
+      }
+      const double violation =
+          std::max(problem.InputViolation(nlp->solution().data()), problem.TerminalExcess(nlp->solution().data()));
+      result.max_violation = std::max(result.max_violation, violation);
+      if (!recorded.failed) result.worst_cost_gap = std::max(result.worst_cost_gap, nlp->cost() - recorded.cost);
+    }
+  }
+  return result;
+}
+#endif
+
+int Main() {
+  const LoopResult slsqp = RunClosedLoop(nlohmann::json::object());
+  const double median = Percentile(slsqp.solve_us, 0.5), p99 = Percentile(slsqp.solve_us, 0.99);
+  std::printf("rmpc SLSQP (N = 10, %d ticks x %d runs): median %.1f us, p99 %.1f us, max %.1f us\n", kTicks + 1,
+              kRepetitions, median, p99, Percentile(slsqp.solve_us, 1.0));
+  std::printf("  objective evaluations per solve: median %.0f, p99 %.0f, max %.0f\n", Percentile(slsqp.iterations, 0.5),
+              Percentile(slsqp.iterations, 0.99), Percentile(slsqp.iterations, 1.0));
+  std::printf("  failures %d, max violation of applied plans %.3g, tube entry %.1f s, final error [%.2e, %.2e, %.2e]\n",
+              slsqp.failures, slsqp.max_violation, slsqp.tube_entry_time, slsqp.final_error.x(),
+              slsqp.final_error.y(), slsqp.final_error.z());
+  nlohmann::json summary = {{"bench", "mpc"},
+                            {"median_us", median},
+                            {"p99_us", p99},
+                            {"max_us", Percentile(slsqp.solve_us, 1.0)},
+                            {"failures", slsqp.failures},
+                            {"max_violation", slsqp.max_violation},
+                            {"tube_entry_s", slsqp.tube_entry_time}};
+#ifdef WMRLAB_HAVE_IPOPT
+  const IpoptResult ipopt = SolveWithIpopt(slsqp.problems);
+  const double ipopt_median = Percentile(ipopt.solve_us, 0.5);
+  std::printf("IPOPT (L-BFGS Hessian, exact gradients, same guesses): median %.1f us, p99 %.1f us, failures %d, "
+              "max violation %.3g, worst cost gap vs controller %.3g\n",
+              ipopt_median, Percentile(ipopt.solve_us, 0.99), ipopt.failures, ipopt.max_violation,
+              ipopt.worst_cost_gap);
+  std::printf("ratio IPOPT / SLSQP median: %.1f\n", ipopt_median / median);
+  summary["ipopt_median_us"] = ipopt_median;
+  summary["ipopt_p99_us"] = Percentile(ipopt.solve_us, 0.99);
+  summary["ipopt_failures"] = ipopt.failures;
+  summary["ratio"] = ipopt_median / median;
+#else
+  std::printf("IPOPT: not built (pkg-config found no ipopt)\n");
+#endif
+  std::printf("%s\n", summary.dump().c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace wmrlab
+
+int main() { return wmrlab::Main(); }
