@@ -1,0 +1,248 @@
+#include "sim/disturbances.h"
+
+#include <array>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "sim/catalog.h"
+#include "sim/noise.h"
+#include "sim/parameters.h"
+
+namespace wmrlab {
+
+using nlohmann::json;
+
+namespace {
+
+enum class Target { kTorque, kPoseRate, kSlip };
+
+constexpr int kMaxChannels = 3;
+
+Target ParseTarget(const std::string& name) {
+  if (name == "pose_rate") return Target::kPoseRate;
+  if (name == "slip") return Target::kSlip;
+  return Target::kTorque;
+}
+
+int ChannelCount(Target target) { return target == Target::kTorque ? 2 : 3; }
+
+// Where a signal goes: the target field and a weight per channel (0 for untouched channels).
+struct Routing {
+  Target target = Target::kTorque;
+  int channels = 2;
+  std::array<double, kMaxChannels> weights{};
+
+  static Routing FromParams(const json& params) {
+    Routing routing;
+    routing.target = ParseTarget(params["target"].get<std::string>());
+    routing.channels = ChannelCount(routing.target);
+    const auto weights = ReadRealArray(params["weights"]);
+    if (weights.empty()) {
+      routing.weights[static_cast<std::size_t>(params["channel"].get<int>())] = 1.0;
+    } else {
+      for (std::size_t c = 0; c < weights.size(); ++c) routing.weights[c] = weights[c];
+    }
+    return routing;
+  }
+
+  void Add(int channel, double value, PlantDisturbance& out) const {
+    switch (target) {
+      case Target::kTorque: out.torque[channel] += value; break;
+      case Target::kPoseRate: out.pose_rate[channel] += value; break;
+      case Target::kSlip: out.slip[channel] += value; break;
+    }
+  }
+};
+
+// A signal that is the same on every channel, scaled by the routing weights.
+template <typename Signal>
+class RoutedDisturbance final : public Disturbance {
+ public:
+  RoutedDisturbance(std::string type_name, const json& params)
+      : type_(std::move(type_name)), routing_(Routing::FromParams(params)), signal_(params) {}
+  std::string type() const override { return type_; }
+  void AddTo(double t, PlantDisturbance& out) const override {
+    const double value = signal_.Value(t);
+    for (int c = 0; c < routing_.channels; ++c) {
+      const double weight = routing_.weights[static_cast<std::size_t>(c)];
+      if (weight != 0.0) routing_.Add(c, weight * value, out);
+    }
+  }
+
+ private:
+  std::string type_;
+  Routing routing_;
+  Signal signal_;
+};
+
+struct SineSignal {
+  explicit SineSignal(const json& p)
+      : amplitude(p["amplitude"].get<double>()), frequency(p["frequency"].get<double>()),
+        phase(p["phase"].get<double>()), offset(p["offset"].get<double>()) {}
+  double Value(double t) const { return offset + amplitude * std::sin(frequency * t + phase); }
+  double amplitude, frequency, phase, offset;
+};
+
+struct StepSignal {
+  explicit StepSignal(const json& p)
+      : time(p["time"].get<double>()), before(p["before"].get<double>()), after(p["after"].get<double>()) {}
+  double Value(double t) const { return t < time ? before : after; }
+  double time, before, after;
+};
+
+struct ConstantSignal {
+  explicit ConstantSignal(const json& p) : value(p["value"].get<double>()) {}
+  double Value(double) const { return value; }
+  double value;
+};
+
+// Sample-and-hold Gaussian noise, an independent stream per channel.
+class GaussianDisturbance final : public Disturbance {
+ public:
+  GaussianDisturbance(const json& params, std::uint64_t seed, int index)
+      : routing_(Routing::FromParams(params)), mean_(params["mean"].get<double>()),
+        std_(params["std"].get<double>()), hold_(params["hold"].get<double>()) {
+    for (int c = 0; c < kMaxChannels; ++c)
+      streams_[static_cast<std::size_t>(c)] = NoiseStream(seed, GaussianDisturbanceStream(index, c));
+  }
+  std::string type() const override { return "gaussian"; }
+  void AddTo(double t, PlantDisturbance& out) const override {
+    // Draw k covers [k·hold, (k+1)·hold); times before 0 use draw 0.
+    const double slot = std::floor(t / hold_);
+    const std::uint64_t draw = slot > 0 ? static_cast<std::uint64_t>(slot) : 0U;
+    for (int c = 0; c < routing_.channels; ++c) {
+      const double weight = routing_.weights[static_cast<std::size_t>(c)];
+      if (weight == 0.0) continue;
+      const double value = mean_ + std_ * streams_[static_cast<std::size_t>(c)].Gaussian(draw);
+      routing_.Add(c, weight * value, out);
+    }
+  }
+
+ private:
+  Routing routing_;
+  double mean_, std_, hold_;
+  std::array<NoiseStream, kMaxChannels> streams_;
+};
+
+class Paper000TorqueDisturbance final : public Disturbance {
+ public:
+  explicit Paper000TorqueDisturbance(const json& params) : scale_(params["scale"].get<double>()) {}
+  std::string type() const override { return "paper000-torque"; }
+  void AddTo(double t, PlantDisturbance& out) const override {
+    const double s = scale_ * std::sin(t / 20.0);
+    out.torque[0] += s;
+    out.torque[1] += 2.0 * s;
+  }
+
+ private:
+  double scale_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Registration
+
+std::vector<ParameterSpec> RoutingSpecs() {
+  return {
+      Choice("target", "torque", {"torque", "pose_rate", "slip"},
+             "what is disturbed: wheel torques τ_d [right, left], pose rates [ẋ, ẏ, θ̇], or slip [ċ_R, ċ_L, η̇]"),
+      Between(Integer("channel", 0, "which channel of the target gets the signal (0-based) when no weights are given"),
+              0, kMaxChannels - 1),
+      RealArray("weights", {}, 0, "",
+                "per-channel multipliers of the signal (2 for torque, 3 otherwise); replaces `channel`"),
+  };
+}
+
+ParameterSchema SchemaWith(std::vector<ParameterSpec> specific) {
+  std::vector<ParameterSpec> specs = RoutingSpecs();
+  for (auto& spec : specific) specs.push_back(std::move(spec));
+  return ParameterSchema(std::move(specs));
+}
+
+// Schema resolution plus the cross-field rules of the routing parameters.
+std::function<json(const json&, const std::string&, ValidationIssues&)> RoutingResolve(ParameterSchema schema) {
+  return [schema = std::move(schema)](const json& params, const std::string& pointer, ValidationIssues& issues) {
+    json resolved = schema.Resolve(params, pointer, issues);
+    if (!resolved.contains("target")) return resolved;
+    const int channels = ChannelCount(ParseTarget(resolved["target"].get<std::string>()));
+    const std::string target = resolved["target"].get<std::string>();
+    if (resolved.contains("channel") && resolved["channel"].get<int>() >= channels)
+      issues.Add(pointer + "/channel",
+                 "must be < " + std::to_string(channels) + " (target " + target + " has " +
+                     std::to_string(channels) + " channels)",
+                 &resolved["channel"]);
+    if (resolved.contains("weights")) {
+      const json& weights = resolved["weights"];
+      if (!weights.empty() && weights.size() != static_cast<std::size_t>(channels))
+        issues.Add(pointer + "/weights",
+                   "must have " + std::to_string(channels) + " elements for target " + target + " (or be empty)",
+                   &weights);
+      if (!weights.empty() && params.is_object() && params.contains("channel"))
+        issues.Add(pointer + "/channel", "must not be given together with weights (weights name every channel)",
+                   &params["channel"]);
+    }
+    return resolved;
+  };
+}
+
+template <typename Signal>
+void AddRouted(DisturbanceRegistry& registry, std::string name, std::string description,
+               std::vector<ParameterSpec> specific) {
+  DisturbanceRegistry::Entry entry;
+  entry.name = name;
+  entry.description = std::move(description);
+  entry.schema = SchemaWith(std::move(specific));
+  entry.resolve = RoutingResolve(entry.schema);
+  entry.make = [name](const json& params, std::uint64_t, int) -> std::unique_ptr<Disturbance> {
+    return std::make_unique<RoutedDisturbance<Signal>>(name, params);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace
+
+void RegisterDisturbances(DisturbanceRegistry& registry) {
+  AddRouted<SineSignal>(registry, "sine", "A sinusoid offset + amplitude · sin(frequency · t + phase) on the chosen target.",
+                        {Real("amplitude", 1.0, "N·m, m/s or rad/s (by target)", "amplitude of the sinusoid"),
+                         Real("frequency", 1.0, "rad/s", "angular frequency"),
+                         Real("phase", 0.0, "rad", "phase at t = 0"),
+                         Real("offset", 0.0, "N·m, m/s or rad/s (by target)", "constant added to the sinusoid")});
+  AddRouted<StepSignal>(registry, "step", "A step: `before` for t < time, `after` from t = time on.",
+                        {AtLeast(Real("time", 1.0, "s", "time of the step"), 0.0),
+                         Real("before", 0.0, "N·m, m/s or rad/s (by target)", "value before the step"),
+                         Real("after", 1.0, "N·m, m/s or rad/s (by target)", "value from the step on")});
+  AddRouted<ConstantSignal>(registry, "constant", "A constant bias on the chosen target.",
+                            {Real("value", 0.0, "N·m, m/s or rad/s (by target)", "the constant value")});
+
+  {
+    DisturbanceRegistry::Entry entry;
+    entry.name = "gaussian";
+    entry.description =
+        "Sample-and-hold Gaussian noise mean + std · N(0, 1): a fresh independent draw every `hold` "
+        "seconds on each channel, from a counter-based stream of the run's seed and this entry's list "
+        "position, so it is a pure function of t and reproducible.";
+    entry.schema = SchemaWith({Real("mean", 0.0, "N·m, m/s or rad/s (by target)", "mean of the noise"),
+                               AtLeast(Real("std", 0.1, "N·m, m/s or rad/s (by target)", "standard deviation"), 0.0),
+                               Positive(Real("hold", 0.01, "s", "how long each draw is held (correlation time)"))});
+    entry.resolve = RoutingResolve(entry.schema);
+    entry.make = [](const json& params, std::uint64_t seed, int index) -> std::unique_ptr<Disturbance> {
+      return std::make_unique<GaussianDisturbance>(params, seed, index);
+    };
+    registry.Add(std::move(entry));
+  }
+  {
+    DisturbanceRegistry::Entry entry;
+    entry.name = "paper000-torque";
+    entry.description =
+        "Paper 000's wheel torque disturbance τ_d = scale · [sin(t/20), 2 sin(t/20)] N·m on the [right, "
+        "left] wheels (Sect. 4).";
+    entry.schema = ParameterSchema{Real("scale", 1.0, "", "multiplies the paper's disturbance")};
+    entry.make = [](const json& params, std::uint64_t, int) -> std::unique_ptr<Disturbance> {
+      return std::make_unique<Paper000TorqueDisturbance>(params);
+    };
+    registry.Add(std::move(entry));
+  }
+}
+
+}  // namespace wmrlab
