@@ -6,6 +6,10 @@ const ControllerRegistry& Controllers() {
   static const ControllerRegistry registry = [] {
     ControllerRegistry r;
     // Each module adds its own line here once it exists.
+    RegisterKanayamaController(r);
+    RegisterComputedTorqueController(r);
+    RegisterOpenLoopController(r);
+    RegisterCascadeController(r);
     return r;
   }();
   return registry;

@@ -1,0 +1,112 @@
+#include "controllers/computed_torque_controller.h"
+
+#include <memory>
+
+#include <Eigen/LU>
+
+namespace wmrlab {
+
+const ParameterSchema& ComputedTorqueController::Schema() {
+  static const ParameterSchema schema{
+      Tunable(AtLeast(RealArray("kp", {10.0, 10.0}, 2, "1/s", "proportional gains on the [v, ω] errors"), 0.0)),
+      Tunable(AtLeast(RealArray("ki", {25.0, 25.0}, 2, "1/s²", "integral gains on the [v, ω] errors"), 0.0)),
+      AtLeast(Real("period", 0.0, "s", "control period; 0 = every integration step"), 0.0),
+      Positive(Real("model_scale", 1.0, "", "the controller's M̄ and C̄ are the plant's times this (1 = exact)")),
+      Boolean("friction_compensation", true, "add the plant's nominal friction F(ν) to the torque"),
+  };
+  return schema;
+}
+
+ComputedTorqueController::ComputedTorqueController(const nlohmann::json& params, const ControllerContext& context)
+    : params_(params), period_(params.at("period").get<double>()),
+      model_scale_(params.at("model_scale").get<double>()),
+      friction_compensation_(params.at("friction_compensation").get<bool>()) {
+  const auto* diffdrive = dynamic_cast<const DiffDrivePlant*>(&context.plant);
+  if (!diffdrive) {
+    const nlohmann::json type = context.plant.type();
+    throw ValidationError("/plant/type", "must be diffdrive for controller computed-torque (it inverts its dynamics)",
+                          &type);
+  }
+  if (!diffdrive->params().measure_velocity) {
+    const nlohmann::json measured = false;
+    throw ValidationError("/plant/params/measure_velocity",
+                          "must be true for controller computed-torque (it feeds back the measured [v, ω])", &measured);
+  }
+  model_ = diffdrive->model();
+  input_matrix_inverse_ = model_.InputMatrix().inverse();
+  step_ = period_ > 0 ? period_ : context.dt;
+  ReadTunables();
+}
+
+void ComputedTorqueController::ReadTunables() {
+  const auto kp = ReadRealArray(params_.at("kp"));
+  const auto ki = ReadRealArray(params_.at("ki"));
+  kp_ = {kp[0], kp[1]};
+  ki_ = {ki[0], ki[1]};
+}
+
+std::vector<std::string> ComputedTorqueController::diagnostic_names() const {
+  return {"v_error", "omega_error", "v_integral", "omega_integral"};
+}
+
+void ComputedTorqueController::Reset(const Observation&, const ReferencePoint&) { integral_.setZero(); }
+
+void ComputedTorqueController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  const Eigen::VectorXd& measured = in.observation.velocity;
+  if (measured.size() < 2) {
+    out.failed = true;
+    out.failure_message = "computed-torque: the observation carries no velocity";
+    return;
+  }
+  const Eigen::Vector2d nu(measured[0], measured[1]);
+  Eigen::Vector2d desired(in.reference.v, in.reference.omega);
+  Eigen::Vector2d desired_rate(in.reference.dv, in.reference.domega);
+  if (in.desired) {
+    desired = {(*in.desired)[0], (*in.desired)[1]};
+    desired_rate.setZero();
+    if (in.desired_rate) desired_rate = {(*in.desired_rate)[0], (*in.desired_rate)[1]};
+  }
+  const Eigen::Vector2d error = desired - nu;
+  integral_ += step_ * error;
+  const Eigen::Vector2d acceleration = desired_rate + kp_.cwiseProduct(error) + ki_.cwiseProduct(integral_);
+  Eigen::Vector2d force = model_scale_ * (model_.Inertia().cwiseProduct(acceleration) + model_.CoriolisTimesVelocity(nu));
+  if (friction_compensation_) force += model_.Friction(nu);
+  const Eigen::Vector2d torque = input_matrix_inverse_ * force;
+  const Eigen::Vector2d command = model_.motors ? model_.VoltageFor(torque, nu) : torque;
+  out.command[0] = command[0];
+  out.command[1] = command[1];
+  out.diagnostics[0] = error[0];
+  out.diagnostics[1] = error[1];
+  out.diagnostics[2] = integral_[0];
+  out.diagnostics[3] = integral_[1];
+}
+
+ValidationIssues ComputedTorqueController::ValidateChanges(const nlohmann::json& changes,
+                                                           const std::string& pointer) const {
+  ValidationIssues issues;
+  Schema().ApplyChanges(params_, changes, pointer, issues);
+  return issues;
+}
+
+void ComputedTorqueController::ApplyChanges(const nlohmann::json& changes) {
+  ValidationIssues issues;
+  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
+  ReadTunables();
+}
+
+void RegisterComputedTorqueController(ControllerRegistry& registry) {
+  ControllerRegistry::Entry entry;
+  entry.name = "computed-torque";
+  entry.description =
+      "Inner velocity loop for the diffdrive: τ = B̄⁻¹(M̂(ν̇_d + K_p e + K_i ∫e) + Ĉ(ν)ν + F̂(ν)), e = ν_d − ν, "
+      "with the plant's nominal model (optionally scaled). Tracks a cascade's [v_d, ω_d], or the "
+      "reference's [v_r, ω_r] when used alone. Outputs voltages when the plant has DC motors. Needs "
+      "measured velocity.";
+  entry.schema = ComputedTorqueController::Schema();
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<ComputedTorqueController>(params, context);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,74 @@
+#pragma once
+// `computed-torque` — inner velocity-tracking loop for the dynamic differential drive (the
+// dynamic half of paper 000's cascade, Fig. 1; MODELS.md P2 for the model):
+//   e = ν_d − ν,   z = ∫ e dt   (rectangle rule at the control period)
+//   τ = B̄⁻¹ ( M̂ (ν̇_d + K_p e + K_i z) + Ĉ(ν) ν + F̂(ν) )
+// With an exact model (M̂ = M̄, Ĉ = C̄, F̂ = F) and no disturbance the velocity error obeys
+// ë + K_p ė + K_i e = 0 per channel; a slowly varying torque disturbance τ_d is rejected by the
+// integral term (e → M̄⁻¹ B̄ τ_d filtered by s / (s² + K_p s + K_i)).
+// Nominal model: the plant's DiffDriveModel, with M̂ = model_scale · M̄ and Ĉ = model_scale · C̄
+// (a mass/inertia error scales both, since C̄ = m_c d [..]); F̂ = F when friction_compensation,
+// else 0. With DC motors (plant param motors = true) the output is the armature voltage that
+// produces τ at the measured velocity: u_a = (τ + k2 X ν) / k1 (inverse of τ = k1 u_a − k2 X ν,
+// nominal motor constants, not scaled). No anti-windup: the plant's torque/voltage limit clips
+// the command after this law.
+//
+// Inputs: the measured velocity ν = observation.velocity (a ValidationError at construction if
+// the plant is not `diffdrive` or does not measure velocity); ν_d = *input.desired and
+// ν̇_d = *input.desired_rate (0 when null) inside a cascade; used alone it tracks the
+// reference's own velocity: ν_d = [v_r, ω_r], ν̇_d = [v̇_r, ω̇_r] (open loop in the pose).
+// Output: [τ_right, τ_left] (N·m), or [u_right, u_left] (V) with motors.
+// Parameters:
+//   kp [1/s] (2, for [v, ω]), ki [1/s²] (2), tunable; defaults [10, 10], [25, 25]: a double pole
+//     at −5 rad/s per channel
+//   period [s]  0 = every integration step (default)
+//   model_scale [-] > 0  scales the controller's nominal M̄ and C̄ (robustness tests), default 1
+//   friction_compensation  include the nominal friction F̂(ν), default true
+// Diagnostics: v_error, omega_error (ν_d − ν), v_integral, omega_integral (z).
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "controllers/registry.h"
+#include "sim/diffdrive_plant.h"
+
+namespace wmrlab {
+
+class ComputedTorqueController final : public Controller {
+ public:
+  // Throws ValidationError when the plant is not a velocity-measuring diffdrive.
+  ComputedTorqueController(const nlohmann::json& params, const ControllerContext& context);
+
+  static const ParameterSchema& Schema();
+
+  std::string type() const override { return "computed-torque"; }
+  double period() const override { return period_; }
+  int command_size() const override { return 2; }
+  std::vector<std::string> diagnostic_names() const override;
+
+  void Reset(const Observation& first, const ReferencePoint& reference) override;
+  void Compute(const ControllerInput& in, ControllerOutput& out) override;
+
+  nlohmann::json parameters() const override { return params_; }
+  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
+  void ApplyChanges(const nlohmann::json& changes) override;
+
+ private:
+  void ReadTunables();
+
+  nlohmann::json params_;
+  DiffDriveModel model_;      // the plant's nominal model
+  double period_ = 0.0;
+  double step_ = 1e-3;        // integration interval of z: the period, or the run's dt
+  double model_scale_ = 1.0;
+  bool friction_compensation_ = true;
+  Eigen::Vector2d kp_ = Eigen::Vector2d::Constant(10.0);
+  Eigen::Vector2d ki_ = Eigen::Vector2d::Constant(25.0);
+  Eigen::Matrix2d input_matrix_inverse_;  // B̄⁻¹
+  Eigen::Vector2d integral_ = Eigen::Vector2d::Zero();
+};
+
+}  // namespace wmrlab

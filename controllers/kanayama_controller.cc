@@ -1,0 +1,78 @@
+#include "controllers/kanayama_controller.h"
+
+#include <algorithm>
+#include <memory>
+
+namespace wmrlab {
+
+const ParameterSchema& KanayamaController::Schema() {
+  static const ParameterSchema schema{
+      Tunable(Positive(Real("k1", 1.0, "1/s", "gain on the along-track error x_e"))),
+      Tunable(Positive(Real("k2", 4.0, "1/m²", "gain on the cross-track error y_e (times v_r)"))),
+      Tunable(Positive(Real("k3", 2.0, "1/s", "gain on the heading error sin θ_e"))),
+      AtLeast(Real("period", 0.01, "s", "control period; 0 = every integration step"), 0.0),
+      Tunable(AtLeast(Real("max_speed", 0.0, "m/s", "clip |v| to this; 0 = no limit"), 0.0)),
+      Tunable(AtLeast(Real("max_turn_rate", 0.0, "rad/s", "clip |ω| to this; 0 = no limit"), 0.0)),
+  };
+  return schema;
+}
+
+KanayamaController::KanayamaController(const nlohmann::json& params, const ControllerContext& context)
+    : params_(params), period_(params.at("period").get<double>()) {
+  (void)context;  // a kinematic law: nothing to read from the plant
+  ReadTunables();
+}
+
+void KanayamaController::ReadTunables() {
+  gains_.k1 = params_.at("k1").get<double>();
+  gains_.k2 = params_.at("k2").get<double>();
+  gains_.k3 = params_.at("k3").get<double>();
+  max_speed_ = params_.at("max_speed").get<double>();
+  max_turn_rate_ = params_.at("max_turn_rate").get<double>();
+}
+
+std::vector<std::string> KanayamaController::diagnostic_names() const {
+  return {"kanayama_x_e", "kanayama_y_e", "kanayama_theta_e"};
+}
+
+void KanayamaController::Reset(const Observation&, const ReferencePoint&) {}  // stateless
+
+void KanayamaController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  const Eigen::Vector3d error = TrackingError(in.observation.pose, in.reference.pose);
+  Eigen::Vector2d command = KanayamaLaw(error, in.reference.v, in.reference.omega, gains_);
+  if (max_speed_ > 0) command[0] = std::clamp(command[0], -max_speed_, max_speed_);
+  if (max_turn_rate_ > 0) command[1] = std::clamp(command[1], -max_turn_rate_, max_turn_rate_);
+  out.command[0] = command[0];
+  out.command[1] = command[1];
+  out.diagnostics[0] = error.x();
+  out.diagnostics[1] = error.y();
+  out.diagnostics[2] = error.z();
+}
+
+ValidationIssues KanayamaController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
+  ValidationIssues issues;
+  Schema().ApplyChanges(params_, changes, pointer, issues);
+  return issues;
+}
+
+void KanayamaController::ApplyChanges(const nlohmann::json& changes) {
+  ValidationIssues issues;
+  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
+  ReadTunables();
+}
+
+void RegisterKanayamaController(ControllerRegistry& registry) {
+  ControllerRegistry::Entry entry;
+  entry.name = "kanayama";
+  entry.description =
+      "C0: Kanayama's kinematic tracking law v = v_r cos θ_e + k1 x_e, ω = ω_r + k2 v_r y_e + k3 sin θ_e "
+      "(Kanayama 1990; paper 000's terminal controller). Commands [v, ω]: drives the unicycle, or is the "
+      "outer law of a cascade on the dynamic robot.";
+  entry.schema = KanayamaController::Schema();
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<KanayamaController>(params, context);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,99 @@
+#pragma once
+// Test helper: builds a run from registry specs (as a scenario would) and records every sample.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "controllers/registry.h"
+#include "sim/catalog.h"
+#include "sim/simulator.h"
+
+namespace wmrlab::testing {
+
+struct RecordedRun {
+  RunOutcome outcome;
+  ChannelLayout layout;
+  std::vector<std::vector<double>> rows;
+
+  double Value(std::size_t row, const std::string& name) const {
+    const int index = layout.IndexOf(name);
+    EXPECT_GE(index, 0) << "no channel " << name;
+    return index < 0 ? std::nan("") : rows.at(row).at(static_cast<std::size_t>(index));
+  }
+  double Last(const std::string& name) const { return Value(rows.size() - 1, name); }
+  // Largest |channel| over the samples with t >= from.
+  double MaxAbs(const std::string& name, double from = 0.0) const {
+    double peak = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      if (Value(i, "t") >= from) peak = std::max(peak, std::fabs(Value(i, name)));
+    return peak;
+  }
+  double MaxPositionError(double from = 0.0) const {
+    double peak = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      if (Value(i, "t") >= from) peak = std::max(peak, std::hypot(Value(i, "x_e"), Value(i, "y_e")));
+    return peak;
+  }
+};
+
+class RecordingSink final : public SampleSink {
+ public:
+  explicit RecordingSink(RecordedRun& run) : run_(run) {}
+  void OnStart(const ChannelLayout& layout) override { run_.layout = layout; }
+  void OnSample(const Sample& sample) override { run_.rows.emplace_back(sample.values.begin(), sample.values.end()); }
+  void OnFinish(const RunOutcome& outcome) override { run_.outcome = outcome; }
+
+ private:
+  RecordedRun& run_;
+};
+
+// Resolves and builds the controller for `plant` (throws ValidationError like a scenario would).
+inline std::unique_ptr<Controller> MakeController(const nlohmann::json& spec, const Plant& plant, double dt = 1e-3,
+                                                  std::uint64_t seed = 1) {
+  ValidationIssues issues;
+  const nlohmann::json resolved = Controllers().ResolveSpec(spec, "/controller", issues);
+  issues.ThrowIfAny();
+  return Controllers().Find(resolved["type"])->make(resolved["params"], ControllerContext{plant, dt, seed});
+}
+
+inline std::unique_ptr<Plant> MakePlant(const nlohmann::json& spec) {
+  ValidationIssues issues;
+  const nlohmann::json resolved = Plants().ResolveSpec(spec, "/plant", issues);
+  issues.ThrowIfAny();
+  return Plants().Find(resolved["type"])->make(resolved["params"]);
+}
+
+inline RecordedRun RunClosedLoop(const nlohmann::json& plant_spec, const nlohmann::json& reference_spec,
+                                 const nlohmann::json& controller_spec, const nlohmann::json& disturbance_specs,
+                                 double duration, double dt = 1e-3, double record_rate = 0.0, std::uint64_t seed = 1) {
+  ValidationIssues issues;
+  auto plant = MakePlant(plant_spec);
+  const nlohmann::json reference = References().ResolveSpec(reference_spec, "/reference", issues);
+  std::vector<std::unique_ptr<Disturbance>> disturbances;
+  for (std::size_t i = 0; i < disturbance_specs.size(); ++i) {
+    const nlohmann::json d =
+        Disturbances().ResolveSpec(disturbance_specs[i], "/disturbances/" + std::to_string(i), issues);
+    issues.ThrowIfAny();
+    disturbances.push_back(Disturbances().Find(d["type"])->make(d["params"], seed, static_cast<int>(i)));
+  }
+  issues.ThrowIfAny();
+  auto controller = MakeController(controller_spec, *plant, dt, seed);
+  SimulationConfig config;
+  config.duration = duration;
+  config.dt = dt;
+  config.seed = seed;
+  config.record_rate = record_rate;
+  Simulation simulation(std::move(plant), References().Find(reference["type"])->make(reference["params"]),
+                        std::move(controller), std::move(disturbances), SensorNoise{}, config);
+  RecordedRun run;
+  RecordingSink sink(run);
+  SampleSink* sinks[] = {&sink};
+  simulation.Run(sinks);
+  return run;
+}
+
+}  // namespace wmrlab::testing
