@@ -1,0 +1,196 @@
+#include "controllers/cascade_controller.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "tests/controllers/closed_loop_run.h"
+
+namespace wmrlab {
+namespace {
+
+using nlohmann::json;
+using testing::RunClosedLoop;
+
+// Paper 000's platform (the diffdrive defaults), at rest 0.3 m outside a 1 m circle run at
+// 0.5 rad/s (v_r = 0.5 m/s), under paper 000's torque disturbance τ_d = [sin(t/20), 2 sin(t/20)].
+const json kPlatform = {{"type", "diffdrive"}, {"params", {{"initial_pose", {1.3, 0.0, M_PI_2}}}}};
+const json kCircle = {{"type", "circle"}, {"params", {{"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5}}}};
+const json kPaperTorque = json::array({{{"type", "paper000-torque"}, {"params", json::object()}}});
+
+json Cascade(const json& extra = json::object()) {
+  json params = {{"outer", {{"type", "kanayama"}, {"params", json::object()}}},
+                 {"inner", {{"type", "computed-torque"}, {"params", json::object()}}}};
+  params.update(extra);
+  return {{"type", "cascade"}, {"params", params}};
+}
+
+ValidationIssues ResolveProblems(const json& spec) {
+  ValidationIssues issues;
+  Controllers().ResolveSpec(spec, "/controller", issues);
+  return issues;
+}
+
+std::string ConstructionProblems(const json& spec, const json& plant_spec) {
+  const auto plant = testing::MakePlant(plant_spec);
+  try {
+    testing::MakeController(spec, *plant);
+  } catch (const ValidationError& error) {
+    return error.what();
+  }
+  return "";
+}
+
+TEST(Cascade, KanayamaOverComputedTorqueTracksACircleUnderPaper000Torque) {
+  const auto run = RunClosedLoop(kPlatform, kCircle, Cascade(), kPaperTorque, 30.0, 1e-3, 100.0);
+  ASSERT_EQ(run.outcome.status, RunStatus::kFinished) << run.outcome.message;
+  const double final_error = std::hypot(run.Last("x_e"), run.Last("y_e"));
+  // Measured: final 3.1e-4 m, largest after 10 s 1.8e-3 m, |θ_e| after 20 s 7.6e-4 rad. The
+  // residual is τ_d leaking through the inner PI loop (|e_v| ≈ 1.8e-3 m/s); without τ_d the same
+  // run ends at 6e-11 m (next test).
+  EXPECT_LT(final_error, 1e-3);
+  EXPECT_LT(run.MaxPositionError(10.0), 4e-3);
+  EXPECT_LT(run.MaxAbs("theta_e", 20.0), 2e-3);
+  EXPECT_LT(run.MaxAbs("inner.v_error", 10.0), 4e-3);
+  std::printf("cascade circle with tau_d: final %.3g m, max after 10 s %.3g m, max |theta_e| after 20 s %.3g rad\n",
+              final_error, run.MaxPositionError(10.0), run.MaxAbs("theta_e", 20.0));
+}
+
+TEST(Cascade, WithoutDisturbanceTheCircleIsTrackedToRoundoff) {
+  const auto run = RunClosedLoop(kPlatform, kCircle, Cascade(), json::array(), 30.0, 1e-3, 100.0);
+  ASSERT_EQ(run.outcome.status, RunStatus::kFinished);
+  EXPECT_LT(std::hypot(run.Last("x_e"), run.Last("y_e")), 1e-8);
+  EXPECT_LT(run.MaxPositionError(10.0), 1e-3);
+}
+
+TEST(Cascade, OuterIsHeldBetweenItsTicksAndItsRateIsTheBackwardDifference) {
+  const double period = 0.2;
+  const auto run = RunClosedLoop(kPlatform, kCircle, Cascade({{"outer_period", period}}), kPaperTorque, 5.0, 1e-3, 1000.0);
+  ASSERT_EQ(run.outcome.status, RunStatus::kFinished);
+  ASSERT_EQ(run.rows.size(), 5001u);
+  int ticks = 0;
+  for (std::size_t i = 1; i < run.rows.size(); ++i) {
+    const bool outer_tick = i % 200 == 0;  // t = 0.2 k
+    if (!outer_tick) {
+      ASSERT_EQ(run.Value(i, "v_d"), run.Value(i - 1, "v_d")) << "t = " << run.Value(i, "t");
+      ASSERT_EQ(run.Value(i, "omega_d"), run.Value(i - 1, "omega_d"));
+      ASSERT_EQ(run.Value(i, "v_d_rate"), run.Value(i - 1, "v_d_rate"));
+      continue;
+    }
+    ++ticks;
+    EXPECT_NEAR(run.Value(i, "v_d_rate"), (run.Value(i, "v_d") - run.Value(i - 1, "v_d")) / period, 1e-9);
+    EXPECT_NEAR(run.Value(i, "omega_d_rate"), (run.Value(i, "omega_d") - run.Value(i - 1, "omega_d")) / period, 1e-9);
+  }
+  EXPECT_EQ(ticks, 25);
+  EXPECT_EQ(run.Value(0, "v_d_rate"), 0.0);  // no previous output at the first tick
+  // The outer's own diagnostics pass through, prefixed.
+  EXPECT_NE(run.Value(200, "outer.kanayama_y_e"), 0.0);
+}
+
+TEST(Cascade, RateFeedforwardHelpsTheInnerLoopWhenTheOuterIsSlow) {
+  const json slow = {{"outer_period", 0.2}};
+  json slow_zero = slow;
+  slow_zero["desired_rate"] = "zero";
+  const auto difference = RunClosedLoop(kPlatform, kCircle, Cascade(slow), kPaperTorque, 30.0, 1e-3, 1000.0);
+  const auto zero = RunClosedLoop(kPlatform, kCircle, Cascade(slow_zero), kPaperTorque, 30.0, 1e-3, 1000.0);
+  EXPECT_EQ(zero.MaxAbs("v_d_rate") + zero.MaxAbs("omega_d_rate"), 0.0);
+  // After the first second, while the robot converges, the outer's ω_d moves quickly: measured
+  // 0.029 rad/s of inner ω error with the rate fed forward against 0.082 without.
+  const double with_rate = difference.MaxAbs("inner.omega_error", 1.0), without = zero.MaxAbs("inner.omega_error", 1.0);
+  EXPECT_LT(2 * with_rate, without);
+  std::printf("outer period 0.2 s: inner max |e_w| after 1 s %.3g with difference, %.3g with zero\n", with_rate, without);
+}
+
+TEST(Cascade, DiagnosticsAndParametersNameBothParts) {
+  const auto plant = testing::MakePlant(kPlatform);
+  auto controller = testing::MakeController(Cascade({{"outer", {{"type", "kanayama"}, {"params", {{"k1", 2.0}}}}}}), *plant);
+  EXPECT_EQ(controller->diagnostic_names(),
+            (std::vector<std::string>{"v_d", "omega_d", "v_d_rate", "omega_d_rate", "outer.kanayama_x_e",
+                                      "outer.kanayama_y_e", "outer.kanayama_theta_e", "inner.v_error",
+                                      "inner.omega_error", "inner.v_integral", "inner.omega_integral"}));
+  EXPECT_EQ(controller->period(), 0.0);  // the inner's: every step
+  EXPECT_FALSE(controller->reports_solver());
+  const json params = controller->parameters();
+  EXPECT_EQ(params["outer"]["type"], "kanayama");
+  EXPECT_EQ(params["outer"]["params"]["k1"], 2.0);
+  EXPECT_EQ(params["outer"]["params"]["period"], 0.01);  // defaults filled in
+  EXPECT_EQ(params["inner"]["params"]["kp"], json({10.0, 10.0}));
+  EXPECT_EQ(params["desired_rate"], "difference");
+}
+
+TEST(Cascade, NestedProblemsPointIntoTheParts) {
+  EXPECT_EQ(ResolveProblems(Cascade({{"outer", {{"type", "kanayama"}, {"params", {{"k1", -2}}}}},
+                                     {"inner", {{"type", "computed-torque"}, {"params", {{"kp", {1.0}}}}}}}))
+                .Message(),
+            "/controller/params/outer/params/k1: must be > 0, got -2\n"
+            "/controller/params/inner/params/kp: must have exactly 2 elements, got [1.0]");
+  EXPECT_EQ(ResolveProblems(Cascade({{"inner", {{"type", "cascade"}, {"params", json::object()}}}})).Message(),
+            "/controller/params/inner/type: must not be cascade (a cascade's outer and inner are plain controllers), "
+            "got \"cascade\"");
+  EXPECT_EQ(ResolveProblems({{"type", "cascade"}, {"params", {{"outer", {{"type", "pid"}}}, {"speed", 1}}}}).Message(),
+            "/controller/params/speed: is not a known parameter (known: outer, inner, outer_period, desired_rate)\n"
+            "/controller/params/inner: is required\n"
+            "/controller/params/outer/type: must be one of: " + Controllers().Names() + ", got \"pid\"");
+}
+
+TEST(Cascade, ConstructionProblemsOfThePartsAreReportedTogether) {
+  // An open-loop inner with rows too wide, and computed torque as the inner on a kinematic plant.
+  const json bad_table = {{"type", "open-loop"}, {"params", {{"commands", {{0.0, 1.0, 2.0, 3.0}}}}}};
+  EXPECT_EQ(ConstructionProblems(Cascade({{"inner", bad_table}}), kPlatform),
+            "/controller/params/inner/params/commands/0: must have 3 numbers [t, then one per input of plant "
+            "diffdrive], got [0.0,1.0,2.0,3.0]");
+  EXPECT_EQ(ConstructionProblems(Cascade(), {{"type", "unicycle"}, {"params", json::object()}}),
+            "/plant/type: must be diffdrive for controller computed-torque (it inverts its dynamics), got \"unicycle\"");
+}
+
+TEST(Cascade, LiveChangesRouteToTheParts) {
+  const auto plant = testing::MakePlant(kPlatform);
+  auto controller = testing::MakeController(Cascade(), *plant);
+  EXPECT_EQ(controller->ValidateChanges({{"outer", {{"k1", -1.0}}}, {"inner", {{"model_scale", 2.0}}},
+                                         {"outer_period", 1.0}, {"gain", 1.0}},
+                                        "/params")
+                .Message(),
+            "/params/gain: is not a known key (known: outer, inner)\n"
+            "/params/inner/model_scale: cannot be changed while the run goes (not tunable), got 2.0\n"
+            "/params/outer/k1: must be > 0, got -1.0\n"
+            "/params/outer_period: cannot be changed while the run goes (not tunable), got 1.0");
+  const json change = {{"outer", {{"k3", 5.0}}}, {"inner", {{"kp", {3.0, 4.0}}}}};
+  ASSERT_TRUE(controller->ValidateChanges(change, "/params").empty());
+  controller->ApplyChanges(change);
+  EXPECT_EQ(controller->parameters()["outer"]["params"]["k3"], 5.0);
+  EXPECT_EQ(controller->parameters()["inner"]["params"]["kp"], json({3.0, 4.0}));
+}
+
+TEST(Cascade, ResetRestartsTheOuterSchedule) {
+  const auto plant = testing::MakePlant(kPlatform);
+  auto controller = testing::MakeController(Cascade({{"outer_period", 0.1}}), *plant);
+  Observation observation;
+  observation.velocity = Eigen::Vector2d::Zero();
+  ReferencePoint reference = References().Find("circle")->make({{"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5}, {"phase", 0.0}})->At(0.0);
+  ControllerOutput out;
+  out.command = Eigen::VectorXd::Zero(2);
+  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller->diagnostic_names().size()));
+  auto run_once = [&] {
+    observation.t = 0.0;
+    observation.pose = {1.0, 0.0, M_PI_2};
+    controller->Reset(observation, reference);
+    std::vector<double> v_d;
+    for (int k = 0; k <= 300; ++k) {
+      observation.t = 1e-3 * k;
+      observation.pose = {1.0 + 0.001 * k, 0.0, M_PI_2};
+      controller->Compute({observation, reference}, out);
+      v_d.push_back(out.diagnostics[1]);  // ω_d: the moving pose changes y_e
+    }
+    return v_d;
+  };
+  const auto first = run_once(), second = run_once();
+  EXPECT_EQ(first, second);
+  // Outer ticks at 0, 0.1, 0.2, 0.3 s: four distinct values of ω_d.
+  std::vector<double> distinct(first.begin(), first.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  EXPECT_EQ(distinct.size(), 4u);
+}
+
+}  // namespace
+}  // namespace wmrlab
