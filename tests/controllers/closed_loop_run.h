@@ -1,6 +1,7 @@
 #pragma once
 // Test helper: builds a run from registry specs (as a scenario would) and records every sample.
 
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -94,6 +95,21 @@ inline RecordedRun RunClosedLoop(const nlohmann::json& plant_spec, const nlohman
   SampleSink* sinks[] = {&sink};
   simulation.Run(sinks);
   return run;
+}
+
+// Runs presets/<name>.json as written (noise-free presets only: the sensor noise streams are
+// the scenario builder's business).
+inline RecordedRun RunPreset(const std::string& name) {
+  std::ifstream file(std::string(WMRLAB_SOURCE_DIR) + "/presets/" + name + ".json");
+  EXPECT_TRUE(file.good()) << name;
+  const nlohmann::json preset = nlohmann::json::parse(file);
+  const nlohmann::json noise = preset.value("sensor_noise", nlohmann::json::object());
+  for (const auto& [key, value] : noise.items())
+    EXPECT_EQ(value, 0) << "RunPreset handles noise-free presets only: " << key;
+  return RunClosedLoop(preset.at("plant"), preset.at("reference"), preset.at("controller"),
+                       preset.value("disturbances", nlohmann::json::array()), preset.at("duration").get<double>(),
+                       preset.at("dt").get<double>(), preset.at("record").value("rate", 0.0),
+                       preset.value("seed", std::uint64_t{1}));
 }
 
 }  // namespace wmrlab::testing

@@ -34,6 +34,14 @@ TEST(Kanayama, TracksACircleFromAnOffsetOnTheUnicycle) {
               run.MaxPositionError(10.0));
 }
 
+TEST(Kanayama, PresetKanayamaCircleShowsWhatItsDescriptionSays) {
+  const auto run = testing::RunPreset("kanayama-circle");
+  ASSERT_EQ(run.outcome.status, RunStatus::kFinished) << run.outcome.message;
+  EXPECT_NEAR(run.MaxPositionError(0.0), 0.3, 1e-9);
+  EXPECT_LT(run.MaxPositionError(10.0), 1e-3);                    // "below 1 mm within 10 s"
+  EXPECT_LT(std::hypot(run.Last("x_e"), run.Last("y_e")), 1e-6);  // "about 1e-7 m at 20 s"
+}
+
 TEST(Kanayama, SaturationHoldsTheCommandInsideItsLimits) {
   const json controller = {{"type", "kanayama"}, {"params", {{"max_speed", 0.6}, {"max_turn_rate", 0.7}}}};
   const json far_start = {{"type", "unicycle"}, {"params", {{"initial_pose", {2.0, -1.0, 0.0}}}}};
