@@ -1,0 +1,289 @@
+#include "server/run_command.h"
+
+#include <atomic>
+#include <csignal>
+#include <filesystem>
+#include <memory>
+#include <ostream>
+#include <string_view>
+
+#include "controllers/simulation_builder.h"
+#include "server/json_output.h"
+#include "server/preset_directory.h"
+#include "server/sample_files.h"
+#include "sim/json_file.h"
+#include "sim/presets.h"
+#include "sim/simulator.h"
+
+namespace wmrlab {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr std::string_view kUsage =
+    "usage: wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]";
+
+struct RunOptions {
+  std::string scenario;
+  std::string samples;
+  std::vector<std::string> overrides;
+  bool help = false;
+};
+
+// Throws InputError with a usage problem.
+RunOptions ParseOptions(std::span<const std::string> args) {
+  RunOptions options;
+  bool only_positional = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    // Accept both "--samples FILE" and "--samples=FILE".
+    auto value_of = [&](std::string_view option) -> std::string {
+      if (arg.size() > option.size() && arg.compare(0, option.size(), option) == 0 && arg[option.size()] == '=')
+        return arg.substr(option.size() + 1);
+      if (i + 1 >= args.size()) throw InputError(std::string(option) + " needs a value");
+      return args[++i];
+    };
+    auto is_option = [&](std::string_view option) {
+      return arg == option || (arg.size() > option.size() && arg.compare(0, option.size(), option) == 0 &&
+                               arg[option.size()] == '=');
+    };
+    if (!only_positional && (arg == "-h" || arg == "--help")) {
+      options.help = true;
+    } else if (!only_positional && arg == "--") {
+      only_positional = true;
+    } else if (!only_positional && is_option("--samples")) {
+      if (!options.samples.empty()) throw InputError("--samples given twice");
+      options.samples = value_of("--samples");
+      if (options.samples.empty()) throw InputError("--samples needs a file name");
+    } else if (!only_positional && is_option("--set")) {
+      options.overrides.push_back(value_of("--set"));
+    } else if (!only_positional && arg.size() > 1 && arg[0] == '-') {
+      throw InputError("unknown option '" + arg + "' (known: --samples, --set, --help)");
+    } else if (options.scenario.empty()) {
+      options.scenario = arg;
+    } else {
+      throw InputError("one scenario per run: got '" + options.scenario + "' and '" + arg + "'");
+    }
+  }
+  if (!options.help && options.scenario.empty()) throw InputError("which scenario? give a JSON file or a preset name");
+  return options;
+}
+
+std::string PresetList(const PresetLibrary& presets) {
+  std::string list;
+  for (const auto& name : presets.Names()) list += (list.empty() ? "" : ", ") + name;
+  return list.empty() ? "none found in " + presets.directory().string() : list;
+}
+
+void PrintHelp(std::ostream& out) {
+  const PresetLibrary presets(FindPresetsDirectory());
+  out << kUsage << "\n\n"
+      << "Runs one scenario headless and prints its outcome and metrics as one JSON object on stdout.\n\n"
+      << "  <scenario.json>   a scenario file (see the README for its keys)\n"
+      << "  <preset-name>     a preset from " << presets.directory().string() << "\n"
+      << "                    (" << PresetList(presets) << ")\n"
+      << "  --samples FILE    write the recorded samples: .csv (a header row of channel names) or\n"
+      << "                    .json ({\"channels\": [...], \"data\": {name: [...]}})\n"
+      << "  --set /ptr=value  override one field before validation, e.g. --set /seed=7\n"
+      << "                    --set /controller/params/k1=2 (value read as JSON, else as a string)\n"
+      << "  -h, --help        this text\n\n"
+      << "Exit status: 0 finished, 1 the run ended otherwise (diverged, controller_failed, stopped),\n"
+      << "2 bad input or usage (the problems are listed on stderr, one per line).\n";
+}
+
+// Splits a JSON Pointer into its unescaped reference tokens; throws InputError when malformed.
+std::vector<std::string> PointerTokens(const std::string& pointer) {
+  if (pointer.empty() || pointer[0] != '/') throw InputError("'" + pointer + "' is not a JSON Pointer (starts with /)");
+  std::vector<std::string> tokens(1);
+  for (std::size_t i = 1; i < pointer.size(); ++i) {
+    const char c = pointer[i];
+    if (c == '/') {
+      tokens.emplace_back();
+    } else if (c == '~') {
+      const char next = i + 1 < pointer.size() ? pointer[i + 1] : '\0';
+      if (next != '0' && next != '1') throw InputError("'" + pointer + "': '~' must be followed by 0 or 1");
+      tokens.back() += next == '0' ? '~' : '/';
+      ++i;
+    } else {
+      tokens.back() += c;
+    }
+  }
+  return tokens;
+}
+
+// Reads an array index token: decimal digits, no leading zero; "-" means one past the end.
+bool ArrayIndex(const std::string& token, std::size_t size, std::size_t& index) {
+  if (token == "-") {
+    index = size;
+    return true;
+  }
+  if (token.empty() || token.size() > 9 || (token.size() > 1 && token[0] == '0')) return false;
+  index = 0;
+  for (char c : token) {
+    if (c < '0' || c > '9') return false;
+    index = index * 10 + static_cast<std::size_t>(c - '0');
+  }
+  return true;
+}
+
+std::atomic<Simulation*> g_running_simulation{nullptr};
+
+extern "C" void StopRunningSimulation(int) {
+  // Only an atomic store (RequestStop) is done here: async-signal-safe.
+  if (Simulation* simulation = g_running_simulation.load()) simulation->RequestStop();
+}
+
+// While alive, SIGINT and SIGTERM stop `simulation` gracefully; a second signal acts as usual
+// (SA_RESETHAND), so a stuck run can still be killed.
+class StopOnSignal {
+ public:
+  explicit StopOnSignal(Simulation& simulation) {
+    g_running_simulation.store(&simulation);
+    struct sigaction action {};
+    action.sa_handler = StopRunningSimulation;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &action, &previous_int_);
+    sigaction(SIGTERM, &action, &previous_term_);
+  }
+  ~StopOnSignal() {
+    sigaction(SIGINT, &previous_int_, nullptr);
+    sigaction(SIGTERM, &previous_term_, nullptr);
+    g_running_simulation.store(nullptr);
+  }
+  StopOnSignal(const StopOnSignal&) = delete;
+  StopOnSignal& operator=(const StopOnSignal&) = delete;
+
+ private:
+  struct sigaction previous_int_ {};
+  struct sigaction previous_term_ {};
+};
+
+json LoadScenarioJson(const std::string& argument) {
+  if (NamesScenarioFile(argument)) return ReadJsonFile(argument);
+  const PresetLibrary presets(FindPresetsDirectory());
+  if (!presets.Contains(argument))
+    throw InputError("'" + argument + "' is neither a scenario file nor a known preset (presets: " +
+                     PresetList(presets) + ")");
+  return presets.Load(argument);
+}
+
+}  // namespace
+
+bool NamesScenarioFile(const std::string& argument) {
+  std::error_code code;
+  if (argument.find('/') != std::string::npos || std::filesystem::exists(argument, code)) return true;
+  std::string extension = std::filesystem::path(argument).extension().string();
+  for (char& c : extension) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
+  return extension == ".json";
+}
+
+void ApplyOverride(json& scenario, const std::string& assignment) {
+  const auto equals = assignment.find('=');
+  if (equals == std::string::npos)
+    throw InputError("--set " + assignment + ": expected /pointer=value, e.g. --set /controller/params/k1=2");
+  const std::string pointer = assignment.substr(0, equals);
+  const std::string text = assignment.substr(equals + 1);
+  const std::string where = "--set " + assignment + ": ";
+  json value;
+  try {
+    value = json::parse(text);
+  } catch (const json::parse_error&) {
+    value = text;  // a bare word: --set /plant/type=diffdrive
+  }
+  std::vector<std::string> tokens;
+  try {
+    tokens = PointerTokens(pointer);
+  } catch (const InputError& error) {
+    throw InputError(where + error.what());
+  }
+  json* node = &scenario;
+  std::string walked;
+  for (std::size_t i = 0; i < tokens.size(); ++i) {
+    const std::string& token = tokens[i];
+    const bool last = i + 1 == tokens.size();
+    const std::string parent = walked.empty() ? "the scenario" : walked;
+    walked += '/';
+    walked += PointerToken(token);
+    if (node->is_null()) *node = json::object();  // create missing objects along the way
+    if (node->is_object()) {
+      node = &(*node)[token];
+    } else if (node->is_array()) {
+      std::size_t index = 0;
+      if (!ArrayIndex(token, node->size(), index) || index > node->size() || (index == node->size() && !last))
+        throw InputError(where + parent + " is an array of " + std::to_string(node->size()) +
+                         " elements; '" + token + "' is not an index into it" +
+                         (last ? " (0.." + std::to_string(node->size()) + ", or - to append)" : ""));
+      if (index == node->size()) node->push_back(nullptr);
+      node = &(*node)[index];
+    } else {
+      throw InputError(where + parent + " is " + std::string(node->type_name()) + ", not an object or array");
+    }
+  }
+  *node = std::move(value);
+}
+
+json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome) {
+  return {{"scenario", scenario.name},        {"seed", scenario.seed},
+          {"status", ToString(outcome.status)}, {"message", outcome.message},
+          {"end_time", outcome.end_time},      {"steps", outcome.steps},
+          {"samples", outcome.samples},        {"wall_seconds", outcome.wall_seconds},
+          {"metrics", outcome.metrics}};
+}
+
+int ExitCodeOf(RunStatus status) { return status == RunStatus::kFinished ? kExitFinished : kExitRunEndedOtherwise; }
+
+int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err) {
+  RunOptions options;
+  try {
+    options = ParseOptions(args);
+  } catch (const InputError& error) {
+    err << "wmrlab run: " << error.what() << "\n" << kUsage << "\n";
+    return kExitBadInput;
+  }
+  if (options.help) {
+    PrintHelp(out);
+    return kExitFinished;
+  }
+
+  Scenario scenario;
+  std::unique_ptr<Simulation> simulation;
+  std::unique_ptr<SampleFileWriter> samples;
+  try {
+    json document = LoadScenarioJson(options.scenario);
+    for (const auto& assignment : options.overrides) ApplyOverride(document, assignment);
+    scenario = ParseScenario(document);
+    simulation = BuildSimulation(scenario);
+    // Opened before the run so that a bad path costs no simulation time.
+    if (!options.samples.empty()) samples = MakeSampleFileWriter(options.samples);
+  } catch (const ValidationError& error) {
+    const auto& issues = error.issues();
+    err << "wmrlab run: " << options.scenario << " is not a valid scenario (" << issues.size()
+        << (issues.size() == 1 ? " problem" : " problems") << "):\n";
+    for (const auto& issue : issues) err << issue.Message() << "\n";
+    return kExitBadInput;
+  } catch (const InputError& error) {
+    err << "wmrlab run: " << error.what() << "\n";
+    return kExitBadInput;
+  }
+
+  std::vector<SampleSink*> sinks;
+  if (samples) sinks.push_back(samples.get());
+  RunOutcome outcome;
+  {
+    StopOnSignal stop_on_signal(*simulation);
+    outcome = simulation->Run(sinks);
+  }
+  out << DumpJson(OutcomeJson(scenario, outcome)) << std::endl;
+  if (samples && !samples->error().empty()) {
+    err << "wmrlab run: " << samples->error() << "\n";
+    return kExitBadInput;
+  }
+  if (outcome.status != RunStatus::kFinished)
+    err << "wmrlab run: the run ended " << ToString(outcome.status) << " at t = " << outcome.end_time
+        << " s: " << outcome.message << "\n";
+  return ExitCodeOf(outcome.status);
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,49 @@
+#pragma once
+// `wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]`
+//
+// Runs one scenario headless (paced only if its realtime_factor asks), prints the outcome and
+// metrics as one JSON object on one line of stdout, and writes the recorded samples when asked.
+// Bad input is reported on stderr, one validation message per line. Ctrl-C stops the run
+// within one integration step and still prints what was reached (status "stopped").
+//
+// Exit status: 0 the run finished, 1 it ended otherwise (diverged, controller_failed,
+// stopped), 2 bad input or usage.
+
+#include <iosfwd>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/scenario.h"
+#include "sim/sink.h"
+
+namespace wmrlab {
+
+enum ExitCode : int {
+  kExitFinished = 0,
+  kExitRunEndedOtherwise = 1,
+  kExitBadInput = 2,
+};
+
+// `args` are the words after "run".
+int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err);
+
+// Parts, exposed for tests and for the batch command to come.
+
+// True when `argument` names a file rather than a preset: it exists, contains '/', or ends in .json.
+bool NamesScenarioFile(const std::string& argument);
+
+// Applies "/pointer=value" to `scenario`. The value is read as JSON ("3", "true", "[1,2]",
+// "\"text\"") and, when it is not JSON, taken as a bare string (--set /controller/type=rmpc).
+// Throws InputError naming the assignment when the pointer is malformed or cannot be set.
+void ApplyOverride(nlohmann::json& scenario, const std::string& assignment);
+
+// The object printed on stdout: {"scenario", "seed", "status", "message", "end_time", "steps",
+// "samples", "wall_seconds", "metrics"}.
+nlohmann::json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome);
+
+int ExitCodeOf(RunStatus status);
+
+}  // namespace wmrlab
