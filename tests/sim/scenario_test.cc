@@ -11,6 +11,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "sim/controller.h"
+
 namespace wmrlab {
 namespace {
 
@@ -75,8 +77,8 @@ class ScenarioTest : public ::testing::Test {
   std::vector<std::string> Messages(const json& input) {
     Scenario scenario;
     std::vector<std::string> messages;
-    for (const auto& issue : ParseScenario(input, registries_.catalog(), scenario).issues())
-      messages.push_back(issue.Message());
+    const ValidationIssues issues = ParseScenario(input, registries_.catalog(), scenario);
+    for (const auto& issue : issues.issues()) messages.push_back(issue.Message());
     return messages;
   }
   // The valid scenario with the value at `pointer` replaced (or removed when `value` is absent).
