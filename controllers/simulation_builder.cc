@@ -170,6 +170,14 @@ void CheckBuildable(const Scenario& scenario, const SimulationCatalogs& catalogs
                     ValidationIssues& issues) {
   Components parts = MakeComponents(scenario, catalogs, issues);
   if (!parts.complete()) return;
+  if (parts.controller->command_size() != parts.plant->input_size()) {
+    // The loop would refuse to start; say so now, where the user can still fix the scenario.
+    issues.AddRendered("/controller/type",
+                       "must command the plant's " + std::to_string(parts.plant->input_size()) + " inputs (" +
+                           scenario.plant.type + ")",
+                       "\"" + scenario.controller.type + "\", which commands " +
+                           std::to_string(parts.controller->command_size()));
+  }
   if (dt_valid) CheckControllerPeriod(*parts.controller, scenario, issues);
   if (scenario.record.channels.empty()) return;
   SimulationConfig probe_config = ConfigOf(scenario);
@@ -182,8 +190,6 @@ void CheckBuildable(const Scenario& scenario, const SimulationCatalogs& catalogs
 
 }  // namespace
 
-SimulationCatalogs BuiltInCatalogs() { return {Plants(), References(), Disturbances(), Controllers()}; }
-
 Scenario ParseScenario(const json& input, const SimulationCatalogs& catalogs) {
   Scenario scenario;
   ValidationIssues issues = ParseScenario(input, SimSideCatalog(catalogs), scenario);
@@ -195,8 +201,6 @@ Scenario ParseScenario(const json& input, const SimulationCatalogs& catalogs) {
   return scenario;
 }
 
-Scenario ParseScenario(const json& input) { return ParseScenario(input, BuiltInCatalogs()); }
-
 std::unique_ptr<Simulation> BuildSimulation(const Scenario& given, const SimulationCatalogs& catalogs) {
   // Re-resolving the canonical form checks a Scenario assembled in code exactly as a parsed one.
   const Scenario scenario = ParseScenario(ToJson(given), catalogs);
@@ -206,10 +210,6 @@ std::unique_ptr<Simulation> BuildSimulation(const Scenario& given, const Simulat
   auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
   issues.ThrowIfAny();
   return simulation;
-}
-
-std::unique_ptr<Simulation> BuildSimulation(const Scenario& scenario) {
-  return BuildSimulation(scenario, BuiltInCatalogs());
 }
 
 }  // namespace wmrlab

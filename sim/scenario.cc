@@ -153,7 +153,8 @@ void ReadSeed(const json& object, const std::string& pointer, std::uint64_t& tar
   const std::string field = pointer + "/seed";
   // Type before value: 0.01 and "3" are not integers, -5 is not a seed. A float that is whole
   // (2.0) is accepted as the integer, as the parameter declarations do.
-  if (it->is_number_unsigned()) {
+  // Parsed text gives non-negative integers as unsigned; JSON built in code may hold them signed.
+  if (it->is_number_unsigned() || (it->is_number_integer() && it->get<std::int64_t>() >= 0)) {
     const auto seed = it->get<std::uint64_t>();
     if (seed > ScenarioLimits::kMaxSeed) {
       issues.Add(field, rule, &*it);

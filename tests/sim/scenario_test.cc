@@ -153,10 +153,14 @@ TEST_F(ScenarioTest, RoundTripKeepsAwkwardDoublesAndBigSeeds) {
   EXPECT_EQ(Parse(json::parse(ToJson(s).dump())), s);
 }
 
-TEST_F(ScenarioTest, WholeFloatSeedIsAccepted) {
+TEST_F(ScenarioTest, SeedMayBeAnyNonNegativeWholeNumber) {
   json input = ValidScenario();
-  input["seed"] = 3.0;
+  input["seed"] = 3.0;  // a whole float
   EXPECT_EQ(Parse(input).seed, 3u);
+  input["seed"] = 12;  // a signed integer, as JSON built in code holds it
+  EXPECT_EQ(Parse(input).seed, 12u);
+  input["seed"] = 0;
+  EXPECT_EQ(Parse(input).seed, 0u);
 }
 
 // --- one broken thing, one message --------------------------------------------------------
