@@ -218,7 +218,7 @@ void ApplyOverride(json& scenario, const std::string& assignment) {
       if (index == node->size()) node->push_back(nullptr);
       node = &(*node)[index];
     } else {
-      throw InputError(where + parent + " is " + std::string(node->type_name()) + ", not an object or array");
+      throw InputError(where + parent + " is a " + std::string(node->type_name()) + ", not an object or array");
     }
   }
   *node = std::move(value);
