@@ -7,7 +7,9 @@
 // input tube and the terminal set. When built with IPOPT (WMRLAB_HAVE_IPOPT), the same problems
 // (same measured error, same first guess) are solved with IPOPT — exact gradients and
 // constraint Jacobians, limited-memory quasi-Newton Hessian — and the ratio of the medians is
-// printed. The last line of output is one JSON object.
+// printed. The same loop is also run with the Gauss-Newton real-time iteration
+// (solver "gauss-newton-rti"). The last line of output is one JSON object: median_us, p99_us,
+// ratio are NLopt SLSQP's (the default solver); rti_* the real-time iteration's.
 
 #include <algorithm>
 #include <chrono>
@@ -32,6 +34,7 @@
 #pragma GCC diagnostic ignored "-Woverloaded-virtual"
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 #include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 #pragma GCC diagnostic pop
 #endif
@@ -223,6 +226,7 @@ class TubeMpcNlp final : public Ipopt::TNLP {
 
 struct IpoptResult {
   std::vector<double> solve_us;
+  std::vector<double> iterations;
   double max_violation = 0;
   int failures = 0;
   double worst_cost_gap = 0;  // max over ticks of (IPOPT cost − controller cost), both feasible
@@ -251,6 +255,8 @@ IpoptResult SolveWithIpopt(const std::vector<RecordedProblem>& problems) {
       result.solve_us.push_back(
           std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
       if (repetition > 0) continue;
+      if (Ipopt::SmartPtr<Ipopt::SolveStatistics> statistics = app->Statistics(); Ipopt::IsValid(statistics))
+        result.iterations.push_back(statistics->IterationCount());
       const bool solved = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
       if (!solved || nlp->solution().empty()) {
         ++result.failures;
@@ -276,13 +282,25 @@ int Main() {
   std::printf("  failures %d, max violation of applied plans %.3g, tube entry %.1f s, final error [%.2e, %.2e, %.2e]\n",
               slsqp.failures, slsqp.max_violation, slsqp.tube_entry_time, slsqp.final_error.x(),
               slsqp.final_error.y(), slsqp.final_error.z());
+  const LoopResult rti = RunClosedLoop({{"solver", "gauss-newton-rti"}});
+  const double rti_median = Percentile(rti.solve_us, 0.5), rti_p99 = Percentile(rti.solve_us, 0.99);
+  std::printf("rmpc Gauss-Newton RTI (1 SQP step per tick): median %.1f us, p99 %.1f us, max %.1f us\n", rti_median,
+              rti_p99, Percentile(rti.solve_us, 1.0));
+  std::printf("  failures %d, max violation of applied plans %.3g, tube entry %.1f s, final error [%.2e, %.2e, %.2e]\n",
+              rti.failures, rti.max_violation, rti.tube_entry_time, rti.final_error.x(), rti.final_error.y(),
+              rti.final_error.z());
   nlohmann::json summary = {{"bench", "mpc"},
                             {"median_us", median},
                             {"p99_us", p99},
                             {"max_us", Percentile(slsqp.solve_us, 1.0)},
                             {"failures", slsqp.failures},
                             {"max_violation", slsqp.max_violation},
-                            {"tube_entry_s", slsqp.tube_entry_time}};
+                            {"tube_entry_s", slsqp.tube_entry_time},
+                            {"rti_median_us", rti_median},
+                            {"rti_p99_us", rti_p99},
+                            {"rti_failures", rti.failures},
+                            {"rti_max_violation", rti.max_violation},
+                            {"rti_tube_entry_s", rti.tube_entry_time}};
 #ifdef WMRLAB_HAVE_IPOPT
   const IpoptResult ipopt = SolveWithIpopt(slsqp.problems);
   const double ipopt_median = Percentile(ipopt.solve_us, 0.5);
@@ -290,11 +308,15 @@ int Main() {
               "max violation %.3g, worst cost gap vs controller %.3g\n",
               ipopt_median, Percentile(ipopt.solve_us, 0.99), ipopt.failures, ipopt.max_violation,
               ipopt.worst_cost_gap);
-  std::printf("ratio IPOPT / SLSQP median: %.1f\n", ipopt_median / median);
+  std::printf("  IPOPT iterations per solve: median %.0f, p99 %.0f\n", Percentile(ipopt.iterations, 0.5),
+              Percentile(ipopt.iterations, 0.99));
+  std::printf("ratio of medians IPOPT / SLSQP: %.1f, IPOPT / RTI: %.1f\n", ipopt_median / median,
+              ipopt_median / rti_median);
   summary["ipopt_median_us"] = ipopt_median;
   summary["ipopt_p99_us"] = Percentile(ipopt.solve_us, 0.99);
   summary["ipopt_failures"] = ipopt.failures;
   summary["ratio"] = ipopt_median / median;
+  summary["rti_ratio"] = ipopt_median / rti_median;
 #else
   std::printf("IPOPT: not built (pkg-config found no ipopt)\n");
 #endif
