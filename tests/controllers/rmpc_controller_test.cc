@@ -1,6 +1,7 @@
 #include "controllers/rmpc_controller.h"
 
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -8,7 +9,10 @@
 #include <gtest/gtest.h>
 
 #include "controllers/registry.h"
+#include "controllers/simulation_builder.h"
 #include "controllers/tube_mpc_problem.h"
+#include "sim/catalog.h"
+#include "sim/presets.h"
 #include "sim/simulator.h"
 #include "sim/unicycle_plant.h"
 
@@ -18,23 +22,17 @@ namespace {
 constexpr double kTube = 0.0542;  // paper 000's Ω_tube: |x_e| + |y_e| < 0.0542
 constexpr double kLambda = 0.6636;
 const Eigen::Vector3d kRobotStart(0.4, -0.2, -M_PI / 2);
-const Eigen::Vector3d kReferenceStart(0.0, 0.0, M_PI / 3);
 
-// Paper 000's reference: a unicycle driving v_r = 0.015 m/s, ω_r = 0.04 rad/s from [0, 0, π/3]
-// (an arc, evaluated exactly).
-class ConstantTwistReference final : public Reference {
- public:
-  std::string type() const override { return "constant-twist"; }
-  ReferencePoint At(double t) const override {
-    ReferencePoint p;
-    p.t = t;
-    p.pose = UnicycleArcStep(kReferenceStart, Eigen::Vector2d(0.015, 0.04), t);
-    p.v = 0.015;
-    p.omega = 0.04;
-    p.velocity = 0.015 * Eigen::Vector2d(std::cos(p.pose.z()), std::sin(p.pose.z()));
-    return p;
-  }
-};
+// Paper 000's reference through the production registry: a unicycle driving v_r = 0.015 m/s,
+// ω_r = 0.04 rad/s from [0, 0, π/3].
+std::unique_ptr<Reference> PaperReference() {
+  ValidationIssues issues;
+  const nlohmann::json spec = {{"type", "unicycle"},
+                               {"params", {{"initial_pose", {0.0, 0.0, M_PI / 3}}, {"v", 0.015}, {"omega", 0.04}}}};
+  const nlohmann::json resolved = References().ResolveSpec(spec, "/reference", issues);
+  issues.ThrowIfAny();
+  return References().Find("unicycle")->make(resolved["params"]);
+}
 
 nlohmann::json ResolveParams(const nlohmann::json& overrides) {
   ValidationIssues issues;
@@ -70,19 +68,17 @@ struct ClosedLoop {
   RunOutcome outcome;
 };
 
-// Paper 000's Fig. 2 run: unicycle plant integrated at dt = 0.01 s, rmpc every δ = 0.1 s.
+// The shipped preset presets/rmpc-kinematic.json (paper 000's Figs. 2-3 run: unicycle plant at
+// dt = 0.01 s, rmpc every δ = 0.1 s), with controller parameters overridden.
 ClosedLoop RunPaperScenario(const nlohmann::json& overrides, double duration) {
-  auto plant = PaperPlant();
-  const ControllerContext context{*plant, 0.01, 1};
-  auto controller = std::make_unique<RmpcController>(ResolveParams(overrides), context);
-  SimulationConfig config;
-  config.duration = duration;
-  config.dt = 0.01;
-  Simulation simulation(std::move(plant), std::make_unique<ConstantTwistReference>(), std::move(controller), {},
-                        SensorNoise{}, config);
+  nlohmann::json scenario =
+      PresetLibrary(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets").Load("rmpc-kinematic");
+  scenario["duration"] = duration;
+  for (const auto& [key, value] : overrides.items()) scenario["controller"]["params"][key] = value;
+  const std::unique_ptr<Simulation> simulation = BuildSimulation(ParseScenario(scenario));
   ClosedLoop loop;
   SampleSink* sinks[] = {&loop.recorder};
-  loop.outcome = simulation.Run(sinks);
+  loop.outcome = simulation->Run(sinks);
   return loop;
 }
 
@@ -161,7 +157,7 @@ TEST(RmpcController, PaperScenarioEntersTheTubeWithInputsInside) {
   EXPECT_NEAR(horizon[1].z(), r.Value(21, "theta"), 1e-9);
   // Near convergence the predicted end pose is where the reference will be one horizon later.
   const auto& late = r.horizons.at(200);
-  const Eigen::Vector3d reference_later = ConstantTwistReference().At(20.0 + 1.0).pose;
+  const Eigen::Vector3d reference_later = PaperReference()->At(20.0 + 1.0).pose;
   EXPECT_LT((late.back().head<2>() - reference_later.head<2>()).norm(), 1e-3);
 }
 
@@ -173,7 +169,7 @@ TEST(RmpcController, InfeasibleTerminalSetFallsBackToTheProjectedKanayamaLaw) {
   RmpcController controller(ResolveParams({{"a", 0.5}}), context);
   Observation observation;
   observation.pose = kRobotStart;
-  const ReferencePoint reference = ConstantTwistReference().At(0.0);
+  const ReferencePoint reference = PaperReference()->At(0.0);
   controller.Reset(observation, reference);
   ControllerOutput out;
   out.command = Eigen::VectorXd::Zero(2);
@@ -230,7 +226,7 @@ TEST(RmpcController, NonFiniteMeasurementIsAStatusNotACrash) {
   RmpcController controller(ResolveParams(nlohmann::json::object()), context);
   Observation observation;
   observation.pose = Eigen::Vector3d(std::nan(""), 0.0, 0.0);
-  const ReferencePoint reference = ConstantTwistReference().At(0.0);
+  const ReferencePoint reference = PaperReference()->At(0.0);
   controller.Reset(observation, reference);
   ControllerOutput out;
   out.command = Eigen::VectorXd::Zero(2);
@@ -290,7 +286,8 @@ TEST(RmpcController, ConvergedGaussNewtonAgreesWithNlopt) {
   gauss_newton_params["rti_iterations"] = 200;
   RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
   RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
-  const ConstantTwistReference reference;
+  const std::unique_ptr<Reference> reference_owner = PaperReference();
+  const Reference& reference = *reference_owner;
 
   Observation observation;
   observation.pose = kRobotStart;
@@ -334,7 +331,8 @@ TEST(RmpcController, ConvergedGaussNewtonAgreesWithNloptOnTheTrackingReading) {
   gauss_newton_params["rti_iterations"] = 200;
   RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
   RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
-  const ConstantTwistReference reference;
+  const std::unique_ptr<Reference> reference_owner = PaperReference();
+  const Reference& reference = *reference_owner;
   Observation observation;
   observation.pose = kRobotStart;
   nlopt_controller.Reset(observation, reference.At(0.0));
@@ -363,7 +361,8 @@ TEST(RmpcController, ResetRestoresTheWarmStart) {
   auto plant = PaperPlant();
   const ControllerContext context{*plant, 0.01, 1};
   RmpcController controller(ResolveParams(nlohmann::json::object()), context);
-  const ConstantTwistReference reference;
+  const std::unique_ptr<Reference> reference_owner = PaperReference();
+  const Reference& reference = *reference_owner;
   auto run = [&] {
     // A short open-loop-measured sequence: the robot is moved by the controller's own commands.
     Observation observation;
@@ -413,7 +412,7 @@ TEST(RmpcController, LiveTuningValidatesAndTakesEffect) {
 
   Observation observation;
   observation.pose = kRobotStart;
-  const ReferencePoint reference = ConstantTwistReference().At(0.0);
+  const ReferencePoint reference = PaperReference()->At(0.0);
   controller.Reset(observation, reference);
   ControllerOutput out;
   out.command = Eigen::VectorXd::Zero(2);

@@ -8,6 +8,7 @@
 
 #include "sim/integrator.h"
 #include "sim/types.h"
+#include "sim/unicycle_plant.h"
 
 namespace wmrlab {
 namespace {
@@ -18,19 +19,23 @@ const Eigen::Vector3d kPaperError =
     TrackingError(Eigen::Vector3d(0.4, -0.2, -M_PI / 2), Eigen::Vector3d(0.0, 0.0, M_PI / 3));
 constexpr double kPaperVr = 0.015, kPaperOmegaR = 0.04;
 
-// Integrates a unicycle pose over `duration` with many small RK4 steps: the reference solution.
+// Integrates the `unicycle` plant (sim/unicycle_plant.h) from `pose` with input u held for
+// `duration`, in 2000 RK4 steps: the reference solution the error model must match.
 Eigen::Vector3d IntegrateUnicycle(const Eigen::Vector3d& pose, const Eigen::Vector2d& u, double duration) {
-  Eigen::VectorXd x = pose;
+  UnicycleParams params;
+  params.initial_pose = pose;
+  const UnicyclePlant plant(params, nlohmann::json::object());
+  Eigen::VectorXd x = plant.InitialState();
+  const Eigen::VectorXd input = u;
+  const PlantDisturbance none;
   Rk4Workspace work;
   work.Resize(3);
-  auto derivative = [&u](double, const Eigen::VectorXd& state, Eigen::VectorXd& dx) {
-    dx[0] = u.x() * std::cos(state[2]);
-    dx[1] = u.x() * std::sin(state[2]);
-    dx[2] = u.y();
+  auto derivative = [&](double t, const Eigen::VectorXd& state, Eigen::VectorXd& dx) {
+    plant.Derivative(t, state, input, none, dx);
   };
   const int steps = 2000;
   for (int k = 0; k < steps; ++k) Rk4Step(derivative, k * duration / steps, duration / steps, x, work);
-  return x;
+  return plant.Pose(x);
 }
 
 std::vector<double> RandomPlan(std::mt19937& rng, int horizon, double v_max, double omega_max) {
