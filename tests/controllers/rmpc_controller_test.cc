@@ -357,6 +357,38 @@ TEST(RmpcController, ConvergedGaussNewtonAgreesWithNloptOnTheTrackingReading) {
   }
 }
 
+// The findings written into presets/rmpc-kinematic.json's description, kept true by test.
+TEST(RmpcController, PresetDescriptionFindingsHold) {
+  {
+    SCOPED_TRACE("tracking reading stalls at a lateral offset");
+    const ClosedLoop loop = RunPaperScenario({{"cost_reading", "tracking"}}, 30.0);
+    const Recorder& r = loop.recorder;
+    for (std::size_t k = 0; k < r.rows.size(); ++k)
+      ASSERT_GE(std::fabs(r.Value(k, "x_e")) + std::fabs(r.Value(k, "y_e")), kTube) << "t = " << r.Value(k, "t");
+    const std::size_t last = r.rows.size() - 1;
+    EXPECT_GT(r.Value(last, "y_e"), 0.15);
+    EXPECT_LT(r.Value(last, "y_e"), 0.25);
+    EXPECT_LT(std::fabs(r.Value(last, "theta_e")), 0.05);
+  }
+  {
+    SCOPED_TRACE("without the terminal heading weight the real-time iteration settles driving backwards");
+    const ClosedLoop loop =
+        RunPaperScenario({{"terminal_heading_weight", 0.0}, {"solver", "gauss-newton-rti"}}, 30.0);
+    const Recorder& r = loop.recorder;
+    const std::size_t last = r.rows.size() - 1;
+    EXPECT_GT(std::fabs(r.Value(last, "theta_e")), 3.1);
+    EXPECT_NEAR(r.Value(last, "u0"), -0.015, 1e-3);
+    EXPECT_LT(std::fabs(r.Value(last, "x_e")) + std::fabs(r.Value(last, "y_e")), kTube);
+  }
+  {
+    SCOPED_TRACE("a = 0.5: the first 8 solves cannot reach the terminal set");
+    const ClosedLoop loop = RunPaperScenario({{"a", 0.5}}, 5.0);
+    const Recorder& r = loop.recorder;
+    for (std::size_t k = 0; k < r.rows.size(); ++k)
+      EXPECT_EQ(r.Value(k, "solver_failed"), k < 8 ? 1.0 : 0.0) << "t = " << r.Value(k, "t");
+  }
+}
+
 TEST(RmpcController, ResetRestoresTheWarmStart) {
   auto plant = PaperPlant();
   const ControllerContext context{*plant, 0.01, 1};
