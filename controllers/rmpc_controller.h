@@ -14,40 +14,47 @@
 //   3. apply u_0 for δ;  4. shift and repeat.
 // The reference's v_r, ω_r are those of the current ReferencePoint, held over the horizon.
 //
-// Solver: NLopt (SLSQP by default) with exact gradients (adjoint) and exact constraint
-// Jacobians, warm-started from the shifted last solution; the first guess after Reset (or after
-// a failure) is the Kanayama terminal controller (controllers/kanayama_law.h, gains k1, k2, k3)
-// rolled out on the error model, each input scaled into the tube. Optionally a Gauss-Newton
-// real-time iteration (controllers/gauss_newton_rti.h): one Gauss-Newton QP per tick.
-// NLopt's verdict is not trusted (NLopt 2.7.1's SLSQP reports success on infeasible steps,
-// NLopt issue #368): after every solve the input tube and the hard terminal set are checked
-// here; a violation above `constraint_tolerance`, a non-finite result, or an NLopt failure or
-// exception (roundoff_limited, forced_stop, ...) makes the step fail and the Kanayama command,
-// scaled into the input tube, is applied instead (SolverReport.failed, .used_fallback).
+// Solver "nlopt" (default): NLopt's SLSQP (or MMA, CCSAQ, COBYLA) with exact gradients
+// (adjoint) and exact constraint Jacobians, to convergence or max_iterations objective
+// evaluations. Solver "gauss-newton-rti": a Gauss-Newton real-time iteration
+// (controllers/gauss_newton_rti.h): rti_iterations Gauss-Newton SQP steps per tick, each one
+// dense QP (controllers/dense_qp.h). Both start from the shifted last plan (warm start); the
+// first guess after Reset or after a failed tick is the Kanayama terminal controller
+// (controllers/kanayama_law.h, gains k1, k2, k3) rolled out on the error model, each input
+// scaled into the tube.
+// The solver's verdict is not trusted (NLopt 2.7.1's SLSQP reports success on infeasible steps,
+// NLopt issue #368; the RTI's terminal set is only linearised): after every solve the input
+// tube and the hard terminal set are checked here; a violation above `constraint_tolerance`, a
+// non-finite result, or a solver failure or NLopt exception (roundoff_limited, forced_stop, ...,
+// caught, never propagated) makes the tick fail, and the Kanayama command scaled into the input
+// tube is applied instead (SolverReport.failed and .used_fallback).
 //
 // Inputs: the pose observation and the ReferencePoint (pose, v_r, ω_r).
-// Output: command [v (m/s), ω (rad/s)] for the `unicycle` plant, or the outer law of a cascade;
-// SolverReport per tick (solve time including guess and checks, NLopt objective evaluations,
-// nlopt_result status, cost, largest hard-constraint violation of the applied plan);
-// predicted_poses: the plan applied to the unicycle from the measured pose (N + 1 poses);
-// diagnostics tube_measure = |x_e| + |y_e| (paper 000 Fig. 2's tube, < 0.0542),
-// input_tube = |v|/a + |ω|/b of the command, terminal_measure = k1|x_e,N| + k2|y_e,N| of the
-// applied plan and terminal_excess = (terminal_measure − a λ_tube)⁺.
+// Output: command [v (m/s), ω (rad/s)] for the `unicycle` plant, or the outer law of a cascade.
+// SolverReport per tick: solve_time_us (guess, solve and our checks), iterations (NLopt:
+// objective evaluations; RTI: SQP steps), status (NLopt: nlopt_result; RTI: GaussNewtonStatus,
+// 1 converged, 2 step budget used, < 0 QP failure), cost, violation (largest input-tube or hard
+// terminal-set violation of the applied plan; for a fallback, of the Kanayama rollout).
+// predicted_poses: the applied plan driven by the unicycle from the measured pose (N + 1 poses).
+// Diagnostics: tube_measure = |x_e| + |y_e| (paper 000 Fig. 2's tube is < 0.0542), input_tube =
+// |v|/a + |ω|/b of the command, terminal_measure = k1|x_e,N| + k2|y_e,N| of the applied plan,
+// terminal_excess = (terminal_measure − a λ_tube)⁺.
 //
 // Parameters (defaults = paper 000's run; a, b are not given there, paper 001 uses a = 2):
-//   horizon N = 10 [-], delta δ = 0.1 [s], cost_reading "paper-eq9" | "tracking",
-//   q = [0.4, 0.4] (Q on x_e, y_e) [1/(m²·s)], r = [0.2, 0.2] (R) [s/m²],
-//   heading_weight 0.4 [1/(rad²·s)] (tracking only), terminal_heading_weight w_θN = 0.01 [1/rad²],
-//   a = 2 [m/s], b = 2 [rad/s], lambda_tube = 0.6636 [-], k1 = k2 = 1.2 [1/s] (terminal set and
-//   Kanayama; k2 reads 1/m² in the Kanayama law), k3 = 1.2 [1/s] (Kanayama heading gain),
-//   terminal_constraint "hard" | "soft" | "none", slack_weight ρ = 1000, algorithm "SLSQP" |
-//   "MMA" | "CCSAQ" | "COBYLA", max_iterations 100 (objective evaluations), tolerance 1e-6
-//   (ftol_rel and xtol_rel), constraint_tolerance 1e-6, solver "nlopt" | "gauss-newton-rti",
-//   warm_start true. Tunable while running: q, r, heading_weight, terminal_heading_weight, k1, k2,
-//   k3, slack_weight (ApplyChanges takes effect at the next tick).
+//   horizon N = 10 [-], delta δ = 0.1 [s] (also the controller's period), cost_reading
+//   "paper-eq9" | "tracking", q = [0.4, 0.4] (Q on x_e, y_e) [1/(m²·s)], r = [0.2, 0.2] (R)
+//   [s/m²], heading_weight 0.4 [1/(rad²·s)] (tracking only), terminal_heading_weight
+//   w_θN = 0.01 [1/rad²], a = 2 [m/s], b = 2 [rad/s], lambda_tube = 0.6636 [-], k1 = k2 = 1.2
+//   [1/s] (terminal set and Kanayama; k2 reads 1/m² in the Kanayama law), k3 = 1.2 [1/s]
+//   (Kanayama heading gain), terminal_constraint "hard" | "soft" | "none", slack_weight ρ = 1000
+//   [s/m], algorithm "SLSQP" | "MMA" | "CCSAQ" | "COBYLA", max_iterations 100, tolerance 1e-6
+//   (NLopt ftol_rel and xtol_rel; RTI relative step), constraint_tolerance 1e-6, solver
+//   "nlopt" | "gauss-newton-rti", rti_iterations 1, warm_start true.
+//   Tunable while running: q, r, heading_weight, terminal_heading_weight, k1, k2, k3,
+//   slack_weight (ApplyChanges takes effect at the next tick).
 //
-// Allocation: the controller's own per-tick work is preallocated; NLopt allocates its work
-// arrays inside every nlopt_optimize call, which no option of NLopt avoids.
+// Allocation: the per-tick work is preallocated (the RTI path allocates nothing per tick);
+// NLopt allocates its work array inside every nlopt_optimize call, which no NLopt option avoids.
 
 #include <string>
 #include <vector>
