@@ -16,7 +16,9 @@ const char* ToString(DenseQpStatus status) {
 }
 
 void DenseQp::Resize(int variables, int constraints) {
-  cholesky_ = Eigen::LLT<Eigen::MatrixXd>(variables);
+  // Factorising an identity sizes the factor's storage (Eigen's LLT(Index) constructor leaves
+  // members uninitialised that a copy would read).
+  cholesky_.compute(Eigen::MatrixXd::Identity(variables, variables));
   J_.setZero(variables, variables);
   R_.setZero(variables, variables);
   x_.setZero(variables);
