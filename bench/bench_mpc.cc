@@ -1,10 +1,8 @@
 // bench_mpc: per-step solve time of the tube MPC (paper 000, Algorithm 1) in closed loop on the
-// rmpc-kinematic scenario (robot [0.4, −0.2, −π/2], reference unicycle from [0, 0, π/3] with
-// v_r = 0.015 m/s, ω_r = 0.04 rad/s, δ = 0.1 s, N = 10, 300 ticks = 30 s), repeated.
-//
-// The robot is moved between ticks by the exact zero-order-hold unicycle step, so the loop is
-// the same as the simulator's at any dt. Every applied input and plan is checked against the
-// input tube and the terminal set. When built with IPOPT (WMRLAB_HAVE_IPOPT), the same problems
+// rmpc-kinematic preset (presets/rmpc-kinematic.json: robot [0.4, −0.2, −π/2], reference
+// unicycle from [0, 0, π/3] with v_r = 0.015 m/s, ω_r = 0.04 rad/s, δ = 0.1 s, N = 10, 301
+// ticks over 30 s), run through the simulator kRepetitions times. Every applied plan is checked
+// against the input tube and the terminal set independently of the controller. When built with IPOPT (WMRLAB_HAVE_IPOPT), the same problems
 // (same measured error, same first guess) are solved with IPOPT — exact gradients and
 // constraint Jacobians, limited-memory quasi-Newton Hessian — and the ratio of the medians is
 // printed. The same loop is also run with the Gauss-Newton real-time iteration
@@ -15,14 +13,18 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "controllers/rmpc_controller.h"
+#include "controllers/simulation_builder.h"
 #include "controllers/tube_mpc_problem.h"
-#include "sim/unicycle_plant.h"
+#include "sim/presets.h"
+#include "sim/simulator.h"
 
 #ifdef WMRLAB_HAVE_IPOPT
 #pragma GCC diagnostic push
@@ -42,21 +44,7 @@
 namespace wmrlab {
 namespace {
 
-constexpr int kTicks = 300;
 constexpr int kRepetitions = 5;
-constexpr double kDelta = 0.1;
-const Eigen::Vector3d kRobotStart(0.4, -0.2, -M_PI / 2);
-const Eigen::Vector3d kReferenceStart(0.0, 0.0, M_PI / 3);
-const Eigen::Vector2d kReferenceTwist(0.015, 0.04);
-
-ReferencePoint ReferenceAt(double t) {
-  ReferencePoint p;
-  p.t = t;
-  p.pose = UnicycleArcStep(kReferenceStart, kReferenceTwist, t);
-  p.v = kReferenceTwist.x();
-  p.omega = kReferenceTwist.y();
-  return p;
-}
 
 double Percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0.0;
@@ -68,6 +56,7 @@ double Percentile(std::vector<double> values, double q) {
 // One tick's problem as the controller saw it, so another solver can be given the same one.
 struct RecordedProblem {
   Eigen::Vector3d error;
+  double v_r = 0, omega_r = 0;
   std::vector<double> guess;
   double cost = 0;  // the cost of the plan the controller applied
   bool failed = false;
@@ -81,67 +70,69 @@ struct LoopResult {
   int failures = 0;
   double tube_entry_time = -1;            // last entry into |x_e| + |y_e| < 0.0542
   Eigen::Vector3d final_error = Eigen::Vector3d::Zero();
+  int ticks = 0;
 };
 
-LoopResult RunClosedLoop(const nlohmann::json& overrides) {
-  ValidationIssues issues;
-  const nlohmann::json params = RmpcController::Schema().Resolve(overrides, "/controller/params", issues);
-  issues.ThrowIfAny();
-  UnicycleParams plant_params;
-  plant_params.initial_pose = kRobotStart;
-  const UnicyclePlant plant(plant_params, nlohmann::json::object());
-  const ControllerContext context{plant, 0.01, 1};
-  RmpcController controller(params, context);
-  // A copy of the horizon problem to rebuild the guess and to check plans independently.
-  TubeMpcProblem checker(TubeMpcSettings{});
-  const KanayamaGains gains{1.2, 1.2, 1.2};
+// Reads every control tick of the preset's run: the solver report from the channels, the plan
+// from the controller itself, and checks the plan against the constraints independently.
+class TickRecorder final : public SampleSink {
+ public:
+  TickRecorder(const Simulation& simulation, LoopResult& result, bool record_problems)
+      : simulation_(simulation), result_(result), record_problems_(record_problems) {}
+  void OnStart(const ChannelLayout& layout) override { layout_ = layout; }
+  void OnSample(const Sample& sample) override {
+    const auto value = [&](const char* name) { return sample.values[static_cast<std::size_t>(layout_.IndexOf(name))]; };
+    const auto& controller = dynamic_cast<const RmpcController&>(simulation_.controller());
+    const Eigen::Vector3d error(value("x_e"), value("y_e"), value("theta_e"));
+    const double v_r = value("v_ref"), omega_r = value("omega_ref");
+    const bool failed = value("solver_failed") > 0;
+    checker_.SetMeasuredError(error, v_r, omega_r);
+    if (record_problems_) {
+      // The guess this tick's solve started from, rebuilt as the controller builds it.
+      RecordedProblem problem{error, v_r, omega_r, std::vector<double>(static_cast<std::size_t>(checker_.variable_count())),
+                              value("solver_cost"), failed};
+      if (previous_accepted_)
+        checker_.ShiftedPlan(previous_plan_.data(), gains_, problem.guess.data());
+      else
+        checker_.TerminalControllerPlan(gains_, problem.guess.data());
+      result_.problems.push_back(std::move(problem));
+      if (failed) ++result_.failures;
+      const double tube = std::fabs(error.x()) + std::fabs(error.y());
+      if (tube >= 0.0542) result_.tube_entry_time = -1;
+      else if (result_.tube_entry_time < 0) result_.tube_entry_time = sample.t;
+      result_.final_error = error;
+      ++result_.ticks;
+    }
+    const std::vector<double>& plan = controller.last_plan();
+    result_.solve_us.push_back(value("solve_us"));
+    result_.iterations.push_back(value("solver_iterations"));
+    result_.max_violation = std::max({result_.max_violation, checker_.InputViolation(plan.data()),
+                                      failed ? 0.0 : checker_.TerminalExcess(plan.data())});
+    previous_accepted_ = !failed;
+    previous_plan_ = plan;
+  }
 
+ private:
+  const Simulation& simulation_;
+  LoopResult& result_;
+  bool record_problems_;
+  ChannelLayout layout_;
+  TubeMpcProblem checker_{TubeMpcSettings{}};  // the preset's settings are the defaults
+  const KanayamaGains gains_{1.2, 1.2, 1.2};
+  bool previous_accepted_ = false;
+  std::vector<double> previous_plan_;
+};
+
+// presets/rmpc-kinematic.json, run kRepetitions times, with controller parameters overridden.
+LoopResult RunClosedLoop(const nlohmann::json& overrides) {
+  nlohmann::json scenario = PresetLibrary(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets").Load("rmpc-kinematic");
+  for (const auto& [key, value] : overrides.items()) scenario["controller"]["params"][key] = value;
   LoopResult result;
   for (int repetition = 0; repetition < kRepetitions; ++repetition) {
-    Observation observation;
-    observation.pose = kRobotStart;
-    controller.Reset(observation, ReferenceAt(0.0));
-    ControllerOutput out;
-    out.command = Eigen::VectorXd::Zero(2);
-    out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
-    bool previous_accepted = false;
-    std::vector<double> previous_plan;
-    for (int tick = 0; tick <= kTicks; ++tick) {
-      const ReferencePoint reference = ReferenceAt(kDelta * tick);
-      const Eigen::Vector3d error = TrackingError(observation.pose, reference.pose);
-      RecordedProblem problem;
-      if (repetition == 0) {
-        checker.SetMeasuredError(error, reference.v, reference.omega);
-        problem.error = error;
-        problem.guess.resize(static_cast<std::size_t>(checker.variable_count()));
-        if (previous_accepted)
-          checker.ShiftedPlan(previous_plan.data(), gains, problem.guess.data());
-        else
-          checker.TerminalControllerPlan(gains, problem.guess.data());
-      }
-      controller.Compute({observation, reference}, out);
-      result.solve_us.push_back(out.solver.solve_time_us);
-      result.iterations.push_back(out.solver.iterations);
-
-      checker.SetMeasuredError(error, reference.v, reference.omega);
-      const std::vector<double>& plan = controller.last_plan();
-      result.max_violation = std::max({result.max_violation, checker.InputViolation(plan.data()),
-                                       out.solver.used_fallback ? 0.0 : checker.TerminalExcess(plan.data())});
-      if (repetition == 0) {
-        if (out.solver.failed) ++result.failures;
-        problem.cost = out.solver.cost;
-        problem.failed = out.solver.failed;
-        result.problems.push_back(std::move(problem));
-        const double tube = std::fabs(error.x()) + std::fabs(error.y());
-        if (tube >= 0.0542) result.tube_entry_time = -1;
-        else if (result.tube_entry_time < 0) result.tube_entry_time = kDelta * tick;
-        result.final_error = error;
-      }
-      previous_accepted = !out.solver.failed;
-      previous_plan = plan;
-      observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(out.command[0], out.command[1]), kDelta);
-      observation.t = kDelta * (tick + 1);
-    }
+    const std::unique_ptr<Simulation> simulation = BuildSimulation(ParseScenario(scenario));
+    TickRecorder recorder(*simulation, result, repetition == 0);
+    SampleSink* sinks[] = {&recorder};
+    simulation->Run(sinks);
   }
   return result;
 }
@@ -248,7 +239,7 @@ IpoptResult SolveWithIpopt(const std::vector<RecordedProblem>& problems) {
   TubeMpcProblem problem(TubeMpcSettings{});
   for (int repetition = 0; repetition < 2; ++repetition) {
     for (const RecordedProblem& recorded : problems) {
-      problem.SetMeasuredError(recorded.error, kReferenceTwist.x(), kReferenceTwist.y());
+      problem.SetMeasuredError(recorded.error, recorded.v_r, recorded.omega_r);
       Ipopt::SmartPtr<TubeMpcNlp> nlp = new TubeMpcNlp(problem, recorded.guess);
       const auto start = std::chrono::steady_clock::now();
       const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
@@ -275,7 +266,7 @@ IpoptResult SolveWithIpopt(const std::vector<RecordedProblem>& problems) {
 int Main() {
   const LoopResult slsqp = RunClosedLoop(nlohmann::json::object());
   const double median = Percentile(slsqp.solve_us, 0.5), p99 = Percentile(slsqp.solve_us, 0.99);
-  std::printf("rmpc SLSQP (N = 10, %d ticks x %d runs): median %.1f us, p99 %.1f us, max %.1f us\n", kTicks + 1,
+  std::printf("rmpc SLSQP (N = 10, %d ticks x %d runs): median %.1f us, p99 %.1f us, max %.1f us\n", slsqp.ticks,
               kRepetitions, median, p99, Percentile(slsqp.solve_us, 1.0));
   std::printf("  objective evaluations per solve: median %.0f, p99 %.0f, max %.0f\n", Percentile(slsqp.iterations, 0.5),
               Percentile(slsqp.iterations, 0.99), Percentile(slsqp.iterations, 1.0));
