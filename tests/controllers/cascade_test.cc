@@ -192,5 +192,31 @@ TEST(Cascade, ResetRestartsTheOuterSchedule) {
   EXPECT_EQ(distinct.size(), 4u);
 }
 
+TEST(Cascade, PresetRmpcCascadeRunsTheTubeMpcOverComputedTorque) {
+  if (!Controllers().Find("rmpc")) GTEST_SKIP() << "rmpc is not registered in this build";
+  const auto run = testing::RunPreset("rmpc-cascade");
+  ASSERT_EQ(run.outcome.status, RunStatus::kFinished) << run.outcome.message;
+  double tube_entry = -1;
+  for (std::size_t i = 0; i < run.rows.size(); ++i) {
+    const double measure = std::fabs(run.Value(i, "x_e")) + std::fabs(run.Value(i, "y_e"));
+    if (measure >= 0.0542) tube_entry = -1;
+    else if (tube_entry < 0) tube_entry = run.Value(i, "t");
+  }
+  const auto& solver = run.outcome.metrics["solver"];
+  std::printf("rmpc-cascade: enters |x_e|+|y_e| < 0.0542 for good at %.3g s, final position error %.3g m, "
+              "max after 10 s %.3g m; solver %s\n",
+              tube_entry, std::hypot(run.Last("x_e"), run.Last("y_e")), run.MaxPositionError(10.0), solver.dump().c_str());
+  // Measured: in the tube for good from 1.93 s, 1.9e-4 m at 30 s, 1.35e-3 m at most after 10 s.
+  EXPECT_GT(tube_entry, 0.0);
+  EXPECT_LT(tube_entry, 3.0);
+  EXPECT_LT(run.MaxPositionError(10.0), 5e-3);
+  // One solve per δ = 0.1 s (t = 0, 0.1, ..., 30), each counted once although the cascade ticks every 1 ms.
+  EXPECT_EQ(solver["solves"], 301);
+  EXPECT_EQ(solver["failures"], 0);
+  // The MPC's predicted horizon (N + 1 poses) reaches the samples through the cascade.
+  EXPECT_EQ(run.predicted_pose_counts.back(), 11u);
+  EXPECT_GE(run.layout.IndexOf("solve_us"), 0);
+}
+
 }  // namespace
 }  // namespace wmrlab

@@ -19,6 +19,7 @@ struct RecordedRun {
   RunOutcome outcome;
   ChannelLayout layout;
   std::vector<std::vector<double>> rows;
+  std::vector<std::size_t> predicted_pose_counts;  // per sample
 
   double Value(std::size_t row, const std::string& name) const {
     const int index = layout.IndexOf(name);
@@ -45,7 +46,10 @@ class RecordingSink final : public SampleSink {
  public:
   explicit RecordingSink(RecordedRun& run) : run_(run) {}
   void OnStart(const ChannelLayout& layout) override { run_.layout = layout; }
-  void OnSample(const Sample& sample) override { run_.rows.emplace_back(sample.values.begin(), sample.values.end()); }
+  void OnSample(const Sample& sample) override {
+    run_.rows.emplace_back(sample.values.begin(), sample.values.end());
+    run_.predicted_pose_counts.push_back(sample.predicted_poses.size());
+  }
   void OnFinish(const RunOutcome& outcome) override { run_.outcome = outcome; }
 
  private:
