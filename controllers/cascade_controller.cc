@@ -3,19 +3,30 @@
 #include <cmath>
 #include <utility>
 
+#include "sim/unicycle_plant.h"
+
 namespace wmrlab {
 
 namespace {
 
 constexpr const char* kRoles[] = {"outer", "inner"};
 
-// A part's construction problems carry pointers rooted at /controller/params (the part does not
-// know it is nested); move them under /controller/params/<role>/params.
-void AppendNested(const ValidationError& error, const std::string& role, ValidationIssues& issues) {
-  const std::string root = "/controller/params";
+// A part's construction problems carry pointers rooted at /controller (the part does not know it
+// is nested); move them under /controller/params/<role>. The outer is built for a unicycle view
+// of the robot, so its complaints about the plant mean "this is not a kinematic law".
+void AppendNested(const ValidationError& error, const std::string& role, const nlohmann::json& type,
+                  ValidationIssues& issues) {
+  const std::string root = "/controller/";
   for (const auto& issue : error.issues()) {
+    if (role == "outer" && issue.pointer.rfind("/plant", 0) == 0) {
+      issues.Add("/controller/params/outer/type",
+                 "must be a kinematic controller commanding [v, ω] (a cascade's outer sees the robot as a unicycle; "
+                 "it said: " + issue.Message() + ")",
+                 &type);
+      continue;
+    }
     std::string pointer = issue.pointer;
-    if (pointer.rfind(root, 0) == 0) pointer = root + "/" + role + "/params" + pointer.substr(root.size());
+    if (pointer.rfind(root, 0) == 0) pointer = root + "params/" + role + "/" + pointer.substr(root.size());
     issues.AddRendered(pointer, issue.rule, issue.got);
   }
 }
@@ -31,7 +42,7 @@ std::unique_ptr<Controller> BuildPart(const std::string& role, const nlohmann::j
   try {
     return entry->make(spec.at("params"), context);
   } catch (const ValidationError& error) {
-    AppendNested(error, role, issues);
+    AppendNested(error, role, spec.at("type"), issues);
     return nullptr;
   }
 }
@@ -77,7 +88,13 @@ nlohmann::json CascadeController::Resolve(const nlohmann::json& params, const st
 CascadeController::CascadeController(const nlohmann::json& params, const ControllerContext& context)
     : params_(params), rate_from_difference_(params.at("desired_rate").get<std::string>() == "difference") {
   ValidationIssues issues;
-  outer_ = BuildPart("outer", params.at("outer"), context, issues);
+  UnicycleParams view;
+  view.initial_pose = context.plant.Pose(context.plant.InitialState());
+  kinematic_view_ = std::make_unique<UnicyclePlant>(
+      view, nlohmann::json{{"initial_pose", {view.initial_pose.x(), view.initial_pose.y(), view.initial_pose.z()}},
+                           {"max_speed", 0.0},
+                           {"max_turn_rate", 0.0}});
+  outer_ = BuildPart("outer", params.at("outer"), ControllerContext{*kinematic_view_, context.dt, context.seed}, issues);
   inner_ = BuildPart("inner", params.at("inner"), context, issues);
   if (outer_ && outer_->command_size() != 2) {
     issues.Add("/controller/params/outer/type",

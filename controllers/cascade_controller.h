@@ -16,6 +16,9 @@
 //   outer_period [s]  ≥ 0; 0 (default) = the outer controller's own period (every tick if that is
 //                     0 too). For an MPC keep its own δ: its prediction assumes it.
 //   desired_rate  "difference" | "zero"
+// The outer is built against a kinematic view of the robot: its ControllerContext's plant is a
+// default `unicycle` (a kinematic law must not depend on the dynamic plant, and kanayama refuses
+// the diffdrive when built for it directly); the inner gets the real plant.
 // Nested parameters resolve with the controller registry, so problems point at
 // /controller/params/outer/params/k1 etc.; live changes route as {"outer": {...}, "inner": {...}}.
 // Period: the inner controller's (0 = every integration step); the outer runs at the first tick
@@ -33,6 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include "controllers/registry.h"
+#include "sim/plant.h"
 
 namespace wmrlab {
 
@@ -62,6 +66,7 @@ class CascadeController final : public Controller {
   const Controller& inner() const { return *inner_; }
 
  private:
+  std::unique_ptr<Plant> kinematic_view_;  // what the outer is built for; outlives outer_
   nlohmann::json params_;  // outer_period, desired_rate and the specs' types (params live in the parts)
   std::unique_ptr<Controller> outer_, inner_;
   double outer_period_ = 0.0;

@@ -84,7 +84,8 @@ void ComputedTorqueController::Compute(const ControllerInput& in, ControllerOutp
 ValidationIssues ComputedTorqueController::ValidateChanges(const nlohmann::json& changes,
                                                            const std::string& pointer) const {
   ValidationIssues issues;
-  Schema().ApplyChanges(params_, changes, pointer, issues);
+  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
   return issues;
 }
 

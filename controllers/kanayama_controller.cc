@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <memory>
 
+#include "sim/diffdrive_plant.h"
+
 namespace wmrlab {
 
 const ParameterSchema& KanayamaController::Schema() {
@@ -19,7 +21,14 @@ const ParameterSchema& KanayamaController::Schema() {
 
 KanayamaController::KanayamaController(const nlohmann::json& params, const ControllerContext& context)
     : params_(params), period_(params.at("period").get<double>()) {
-  (void)context;  // a kinematic law: nothing to read from the plant
+  // [v, ω] fed to a torque-driven robot as wheel torques would run, and mean nothing.
+  if (dynamic_cast<const DiffDrivePlant*>(&context.plant)) {
+    const nlohmann::json type = "kanayama";
+    throw ValidationError("/controller/type",
+                          "must command the plant's inputs: kanayama commands [v, ω] but diffdrive takes wheel torques "
+                          "(use kanayama as the outer of a cascade)",
+                          &type);
+  }
   ReadTunables();
 }
 
@@ -51,7 +60,8 @@ void KanayamaController::Compute(const ControllerInput& in, ControllerOutput& ou
 
 ValidationIssues KanayamaController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
   ValidationIssues issues;
-  Schema().ApplyChanges(params_, changes, pointer, issues);
+  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
   return issues;
 }
 

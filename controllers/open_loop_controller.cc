@@ -78,7 +78,8 @@ void OpenLoopController::Compute(const ControllerInput& in, ControllerOutput& ou
 
 ValidationIssues OpenLoopController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
   ValidationIssues issues;
-  Schema().ApplyChanges(params_, changes, pointer, issues);  // nothing is tunable: every change is refused
+  // Only the immutable schema is read (thread safety); nothing is tunable, so every change is refused.
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
   return issues;
 }
 

@@ -144,6 +144,18 @@ TEST(Cascade, ConstructionProblemsOfThePartsAreReportedTogether) {
             "/plant/type: must be diffdrive for controller computed-torque (it inverts its dynamics), got \"unicycle\"");
 }
 
+TEST(Cascade, PartsInTheWrongRoleAreRefused) {
+  // Computed torque needs the dynamic plant; the outer only sees a unicycle.
+  EXPECT_EQ(ConstructionProblems(Cascade({{"outer", {{"type", "computed-torque"}, {"params", json::object()}}}}), kPlatform),
+            "/controller/params/outer/type: must be a kinematic controller commanding [v, ω] (a cascade's outer sees "
+            "the robot as a unicycle; it said: /plant/type: must be diffdrive for controller computed-torque (it "
+            "inverts its dynamics), got \"unicycle\"), got \"computed-torque\"");
+  // Kanayama as the inner would feed [v, ω] to the wheels as torques.
+  EXPECT_EQ(ConstructionProblems(Cascade({{"inner", {{"type", "kanayama"}, {"params", json::object()}}}}), kPlatform),
+            "/controller/params/inner/type: must command the plant's inputs: kanayama commands [v, ω] but diffdrive "
+            "takes wheel torques (use kanayama as the outer of a cascade), got \"kanayama\"");
+}
+
 TEST(Cascade, LiveChangesRouteToTheParts) {
   const auto plant = testing::MakePlant(kPlatform);
   auto controller = testing::MakeController(Cascade(), *plant);

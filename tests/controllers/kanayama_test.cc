@@ -85,6 +85,18 @@ TEST(Kanayama, LiveChangesAreValidatedThenApplied) {
   EXPECT_EQ(controller->parameters()["k1"], 1.0);
 }
 
+TEST(Kanayama, RefusesToDriveWheelTorquesDirectly) {
+  const auto plant = testing::MakePlant({{"type", "diffdrive"}, {"params", json::object()}});
+  try {
+    testing::MakeController({{"type", "kanayama"}, {"params", json::object()}}, *plant);
+    FAIL() << "kanayama accepted the diffdrive";
+  } catch (const ValidationError& error) {
+    EXPECT_STREQ(error.what(),
+                 "/controller/type: must command the plant's inputs: kanayama commands [v, ω] but diffdrive takes "
+                 "wheel torques (use kanayama as the outer of a cascade), got \"kanayama\"");
+  }
+}
+
 TEST(Kanayama, BadParametersAreNamed) {
   ValidationIssues issues;
   Controllers().ResolveSpec({{"type", "kanayama"}, {"params", {{"k3", 0}, {"gain", 1}}}}, "/controller", issues);
