@@ -2,9 +2,11 @@
 
 #include <array>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "sim/catalog.h"
 #include "sim/noise.h"
