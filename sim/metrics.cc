@@ -38,7 +38,8 @@ void MetricsAccumulator::AddStep(double t, double dt, std::span<const double> er
     first_t_ = t;
     started_ = true;
   }
-  duration_ += dt;
+  // Measured from first to last time rather than summed, so 20 000 steps of 1 ms make 20 s exactly.
+  duration_ = t + dt - first_t_;
   const double elapsed = t - first_t_;
   const std::size_t n_errors = std::min(errors.size(), errors_.size());
   for (std::size_t i = 0; i < n_errors; ++i) {
