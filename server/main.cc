@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "server/run_command.h"
+#include "server/version.h"
 
 namespace {
 
@@ -49,7 +50,7 @@ int main(int argc, char** argv) {
     return wmrlab::kExitFinished;
   }
   if (first == "--version") {
-    std::cout << "wmrlab " << WMRLAB_VERSION << "\n";
+    std::cout << "wmrlab " << wmrlab::CodeVersion() << "\n";
     return wmrlab::kExitFinished;
   }
   for (const auto& command : kSubcommands) {

@@ -79,7 +79,9 @@ std::string PresetList(const PresetLibrary& presets) {
 void PrintHelp(std::ostream& out) {
   const PresetLibrary presets(FindPresetsDirectory());
   out << kUsage << "\n\n"
-      << "Runs one scenario headless and prints its outcome and metrics as one JSON object on stdout.\n\n"
+      << "Runs one scenario headless and prints its outcome and metrics as one JSON object on stdout.\n"
+      << "A scenario with realtime_factor > 0 is paced; --set /realtime_factor=0 runs it flat out.\n"
+      << "Ctrl-C stops the run and still prints what it reached.\n\n"
       << "  <scenario.json>   a scenario file (see the README for its keys)\n"
       << "  <preset-name>     a preset from " << presets.directory().string() << "\n"
       << "                    (" << PresetList(presets) << ")\n"

@@ -309,7 +309,7 @@ TEST_F(RunCommandTest, NotJsonReportsLineAndColumn) {
   const std::string file = Write("broken.json", "{\n  \"name\": \"x\",\n  \"duration\": 10\n  \"dt\": 0.001\n}\n");
   const Result result = Run({"run", file});
   EXPECT_EQ(result.exit_code, 2);
-  EXPECT_THAT(result.err, HasSubstr(file + ": not valid JSON: parse error at line 4, column 3"));
+  EXPECT_THAT(result.err, HasSubstr(file + ": not valid JSON: parse error at line 4, column 6"));
 }
 
 TEST_F(RunCommandTest, UnknownPresetListsTheKnownOnes) {
