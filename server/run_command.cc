@@ -79,8 +79,11 @@ std::string PresetList(const PresetLibrary& presets) {
 void PrintHelp(std::ostream& out) {
   const PresetLibrary presets(FindPresetsDirectory());
   out << kUsage << "\n\n"
-      << "Runs one scenario headless and prints its outcome and metrics as one JSON object on stdout.\n\n"
-      << "  <scenario.json>   a scenario file (see the README for its keys)\n"
+      << "Runs one scenario headless and prints its outcome and metrics as one JSON object on stdout.\n"
+      << "A scenario with realtime_factor > 0 is paced; --set /realtime_factor=0 runs it flat out.\n"
+      << "Ctrl-C stops the run and still prints what it reached.\n\n"
+      << "  <scenario.json>   a scenario file: {name, description, plant, reference, controller,\n"
+      << "                    disturbances, sensor_noise, duration, dt, seed, realtime_factor, record}\n"
       << "  <preset-name>     a preset from " << presets.directory().string() << "\n"
       << "                    (" << PresetList(presets) << ")\n"
       << "  --samples FILE    write the recorded samples: .csv (a header row of channel names) or\n"
