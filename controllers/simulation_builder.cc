@@ -39,7 +39,11 @@ bool HasIssueUnder(const ValidationIssues& issues, std::initializer_list<std::st
 void RecordFactoryError(const ValidationError& error, const std::string& pointer, ValidationIssues& issues) {
   for (const auto& issue : error.issues()) {
     std::string where = issue.pointer;
-    if (where.rfind(pointer, 0) != 0) where = where.empty() ? pointer : pointer + "/params" + (where[0] == '/' ? "" : "/") + where;
+    if (where.empty()) {
+      where = pointer;
+    } else if (where.rfind(pointer, 0) != 0) {
+      where = pointer + "/params" + (where[0] == '/' ? "" : "/") + where;
+    }
     issues.AddRendered(std::move(where), issue.rule, issue.got);
   }
 }
@@ -78,7 +82,8 @@ Components MakeComponents(const Scenario& scenario, const SimulationCatalogs& ca
   if (!plant_entry) issues.Add("/plant/type", "must be one of: " + catalogs.plants.Names(), nullptr);
   if (!reference_entry) issues.Add("/reference/type", "must be one of: " + catalogs.references.Names(), nullptr);
   if (!controller_entry) issues.Add("/controller/type", "must be one of: " + catalogs.controllers.Names(), nullptr);
-  if (plant_entry) parts.plant = MakeOrRecord("/plant", [&] { return plant_entry->make(scenario.plant.params); }, issues);
+  if (plant_entry)
+    parts.plant = MakeOrRecord("/plant", [&] { return plant_entry->make(scenario.plant.params); }, issues);
   if (reference_entry)
     parts.reference =
         MakeOrRecord("/reference", [&] { return reference_entry->make(scenario.reference.params); }, issues);

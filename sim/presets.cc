@@ -38,8 +38,8 @@ nlohmann::json PresetLibrary::Load(const std::string& name) const {
   if (!Contains(name)) {
     std::string known;
     for (const auto& n : Names()) known += (known.empty() ? "" : ", ") + n;
-    throw InputError("unknown preset '" + name + "' (known: " + (known.empty() ? "none in " + directory_.string() : known) +
-                     ")");
+    if (known.empty()) known = "none in " + directory_.string();
+    throw InputError("unknown preset '" + name + "' (known: " + known + ")");
   }
   return ReadJsonFile(PathOf(name));
 }
