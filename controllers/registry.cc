@@ -10,6 +10,7 @@ const ControllerRegistry& Controllers() {
     RegisterComputedTorqueController(r);
     RegisterOpenLoopController(r);
     RegisterCascadeController(r);
+    RegisterRmpcController(r);
     return r;
   }();
   return registry;
