@@ -107,19 +107,33 @@ int main() {
   std::printf("P2 RK4 dt=1ms, hand-inlined baseline: median %.2f M steps/s\n", baseline.median / 1e6);
   std::printf("interface / baseline: %.2f\n", ours.median / baseline.median);
 
-  // Closed loop: the rmpc-cascade preset without sinks.
-  const nlohmann::json scenario_json = wmrlab::PresetLibrary(wmrlab::FindPresetsDirectory()).Load("rmpc-cascade");
-  std::vector<double> realtime_factors;
+  // Closed loop: the rmpc-cascade preset without sinks, as shipped (NLopt SLSQP) and with the
+  // outer MPC switched to the Gauss-Newton real-time iteration.
+  const nlohmann::json preset = wmrlab::PresetLibrary(wmrlab::FindPresetsDirectory()).Load("rmpc-cascade");
+  auto realtime_factors_of = [](const nlohmann::json& scenario_json, double& simulated) {
+    std::vector<double> factors;
+    for (int i = 0; i < 5; ++i) {
+      const wmrlab::Scenario scenario = wmrlab::ParseScenario(scenario_json);
+      auto simulation = wmrlab::BuildSimulation(scenario);
+      const wmrlab::RunOutcome outcome = simulation->Run({});
+      if (outcome.status != wmrlab::RunStatus::kFinished) std::printf("run ended %s\n", wmrlab::ToString(outcome.status));
+      simulated = outcome.end_time;
+      factors.push_back(outcome.end_time / outcome.wall_seconds);
+    }
+    return factors;
+  };
   double simulated = 0;
-  for (int i = 0; i < 5; ++i) {
-    const wmrlab::Scenario scenario = wmrlab::ParseScenario(scenario_json);
-    auto simulation = wmrlab::BuildSimulation(scenario);
-    const wmrlab::RunOutcome outcome = simulation->Run({});
-    simulated = outcome.end_time;
-    realtime_factors.push_back(outcome.end_time / outcome.wall_seconds);
-  }
-  const Stats rtf = Summarise(realtime_factors);
-  std::printf("rmpc-cascade closed loop (%.0f s simulated, no sinks): median %.0fx real time\n", simulated, rtf.median);
+  const std::vector<double> slsqp_factors = realtime_factors_of(preset, simulated);
+  nlohmann::json rti_preset = preset;
+  rti_preset["controller"]["params"]["outer"]["params"]["solver"] = "gauss-newton-rti";
+  const std::vector<double> rti_factors = realtime_factors_of(rti_preset, simulated);
+  const Stats rtf = Summarise(slsqp_factors), rti_rtf = Summarise(rti_factors);
+  const double rtf_min = *std::min_element(slsqp_factors.begin(), slsqp_factors.end());
+  const double rti_min = *std::min_element(rti_factors.begin(), rti_factors.end());
+  std::printf("rmpc-cascade closed loop (%.0f s simulated, no sinks), SLSQP: median %.0fx real time, slowest %.0fx\n",
+              simulated, rtf.median, rtf_min);
+  std::printf("rmpc-cascade closed loop, Gauss-Newton RTI outer: median %.0fx real time, slowest %.0fx\n",
+              rti_rtf.median, rti_min);
 
   nlohmann::json figures = {{"bench", "sim"},
                             {"p2_rk4_steps_per_s_median", ours.median},
@@ -127,7 +141,9 @@ int main() {
                             {"p2_rk4_inline_baseline_steps_per_s_median", baseline.median},
                             {"interface_to_baseline_ratio", ours.median / baseline.median},
                             {"rmpc_cascade_realtime_factor_median", rtf.median},
-                            {"rmpc_cascade_realtime_factor_min", *std::min_element(realtime_factors.begin(), realtime_factors.end())}};
+                            {"rmpc_cascade_realtime_factor_min", rtf_min},
+                            {"rmpc_cascade_rti_realtime_factor_median", rti_rtf.median},
+                            {"rmpc_cascade_rti_realtime_factor_min", rti_min}};
   std::printf("%s\n", figures.dump().c_str());
   return 0;
 }

@@ -17,7 +17,14 @@ Eigen::Vector2d DiffDriveModel::Friction(const Eigen::Vector2d& nu) const {
 }
 
 DiffDrivePlant::DiffDrivePlant(DiffDriveParams params, nlohmann::json resolved_params)
-    : params_(std::move(params)), resolved_params_(std::move(resolved_params)) {}
+    : params_(std::move(params)), resolved_params_(std::move(resolved_params)) {
+  const DiffDriveModel& m = params_.model;
+  inverse_inertia_ = m.Inertia().cwiseInverse();
+  inverse_radius_ = 1.0 / m.r;
+  half_track_over_radius_ = m.b / m.r;
+  coriolis_coefficient_ = m.m_c * m.d;
+  has_friction_ = !m.viscous_friction.isZero() || !m.coulomb_friction.isZero();
+}
 
 const std::vector<std::string>& DiffDrivePlant::state_names() const {
   static const std::vector<std::string> names = {"x", "y", "theta", "v", "omega"};
@@ -40,8 +47,17 @@ void DiffDrivePlant::Derivative(double, const Eigen::VectorXd& x, const Eigen::V
   const DiffDriveModel& m = params_.model;
   const Eigen::Vector2d nu(x[3], x[4]);
   const Eigen::Vector2d input(u[0], u[1]);
-  const Eigen::Vector2d torque = m.motors ? m.MotorTorque(input, nu) : input;
-  const Eigen::Vector2d accel = m.Acceleration(nu, torque - disturbance.torque);
+  const Eigen::Vector2d torque = (m.motors ? m.MotorTorque(input, nu) : input) - disturbance.torque;
+  // M̄ ν̇ = B̄ τ − C̄(ν) ν − F(ν), written out: the same as DiffDriveModel::Acceleration (a test
+  // holds the two equal) with the constants precomputed.
+  double force_v = inverse_radius_ * (torque[0] + torque[1]) + coriolis_coefficient_ * nu[1] * nu[1];
+  double force_omega = half_track_over_radius_ * (torque[0] - torque[1]) - coriolis_coefficient_ * nu[1] * nu[0];
+  if (has_friction_) {
+    const Eigen::Vector2d friction = m.Friction(nu);
+    force_v -= friction[0];
+    force_omega -= friction[1];
+  }
+  const Eigen::Vector2d accel(force_v * inverse_inertia_[0], force_omega * inverse_inertia_[1]);
 
   const double c = std::cos(x[2]), s = std::sin(x[2]);
   const double slip_right = disturbance.slip[0], slip_left = disturbance.slip[1], lateral = disturbance.slip[2];

@@ -115,6 +115,11 @@ class DiffDrivePlant final : public Plant {
  private:
   DiffDriveParams params_;
   nlohmann::json resolved_params_;
+  // Derivative() is the innermost loop (four calls per RK4 step): constants of the model are
+  // computed once here instead of on every call.
+  Eigen::Vector2d inverse_inertia_;
+  double inverse_radius_ = 0, half_track_over_radius_ = 0, coriolis_coefficient_ = 0;
+  bool has_friction_ = false;
 };
 
 }  // namespace wmrlab

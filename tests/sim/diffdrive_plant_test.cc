@@ -79,6 +79,23 @@ TEST(DiffDrivePlant, EqualTorquesDriveStraightAndDisturbanceOpposesThem) {
   EXPECT_NEAR(y[3], 0.0, 1e-12);
 }
 
+TEST(DiffDrivePlant, DerivativeMatchesTheModelEquations) {
+  const DiffDrivePlant plant = MakePaperPlant(
+      {{"viscous_friction", {1.5, 0.3}}, {"coulomb_friction", {0.4, 0.1}}, {"motors", true}});
+  Eigen::VectorXd x(5), u = Eigen::Vector2d(3.0, -1.0), dx(5);
+  x << 0.2, -0.4, 0.7, 0.35, -0.6;
+  PlantDisturbance disturbance;
+  disturbance.torque = {0.2, -0.1};
+  plant.Derivative(0.0, x, u, disturbance, dx);
+  const DiffDriveModel& m = plant.model();
+  const Eigen::Vector2d nu(x[3], x[4]);
+  const Eigen::Vector2d expected = m.Acceleration(nu, m.MotorTorque(u, nu) - disturbance.torque);
+  EXPECT_NEAR(dx[3], expected[0], 1e-12);
+  EXPECT_NEAR(dx[4], expected[1], 1e-12);
+  EXPECT_NEAR(dx[0], 0.35 * std::cos(0.7), 1e-15);
+  EXPECT_NEAR(dx[2], -0.6, 1e-15);
+}
+
 TEST(DiffDrivePlant, MotorVoltageInvertsToTorque) {
   const DiffDrivePlant plant = MakePaperPlant({{"motors", true}});
   const DiffDriveModel& m = plant.model();
