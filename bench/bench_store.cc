@@ -1,0 +1,224 @@
+// Store benchmark: ingest rate and series read time for the two sample layouts considered.
+//
+//   chunked  the Store's layout (server/store.h): per (run, channel, chunk of 1000 samples) one
+//            row with the channel's float64 values as a blob. Ingest goes end to end: a
+//            StoreSink on this thread, the StoreWriter thread, batched transactions.
+//   rows     one row per sample (run_id, seq, t, values blob of every channel), written in
+//            transactions of 10 000 rows with one prepared statement: the straightforward
+//            alternative, measured here with the same SQLite settings (WAL, synchronous=NORMAL).
+//
+// Read: a 100 000-sample series of 3 channels (t, x, y), repeated; median and p99 in ms.
+// Ends with one JSON line of the figures.
+//
+// Usage: bench_store [samples_for_ingest (default 500000)] [channels (default 31)]
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "server/sqlite_handle.h"
+#include "server/store.h"
+#include "server/store_writer.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using wmrlab::Database;
+using wmrlab::Statement;
+
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+struct Percentiles {
+  double median_ms = 0, p99_ms = 0;
+};
+
+Percentiles Summarise(std::vector<double> ms) {
+  std::sort(ms.begin(), ms.end());
+  auto at = [&](double q) {
+    const auto index = static_cast<std::size_t>(std::ceil(q * static_cast<double>(ms.size()))) - 1;
+    return ms[std::min(index, ms.size() - 1)];
+  };
+  return {at(0.5), at(0.99)};
+}
+
+std::vector<std::string> ChannelNames(std::size_t channels) {
+  std::vector<std::string> names = {"t", "x", "y"};
+  while (names.size() < channels) {
+    std::string name = "c";  // appended, not "c" + ...: GCC 12 -O3 warns falsely (-Wrestrict) on the latter
+    name += std::to_string(names.size());
+    names.push_back(std::move(name));
+  }
+  names.resize(channels);
+  return names;
+}
+
+void FillSample(std::vector<double>& values, std::size_t seq) {
+  const double t = static_cast<double>(seq) * 1e-3;
+  values[0] = t;
+  // Cheap, distinct values: the bench times the store, not a producer's arithmetic.
+  for (std::size_t c = 1; c < values.size(); ++c) values[c] = t * static_cast<double>(c) + 0.5;
+}
+
+// Chunked layout through the real writer path. Returns samples/s.
+double IngestChunked(wmrlab::Store& store, std::size_t samples, std::size_t channels, std::int64_t& run_id) {
+  // Queue large enough for the whole run: this measures how fast the writer stores, not how
+  // much a too-fast producer loses (with the default 64 MiB bound it would drop the excess).
+  wmrlab::StoreWriterOptions options;
+  options.capacity_values = samples * channels + 1;
+  wmrlab::StoreWriter writer(store, options);
+  run_id = store.CreateRun({"bench", std::nullopt, "bench", nlohmann::json::object(), "bench"});
+  wmrlab::StoreSink sink(writer, run_id, /*batch_samples=*/1000);
+  std::vector<double> values(channels);
+  const auto start = Clock::now();
+  sink.OnStart(wmrlab::ChannelLayout{ChannelNames(channels)});
+  for (std::size_t i = 0; i < samples; ++i) {
+    FillSample(values, i);
+    sink.OnSample(wmrlab::Sample{i, values[0], values, {}});
+  }
+  wmrlab::RunOutcome outcome;
+  outcome.samples = samples;
+  sink.OnFinish(outcome);
+  writer.Flush();
+  const auto end = Clock::now();
+  const auto stats = writer.stats();
+  if (stats.samples_written != samples || stats.failed_transactions != 0) {
+    std::fprintf(stderr, "bench_store: wrote %llu of %zu samples (%s)\n",
+                 static_cast<unsigned long long>(stats.samples_written), samples, stats.last_error.c_str());
+    std::exit(1);
+  }
+  return static_cast<double>(samples) / Seconds(start, end);
+}
+
+void ConfigureLikeStore(Database& db) {
+  db.SetBusyTimeout(wmrlab::kStoreBusyTimeoutMs);
+  db.QueryText("PRAGMA journal_mode=WAL");
+  db.Execute("PRAGMA synchronous=NORMAL");
+}
+
+double IngestRows(Database& db, std::size_t samples, std::size_t channels, std::int64_t run_id) {
+  std::vector<double> values(channels);
+  Statement insert(db, "INSERT INTO sample_rows (run_id, seq, t, data) VALUES (?1, ?2, ?3, ?4)");
+  const auto start = Clock::now();
+  constexpr std::size_t kRowsPerTransaction = 10000;
+  for (std::size_t begin = 0; begin < samples; begin += kRowsPerTransaction) {
+    wmrlab::WriteTransaction transaction(db);
+    for (std::size_t i = begin; i < std::min(samples, begin + kRowsPerTransaction); ++i) {
+      FillSample(values, i);
+      insert.Reset();
+      insert.Bind(1, run_id)
+          .Bind(2, static_cast<std::int64_t>(i))
+          .Bind(3, values[0])
+          .BindBlob(4, std::as_bytes(std::span<const double>(values)))
+          .Run();
+    }
+    transaction.Commit();
+  }
+  return static_cast<double>(samples) / Seconds(start, Clock::now());
+}
+
+// Reads channels {0, 1, 2} of every row in seq order into three columns.
+std::size_t ReadRows(Database& db, std::int64_t run_id, std::size_t channels) {
+  Statement select(db, "SELECT data FROM sample_rows WHERE run_id = ?1 ORDER BY seq");
+  select.Bind(1, run_id);
+  std::vector<std::vector<double>> columns(3);
+  while (select.Step()) {
+    const auto blob = select.Blob(0);
+    if (blob.size() != channels * sizeof(double)) std::exit(1);
+    for (std::size_t c = 0; c < 3; ++c) {
+      double v;
+      std::memcpy(&v, blob.data() + c * sizeof(double), sizeof v);
+      columns[c].push_back(v);
+    }
+  }
+  return columns[0].size();
+}
+
+template <typename Read>
+Percentiles TimeReads(int repeats, std::size_t expected, Read read) {
+  std::vector<double> ms;
+  for (int r = 0; r < repeats + 2; ++r) {
+    const auto start = Clock::now();
+    const std::size_t got = read();
+    const double elapsed = Seconds(start, Clock::now()) * 1e3;
+    if (got != expected) {
+      std::fprintf(stderr, "bench_store: read %zu samples, expected %zu\n", got, expected);
+      std::exit(1);
+    }
+    if (r >= 2) ms.push_back(elapsed);  // the first two warm the page cache
+  }
+  return Summarise(ms);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::size_t ingest_samples = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 500000;
+  const std::size_t channels = argc > 2 ? std::max<std::size_t>(3, std::strtoull(argv[2], nullptr, 10)) : 31;
+  constexpr std::size_t kSeriesSamples = 100000;
+  constexpr int kRepeats = 50;
+
+  std::random_device random;
+  const auto dir = std::filesystem::temp_directory_path() / ("wmrlab_bench_store_" + std::to_string(random()));
+  std::filesystem::create_directories(dir);
+
+  nlohmann::json out = {{"bench", "store"}, {"channels", channels}, {"ingest_samples", ingest_samples},
+                        {"series_samples", kSeriesSamples}, {"series_channels", 3}};
+  {
+    wmrlab::Store store((dir / "chunked.db").string());
+    std::int64_t big = 0, series_run = 0;
+    const double rate = IngestChunked(store, ingest_samples, channels, big);
+    std::printf("chunked ingest: %.0f samples/s (%zu samples x %zu channels, StoreSink -> StoreWriter)\n", rate,
+                ingest_samples, channels);
+    IngestChunked(store, kSeriesSamples, channels, series_run);
+    wmrlab::SeriesQuery query;
+    query.channels = {"x", "y"};
+    const auto read = TimeReads(kRepeats, kSeriesSamples, [&] { return store.GetSeries(series_run, query)->columns[0].size(); });
+    std::printf("chunked series read (100k samples, t/x/y): median %.2f ms, p99 %.2f ms\n", read.median_ms,
+                read.p99_ms);
+    query.channels = {};
+    const auto all = TimeReads(10, kSeriesSamples, [&] { return store.GetSeries(series_run, query)->columns[0].size(); });
+    std::printf("chunked series read (100k samples, all %zu channels): median %.2f ms, p99 %.2f ms\n", channels,
+                all.median_ms, all.p99_ms);
+    query.channels = {"x", "y"};
+    query.max_points = 2000;
+    const auto reduced = TimeReads(kRepeats, kSeriesSamples, [&] {
+      return store.GetSeries(series_run, query)->window_samples;
+    });
+    std::printf("chunked series read, min/max downsampled to 2000 points: median %.2f ms, p99 %.2f ms\n",
+                reduced.median_ms, reduced.p99_ms);
+    out["chunked"] = {{"ingest_samples_per_s", std::round(rate)},
+                      {"series_read_ms", {{"median", read.median_ms}, {"p99", read.p99_ms}}},
+                      {"series_read_all_channels_ms", {{"median", all.median_ms}, {"p99", all.p99_ms}}},
+                      {"series_read_2000_points_ms", {{"median", reduced.median_ms}, {"p99", reduced.p99_ms}}},
+                      {"file_bytes", std::filesystem::file_size(dir / "chunked.db")}};
+  }
+  {
+    Database db((dir / "rows.db").string(), true);
+    ConfigureLikeStore(db);
+    db.Execute("CREATE TABLE sample_rows (run_id INTEGER NOT NULL, seq INTEGER NOT NULL, t REAL NOT NULL, "
+               "data BLOB NOT NULL, PRIMARY KEY (run_id, seq))");
+    const double rate = IngestRows(db, ingest_samples, channels, 1);
+    std::printf("row-per-sample ingest: %.0f samples/s\n", rate);
+    IngestRows(db, kSeriesSamples, channels, 2);
+    const auto read = TimeReads(kRepeats, kSeriesSamples, [&] { return ReadRows(db, 2, channels); });
+    std::printf("row-per-sample series read (100k samples, t/x/y): median %.2f ms, p99 %.2f ms\n", read.median_ms,
+                read.p99_ms);
+    db.Execute("PRAGMA wal_checkpoint(TRUNCATE)");
+    out["rows"] = {{"ingest_samples_per_s", std::round(rate)},
+                   {"series_read_ms", {{"median", read.median_ms}, {"p99", read.p99_ms}}},
+                   {"file_bytes", std::filesystem::file_size(dir / "rows.db")}};
+  }
+  std::error_code ignored;
+  std::filesystem::remove_all(dir, ignored);
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
+}

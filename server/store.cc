@@ -1,0 +1,585 @@
+#include "server/store.h"
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <functional>
+
+#include <sqlite3.h>
+
+namespace wmrlab {
+
+// Sample blobs are the in-memory bytes of the doubles; the store file is then only portable
+// between little-endian machines, which is every machine this project targets.
+static_assert(std::endian::native == std::endian::little, "sample blobs are stored as little-endian float64");
+
+namespace {
+
+using json = nlohmann::json;
+
+std::string DumpForStorage(const json& value) {
+  // Invalid UTF-8 (user strings) is replaced, never thrown on; NaN/Inf dump as null.
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+json ParseStored(const std::optional<std::string>& text) {
+  if (!text || text->empty()) return nullptr;
+  // Stored by us with DumpForStorage; a parse failure means a corrupted row, reported as null
+  // rather than failing the whole request.
+  return json::parse(*text, nullptr, /*allow_exceptions=*/false);
+}
+
+// Schema migrations: kMigrations[i] moves the schema from version i to i + 1.
+const std::vector<std::function<void(Database&)>>& Migrations() {
+  static const std::vector<std::function<void(Database&)>> migrations = {
+      [](Database& db) {
+        db.Execute(R"sql(
+          CREATE TABLE runs (
+            id              INTEGER PRIMARY KEY AUTOINCREMENT,  -- never reused after a delete
+            name            TEXT NOT NULL,
+            preset          TEXT,
+            controller      TEXT NOT NULL,
+            scenario        TEXT NOT NULL,                      -- JSON
+            status          TEXT NOT NULL,
+            message         TEXT NOT NULL DEFAULT '',
+            created_at      INTEGER NOT NULL,                   -- Unix ms
+            started_at      INTEGER,
+            ended_at        INTEGER,
+            code_version    TEXT NOT NULL,
+            end_time        REAL,                               -- simulated s
+            channels        TEXT NOT NULL DEFAULT '[]',         -- JSON array of names, sample order
+            sample_count    INTEGER NOT NULL DEFAULT 0,
+            samples_dropped INTEGER NOT NULL DEFAULT 0,
+            steps           INTEGER,
+            wall_seconds    REAL
+          );
+          CREATE INDEX runs_by_status ON runs(status);
+          CREATE INDEX runs_by_controller ON runs(controller);
+          CREATE INDEX runs_by_preset ON runs(preset);
+
+          -- One row per (run, channel, chunk): `count` consecutive samples of one channel as
+          -- little-endian float64 in `data`. t_first/t_last bound the chunk's times.
+          CREATE TABLE samples (
+            run_id    INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+            channel   INTEGER NOT NULL,
+            chunk     INTEGER NOT NULL,
+            first_seq INTEGER NOT NULL,
+            count     INTEGER NOT NULL,
+            t_first   REAL NOT NULL,
+            t_last    REAL NOT NULL,
+            data      BLOB NOT NULL
+          );
+          CREATE UNIQUE INDEX samples_by_run ON samples(run_id, channel, chunk);
+
+          CREATE TABLE metrics (
+            run_id INTEGER PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE,
+            data   TEXT NOT NULL
+          );
+
+          CREATE TABLE events (
+            id     INTEGER PRIMARY KEY,
+            run_id INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+            t      REAL NOT NULL,
+            kind   TEXT NOT NULL,
+            data   TEXT NOT NULL
+          );
+          CREATE INDEX events_by_run ON events(run_id, t);
+        )sql");
+      },
+  };
+  return migrations;
+}
+
+void Migrate(Database& db) {
+  const auto& migrations = Migrations();
+  static_assert(kStoreSchemaVersion == 1, "add a migration when the schema version changes");
+  while (true) {
+    WriteTransaction transaction(db);  // re-read inside the lock: another process may migrate too
+    const std::int64_t version = db.QueryInteger("PRAGMA user_version");
+    if (version > kStoreSchemaVersion)
+      throw StoreError("store " + db.path() + " has schema version " + std::to_string(version) +
+                       ", newer than this build's " + std::to_string(kStoreSchemaVersion) +
+                       "; use a newer wmrlab or another database file");
+    if (version == kStoreSchemaVersion) {
+      transaction.Commit();
+      return;
+    }
+    migrations[static_cast<std::size_t>(version)](db);
+    // user_version lives in the file header and is written inside this transaction.
+    db.Execute("PRAGMA user_version = " + std::to_string(version + 1));
+    transaction.Commit();
+  }
+}
+
+std::span<const std::byte> AsBytes(std::span<const double> values) { return std::as_bytes(values); }
+
+// Appends the doubles of `blob` (count values) to `out`.
+void AppendDoubles(std::span<const std::byte> blob, std::int64_t count, std::vector<double>& out,
+                   std::int64_t run_id, int channel) {
+  const std::size_t expected = static_cast<std::size_t>(count) * sizeof(double);
+  if (blob.size() != expected)
+    throw StoreError("store: run " + std::to_string(run_id) + " channel " + std::to_string(channel) +
+                     " has a chunk of " + std::to_string(blob.size()) + " bytes, expected " +
+                     std::to_string(expected));
+  const std::size_t offset = out.size();
+  out.resize(offset + static_cast<std::size_t>(count));
+  std::memcpy(out.data() + offset, blob.data(), expected);
+}
+
+// Chooses, within [begin, end), the index of the minimum and of the maximum of `column`,
+// preferring finite values (NaN only if the bucket holds nothing else).
+std::pair<std::size_t, std::size_t> MinMaxIndices(const std::vector<double>& column, std::size_t begin,
+                                                  std::size_t end) {
+  std::size_t lo = begin, hi = begin;
+  for (std::size_t i = begin; i < end; ++i) {
+    const double v = column[i];
+    if (std::isnan(v)) continue;
+    if (std::isnan(column[lo]) || v < column[lo]) lo = i;
+    if (std::isnan(column[hi]) || v > column[hi]) hi = i;
+  }
+  return {lo, hi};
+}
+
+RunRecord ReadRunSummary(const Statement& row) {
+  // Column order of kRunSummaryColumns.
+  RunRecord run;
+  run.id = row.Integer(0);
+  run.name = row.Text(1);
+  run.preset = row.OptionalText(2);
+  run.controller = row.Text(3);
+  run.status = row.Text(4);
+  run.message = row.Text(5);
+  run.created_at_ms = row.Integer(6);
+  run.started_at_ms = row.OptionalInteger(7);
+  run.ended_at_ms = row.OptionalInteger(8);
+  run.code_version = row.Text(9);
+  if (!row.IsNull(10)) run.end_time = row.Real(10);
+  run.sample_count = row.Integer(11);
+  run.samples_dropped = row.Integer(12);
+  run.steps = row.OptionalInteger(13);
+  if (!row.IsNull(14)) run.wall_seconds = row.Real(14);
+  return run;
+}
+
+constexpr std::string_view kRunSummaryColumns =
+    "id, name, preset, controller, status, message, created_at, started_at, ended_at, code_version, "
+    "end_time, sample_count, samples_dropped, steps, wall_seconds";
+
+// LIKE pattern matching `text` literally anywhere, with '\' as the escape character.
+std::string ContainsPattern(const std::string& text) {
+  std::string pattern = "%";
+  for (char c : text) {
+    if (c == '%' || c == '_' || c == '\\') pattern += '\\';
+    pattern += c;
+  }
+  return pattern + "%";
+}
+
+}  // namespace
+
+const std::vector<std::string>& KnownRunStatuses() {
+  static const std::vector<std::string> statuses = {"queued",   "running",           "finished",   "stopped",
+                                                    "diverged", "controller_failed", "interrupted"};
+  return statuses;
+}
+
+bool IsKnownRunStatus(std::string_view status) {
+  const auto& known = KnownRunStatuses();
+  return std::find(known.begin(), known.end(), status) != known.end();
+}
+
+std::int64_t UnixMillisNow() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// A read connection borrowed from the pool and returned on destruction.
+class Store::ReadLease {
+ public:
+  ReadLease(Store& store, std::unique_ptr<Database> db) : store_(store), db_(std::move(db)) {}
+  ReadLease(ReadLease&& other) noexcept : store_(other.store_), db_(std::move(other.db_)) {}
+  ~ReadLease() {
+    if (!db_) return;
+    std::lock_guard lock(store_.readers_mutex_);
+    constexpr std::size_t kMaxIdleReaders = 4;
+    if (store_.idle_readers_.size() < kMaxIdleReaders) store_.idle_readers_.push_back(std::move(db_));
+  }
+  Database& operator*() { return *db_; }
+
+ private:
+  Store& store_;
+  std::unique_ptr<Database> db_;
+};
+
+Store::Store(const std::string& path) : path_(path) {
+  writer_ = std::make_unique<Database>(path, /*create=*/true);
+  writer_->SetBusyTimeout(kStoreBusyTimeoutMs);
+  // WAL: readers see the last commit while the writer appends; one fsync per checkpoint rather
+  // than per transaction with synchronous=NORMAL (durable across process crashes; a power cut
+  // may lose the last transactions, never corrupt the file).
+  const std::string mode = writer_->QueryText("PRAGMA journal_mode=WAL");
+  if (mode != "wal")
+    throw StoreError("store " + path + ": could not enable WAL journal mode (got \"" + mode +
+                     "\"); is the file on a network filesystem?");
+  ConfigureConnection(*writer_);
+  Migrate(*writer_);
+  recovered_interrupted_ = MarkInterrupted();
+}
+
+Store::~Store() = default;
+
+void Store::ConfigureConnection(Database& db) {
+  db.SetBusyTimeout(kStoreBusyTimeoutMs);
+  db.Execute("PRAGMA synchronous=NORMAL");
+  db.Execute("PRAGMA foreign_keys=ON");
+  if (db.QueryInteger("PRAGMA foreign_keys") != 1) throw StoreError("store: SQLite built without foreign keys");
+}
+
+Store::ReadLease Store::AcquireReader() {
+  {
+    std::lock_guard lock(readers_mutex_);
+    if (!idle_readers_.empty()) {
+      auto db = std::move(idle_readers_.back());
+      idle_readers_.pop_back();
+      return ReadLease(*this, std::move(db));
+    }
+  }
+  auto db = std::make_unique<Database>(path_, /*create=*/false);
+  ConfigureConnection(*db);
+  db->Execute("PRAGMA query_only=ON");
+  return ReadLease(*this, std::move(db));
+}
+
+int Store::MarkInterrupted() {
+  std::lock_guard lock(write_mutex_);
+  WriteTransaction transaction(*writer_);
+  // end_time: the last stored sample time, so the run's record says how far it got.
+  Statement update(*writer_, R"sql(
+    UPDATE runs SET status = 'interrupted',
+      message = CASE status WHEN 'running' THEN 'the server stopped while this run was running'
+                            ELSE 'the server stopped before this run started' END,
+      ended_at = ?1,
+      end_time = (SELECT MAX(t_last) FROM samples WHERE samples.run_id = runs.id AND samples.channel = 0)
+    WHERE status IN ('queued', 'running'))sql");
+  update.Bind(1, UnixMillisNow()).Run();
+  const int changed = writer_->Changes();
+  transaction.Commit();
+  return changed;
+}
+
+std::int64_t Store::CreateRun(const NewRun& run) {
+  std::lock_guard lock(write_mutex_);
+  WriteTransaction transaction(*writer_);
+  Statement insert(*writer_, R"sql(
+    INSERT INTO runs (name, preset, controller, scenario, status, created_at, code_version)
+    VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6))sql");
+  insert.Bind(1, std::string_view(run.name))
+      .Bind(2, run.preset)
+      .Bind(3, std::string_view(run.controller))
+      .Bind(4, std::string_view(DumpForStorage(run.scenario)))
+      .Bind(5, UnixMillisNow())
+      .Bind(6, std::string_view(run.code_version))
+      .Run();
+  const std::int64_t id = writer_->LastInsertRowId();
+  transaction.Commit();
+  return id;
+}
+
+std::unique_ptr<StoreWriteTransaction> Store::BeginWrite() {
+  return std::unique_ptr<StoreWriteTransaction>(new StoreWriteTransaction(*this));
+}
+
+StoreWriteTransaction::StoreWriteTransaction(Store& store)
+    : lock_(store.write_mutex_), db_(*store.writer_), transaction_(db_) {}
+
+// Statements are finalized before the transaction member ends it (members die in reverse order).
+StoreWriteTransaction::~StoreWriteTransaction() = default;
+
+Statement& StoreWriteTransaction::Cached(std::optional<Statement>& slot, std::string_view sql) {
+  if (!slot) slot.emplace(db_, sql);
+  else slot->Reset();
+  return *slot;
+}
+
+void StoreWriteTransaction::MarkRunning(std::int64_t run_id, const std::vector<std::string>& channels,
+                                        std::int64_t started_at_ms) {
+  Statement update(db_, "UPDATE runs SET status = 'running', started_at = ?2, channels = ?3 WHERE id = ?1");
+  update.Bind(1, run_id).Bind(2, started_at_ms).Bind(3, std::string_view(DumpForStorage(channels))).Run();
+  if (db_.Changes() != 1) throw StoreError("store: no run " + std::to_string(run_id) + " to mark running");
+}
+
+void StoreWriteTransaction::PutChunk(std::int64_t run_id, const ChunkData& chunk) {
+  if (chunk.columns.empty() || chunk.columns[0].empty()) return;
+  const std::size_t count = chunk.columns[0].size();
+  const std::vector<double>& t = chunk.columns[0];
+  Statement& put = Cached(put_chunk_, R"sql(
+    INSERT OR REPLACE INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
+    VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql");
+  for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
+    const std::vector<double>& column = chunk.columns[channel];
+    if (column.size() != count) throw StoreError("store: chunk columns of unequal length");
+    if (channel > 0) put.Reset();
+    put.Bind(1, run_id)
+        .Bind(2, static_cast<std::int64_t>(channel))
+        .Bind(3, chunk.chunk_index)
+        .Bind(4, chunk.first_seq)
+        .Bind(5, static_cast<std::int64_t>(count))
+        .Bind(6, t.front())
+        .Bind(7, t.back())
+        .BindBlob(8, AsBytes(column))
+        .Run();
+  }
+}
+
+void StoreWriteTransaction::SetSampleCount(std::int64_t run_id, std::int64_t sample_count,
+                                           std::int64_t samples_dropped) {
+  Statement& update = Cached(set_count_, "UPDATE runs SET sample_count = ?2, samples_dropped = ?3 WHERE id = ?1");
+  update.Bind(1, run_id).Bind(2, sample_count).Bind(3, samples_dropped).Run();
+}
+
+void StoreWriteTransaction::AddEvent(std::int64_t run_id, double t, std::string_view kind, const json& data) {
+  Statement& insert = Cached(add_event_, "INSERT INTO events (run_id, t, kind, data) VALUES (?1, ?2, ?3, ?4)");
+  insert.Bind(1, run_id).Bind(2, t).Bind(3, kind).Bind(4, std::string_view(DumpForStorage(data))).Run();
+}
+
+void StoreWriteTransaction::Finish(std::int64_t run_id, std::string_view status, std::string_view message,
+                                   double end_time, std::optional<std::int64_t> steps,
+                                   std::optional<double> wall_seconds, const json& metrics,
+                                   std::int64_t ended_at_ms) {
+  if (!IsKnownRunStatus(status)) throw StoreError("store: unknown run status \"" + std::string(status) + "\"");
+  Statement update(db_, R"sql(
+    UPDATE runs SET status = ?2, message = ?3, end_time = ?4, steps = ?5, wall_seconds = ?6, ended_at = ?7
+    WHERE id = ?1)sql");
+  update.Bind(1, run_id).Bind(2, status).Bind(3, message);
+  if (std::isfinite(end_time)) update.Bind(4, end_time);
+  else update.BindNull(4);
+  update.Bind(5, steps);
+  if (wall_seconds && std::isfinite(*wall_seconds)) update.Bind(6, *wall_seconds);
+  else update.BindNull(6);
+  update.Bind(7, ended_at_ms).Run();
+  if (db_.Changes() != 1) throw StoreError("store: no run " + std::to_string(run_id) + " to finish");
+  if (!metrics.is_null()) {
+    Statement put(db_, "INSERT OR REPLACE INTO metrics (run_id, data) VALUES (?1, ?2)");
+    put.Bind(1, run_id).Bind(2, std::string_view(DumpForStorage(metrics))).Run();
+  }
+}
+
+void StoreWriteTransaction::Commit() {
+  put_chunk_.reset();
+  add_event_.reset();
+  set_count_.reset();
+  transaction_.Commit();
+}
+
+RunPage Store::ListRuns(const RunQuery& query) {
+  std::string where = " WHERE 1";
+  std::vector<std::string> texts;  // bound in order, as ?1, ?2 ...
+  if (!query.statuses.empty()) {
+    where += " AND status IN (";
+    for (std::size_t i = 0; i < query.statuses.size(); ++i) {
+      where += (i ? ", ?" : "?") + std::to_string(texts.size() + 1);
+      texts.push_back(query.statuses[i]);
+    }
+    where += ")";
+  }
+  if (query.controller) {
+    texts.push_back(*query.controller);
+    where += " AND controller = ?" + std::to_string(texts.size());
+  }
+  if (query.preset) {
+    texts.push_back(*query.preset);
+    where += " AND preset = ?" + std::to_string(texts.size());
+  }
+  if (query.name_contains) {
+    texts.push_back(ContainsPattern(*query.name_contains));
+    where += " AND name LIKE ?" + std::to_string(texts.size()) + " ESCAPE '\\'";
+  }
+
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  ReadTransaction snapshot(db);  // total and page from the same snapshot
+  RunPage page;
+  {
+    Statement count(db, "SELECT COUNT(*) FROM runs" + where);
+    for (std::size_t i = 0; i < texts.size(); ++i) count.Bind(static_cast<int>(i + 1), std::string_view(texts[i]));
+    count.Step();
+    page.total = count.Integer(0);
+  }
+  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + " FROM runs" + where + " ORDER BY id DESC LIMIT ?" +
+                           std::to_string(texts.size() + 1) + " OFFSET ?" + std::to_string(texts.size() + 2));
+  for (std::size_t i = 0; i < texts.size(); ++i) select.Bind(static_cast<int>(i + 1), std::string_view(texts[i]));
+  select.Bind(static_cast<int>(texts.size() + 1), static_cast<std::int64_t>(std::max(query.limit, 0)));
+  select.Bind(static_cast<int>(texts.size() + 2), static_cast<std::int64_t>(std::max(query.offset, 0)));
+  while (select.Step()) page.runs.push_back(ReadRunSummary(select));
+  return page;
+}
+
+std::optional<RunRecord> Store::GetRun(std::int64_t id) {
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  ReadTransaction snapshot(db);
+  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + ", scenario, channels FROM runs WHERE id = ?1");
+  select.Bind(1, id);
+  if (!select.Step()) return std::nullopt;
+  RunRecord run = ReadRunSummary(select);
+  run.scenario = ParseStored(select.OptionalText(15));
+  json channels = ParseStored(select.OptionalText(16));
+  if (channels.is_array())
+    for (const auto& name : channels)
+      if (name.is_string()) run.channels.push_back(name.get<std::string>());
+
+  Statement metrics(db, "SELECT data FROM metrics WHERE run_id = ?1");
+  metrics.Bind(1, id);
+  if (metrics.Step()) run.metrics = ParseStored(metrics.OptionalText(0));
+
+  Statement events(db, "SELECT COUNT(*) FROM events WHERE run_id = ?1");
+  events.Bind(1, id);
+  events.Step();
+  run.event_count = events.Integer(0);
+  return run;
+}
+
+UnknownChannelError::UnknownChannelError(std::string channel, std::vector<std::string> available)
+    : StoreError("no channel \"" + channel + "\""), channel_(std::move(channel)), available_(std::move(available)) {}
+
+std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& query) {
+  if (query.max_points && *query.max_points < 2) throw StoreError("max_points must be at least 2");
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  ReadTransaction snapshot(db);
+
+  Statement run(db, "SELECT channels, sample_count FROM runs WHERE id = ?1");
+  run.Bind(1, run_id);
+  if (!run.Step()) return std::nullopt;
+  std::vector<std::string> layout;
+  const json channels_json = ParseStored(run.OptionalText(0));
+  if (channels_json.is_array())
+    for (const auto& name : channels_json) layout.push_back(name.is_string() ? name.get<std::string>() : "");
+
+  Series series;
+  series.total_samples = run.Integer(1);
+
+  // Channel indices to read: t (index 0 by the sink contract) first, then those asked for.
+  std::vector<int> indices = {0};
+  series.channels.push_back(layout.empty() ? "t" : layout[0]);
+  const std::vector<std::string>& wanted = query.channels.empty() ? layout : query.channels;
+  for (const auto& name : wanted) {
+    auto it = std::find(layout.begin(), layout.end(), name);
+    if (it == layout.end()) throw UnknownChannelError(name, layout);
+    const int index = static_cast<int>(it - layout.begin());
+    if (std::find(indices.begin(), indices.end(), index) != indices.end()) continue;
+    indices.push_back(index);
+    series.channels.push_back(name);
+  }
+  series.columns.resize(indices.size());
+  if (layout.empty()) return series;  // not started: no samples
+
+  // Chunks overlapping the window, judged by their t range; then samples trimmed exactly.
+  const double t_from = query.t_from.value_or(-HUGE_VAL);
+  const double t_to = query.t_to.value_or(HUGE_VAL);
+  Statement read(db, R"sql(
+    SELECT count, data FROM samples
+    WHERE run_id = ?1 AND channel = ?2 AND t_last >= ?3 AND t_first <= ?4
+    ORDER BY chunk)sql");
+  for (std::size_t k = 0; k < indices.size(); ++k) {
+    if (k > 0) read.Reset();
+    read.Bind(1, run_id).Bind(2, static_cast<std::int64_t>(indices[k])).Bind(3, t_from).Bind(4, t_to);
+    while (read.Step()) AppendDoubles(read.Blob(1), read.Integer(0), series.columns[k], run_id, indices[k]);
+    if (series.columns[k].size() != series.columns[0].size())
+      throw StoreError("store: run " + std::to_string(run_id) + " channel " + series.channels[k] +
+                       " has a different sample count than t");
+  }
+
+  // Exact trim on t (t increases with seq).
+  const std::vector<double>& t = series.columns[0];
+  const auto begin = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t_from) - t.begin());
+  const auto end = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t_to) - t.begin());
+  if (begin > 0 || end < t.size()) {
+    for (auto& column : series.columns) {
+      column.erase(column.begin() + static_cast<std::ptrdiff_t>(end), column.end());
+      column.erase(column.begin(), column.begin() + static_cast<std::ptrdiff_t>(begin));
+    }
+  }
+  const std::size_t n = series.columns[0].size();
+  series.window_samples = n;
+
+  if (query.max_points && n > *query.max_points) {
+    const std::size_t buckets = *query.max_points / 2;
+    std::vector<std::vector<double>> reduced(series.columns.size());
+    for (auto& column : reduced) column.reserve(2 * buckets);
+    for (std::size_t b = 0; b < buckets; ++b) {
+      // n > max_points >= 2 * buckets, so every bucket holds at least two samples.
+      const std::size_t first = b * n / buckets;
+      const std::size_t last = (b + 1) * n / buckets;  // exclusive
+      reduced[0].push_back(series.columns[0][first]);
+      reduced[0].push_back(series.columns[0][last - 1]);
+      for (std::size_t c = 1; c < series.columns.size(); ++c) {
+        const auto [lo, hi] = MinMaxIndices(series.columns[c], first, last);
+        reduced[c].push_back(series.columns[c][std::min(lo, hi)]);
+        reduced[c].push_back(series.columns[c][std::max(lo, hi)]);
+      }
+    }
+    series.columns = std::move(reduced);
+    series.downsampled = true;
+  }
+  return series;
+}
+
+std::vector<EventRecord> Store::ListEvents(std::int64_t run_id, std::optional<std::string> kind, int limit,
+                                           int offset) {
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  Statement select(db, kind ? "SELECT id, t, kind, data FROM events WHERE run_id = ?1 AND kind = ?4 "
+                              "ORDER BY t, id LIMIT ?2 OFFSET ?3"
+                            : "SELECT id, t, kind, data FROM events WHERE run_id = ?1 ORDER BY t, id LIMIT ?2 OFFSET ?3");
+  select.Bind(1, run_id).Bind(2, static_cast<std::int64_t>(std::max(limit, 0)))
+      .Bind(3, static_cast<std::int64_t>(std::max(offset, 0)));
+  if (kind) select.Bind(4, std::string_view(*kind));
+  std::vector<EventRecord> events;
+  while (select.Step()) events.push_back({select.Integer(0), select.Real(1), select.Text(2), ParseStored(select.OptionalText(3))});
+  return events;
+}
+
+Store::DeleteResult Store::DeleteRun(std::int64_t id) {
+  std::lock_guard lock(write_mutex_);
+  WriteTransaction transaction(*writer_);
+  Statement status(*writer_, "SELECT status FROM runs WHERE id = ?1");
+  status.Bind(1, id);
+  if (!status.Step()) return DeleteResult::kNotFound;
+  const std::string current = status.Text(0);
+  if (current == kStatusQueued || current == kStatusRunning) return DeleteResult::kActive;
+  // Samples, metrics and events go with it (ON DELETE CASCADE; foreign_keys is on).
+  Statement remove(*writer_, "DELETE FROM runs WHERE id = ?1");
+  remove.Bind(1, id).Run();
+  transaction.Commit();
+  return DeleteResult::kDeleted;
+}
+
+std::string Store::IntegrityCheck() {
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  std::string problems;
+  {
+    Statement check(db, "PRAGMA integrity_check");
+    while (check.Step()) {
+      const std::string line = check.Text(0);
+      if (line != "ok") problems += (problems.empty() ? "" : "\n") + line;
+    }
+  }
+  {
+    Statement check(db, "PRAGMA foreign_key_check");
+    while (check.Step())
+      problems += (problems.empty() ? "" : "\n") + std::string("foreign key violation in ") + check.Text(0) +
+                  " rowid " + std::to_string(check.Integer(1));
+  }
+  return problems.empty() ? "ok" : problems;
+}
+
+int Store::schema_version() {
+  auto lease = AcquireReader();
+  return static_cast<int>((*lease).QueryInteger("PRAGMA user_version"));
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,229 @@
+#pragma once
+// The SQLite store of runs: their scenario, status, channel layout, sampled time series, metrics
+// and events. One file, WAL mode (readers never block the writer nor each other), writes in
+// BEGIN IMMEDIATE transactions, a busy timeout on every connection, schema versioned with
+// PRAGMA user_version and migrated at open. Every SQLite failure reaches the caller as a
+// SqliteError with SQLite's message; misuse (unknown run) as StoreError.
+//
+// Sample layout: chunked column blobs. A run's samples are cut into chunks of up to
+// kSamplesPerChunk consecutive samples; each (chunk, channel) is one row holding that channel's
+// values as raw little-endian float64. Measured with bench/bench_store (Release build, this
+// machine: 2 cores shared with other builds, ext4; 31 channels per sample, about what a
+// diffdrive + MPC run records; 500k samples ingested; read = 100k-sample series of t, x, y):
+//   one row per sample (values blob), 10k rows per transaction:
+//       ingest ≈ 0.49-0.50 M samples/s;  read median 18 ms, p99 19-129 ms (reads every row)
+//   chunked column blobs, 1000 samples per chunk, through StoreSink -> StoreWriter:
+//       ingest ≈ 0.79-0.97 M samples/s;  read median 1.7 ms, p99 2-3 ms
+//       (all 31 channels: median 19 ms; min/max-downsampled to 2000 points: median 2.4 ms)
+// Chunks win on both counts: one row per 1000 values instead of one per sample (B-tree and
+// per-row costs vanish), and a series read touches only the channels asked for. The price, that
+// the newest partial chunk is rewritten on each commit until full, is small (see StoreWriter).
+//
+// Thread safety: one write connection behind a mutex (the StoreWriter thread and the HTTP
+// handlers that create or delete runs share it); reads use a small pool of read connections,
+// so HTTP reads proceed while the writer commits.
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "server/sqlite_handle.h"
+
+namespace wmrlab {
+
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// A series asked for a channel the run did not record.
+class UnknownChannelError : public StoreError {
+ public:
+  UnknownChannelError(std::string channel, std::vector<std::string> available);
+  const std::string& channel() const { return channel_; }
+  const std::vector<std::string>& available() const { return available_; }
+
+ private:
+  std::string channel_;
+  std::vector<std::string> available_;
+};
+
+inline constexpr std::size_t kSamplesPerChunk = 1000;
+inline constexpr int kStoreSchemaVersion = 1;
+inline constexpr int kStoreBusyTimeoutMs = 5000;
+
+// Run status as stored: the two lifecycle states before a RunStatus exists, then the RunStatus
+// names (sim/run_status.h).
+inline constexpr std::string_view kStatusQueued = "queued";
+inline constexpr std::string_view kStatusRunning = "running";
+const std::vector<std::string>& KnownRunStatuses();
+bool IsKnownRunStatus(std::string_view status);
+
+struct NewRun {
+  std::string name;
+  std::optional<std::string> preset;  // the preset it was made from, if any
+  std::string controller;             // controller type ("rmpc", "cascade", ...)
+  nlohmann::json scenario;            // the validated scenario
+  std::string code_version;
+};
+
+struct RunRecord {
+  std::int64_t id = 0;
+  std::string name;
+  std::optional<std::string> preset;
+  std::string controller;
+  std::string status;
+  std::string message;
+  std::int64_t created_at_ms = 0;  // Unix time, ms
+  std::optional<std::int64_t> started_at_ms;
+  std::optional<std::int64_t> ended_at_ms;
+  std::string code_version;
+  std::optional<double> end_time;  // simulated seconds reached (null until it ended)
+  std::int64_t sample_count = 0;
+  std::int64_t samples_dropped = 0;  // lost to a full writer queue
+  std::optional<std::int64_t> steps;
+  std::optional<double> wall_seconds;
+  // Filled by GetRun only (ListRuns leaves them empty/null to stay light).
+  nlohmann::json scenario;
+  std::vector<std::string> channels;
+  nlohmann::json metrics;  // null when none stored
+  std::int64_t event_count = 0;
+};
+
+struct RunQuery {
+  std::vector<std::string> statuses;          // any of; empty = all
+  std::optional<std::string> controller;      // exact
+  std::optional<std::string> preset;          // exact
+  std::optional<std::string> name_contains;   // case-insensitive (ASCII) substring
+  int limit = 50;
+  int offset = 0;
+};
+
+struct RunPage {
+  std::vector<RunRecord> runs;  // newest first
+  std::int64_t total = 0;       // matching runs, ignoring limit/offset
+};
+
+struct EventRecord {
+  std::int64_t id = 0;
+  double t = 0;
+  std::string kind;
+  nlohmann::json data;
+};
+
+struct SeriesQuery {
+  std::vector<std::string> channels;  // empty = all; "t" is always returned first
+  std::optional<double> t_from;       // inclusive window on t
+  std::optional<double> t_to;
+  // Downsampling when more samples fall in the window: min/max per bucket. The window is cut
+  // into max_points/2 buckets of consecutive samples; each bucket yields two rows, at the times
+  // of its first and last sample, holding for every channel its minimum and maximum within the
+  // bucket in the order they occur. Peaks survive (a stride would skip them), the envelope is
+  // exact, and at most max_points rows come back. Must be >= 2.
+  std::optional<std::size_t> max_points;
+};
+
+struct Series {
+  std::vector<std::string> channels;         // "t" first
+  std::vector<std::vector<double>> columns;  // one per channel, equal lengths
+  std::int64_t total_samples = 0;            // stored for the run
+  std::size_t window_samples = 0;            // inside [t_from, t_to] before downsampling
+  bool downsampled = false;
+};
+
+// The columns of consecutive samples of one run, ready to store as one chunk (or to extend the
+// run's newest partial chunk). columns[c][i] is channel c of sample first_seq + i.
+struct ChunkData {
+  std::int64_t chunk_index = 0;
+  std::int64_t first_seq = 0;
+  std::span<const std::vector<double>> columns;
+};
+
+class Store;
+
+// One BEGIN IMMEDIATE transaction on the write connection, holding its lock. Obtained from
+// Store::BeginWrite; nothing is visible to readers until Commit.
+class StoreWriteTransaction {
+ public:
+  StoreWriteTransaction(StoreWriteTransaction&&) = delete;
+  ~StoreWriteTransaction();
+
+  void MarkRunning(std::int64_t run_id, const std::vector<std::string>& channels, std::int64_t started_at_ms);
+  // Inserts or replaces one chunk; a partial chunk is rewritten as it grows.
+  void PutChunk(std::int64_t run_id, const ChunkData& chunk);
+  void SetSampleCount(std::int64_t run_id, std::int64_t sample_count, std::int64_t samples_dropped);
+  void AddEvent(std::int64_t run_id, double t, std::string_view kind, const nlohmann::json& data);
+  void Finish(std::int64_t run_id, std::string_view status, std::string_view message, double end_time,
+              std::optional<std::int64_t> steps, std::optional<double> wall_seconds, const nlohmann::json& metrics,
+              std::int64_t ended_at_ms);
+  void Commit();
+
+ private:
+  friend class Store;
+  explicit StoreWriteTransaction(Store& store);
+  Statement& Cached(std::optional<Statement>& slot, std::string_view sql);
+
+  std::unique_lock<std::mutex> lock_;
+  Database& db_;
+  WriteTransaction transaction_;
+  std::optional<Statement> put_chunk_, add_event_, set_count_;
+};
+
+class Store {
+ public:
+  // Opens or creates the database, migrates it to kStoreSchemaVersion, and marks runs left
+  // queued or running by a previous server as interrupted (their samples stay).
+  explicit Store(const std::string& path);
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  const std::string& path() const { return path_; }
+  // Runs marked interrupted when this store opened.
+  int recovered_interrupted() const { return recovered_interrupted_; }
+
+  std::int64_t CreateRun(const NewRun& run);
+  std::unique_ptr<StoreWriteTransaction> BeginWrite();
+
+  RunPage ListRuns(const RunQuery& query);
+  std::optional<RunRecord> GetRun(std::int64_t id);
+  // nullopt when the run does not exist; UnknownChannelError for a channel it did not record.
+  std::optional<Series> GetSeries(std::int64_t run_id, const SeriesQuery& query);
+  std::vector<EventRecord> ListEvents(std::int64_t run_id, std::optional<std::string> kind, int limit, int offset);
+
+  enum class DeleteResult { kDeleted, kNotFound, kActive };
+  // Deletes the run with its samples, metrics and events. A queued or running run is refused
+  // (kActive): its writer would go on inserting rows for it.
+  DeleteResult DeleteRun(std::int64_t id);
+
+  // "ok", or SQLite's list of problems (PRAGMA integrity_check and foreign_key_check).
+  std::string IntegrityCheck();
+  int schema_version();
+
+ private:
+  friend class StoreWriteTransaction;
+  class ReadLease;
+  ReadLease AcquireReader();
+  void ConfigureConnection(Database& db);
+  int MarkInterrupted();
+
+  std::string path_;
+  std::mutex write_mutex_;
+  std::unique_ptr<Database> writer_;
+  std::mutex readers_mutex_;
+  std::vector<std::unique_ptr<Database>> idle_readers_;
+  int recovered_interrupted_ = 0;
+};
+
+// Unix time now, in milliseconds.
+std::int64_t UnixMillisNow();
+
+}  // namespace wmrlab
