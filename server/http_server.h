@@ -1,0 +1,76 @@
+#pragma once
+// The HTTP + WebSocket server on one port (Boost.Beast). The listener accepts on its own strand
+// and gives every connection a strand of its own; an HttpSession reads requests with a body
+// limit and a read timeout, answers through the Router, and hands an upgrade request on the
+// same connection to a WebSocketSession. Handlers run on the I/O threads (`threads` of them).
+//
+// Exposure: binds 127.0.0.1 by default. A non-loopback address is refused unless a token is
+// set; with a token, mutating routes and WebSocket upgrades require it (see Router).
+//
+// Stop (also on SIGINT/SIGTERM when `handle_signals`): the acceptor closes, every HTTP session
+// closes after the response it is writing, every WebSocket gets a "going away" close; after
+// `stop_grace` whatever is left is cut off. Wait() returns when the I/O threads have ended.
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/router.h"
+
+namespace wmrlab {
+
+struct HttpServerOptions {
+  std::string address = "127.0.0.1";
+  unsigned short port = 8080;  // 0: any free port (see HttpServer::port())
+  int threads = 2;
+  std::string token;           // empty: none; required for a non-loopback address
+  std::size_t body_limit = std::size_t{1} << 20;  // 1 MiB per request body
+  std::size_t header_limit = std::size_t{16} << 10;
+  std::chrono::seconds read_timeout{30};  // a whole request, or idle keep-alive
+  std::chrono::seconds write_timeout{30};
+  std::size_t websocket_queue_frames = 256;
+  std::size_t websocket_read_limit = std::size_t{64} << 10;
+  std::chrono::milliseconds stop_grace{3000};
+  bool handle_signals = false;  // stop on SIGINT/SIGTERM
+};
+
+// Why Start() refused: bad address, non-loopback without token, port in use...
+class ServerStartError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class HttpServer {
+ public:
+  HttpServer(HttpServerOptions options, std::shared_ptr<const Router> router);
+  // Stops and waits.
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  // Binds, listens and starts the I/O threads. Throws ServerStartError.
+  void Start();
+  // The bound port (the chosen one when options.port was 0).
+  unsigned short port() const { return port_; }
+  const HttpServerOptions& options() const { return options_; }
+  // Thread-safe, idempotent: begins the graceful stop.
+  void Stop();
+  // Blocks until the I/O threads have ended (after Stop, or a signal).
+  void Wait();
+  // Live connections (HTTP and WebSocket).
+  std::size_t connections() const;
+
+ private:
+  struct Impl;
+  HttpServerOptions options_;
+  std::unique_ptr<Impl> impl_;
+  unsigned short port_ = 0;
+  std::vector<std::thread> threads_;
+};
+
+// True for 127.0.0.0/8 and ::1. Throws ServerStartError for a malformed address.
+bool IsLoopbackAddress(const std::string& address);
+
+}  // namespace wmrlab

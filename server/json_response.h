@@ -1,0 +1,66 @@
+#pragma once
+// JSON in and out of the HTTP API, made safe in one place:
+// - every JSON response is dumped with invalid UTF-8 replaced (U+FFFD), never thrown on; NaN and
+//   ±Inf are written as null (nlohmann's serializer does so; number arrays written here too);
+// - errors always have the shape {"error": {"code", "message", "field", "hint"}} (field and hint
+//   null when they do not apply; "issues" added when a body had several problems);
+// - request bodies are parsed with a nesting-depth cap (kMaxJsonDepth), checked by a SAX pass
+//   before any DOM is built: nlohmann-json 3.11.2 overflows the stack copying or dumping input
+//   nested ~100 000 deep, so such input must never become a json value;
+// - header values never carry CR/LF (Beast 1.74 writes them through): HeadersAreSafe() checks a
+//   response before it leaves the router.
+
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "server/http_types.h"
+#include "sim/validation.h"
+
+namespace wmrlab {
+
+inline constexpr std::size_t kMaxJsonDepth = 64;
+
+// A request the API refuses: becomes an error response with this status.
+class ApiError : public std::runtime_error {
+ public:
+  ApiError(http::status status, std::string code, std::string message, std::string field = {}, std::string hint = {});
+  http::status status() const { return status_; }
+  const std::string& code() const { return code_; }
+  const std::string& field() const { return field_; }
+  const std::string& hint() const { return hint_; }
+
+ private:
+  http::status status_;
+  std::string code_, field_, hint_;
+};
+
+// dump() with invalid UTF-8 replaced; non-finite numbers become null.
+std::string SafeDump(const nlohmann::json& value);
+
+// Appends [v0,v1,...] with the shortest round-trip representation of each double, null for NaN/Inf.
+void AppendJsonNumbers(std::string& out, std::span<const double> values);
+
+Response JsonResponse(http::status status, const nlohmann::json& body);
+// A response whose body is JSON text already produced safely (SafeDump / AppendJsonNumbers).
+Response JsonTextResponse(http::status status, std::string body);
+Response ErrorResponse(http::status status, std::string_view code, std::string_view message,
+                       std::string_view field = {}, std::string_view hint = {});
+Response ErrorResponse(const ApiError& error);
+// 400 naming the first issue's field, with every issue listed under "issues".
+Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues);
+
+// Parses a request body as JSON: empty, malformed or deeper than max_depth input throws ApiError
+// (400, code "invalid_json" or "too_deep", with the byte offset in the message).
+nlohmann::json ParseJsonBody(std::string_view body, std::size_t max_depth = kMaxJsonDepth);
+
+// Removes CR, LF and other control characters (keeps tab) from a would-be header value.
+std::string SanitizeHeaderValue(std::string_view value);
+// True when no header name or value of `response` holds CR, LF or NUL.
+bool HeadersAreSafe(const Response& response);
+
+}  // namespace wmrlab

@@ -1,0 +1,265 @@
+#include "server/router.h"
+
+#include <algorithm>
+#include <exception>
+
+#include "server/json_response.h"
+#include "sim/validation.h"
+
+namespace wmrlab {
+namespace {
+
+int HexValue(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// Percent-decodes; '+' becomes a space when `plus_is_space` (query strings). Refuses a bad
+// escape, an encoded NUL, and (for paths) an encoded '/', which would change the segmentation.
+std::optional<std::string> Decode(std::string_view text, bool plus_is_space) {
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '%') {
+      if (i + 2 >= text.size()) return std::nullopt;  // needs two hex digits after '%'
+      const int hi = HexValue(text[i + 1]), lo = HexValue(text[i + 2]);
+      if (hi < 0 || lo < 0) return std::nullopt;
+      const char decoded = static_cast<char>(hi * 16 + lo);
+      if (decoded == '\0' || (!plus_is_space && decoded == '/')) return std::nullopt;
+      out += decoded;
+      i += 2;
+    } else if (c == '+' && plus_is_space) {
+      out += ' ';
+    } else if (c == '\0') {
+      return std::nullopt;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+bool ConstantTimeEquals(std::string_view a, std::string_view b) {
+  // Length is not secret; the content comparison does not stop at the first difference.
+  if (a.size() != b.size()) return false;
+  unsigned char difference = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    difference |= static_cast<unsigned char>(static_cast<unsigned char>(a[i]) ^ static_cast<unsigned char>(b[i]));
+  return difference == 0;
+}
+
+bool StartsWith(std::string_view text, std::string_view prefix) { return text.substr(0, prefix.size()) == prefix; }
+
+Response FinishResponse(Response response, bool head) {
+  if (!HeadersAreSafe(response))
+    response = ErrorResponse(http::status::internal_server_error, "internal", "a response header was unsafe");
+  if (head) {
+    // HEAD: the same headers, announcing the length of the body it does not send.
+    const std::size_t length = response.body().size();
+    response.body().clear();
+    response.content_length(length);
+  }
+  return response;
+}
+
+}  // namespace
+
+const std::string& RouteRequest::Param(const std::string& name) const {
+  static const std::string kEmpty;
+  auto it = path_params.find(name);
+  return it == path_params.end() ? kEmpty : it->second;
+}
+
+std::optional<std::string> RouteRequest::Query(const std::string& name) const {
+  auto it = query.find(name);
+  if (it == query.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<ParsedTarget> ParseTarget(std::string_view target) {
+  if (target.empty() || target.front() != '/') return std::nullopt;
+  const std::size_t question = target.find('?');
+  const std::string_view raw_path = target.substr(0, question);
+  auto path = Decode(raw_path, /*plus_is_space=*/false);
+  if (!path) return std::nullopt;
+  ParsedTarget parsed{std::move(*path), {}};
+  if (question == target.npos) return parsed;
+  std::string_view rest = target.substr(question + 1);
+  const std::size_t hash = rest.find('#');
+  rest = rest.substr(0, hash);
+  while (!rest.empty()) {
+    const std::size_t amp = rest.find('&');
+    const std::string_view pair = rest.substr(0, amp);
+    rest = amp == rest.npos ? std::string_view() : rest.substr(amp + 1);
+    if (pair.empty()) continue;
+    const std::size_t equals = pair.find('=');
+    auto key = Decode(pair.substr(0, equals), true);
+    auto value = Decode(equals == pair.npos ? std::string_view() : pair.substr(equals + 1), true);
+    if (!key || !value) return std::nullopt;
+    parsed.query.emplace(std::move(*key), std::move(*value));  // first one wins
+  }
+  return parsed;
+}
+
+std::optional<std::map<std::string, std::string>> MatchPattern(std::string_view pattern, std::string_view path) {
+  std::map<std::string, std::string> params;
+  std::size_t p = 0, s = 0;
+  while (true) {
+    const bool pattern_done = p >= pattern.size(), path_done = s >= path.size();
+    if (pattern_done || path_done) {
+      if (pattern_done && path_done) return params;
+      return std::nullopt;
+    }
+    if (pattern[p] != '/' || path[s] != '/') return std::nullopt;
+    ++p;
+    ++s;
+    const std::size_t p_end = std::min(pattern.find('/', p), pattern.size());
+    const std::size_t s_end = std::min(path.find('/', s), path.size());
+    const std::string_view expected = pattern.substr(p, p_end - p);
+    const std::string_view segment = path.substr(s, s_end - s);
+    if (expected.size() >= 2 && expected.front() == '{' && expected.back() == '}') {
+      if (segment.empty()) return std::nullopt;
+      params.emplace(std::string(expected.substr(1, expected.size() - 2)), std::string(segment));
+    } else if (expected != segment) {
+      return std::nullopt;
+    }
+    p = p_end;
+    s = s_end;
+  }
+}
+
+bool IsSameOrigin(const Request& request) {
+  auto origin = request.find(http::field::origin);
+  if (origin == request.end()) return true;  // not a browser cross-origin request
+  std::string_view value = ToStd(origin->value());
+  const std::size_t scheme = value.find("://");
+  if (scheme == value.npos) return false;  // includes "null" (sandboxed or file: pages)
+  value.remove_prefix(scheme + 3);
+  value = value.substr(0, value.find('/'));
+  auto host = request.find(http::field::host);
+  return host != request.end() && value == ToStd(host->value());
+}
+
+Router::Router(std::vector<Route> routes, std::vector<WebSocketRoute> websocket_routes, RouterOptions options)
+    : routes_(std::move(routes)), websocket_routes_(std::move(websocket_routes)), options_(std::move(options)) {}
+
+bool Router::HasToken(const Request& request, const std::map<std::string, std::string>& query) const {
+  if (options_.token.empty()) return true;
+  auto authorization = request.find(http::field::authorization);
+  if (authorization != request.end()) {
+    const std::string_view value = ToStd(authorization->value());
+    constexpr std::string_view kBearer = "Bearer ";
+    if (StartsWith(value, kBearer) && ConstantTimeEquals(value.substr(kBearer.size()), options_.token)) return true;
+  }
+  // Browsers cannot set headers on a WebSocket handshake; they pass ?token=.
+  auto it = query.find("token");
+  return it != query.end() && ConstantTimeEquals(it->second, options_.token);
+}
+
+Response Router::Handle(const Request& request) const {
+  const bool head = request.method() == http::verb::head;
+  try {
+    return FinishResponse(Dispatch(request), head);
+  } catch (const std::exception& e) {
+    return FinishResponse(ErrorResponse(http::status::internal_server_error, "internal", e.what()), head);
+  }
+}
+
+Response Router::Dispatch(const Request& request) const {
+  auto target = ParseTarget(ToStd(request.target()));
+  if (!target)
+    return ErrorResponse(http::status::bad_request, "bad_target", "the request target is not a valid path", "target",
+                         "use an absolute path with valid percent-escapes (no encoded '/' or NUL)");
+  const http::verb method = request.method() == http::verb::head ? http::verb::get : request.method();
+
+  std::vector<std::string> allowed;
+  for (const Route& route : routes_) {
+    auto params = MatchPattern(route.pattern, target->path);
+    if (!params) continue;
+    if (route.method != method) {
+      allowed.emplace_back(ToStd(http::to_string(route.method)));
+      continue;
+    }
+    if (route.mutating) {
+      if (!IsSameOrigin(request))
+        return ErrorResponse(http::status::forbidden, "cross_origin",
+                             "requests that change state must come from the dashboard's own origin");
+      if (!HasToken(request, target->query))
+        return ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token", "",
+                             "send Authorization: Bearer <token>");
+    }
+    RouteRequest route_request{request, target->path, std::move(*params), target->query};
+    try {
+      return route.handler(route_request);
+    } catch (const ApiError& e) {
+      return ErrorResponse(e);
+    } catch (const ValidationError& e) {
+      return ValidationErrorResponse(e.issues());
+    } catch (const std::exception& e) {
+      return ErrorResponse(http::status::internal_server_error, "internal", e.what());
+    }
+  }
+  if (!allowed.empty()) {
+    std::string allow;
+    for (const auto& name : allowed) allow += (allow.empty() ? "" : ", ") + name;
+    if (std::find(allowed.begin(), allowed.end(), "GET") != allowed.end()) allow += ", HEAD";
+    Response response = ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
+                                      "this path does not accept " + std::string(ToStd(request.method_string())),
+                                      "", "allowed: " + allow);
+    response.set(http::field::allow, allow);  // method names from our own table
+    return response;
+  }
+  if (StartsWith(target->path, "/ws/")) {
+    for (const auto& route : websocket_routes_)
+      if (MatchPattern(route.pattern, target->path))
+        return ErrorResponse(http::status::upgrade_required, "upgrade_required",
+                             "this path is a WebSocket endpoint", "", "connect with a WebSocket client");
+  }
+  if (target->path == "/api" || StartsWith(target->path, "/api/") || StartsWith(target->path, "/ws/"))
+    return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path);
+  if (method == http::verb::get && options_.static_files) return options_.static_files->Serve(target->path);
+  return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path);
+}
+
+Router::UpgradeDecision Router::Upgrade(const Request& request) const {
+  UpgradeDecision decision;
+  auto target = ParseTarget(ToStd(request.target()));
+  if (!target) {
+    decision.refusal = ErrorResponse(http::status::bad_request, "bad_target", "the request target is not a valid path",
+                                     "target");
+    return decision;
+  }
+  for (const WebSocketRoute& route : websocket_routes_) {
+    auto params = MatchPattern(route.pattern, target->path);
+    if (!params) continue;
+    if (!IsSameOrigin(request)) {
+      decision.refusal = ErrorResponse(http::status::forbidden, "cross_origin",
+                                       "WebSocket connections must come from the dashboard's own origin");
+    } else if (!HasToken(request, target->query)) {
+      decision.refusal = ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token",
+                                       "token", "pass ?token=<token> or Authorization: Bearer <token>");
+    } else {
+      RouteRequest route_request{request, target->path, *params, target->query};
+      try {
+        if (route.accept) decision.refusal = route.accept(route_request);
+      } catch (const ApiError& e) {
+        decision.refusal = ErrorResponse(e);
+      } catch (const std::exception& e) {
+        decision.refusal = ErrorResponse(http::status::internal_server_error, "internal", e.what());
+      }
+      if (!decision.refusal) {
+        decision.route = &route;
+        decision.path_params = std::move(*params);
+      }
+    }
+    if (decision.refusal) decision.refusal = FinishResponse(std::move(*decision.refusal), false);
+    return decision;
+  }
+  decision.refusal = ErrorResponse(http::status::not_found, "not_found", "no WebSocket endpoint at " + target->path);
+  return decision;
+}
+
+}  // namespace wmrlab
