@@ -178,8 +178,13 @@ struct HttpServer::Impl {
       if (!ec) context.stop();  // grace over: cut off what is left
     });
     shared->registry->StopAll([this] {
-      // Last session gone (any thread): the grace timer is no longer needed.
-      net::post(strand, [this] { grace_timer.cancel(); });
+      // Last connection closed (called on any thread). Nothing left is worth waiting for: a
+      // closed session a route still holds may keep an idle timer armed for minutes, so end the
+      // I/O loop now instead of waiting for the work to run out.
+      net::post(strand, [this] {
+        grace_timer.cancel();
+        context.stop();
+      });
     });
   }
 };

@@ -23,8 +23,13 @@ WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<c
       read_limit_(read_limit),
       queue_(queue_frames) {}
 
-WebSocketSession::~WebSocketSession() {
+WebSocketSession::~WebSocketSession() { Unregister(); }
+
+void WebSocketSession::Unregister() {
+  // The registry counts open connections: a session ends its connection in Finished() even if
+  // a route still holds a pointer to it.
   if (registry_id_ != 0) registry_->Remove(registry_id_);
+  registry_id_ = 0;
 }
 
 void WebSocketSession::Start(Request request) {
@@ -139,6 +144,8 @@ void WebSocketSession::Finished() {
   finished_ = true;
   open_ = false;
   queue_.Clear();
+  beast::error_code ignored;
+  beast::get_lowest_layer(ws_).socket().close(ignored);
   if (route_.on_close) {
     try {
       route_.on_close(shared_from_this());
@@ -146,6 +153,7 @@ void WebSocketSession::Finished() {
       std::fprintf(stderr, "wmrlab websocket: on_close failed: %s\n", e.what());
     }
   }
+  Unregister();
 }
 
 }  // namespace wmrlab

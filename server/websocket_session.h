@@ -55,6 +55,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void BeginClose(boost::beast::websocket::close_code code);
   void DoClose();
   void Finished();
+  void Unregister();
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   std::shared_ptr<const Router> router_;  // keeps `route_` alive

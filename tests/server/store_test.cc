@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -11,29 +10,20 @@
 #include <sqlite3.h>
 
 #include "server/store_writer.h"
+#include "tests/server/scratch_directory.h"
 
 namespace wmrlab {
 namespace {
 
-namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 // A database file in a fresh temporary directory, removed with the fixture.
 class TempDatabase {
  public:
-  TempDatabase() {
-    std::random_device random;
-    dir_ = fs::temp_directory_path() / ("wmrlab_store_test_" + std::to_string(random()) + std::to_string(random()));
-    fs::create_directories(dir_);
-  }
-  ~TempDatabase() {
-    std::error_code ignored;
-    fs::remove_all(dir_, ignored);
-  }
   std::string path() const { return (dir_ / "runs.db").string(); }
 
  private:
-  fs::path dir_;
+  testing::ScratchDirectory dir_{"wmrlab_store_test"};
 };
 
 NewRun MakeRun(const std::string& name, const std::string& controller = "rmpc",

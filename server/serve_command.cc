@@ -1,0 +1,127 @@
+#include "server/serve_command.h"
+
+#include <charconv>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <ostream>
+#include <stdexcept>
+
+#include "server/api_routes.h"
+#include "server/catalog_json.h"
+#include "server/router.h"
+#include "server/static_files.h"
+#include "server/store.h"
+#include "server/store_writer.h"
+#include "server/version.h"
+
+namespace wmrlab {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: wmrlab serve [--db FILE] [--address IP] [--port N] [--web DIR] [--threads N]\n"
+    "  --db FILE      run store (SQLite), created if missing (default data/wmrlab.db)\n"
+    "  --address IP   address to listen on (default 127.0.0.1; others need WMRLAB_TOKEN)\n"
+    "  --port N       TCP port, 0 for any free one (default 8080)\n"
+    "  --web DIR      dashboard files (default the source tree's web/)\n"
+    "  --threads N    I/O threads (default 2)\n"
+    "environment: WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
+
+long long ParseNumber(const std::string& option, const std::string& text, long long minimum, long long maximum) {
+  long long value = 0;
+  const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size() || value < minimum ||
+      value > maximum)
+    throw std::invalid_argument(option + " must be an integer from " + std::to_string(minimum) + " to " +
+                                std::to_string(maximum) + ", got '" + text + "'");
+  return value;
+}
+
+}  // namespace
+
+ServeOptions ParseServeOptions(std::span<const std::string> args) {
+  ServeOptions options;
+  options.http.handle_signals = true;
+  if (const char* token = std::getenv("WMRLAB_TOKEN")) options.http.token = token;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string option = args[i];
+    std::string value;
+    bool has_value = false;
+    if (const std::size_t equals = option.find('='); option.rfind("--", 0) == 0 && equals != option.npos) {
+      value = option.substr(equals + 1);
+      option = option.substr(0, equals);
+      has_value = true;
+    }
+    auto take_value = [&]() -> std::string {
+      if (has_value) return value;
+      if (i + 1 >= args.size()) throw std::invalid_argument(option + " needs a value");
+      return args[++i];
+    };
+    if (option == "--db") options.database = take_value();
+    else if (option == "--address") options.http.address = take_value();
+    else if (option == "--port") options.http.port = static_cast<unsigned short>(ParseNumber(option, take_value(), 0, 65535));
+    else if (option == "--web") options.web_root = take_value();
+    else if (option == "--threads") options.http.threads = static_cast<int>(ParseNumber(option, take_value(), 1, 64));
+    else throw std::invalid_argument("unknown option '" + args[i] + "'");
+  }
+  if (options.database.empty()) throw std::invalid_argument("--db must not be empty");
+  return options;
+}
+
+int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err) {
+  for (const auto& arg : args) {
+    if (arg == "-h" || arg == "--help") {
+      out << kUsage;
+      return 0;
+    }
+  }
+  ServeOptions options;
+  try {
+    options = ParseServeOptions(args);
+  } catch (const std::invalid_argument& e) {
+    err << "wmrlab serve: " << e.what() << "\n" << kUsage;
+    return 2;
+  }
+
+  try {
+    const std::filesystem::path database(options.database);
+    if (database.has_parent_path()) std::filesystem::create_directories(database.parent_path());
+    Store store(options.database);
+    if (store.recovered_interrupted() > 0)
+      out << "wmrlab serve: marked " << store.recovered_interrupted()
+          << " run(s) left running by the previous server as interrupted\n";
+    StoreWriter writer(store);
+
+    auto context = std::make_shared<ApiContext>();
+    context->store = &store;
+    context->writer = &writer;
+    context->catalog = [] { return BuiltInCatalog(); };
+    context->version = CodeVersion();
+
+    RouterOptions router_options;
+    router_options.token = options.http.token;
+    std::error_code ec;
+    if (std::filesystem::is_directory(options.web_root, ec)) {
+      router_options.static_files = std::make_shared<StaticFiles>(options.web_root);
+    } else {
+      err << "wmrlab serve: no dashboard directory at " << options.web_root << "; serving the API only\n";
+    }
+    auto router = std::make_shared<const Router>(ApiRoutes(context), std::vector<WebSocketRoute>{}, router_options);
+
+    HttpServer server(options.http, router);
+    server.Start();
+    out << "wmrlab serve: listening on http://" << options.http.address << ":" << server.port() << "/ (store "
+        << options.database << ")" << std::endl;
+    server.Wait();  // until SIGINT/SIGTERM
+    writer.Stop();
+    const StoreWriterStats stats = writer.stats();
+    out << "wmrlab serve: stopped (" << stats.samples_written << " samples written, " << stats.samples_dropped
+        << " dropped, " << stats.failed_transactions << " failed transactions)" << std::endl;
+    return 0;
+  } catch (const std::exception& e) {
+    err << "wmrlab serve: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace wmrlab

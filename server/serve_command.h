@@ -1,0 +1,36 @@
+#pragma once
+// `wmrlab serve [--db FILE] [--address IP] [--port N] [--web DIR] [--threads N]`
+//
+// Opens (or creates) the run store, marks runs a previous server left running as interrupted,
+// starts the one store writer thread and the HTTP + WebSocket server, and serves until SIGINT
+// or SIGTERM, then stops gracefully: connections closed, queued samples written.
+// The token (required to listen on a non-loopback address; then needed by mutating routes and
+// WebSocket upgrades) comes from the WMRLAB_TOKEN environment variable, never the command line,
+// where other users could read it in the process list.
+//
+// Exit status: 0 after a signal-initiated stop, 1 when the store or server cannot start, 2 bad
+// usage.
+
+#include <iosfwd>
+#include <span>
+#include <string>
+
+#include "server/http_server.h"
+
+namespace wmrlab {
+
+struct ServeOptions {
+  std::string database = "data/wmrlab.db";
+  std::string web_root = std::string(WMRLAB_SOURCE_DIR) + "/web";
+  HttpServerOptions http;
+};
+
+// `args` are the words after "serve". Shaped like the other entries of main.cc's subcommand
+// table.
+int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err);
+
+// Parses `args` into options (token from the environment); throws std::invalid_argument with a
+// message naming the option on bad usage. Exposed for tests.
+ServeOptions ParseServeOptions(std::span<const std::string> args);
+
+}  // namespace wmrlab
