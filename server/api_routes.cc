@@ -1,5 +1,6 @@
 #include "server/api_routes.h"
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <initializer_list>
@@ -18,23 +19,6 @@ json Optional(const std::optional<double>& value) { return value ? json(*value) 
 json Optional(const std::optional<std::string>& value) { return value ? json(*value) : json(nullptr); }
 
 std::string Quoted(const std::string& text) { return RenderValue(json(text)); }
-
-// Refuses query parameters the route does not know ("token" is always allowed: the router
-// reads it).
-void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::string_view> known) {
-  for (const auto& [key, value] : request.query) {
-    if (key == "token") continue;
-    bool found = false;
-    std::string names;
-    for (std::string_view name : known) {
-      found = found || key == name;
-      names += (names.empty() ? "" : ", ") + std::string(name);
-    }
-    if (!found)
-      throw ApiError(http::status::bad_request, "unknown_parameter", "unknown query parameter " + Quoted(key), key,
-                     names.empty() ? "this route takes no query parameters" : "known: " + names);
-  }
-}
 
 std::int64_t ParseInteger(const std::string& text, const std::string& field, std::int64_t minimum, std::int64_t maximum) {
   std::int64_t value = 0;
@@ -82,9 +66,7 @@ std::vector<std::string> SplitList(const std::string& text, const std::string& f
   return items;
 }
 
-std::int64_t RunId(const RouteRequest& request) {
-  return ParseInteger(request.Param("id"), "id", 1, std::numeric_limits<std::int64_t>::max());
-}
+std::int64_t RunId(const RouteRequest& request) { return ParseRunId(request.Param("id")); }
 
 Store& RequireStore(const ApiContext& context) {
   if (!context.store)
@@ -97,7 +79,56 @@ ApiError RunNotFound(std::int64_t id) {
                   "GET /api/runs lists the stored runs");
 }
 
+// One header line of channel names, then one line per sample; shortest round-trip numbers,
+// empty cells for NaN/Inf.
+Response CsvResponse(const Series& series) {
+  std::string body;
+  for (std::size_t c = 0; c < series.channels.size(); ++c) body += (c ? "," : "") + series.channels[c];
+  body += '\n';
+  const std::size_t rows = series.columns.empty() ? 0 : series.columns.front().size();
+  body.reserve(body.size() + rows * series.channels.size() * 12);
+  char number[32];
+  for (std::size_t row = 0; row < rows; ++row) {
+    for (std::size_t c = 0; c < series.columns.size(); ++c) {
+      if (c) body += ',';
+      const double value = series.columns[c][row];
+      if (!std::isfinite(value)) continue;
+      const auto result = std::to_chars(number, number + sizeof number, value);
+      body.append(number, result.ptr);
+    }
+    body += '\n';
+  }
+  Response response{http::status::ok, 11};
+  response.set(http::field::content_type, "text/csv; charset=utf-8");
+  response.body() = std::move(body);
+  response.prepare_payload();
+  return response;
+}
+
 }  // namespace
+
+// Refuses query parameters the route does not know ("token" is always allowed: the router
+// reads it).
+void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::string_view> known) {
+  for (const auto& [key, value] : request.query) {
+    if (key == "token") continue;
+    bool found = false;
+    std::string names;
+    for (std::string_view name : known) {
+      found = found || key == name;
+      names += (names.empty() ? "" : ", ") + std::string(name);
+    }
+    if (!found)
+      throw ApiError(http::status::bad_request, "unknown_parameter", "unknown query parameter " + Quoted(key), key,
+                     names.empty() ? "this route takes no query parameters" : "known: " + names);
+  }
+}
+
+std::int64_t ParseRunId(const std::string& text) {
+  return ParseInteger(text, "id", 1, std::numeric_limits<std::int64_t>::max());
+}
+
+ApiError RunNotFoundError(std::int64_t id) { return RunNotFound(id); }
 
 json RunToJson(const RunRecord& run, bool detail) {
   json out = {{"id", run.id},
@@ -181,8 +212,12 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
 }
 
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"channels", "max_points", "from", "to"});
+  RequireKnownQuery(request, {"channels", "max_points", "from", "to", "format"});
   const std::int64_t id = RunId(request);
+  const std::string format = request.Query("format").value_or("json");
+  if (format != "json" && format != "csv")
+    throw ApiError(http::status::bad_request, "invalid_parameter", "format must be json or csv, got " + Quoted(format),
+                   "format");
   SeriesQuery query;
   if (auto channels = request.Query("channels")) query.channels = SplitList(*channels, "channels");
   if (auto max_points = OptionalInteger(request, "max_points", 2, static_cast<std::int64_t>(kMaxSeriesPoints)))
@@ -202,6 +237,7 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
                    Quoted(e.channel()), "channels", available.empty() ? "the run has not recorded yet" : "available: " + available);
   }
   if (!series) throw RunNotFound(id);
+  if (format == "csv") return CsvResponse(*series);
 
   // Written directly rather than through a json DOM: a 100k-sample series is 100k numbers per
   // channel, and to_chars into one string is several times faster than building nodes.
@@ -246,19 +282,110 @@ Response HandleDeleteRun(const ApiContext& context, const RouteRequest& request)
   throw ApiError(http::status::internal_server_error, "internal", "unexpected delete result");
 }
 
+namespace {
+
+// The one route table: method, path, handler, whether it changes state, and what
+// /api/openapi.json says of it.
+struct RouteSpec {
+  http::verb method;
+  const char* pattern;
+  Response (*handler)(const ApiContext&, const RouteRequest&);
+  bool mutating;
+  const char* summary;
+  std::vector<const char*> query;
+  const char* body;  // request body description, or nullptr
+  std::vector<int> statuses;
+};
+
+Response HandleOpenApi(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  return JsonResponse(http::status::ok, OpenApiDocument(context.version));
+}
+
+const std::vector<RouteSpec>& RouteSpecs() {
+  static const std::vector<RouteSpec> specs = {
+      {http::verb::get, "/api/health", &HandleHealth, false, "server health, version and store writer counters", {},
+       nullptr, {200}},
+      {http::verb::get, "/api/catalog", &HandleCatalog, false,
+       "plants, references, disturbances and controllers with their parameter schemas", {}, nullptr, {200}},
+      {http::verb::get, "/api/presets", &HandleListPresets, false, "the shipped scenarios: name, description, plant, controller",
+       {}, nullptr, {200}},
+      {http::verb::get, "/api/presets/{name}", &HandleGetPreset, false, "one preset's full scenario JSON", {}, nullptr,
+       {200, 400, 404}},
+      {http::verb::get, "/api/runs", &HandleListRuns, false, "stored runs, newest first",
+       {"limit", "offset", "status", "controller", "preset", "name"}, nullptr, {200, 400}},
+      {http::verb::post, "/api/runs", &HandleCreateRun, true,
+       "start a run: it starts at once or queues; every scenario problem is reported here",
+       {}, "a scenario, or {\"preset\": name, \"overrides\": {\"/json/pointer\": value}}", {201, 400, 404, 413}},
+      {http::verb::get, "/api/runs/{id}", &HandleGetRun, false, "one run: scenario, status, timing, channels, metrics", {},
+       nullptr, {200, 400, 404}},
+      {http::verb::delete_, "/api/runs/{id}", &HandleDeleteRun, true, "delete a run with its samples, metrics and events",
+       {}, nullptr, {200, 400, 404, 409}},
+      {http::verb::get, "/api/runs/{id}/series", &HandleGetSeries, false,
+       "recorded samples, columnar JSON (min/max-downsampled to max_points) or CSV",
+       {"channels", "max_points", "from", "to", "format"}, nullptr, {200, 400, 404}},
+      {http::verb::get, "/api/runs/{id}/events", &HandleListEvents, false, "the run's events (parameter changes, ...)",
+       {"kind", "limit", "offset"}, nullptr, {200, 400, 404}},
+      {http::verb::post, "/api/runs/{id}/stop", &HandleStopRun, true, "stop a queued or running run", {}, nullptr,
+       {202, 400, 404, 409}},
+      {http::verb::patch, "/api/runs/{id}/params", &HandleChangeParams, true,
+       "live tuning: validated now, applied at the next control tick, stored as an event", {},
+       "{\"params\": {...}} (a cascade nests {\"outer\": {...}} / {\"inner\": {...}})", {200, 400, 404, 409}},
+      {http::verb::get, "/api/compare", &HandleCompare, false,
+       "runs side by side: scenario differences as JSON pointers with per-run values, metrics", {"ids"}, nullptr,
+       {200, 400, 404}},
+      {http::verb::get, "/api/openapi.json", &HandleOpenApi, false, "this document", {}, nullptr, {200}},
+  };
+  return specs;
+}
+
+}  // namespace
+
+json OpenApiDocument(const std::string& version) {
+  json paths = json::object();
+  for (const RouteSpec& spec : RouteSpecs()) {
+    std::string path = spec.pattern;
+    json operation = {{"summary", spec.summary}, {"responses", json::object()}};
+    json parameters = json::array();
+    for (std::size_t open = path.find('{'); open != std::string::npos; open = path.find('{', open + 1)) {
+      const std::string name = path.substr(open + 1, path.find('}', open) - open - 1);
+      parameters.push_back({{"name", name}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}});
+    }
+    for (const char* name : spec.query)
+      parameters.push_back({{"name", name}, {"in", "query"}, {"required", std::string(name) == "ids"},
+                            {"schema", {{"type", "string"}}}});
+    if (!parameters.empty()) operation["parameters"] = std::move(parameters);
+    if (spec.body)
+      operation["requestBody"] = {{"required", true}, {"description", spec.body},
+                                  {"content", {{"application/json", {{"schema", {{"type", "object"}}}}}}}};
+    for (int status : spec.statuses)
+      operation["responses"][std::to_string(status)] = {
+          {"description", status < 400 ? "success" : "error: {\"error\": {\"code\", \"message\", \"field\", \"hint\"}}"}};
+    std::string method(ToStd(http::to_string(spec.method)));
+    for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    paths[path][method] = std::move(operation);
+  }
+  paths["/ws/runs/{id}"]["get"] = {
+      {"summary", "WebSocket (upgrade): hello, live sample/event frames at ?rate= Hz (default 30), a final status; "
+                  "client messages set_params and set_rate"},
+      {"parameters", json::array({{{"name", "id"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}},
+                                  {{"name", "rate"}, {"in", "query"}, {"required", false}, {"schema", {{"type", "number"}}}}})},
+      {"responses", {{"101", {{"description", "switching protocols"}}}, {"404", {{"description", "no such run"}}}}}};
+  return {{"openapi", "3.0.3"},
+          {"info", {{"title", "wmrlab"}, {"version", version},
+                    {"description", "Wheeled mobile robot simulations under robust controllers: runs, live viewing, tuning, store"}}},
+          {"paths", std::move(paths)}};
+}
+
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context) {
-  auto bind = [context](Response (*handler)(const ApiContext&, const RouteRequest&)) {
-    return [context, handler](const RouteRequest& request) { return handler(*context, request); };
-  };
-  return {
-      {http::verb::get, "/api/health", bind(&HandleHealth), false},
-      {http::verb::get, "/api/catalog", bind(&HandleCatalog), false},
-      {http::verb::get, "/api/runs", bind(&HandleListRuns), false},
-      {http::verb::get, "/api/runs/{id}", bind(&HandleGetRun), false},
-      {http::verb::get, "/api/runs/{id}/series", bind(&HandleGetSeries), false},
-      {http::verb::get, "/api/runs/{id}/events", bind(&HandleListEvents), false},
-      {http::verb::delete_, "/api/runs/{id}", bind(&HandleDeleteRun), true},
-  };
+  std::vector<Route> routes;
+  for (const RouteSpec& spec : RouteSpecs()) {
+    auto handler = spec.handler;
+    routes.push_back({spec.method, spec.pattern,
+                      [context, handler](const RouteRequest& request) { return handler(*context, request); },
+                      spec.mutating});
+  }
+  return routes;
 }
 
 }  // namespace wmrlab

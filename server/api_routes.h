@@ -9,18 +9,31 @@
 //   GET    /api/runs/{id}/series       ?channels=x,y&max_points=2000&from=0&to=10
 //   GET    /api/runs/{id}/events       ?kind=&limit=1000&offset=0
 //   DELETE /api/runs/{id}              with its samples, metrics and events (409 while active)
+//   POST   /api/runs                   a scenario, or {"preset": name, "overrides": {"/ptr": v}} -> 201
+//   POST   /api/runs/{id}/stop         202
+//   PATCH  /api/runs/{id}/params       {"params": {...}} live tuning -> 200 {"accepted": true}
+//   GET    /api/runs/{id}/series?format=csv
+//   GET    /api/presets, /api/presets/{name}
+//   GET    /api/compare?ids=1,2        scenario differences as JSON pointers, metrics side by side
+//   GET    /api/openapi.json           this table, as OpenAPI 3.0
+//   WS     /ws/runs/{id}?rate=30       live frames (see server/run_viewer.h)
 //
 // Query parameters are checked strictly: an unknown one is a 400 naming it (a typo such as
 // ?limt=5 is reported, not silently ignored).
 
 #include <functional>
+#include <initializer_list>
+#include <string_view>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "server/json_response.h"
 #include "server/router.h"
+#include "server/run_manager.h"
+#include "sim/presets.h"
 #include "server/store.h"
 #include "server/store_writer.h"
 
@@ -31,6 +44,8 @@ struct ApiContext {
   const StoreWriter* writer = nullptr;         // optional: its counters appear in /api/health
   std::function<nlohmann::json()> catalog;     // the catalog document (see catalog_json.h)
   std::string version;                         // reported by /api/health
+  RunManager* runs = nullptr;                  // required by POST /api/runs, stop, params, /ws/runs
+  std::shared_ptr<const PresetLibrary> presets;  // required by /api/presets and {"preset": ...}
 };
 
 inline constexpr int kMaxRunsPageSize = 500;
@@ -43,6 +58,27 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request);
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request);
 Response HandleListEvents(const ApiContext& context, const RouteRequest& request);
 Response HandleDeleteRun(const ApiContext& context, const RouteRequest& request);
+Response HandleCreateRun(const ApiContext& context, const RouteRequest& request);
+Response HandleStopRun(const ApiContext& context, const RouteRequest& request);
+Response HandleChangeParams(const ApiContext& context, const RouteRequest& request);
+Response HandleListPresets(const ApiContext& context, const RouteRequest& request);
+Response HandleGetPreset(const ApiContext& context, const RouteRequest& request);
+Response HandleCompare(const ApiContext& context, const RouteRequest& request);
+
+// The OpenAPI 3.0 document of ApiRoutes and ApiWebSocketRoutes.
+nlohmann::json OpenApiDocument(const std::string& version);
+
+// The live-run WebSocket endpoint /ws/runs/{id}.
+std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext> context);
+
+// A scenario's validation problems: 400 {"error": {"code": "invalid_scenario", ..., "issues": [...]}}.
+Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues);
+
+// Helpers shared by the handler files.
+std::int64_t ParseRunId(const std::string& text);
+// Refuses a query parameter the route does not list (400 naming it).
+void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::string_view> known);
+ApiError RunNotFoundError(std::int64_t id);
 
 // The route table. The context must outlive the routes (shared ownership keeps it so).
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context);

@@ -1,4 +1,5 @@
 // The wmrlab program: one binary, subcommands chosen from one table.
+//   wmrlab serve [--host H] [--port N] [--data-dir D]   the server (dashboard, REST, WebSocket)
 //   wmrlab run <scenario.json | preset> ...   one headless run, metrics as JSON on stdout
 //   wmrlab --help | --version
 
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "server/run_command.h"
+#include "server/serve_command.h"
 #include "server/version.h"
 
 namespace {
@@ -19,8 +21,10 @@ struct Subcommand {
   int (*run)(std::span<const std::string> args, std::ostream& out, std::ostream& err);
 };
 
-// New subcommands (serve, batch) join this table.
+// New subcommands (batch, ...) join this table.
 constexpr Subcommand kSubcommands[] = {
+    {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
+     &wmrlab::ServeCommand},
     {"run", "run one scenario (a JSON file or a preset name) headless; print its metrics as JSON",
      &wmrlab::RunCommand},
 };

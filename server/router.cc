@@ -253,6 +253,9 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
       if (!decision.refusal) {
         decision.route = &route;
         decision.path_params = std::move(*params);
+        // The query reaches the session too, each key prefixed with '?' so that it cannot
+        // shadow a path parameter.
+        for (const auto& [key, value] : target->query) decision.path_params.emplace("?" + key, value);
       }
     }
     if (decision.refusal) decision.refusal = FinishResponse(std::move(*decision.refusal), false);

@@ -68,7 +68,7 @@ class Router {
 
   struct UpgradeDecision {
     const WebSocketRoute* route = nullptr;           // set when accepted
-    std::map<std::string, std::string> path_params;  // of the accepted route
+    std::map<std::string, std::string> path_params;  // of the accepted route, plus "?key" per query key
     std::optional<Response> refusal;                 // set when refused
   };
   // Decides a WebSocket upgrade request: route, token, origin and the route's own check.

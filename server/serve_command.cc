@@ -4,11 +4,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <stdexcept>
 
 #include "server/api_routes.h"
 #include "server/catalog_json.h"
+#include "server/preset_directory.h"
+#include "server/run_manager.h"
 #include "server/router.h"
 #include "server/static_files.h"
 #include "server/store.h"
@@ -19,13 +22,17 @@ namespace wmrlab {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: wmrlab serve [--db FILE] [--address IP] [--port N] [--web DIR] [--threads N]\n"
-    "  --db FILE      run store (SQLite), created if missing (default data/wmrlab.db)\n"
-    "  --address IP   address to listen on (default 127.0.0.1; others need WMRLAB_TOKEN)\n"
-    "  --port N       TCP port, 0 for any free one (default 8080)\n"
-    "  --web DIR      dashboard files (default the source tree's web/)\n"
-    "  --threads N    I/O threads (default 2)\n"
-    "environment: WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
+    "usage: wmrlab serve [--host 127.0.0.1] [--port 8080] [--data-dir ./data] [--web DIR] [--threads N]\n"
+    "                    [--workers N] [--db FILE]\n"
+    "  --host IP        address to listen on (default 127.0.0.1; others need WMRLAB_TOKEN); alias --address\n"
+    "  --port N         TCP port, 0 for any free one (default 8080)\n"
+    "  --data-dir DIR   where the run store <DIR>/wmrlab.db lives, created if missing (default ./data)\n"
+    "  --db FILE        another store file instead of <data-dir>/wmrlab.db\n"
+    "  --web DIR        dashboard files (default the source tree's web/)\n"
+    "  --threads N      I/O threads (default 2)\n"
+    "  --workers N      simulations run at once, the rest queue (default: one per core)\n"
+    "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (defaults for the options above);\n"
+    "             WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
 
 long long ParseNumber(const std::string& option, const std::string& text, long long minimum, long long maximum) {
   long long value = 0;
@@ -43,6 +50,16 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
   ServeOptions options;
   options.http.handle_signals = true;
   if (const char* token = std::getenv("WMRLAB_TOKEN")) options.http.token = token;
+  auto environment = [](const char* name) -> std::optional<std::string> {
+    const char* value = std::getenv(name);
+    if (!value || !*value) return std::nullopt;
+    return std::string(value);
+  };
+  if (auto host = environment("WMRLAB_HOST")) options.http.address = *host;
+  if (auto port = environment("WMRLAB_PORT"))
+    options.http.port = static_cast<unsigned short>(ParseNumber("WMRLAB_PORT", *port, 0, 65535));
+  if (auto dir = environment("WMRLAB_DATA_DIR")) options.data_dir = *dir;
+  std::optional<std::string> database;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string option = args[i];
     std::string value;
@@ -57,14 +74,18 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
       if (i + 1 >= args.size()) throw std::invalid_argument(option + " needs a value");
       return args[++i];
     };
-    if (option == "--db") options.database = take_value();
-    else if (option == "--address") options.http.address = take_value();
+    if (option == "--db") database = take_value();
+    else if (option == "--address" || option == "--host") options.http.address = take_value();
+    else if (option == "--data-dir") options.data_dir = take_value();
+    else if (option == "--workers") options.workers = static_cast<int>(ParseNumber(option, take_value(), 1, 256));
     else if (option == "--port") options.http.port = static_cast<unsigned short>(ParseNumber(option, take_value(), 0, 65535));
     else if (option == "--web") options.web_root = take_value();
     else if (option == "--threads") options.http.threads = static_cast<int>(ParseNumber(option, take_value(), 1, 64));
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
-  if (options.database.empty()) throw std::invalid_argument("--db must not be empty");
+  if (options.data_dir.empty()) throw std::invalid_argument("--data-dir must not be empty");
+  if (database && database->empty()) throw std::invalid_argument("--db must not be empty");
+  options.database = database ? *database : (std::filesystem::path(options.data_dir) / "wmrlab.db").string();
   return options;
 }
 
@@ -91,12 +112,15 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
       out << "wmrlab serve: marked " << store.recovered_interrupted()
           << " run(s) left running by the previous server as interrupted\n";
     StoreWriter writer(store);
+    RunManager runs(store, writer, RunManagerOptions{options.workers});
 
     auto context = std::make_shared<ApiContext>();
     context->store = &store;
     context->writer = &writer;
     context->catalog = [] { return BuiltInCatalog(); };
     context->version = CodeVersion();
+    context->runs = &runs;
+    context->presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
 
     RouterOptions router_options;
     router_options.token = options.http.token;
@@ -106,13 +130,15 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     } else {
       err << "wmrlab serve: no dashboard directory at " << options.web_root << "; serving the API only\n";
     }
-    auto router = std::make_shared<const Router>(ApiRoutes(context), std::vector<WebSocketRoute>{}, router_options);
+    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), router_options);
 
     HttpServer server(options.http, router);
     server.Start();
     out << "wmrlab serve: listening on http://" << options.http.address << ":" << server.port() << "/ (store "
         << options.database << ")" << std::endl;
     server.Wait();  // until SIGINT/SIGTERM
+    // Running and queued runs become interrupted; their samples so far are written.
+    runs.Shutdown();
     writer.Stop();
     const StoreWriterStats stats = writer.stats();
     out << "wmrlab serve: stopped (" << stats.samples_written << " samples written, " << stats.samples_dropped

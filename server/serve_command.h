@@ -1,9 +1,14 @@
 #pragma once
-// `wmrlab serve [--db FILE] [--address IP] [--port N] [--web DIR] [--threads N]`
+// `wmrlab serve [--host 127.0.0.1] [--port 8080] [--data-dir ./data] [--web DIR] [--threads N]
+//               [--workers N] [--db FILE]`
+// Environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (the command line wins over them).
+// The store is <data-dir>/wmrlab.db unless --db names another file; --address is an alias of
+// --host.
 //
 // Opens (or creates) the run store, marks runs a previous server left running as interrupted,
-// starts the one store writer thread and the HTTP + WebSocket server, and serves until SIGINT
-// or SIGTERM, then stops gracefully: connections closed, queued samples written.
+// starts the one store writer thread, the simulation workers (server/run_manager.h) and the HTTP +
+// WebSocket server, and serves until SIGINT or SIGTERM, then stops gracefully: connections
+// closed, running and queued runs recorded as interrupted, queued samples written.
 // The token (required to listen on a non-loopback address; then needed by mutating routes and
 // WebSocket upgrades) comes from the WMRLAB_TOKEN environment variable, never the command line,
 // where other users could read it in the process list.
@@ -20,7 +25,9 @@
 namespace wmrlab {
 
 struct ServeOptions {
-  std::string database = "data/wmrlab.db";
+  std::string data_dir = "data";
+  std::string database = "data/wmrlab.db";  // <data_dir>/wmrlab.db unless --db
+  int workers = 0;                          // 0: one per core
   std::string web_root = std::string(WMRLAB_SOURCE_DIR) + "/web";
   HttpServerOptions http;
 };

@@ -1,5 +1,7 @@
 #include "server/websocket_session.h"
 
+#include <array>
+
 #include <cstdio>
 #include <exception>
 
@@ -50,6 +52,7 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
   if (ec) return Finished();
   open_ = true;
   if (closing_) return DoClose();
+  if (!queue_.empty() && !queue_.in_flight()) DoWrite();
   try {
     if (route_.on_open) route_.on_open(shared_from_this());
   } catch (const std::exception& e) {
@@ -96,6 +99,13 @@ void WebSocketSession::Enqueue(Frame frame) {
 void WebSocketSession::DoWrite() {
   const Frame& frame = queue_.BeginWrite();
   ws_.text(true);
+  if (!frame->empty() && frame->back() == ':') {
+    // An open frame (see server/broadcaster.h): completed with this viewer's loss count.
+    dropped_suffix_ = std::to_string(queue_.dropped()) + "}";
+    const std::array<net::const_buffer, 2> parts = {net::buffer(*frame), net::buffer(dropped_suffix_)};
+    ws_.async_write(parts, beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+    return;
+  }
   ws_.async_write(net::buffer(*frame), beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
 }
 
@@ -104,7 +114,17 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
   if (ec) return;  // the read side reports the broken connection and ends the session
   frames_sent_.fetch_add(1, std::memory_order_relaxed);
   if (closing_) return DoClose();
-  if (!queue_.empty()) DoWrite();
+  if (!queue_.empty()) return DoWrite();
+  if (close_when_sent_) BeginClose(websocket::close_code::normal);
+}
+
+void WebSocketSession::CloseWhenSent() {
+  net::post(ws_.get_executor(), [self = shared_from_this()] {
+    if (self->queue_.empty() && !self->queue_.in_flight() && self->open_)
+      self->BeginClose(websocket::close_code::normal);
+    else
+      self->close_when_sent_ = true;
+  });
 }
 
 void WebSocketSession::Close() {

@@ -4,7 +4,9 @@
 // frames wait in a BoundedFrameQueue (a slow viewer loses its oldest frames, counted in
 // frames_dropped()); incoming text messages go to the route's on_message. Timeouts are Beast's
 // suggested server settings (idle ping, handshake and close timeouts); incoming messages are
-// capped at `read_limit` bytes.
+// capped at `read_limit` bytes. A frame whose text ends with ':' is an open JSON object (a
+// broadcaster's sample frame ending in `"dropped":`): the session appends its own count of
+// dropped frames and the closing brace as it writes it.
 
 #include <atomic>
 #include <cstdint>
@@ -37,6 +39,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   // Thread-safe: closes with a normal-closure frame after the frame in flight.
   void Close();
   void Shutdown() override;  // closes with "going away"
+  // Thread-safe: closes normally once every frame queued before the call has been written.
+  void CloseWhenSent();
 
   const std::map<std::string, std::string>& path_params() const { return path_params_; }
   std::uint64_t frames_sent() const { return frames_sent_.load(std::memory_order_relaxed); }
@@ -71,6 +75,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   bool closing_ = false;  // a close was asked for
   bool close_sent_ = false;
   bool finished_ = false;
+  bool close_when_sent_ = false;
+  std::string dropped_suffix_;  // of the open frame in flight
   boost::beast::websocket::close_code close_code_ = boost::beast::websocket::close_code::normal;
   std::atomic<std::uint64_t> frames_sent_{0};
   std::atomic<std::uint64_t> frames_dropped_{0};

@@ -1,0 +1,197 @@
+#include "server/broadcaster.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "server/json_response.h"
+
+namespace wmrlab {
+namespace {
+
+using json = nlohmann::json;
+
+RunBroadcaster::Clock::duration PeriodOf(double rate_hz) {
+  const double rate = std::clamp(std::isfinite(rate_hz) ? rate_hz : kDefaultViewerRate, kMinViewerRate, kMaxViewerRate);
+  return std::chrono::duration_cast<RunBroadcaster::Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+}
+
+void AppendNumber(std::string& out, double value) {
+  const double one[1] = {value};
+  std::string array;
+  AppendJsonNumbers(array, one);
+  out.append(array, 1, array.size() - 2);  // strip [ ]
+}
+
+}  // namespace
+
+RunBroadcaster::RunBroadcaster(std::int64_t run_id) : run_id_(run_id) {}
+
+void RunBroadcaster::OnStart(const ChannelLayout& layout) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  layout_ = layout;
+  history_.assign(kHistoryRows * layout_.names.size(), 0.0);
+  history_rows_ = 0;
+  history_stride_ = 1;
+  started_ = true;
+  scratch_.reserve(256 + 24 * layout_.names.size());
+}
+
+void RunBroadcaster::AppendHistory(const Sample& sample) {
+  const std::size_t width = layout_.names.size();
+  if (width == 0 || sample.values.size() != width) return;
+  if (history_rows_ == kHistoryRows) {
+    // Keep every other row: the stride doubles and the buffer is half full again.
+    for (std::size_t row = 0; row < kHistoryRows / 2; ++row)
+      std::copy_n(history_.begin() + static_cast<std::ptrdiff_t>(2 * row * width), width,
+                  history_.begin() + static_cast<std::ptrdiff_t>(row * width));
+    history_rows_ = kHistoryRows / 2;
+    history_stride_ *= 2;
+    if (sample.seq % history_stride_ != 0) return;
+  }
+  std::copy(sample.values.begin(), sample.values.end(),
+            history_.begin() + static_cast<std::ptrdiff_t>(history_rows_ * width));
+  ++history_rows_;
+}
+
+void RunBroadcaster::OnSample(const Sample& sample) {
+  if (sample.seq % history_stride_ == 0) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    AppendHistory(sample);
+  }
+  if (viewer_count_.load(std::memory_order_relaxed) == 0) return;
+  const Clock::time_point now = Clock::now();
+  if (now < next_publish_) return;
+  next_publish_ = now + Clock::duration(fastest_period_ns_.load(std::memory_order_relaxed));
+
+  // Serialised once for every viewer; see the header for the open "dropped" ending.
+  scratch_.assign("{\"type\":\"sample\",\"seq\":");
+  scratch_ += std::to_string(sample.seq);
+  scratch_ += ",\"t\":";
+  AppendNumber(scratch_, sample.t);
+  scratch_ += ",\"values\":";
+  AppendJsonNumbers(scratch_, sample.values);
+  if (!sample.predicted_poses.empty()) {
+    scratch_ += ",\"horizon\":[";
+    for (std::size_t i = 0; i < sample.predicted_poses.size(); ++i) {
+      if (i) scratch_ += ',';
+      const Eigen::Vector3d& pose = sample.predicted_poses[i];
+      const double xyz[3] = {pose.x(), pose.y(), pose.z()};
+      AppendJsonNumbers(scratch_, xyz);
+    }
+    scratch_ += ']';
+  }
+  scratch_ += ",\"dropped\":";
+  Frame frame = std::make_shared<const std::string>(scratch_);
+
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++stats_.frames_serialised;
+  for (Viewer& viewer : viewers_) {
+    if (now < viewer.next_due) continue;
+    viewer.next_due += viewer.period;
+    if (viewer.next_due < now) viewer.next_due = now + viewer.period / 2;
+    viewer.handle.send(frame);
+    ++stats_.frames_sent;
+  }
+}
+
+void RunBroadcaster::SendToAll(const Frame& frame) {
+  for (Viewer& viewer : viewers_) {
+    viewer.handle.send(frame);
+    ++stats_.frames_sent;
+  }
+}
+
+void RunBroadcaster::OnEvent(const RunEvent& event) {
+  const Frame frame = std::make_shared<const std::string>(
+      SafeDump(json{{"type", "event"}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}}));
+  std::lock_guard<std::mutex> lock(mutex_);
+  SendToAll(frame);
+}
+
+void RunBroadcaster::OnFinish(const RunOutcome& outcome) {
+  const Frame frame = std::make_shared<const std::string>(SafeDump(json{{"type", "status"},
+                                                                         {"status", ToString(outcome.status)},
+                                                                         {"message", outcome.message},
+                                                                         {"end_time", outcome.end_time},
+                                                                         {"metrics", outcome.metrics}}));
+  std::vector<Viewer> leaving;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    finished_ = true;
+    final_frame_ = frame;
+    SendToAll(frame);
+    leaving.swap(viewers_);
+    viewer_count_.store(0, std::memory_order_relaxed);
+  }
+  for (Viewer& viewer : leaving) viewer.handle.close();
+}
+
+json RunBroadcaster::HistoryJson() const {
+  json values = json::object();
+  const std::size_t width = layout_.names.size();
+  for (std::size_t c = 0; c < width; ++c) {
+    json column = json::array();
+    for (std::size_t row = 0; row < history_rows_; ++row) column.push_back(history_[row * width + c]);
+    values[layout_.names[c]] = std::move(column);
+  }
+  return {{"downsampled", history_stride_ > 1}, {"stride", history_stride_}, {"values", std::move(values)}};
+}
+
+void RunBroadcaster::Join(ViewerHandle viewer, double rate_hz, const json& run) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  json hello = {{"type", "hello"}, {"run", run}, {"channels", layout_.names}, {"history", HistoryJson()},
+                {"live", !finished_}};
+  viewer.send(std::make_shared<const std::string>(SafeDump(hello)));
+  if (finished_) {
+    viewer.send(final_frame_);
+    lock.unlock();
+    viewer.close();
+    return;
+  }
+  viewers_.push_back(Viewer{std::move(viewer), PeriodOf(rate_hz), Clock::now()});
+  viewer_count_.store(viewers_.size(), std::memory_order_relaxed);
+  RecomputeFastestPeriod();
+}
+
+void RunBroadcaster::Leave(const void* key) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::erase_if(viewers_, [key](const Viewer& viewer) { return viewer.handle.key == key; });
+  viewer_count_.store(viewers_.size(), std::memory_order_relaxed);
+  RecomputeFastestPeriod();
+}
+
+bool RunBroadcaster::SetRate(const void* key, double rate_hz) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (Viewer& viewer : viewers_) {
+    if (viewer.handle.key != key) continue;
+    viewer.period = PeriodOf(rate_hz);
+    viewer.next_due = Clock::now();
+    RecomputeFastestPeriod();
+    return true;
+  }
+  return false;
+}
+
+void RunBroadcaster::RecomputeFastestPeriod() {
+  Clock::duration fastest = PeriodOf(kDefaultViewerRate);
+  for (std::size_t i = 0; i < viewers_.size(); ++i)
+    fastest = i == 0 ? viewers_[i].period : std::min(fastest, viewers_[i].period);
+  // Publish a little faster than the fastest viewer so that sample arrival jitter does not
+  // make it miss every other due time.
+  fastest_period_ns_.store(std::chrono::duration_cast<std::chrono::nanoseconds>(fastest).count() * 9 / 10,
+                           std::memory_order_relaxed);
+}
+
+bool RunBroadcaster::finished() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return finished_;
+}
+
+BroadcasterStats RunBroadcaster::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  BroadcasterStats stats = stats_;
+  stats.viewers = viewers_.size();
+  return stats;
+}
+
+}  // namespace wmrlab

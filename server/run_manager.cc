@@ -1,0 +1,211 @@
+#include "server/run_manager.h"
+
+#include <exception>
+
+#include "controllers/simulation_builder.h"
+#include "server/version.h"
+#include "sim/simulator.h"
+
+namespace wmrlab {
+namespace {
+
+// Forwards to the store and the broadcaster; when the server is going down, a run ended by
+// that stop is recorded as interrupted rather than stopped (nobody asked for it).
+class RunSinks : public SampleSink {
+ public:
+  RunSinks(StoreSink& store, RunBroadcaster& broadcaster, const bool& shutting_down, std::mutex& shutdown_mutex)
+      : store_(store), broadcaster_(broadcaster), shutting_down_(shutting_down), shutdown_mutex_(shutdown_mutex) {}
+  void OnStart(const ChannelLayout& layout) override {
+    store_.OnStart(layout);
+    broadcaster_.OnStart(layout);
+  }
+  void OnSample(const Sample& sample) override {
+    store_.OnSample(sample);
+    broadcaster_.OnSample(sample);
+  }
+  void OnEvent(const RunEvent& event) override {
+    store_.OnEvent(event);
+    broadcaster_.OnEvent(event);
+  }
+  void OnFinish(const RunOutcome& outcome) override {
+    RunOutcome recorded = outcome;
+    bool interrupted = false;
+    {
+      std::lock_guard<std::mutex> lock(shutdown_mutex_);
+      interrupted = shutting_down_;
+    }
+    if (interrupted && outcome.status == RunStatus::kStopped) {
+      recorded.status = RunStatus::kInterrupted;
+      recorded.message = "the server stopped during the run";
+    }
+    store_.OnFinish(recorded);
+    broadcaster_.OnFinish(recorded);
+  }
+
+ private:
+  StoreSink& store_;
+  RunBroadcaster& broadcaster_;
+  const bool& shutting_down_;
+  std::mutex& shutdown_mutex_;
+};
+
+}  // namespace
+
+RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions options) : store_(store), writer_(writer) {
+  int workers = options.workers;
+  if (workers <= 0) workers = static_cast<int>(std::thread::hardware_concurrency());
+  if (workers <= 0) workers = 1;
+  for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { WorkerLoop(); });
+}
+
+RunManager::~RunManager() { Shutdown(); }
+
+RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, std::optional<std::string> preset) {
+  Scenario scenario = ParseScenario(scenario_json);  // throws ValidationError with every issue
+  auto run = std::make_shared<ActiveRun>();
+  NewRun record;
+  record.name = scenario.name;
+  record.preset = std::move(preset);
+  record.controller = scenario.controller.type;
+  record.scenario = ToJson(scenario);
+  record.code_version = CodeVersion();
+
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (shutting_down_) throw std::runtime_error("the server is stopping");
+  run->id = store_.CreateRun(record);
+  run->scenario = std::move(scenario);
+  run->broadcaster = std::make_shared<RunBroadcaster>(run->id);
+  const bool free_worker = idle_workers_ > static_cast<int>(queue_.size());
+  queue_.push_back(run);
+  active_[run->id] = run;
+  wake_.notify_one();
+  return {run->id, free_worker ? "running" : "queued"};
+}
+
+void RunManager::WorkerLoop() {
+  for (;;) {
+    std::shared_ptr<ActiveRun> run;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      ++idle_workers_;
+      wake_.wait(lock, [this] { return shutting_down_ || !queue_.empty(); });
+      --idle_workers_;
+      if (shutting_down_) return;  // Shutdown records the queued runs
+      run = queue_.front();
+      queue_.pop_front();
+    }
+    Execute(run);
+    // Until the store has the outcome, a viewer joining must still find the broadcaster (it
+    // holds the final frame); waiting here is waiting for the writer thread, not SQLite work.
+    writer_.Flush();
+    std::lock_guard<std::mutex> lock(mutex_);
+    active_.erase(run->id);
+  }
+}
+
+void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
+  StoreSink store_sink(writer_, run->id);
+  RunSinks sinks(store_sink, *run->broadcaster, shutting_down_, mutex_);
+  std::unique_ptr<Simulation> simulation;
+  try {
+    simulation = BuildSimulation(run->scenario);
+  } catch (const std::exception& e) {
+    // The scenario passed ParseScenario; a build failure here is the controller's refusal.
+    RunOutcome outcome;
+    outcome.status = RunStatus::kControllerFailed;
+    outcome.message = std::string("could not build the simulation: ") + e.what();
+    sinks.OnStart(ChannelLayout{});
+    sinks.OnFinish(outcome);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(run->mutex);
+    run->simulation = simulation.get();
+    if (run->stop_requested) simulation->RequestStop();
+  }
+  SampleSink* const sink_list[] = {&sinks};
+  try {
+    simulation->Run(sink_list);
+  } catch (const std::exception& e) {
+    RunOutcome outcome;
+    outcome.status = RunStatus::kControllerFailed;
+    outcome.message = std::string("the run failed: ") + e.what();
+    outcome.end_time = simulation->progress_time();
+    sinks.OnFinish(outcome);
+  }
+  std::lock_guard<std::mutex> lock(run->mutex);
+  run->simulation = nullptr;
+}
+
+std::shared_ptr<RunManager::ActiveRun> RunManager::Find(std::int64_t id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = active_.find(id);
+  return it == active_.end() ? nullptr : it->second;
+}
+
+bool RunManager::Stop(std::int64_t id) {
+  auto run = Find(id);
+  if (!run) return false;
+  std::lock_guard<std::mutex> lock(run->mutex);
+  run->stop_requested = true;
+  if (run->simulation) run->simulation->RequestStop();
+  return true;
+}
+
+RunManager::ChangeOutcome RunManager::ChangeParameters(std::int64_t id, const nlohmann::json& params) {
+  ChangeOutcome outcome;
+  auto run = Find(id);
+  if (!run) return outcome;
+  std::lock_guard<std::mutex> lock(run->mutex);
+  if (!run->simulation) {
+    outcome.result = ChangeResult::kNotStarted;
+    return outcome;
+  }
+  outcome.issues = run->simulation->RequestParameterChange(params);
+  outcome.result = outcome.issues.empty() ? ChangeResult::kAccepted : ChangeResult::kRejected;
+  return outcome;
+}
+
+std::shared_ptr<RunBroadcaster> RunManager::Broadcaster(std::int64_t id) const {
+  auto run = Find(id);
+  return run ? run->broadcaster : nullptr;
+}
+
+bool RunManager::IsActive(std::int64_t id) const { return Find(id) != nullptr; }
+
+std::size_t RunManager::active_count() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return active_.size();
+}
+
+void RunManager::Shutdown() {
+  std::deque<std::shared_ptr<ActiveRun>> never_started;
+  std::vector<std::shared_ptr<ActiveRun>> running;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (shutting_down_ && threads_.empty()) return;
+    shutting_down_ = true;
+    never_started.swap(queue_);
+    for (const auto& [id, run] : active_) running.push_back(run);
+    wake_.notify_all();
+  }
+  for (const auto& run : running) {
+    std::lock_guard<std::mutex> lock(run->mutex);
+    run->stop_requested = true;
+    if (run->simulation) run->simulation->RequestStop();
+  }
+  for (auto& thread : threads_)
+    if (thread.joinable()) thread.join();
+  threads_.clear();
+  for (const auto& run : never_started) {
+    RunOutcome outcome;
+    outcome.status = RunStatus::kInterrupted;
+    outcome.message = "the server stopped before the run started";
+    writer_.RunFinished(run->id, outcome);
+    run->broadcaster->OnFinish(outcome);
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  active_.clear();
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,101 @@
+#pragma once
+// Runs scenarios submitted to the server. Submit validates at once (every problem reported
+// then, never later), records the run as queued in the store and queues it; `workers` threads
+// (default: as many as cores) each take the oldest queued run, build its Simulation and run it
+// with two sinks: the store's StoreSink (samples, events, metrics, status go to the one
+// StoreWriter thread) and the run's RunBroadcaster (frames to its WebSocket viewers). The
+// worker threads touch neither SQLite nor sockets; the I/O threads call Submit, Stop,
+// ChangeParameters and Broadcaster, none of which waits for a simulation.
+//
+// Shutdown stops every running run within one integration step and records it, with every
+// run still queued, as `interrupted`.
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "server/broadcaster.h"
+#include "server/store.h"
+#include "server/store_writer.h"
+#include "sim/scenario.h"
+#include "sim/validation.h"
+
+namespace wmrlab {
+
+class Simulation;
+
+struct RunManagerOptions {
+  int workers = 0;  // 0: std::thread::hardware_concurrency() (at least 1)
+};
+
+class RunManager {
+ public:
+  RunManager(Store& store, StoreWriter& writer, RunManagerOptions options = {});
+  ~RunManager();  // Shutdown()
+  RunManager(const RunManager&) = delete;
+  RunManager& operator=(const RunManager&) = delete;
+
+  struct Submitted {
+    std::int64_t id = 0;
+    std::string status;  // "running" when a worker was free, else "queued"
+  };
+  // Throws ValidationError (every issue) for an invalid scenario.
+  Submitted Submit(const nlohmann::json& scenario, std::optional<std::string> preset);
+
+  // False when the run is not queued or running here.
+  bool Stop(std::int64_t id);
+
+  enum class ChangeResult { kAccepted, kRejected, kNotActive, kNotStarted };
+  struct ChangeOutcome {
+    ChangeResult result = ChangeResult::kNotActive;
+    ValidationIssues issues;  // kRejected: pointers under /params
+  };
+  // Validates now; an accepted change takes effect at the run's next control tick and is
+  // stored as a "params_changed" event with that time.
+  ChangeOutcome ChangeParameters(std::int64_t id, const nlohmann::json& params);
+
+  // The live run's broadcaster, null when the run is not queued or running here.
+  std::shared_ptr<RunBroadcaster> Broadcaster(std::int64_t id) const;
+  bool IsActive(std::int64_t id) const;
+  std::size_t active_count() const;
+  int workers() const { return static_cast<int>(threads_.size()); }
+
+  // Idempotent: refuses new runs, stops the running ones, marks them and the queued ones
+  // interrupted, joins the workers.
+  void Shutdown();
+
+ private:
+  struct ActiveRun {
+    std::int64_t id = 0;
+    Scenario scenario;
+    std::shared_ptr<RunBroadcaster> broadcaster;
+    std::mutex mutex;  // guards simulation and stop_requested
+    Simulation* simulation = nullptr;
+    bool stop_requested = false;
+  };
+
+  void WorkerLoop();
+  void Execute(const std::shared_ptr<ActiveRun>& run);
+  std::shared_ptr<ActiveRun> Find(std::int64_t id) const;
+
+  Store& store_;
+  StoreWriter& writer_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::shared_ptr<ActiveRun>> queue_;
+  std::map<std::int64_t, std::shared_ptr<ActiveRun>> active_;
+  int idle_workers_ = 0;
+  bool shutting_down_ = false;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace wmrlab
