@@ -137,7 +137,7 @@ class ServerTest : public ::testing::Test {
     options.port = 0;
     store_ = std::make_unique<Store>((dir_ / "server.db").string());
     writer_ = std::make_unique<StoreWriter>(*store_);
-    auto context = std::make_shared<ApiContext>(ApiContext{store_.get(), writer_.get(), nullptr, "test-version"});
+    auto context = std::make_shared<ApiContext>(ApiContext{store_.get(), writer_.get(), nullptr, "test-version", nullptr, nullptr});
 
     std::vector<Route> routes = ApiRoutes(context);
     routes.push_back({http::verb::post, "/api/echo",

@@ -305,7 +305,7 @@ class ApiTest : public ::testing::Test {
         context_(std::make_shared<ApiContext>(ApiContext{&store_, &writer_, [] {
                                                             return json{{"plants", json::array({{{"name", "unicycle"}}})}};
                                                           },
-                                                          "1.2.3"})),
+                                                          "1.2.3", nullptr, nullptr})),
         router_(ApiRoutes(context_), {}, RouterOptions{}) {}
 
   std::int64_t AddRun(const std::string& name, const std::string& controller, std::size_t samples,
@@ -483,7 +483,7 @@ TEST(CatalogTest, BuiltInCatalogListsTheRegistries) {
   }
   EXPECT_THAT(plants, ::testing::IsSupersetOf({"unicycle", "diffdrive"}));
   // The catalog route serves it whole.
-  ApiContext context{nullptr, nullptr, [] { return BuiltInCatalog(); }, "v"};
+  ApiContext context{nullptr, nullptr, [] { return BuiltInCatalog(); }, "v", nullptr, nullptr};
   Request request{http::verb::get, "/api/catalog", 11};
   const Response response = HandleCatalog(context, RouteRequest{request, "/api/catalog", {}, {}});
   EXPECT_EQ(json::parse(response.body()), catalog);

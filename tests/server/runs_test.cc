@@ -1,0 +1,298 @@
+// Runs through the server over loopback: start by REST, follow on WebSocket, find the samples
+// and metrics through the API and in the SQLite file; live tuning; slow viewers; bad requests.
+
+#include <sqlite3.h>
+
+#include <chrono>
+#include <functional>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "server/api_routes.h"
+#include "server/http_server.h"
+#include "server/run_manager.h"
+#include "server/store.h"
+#include "server/store_writer.h"
+#include "tests/server/loopback_clients.h"
+#include "tests/server/scratch_directory.h"
+
+namespace wmrlab {
+namespace {
+
+using json = nlohmann::json;
+using testing::HttpTestClient;
+using testing::SendOnce;
+using testing::WebSocketTestClient;
+using Clock = std::chrono::steady_clock;
+
+// kanayama-circle records at 100 Hz: 2001 samples over 20 s.
+std::string KanayamaRun(double realtime_factor, double duration = 20) {
+  return json{{"preset", "kanayama-circle"},
+              {"overrides", {{"/realtime_factor", realtime_factor}, {"/duration", duration}}}}
+      .dump();
+}
+
+class RunsServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
+    writer_ = std::make_unique<StoreWriter>(*store_);
+    runs_ = std::make_unique<RunManager>(*store_, *writer_, RunManagerOptions{2});
+    auto context = std::make_shared<ApiContext>();
+    context->store = store_.get();
+    context->writer = writer_.get();
+    context->version = "test";
+    context->runs = runs_.get();
+    context->presets = std::make_shared<const PresetLibrary>(std::string(WMRLAB_SOURCE_DIR) + "/presets");
+    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), RouterOptions{});
+    HttpServerOptions options;
+    options.port = 0;
+    options.websocket_queue_frames = 16;
+    server_ = std::make_unique<HttpServer>(options, router);
+    server_->Start();
+  }
+  void TearDown() override {
+    server_->Stop();
+    server_->Wait();
+    runs_->Shutdown();
+    writer_->Stop();
+  }
+  unsigned short port() const { return server_->port(); }
+
+  std::int64_t StartRun(const std::string& body) {
+    auto response = SendOnce(port(), http::verb::post, "/api/runs", body);
+    EXPECT_EQ(response.result_int(), 201) << response.body();
+    const json created = json::parse(response.body());
+    EXPECT_TRUE(created["status"] == "running" || created["status"] == "queued");
+    return created["id"].get<std::int64_t>();
+  }
+
+  json GetJson(const std::string& target) {
+    auto response = SendOnce(port(), http::verb::get, target);
+    EXPECT_EQ(response.result_int(), 200) << target << ": " << response.body();
+    return json::parse(response.body());
+  }
+
+  void WaitEnded(std::int64_t id) {
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    while (Clock::now() < deadline) {
+      const std::string status = GetJson("/api/runs/" + std::to_string(id))["status"];
+      if (status != "queued" && status != "running") return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    FAIL() << "run " << id << " did not end";
+  }
+
+  // Reads frames until the status frame or the close; counts sample frames.
+  struct Followed {
+    json hello, status;
+    int samples = 0;
+    std::uint64_t last_seq = 0;
+    std::uint64_t dropped = 0;
+    std::vector<json> others;  // ack, error, event frames
+  };
+  static Followed Follow(WebSocketTestClient& ws, const std::function<void(Followed&)>& after_hello = {}) {
+    Followed followed;
+    for (;;) {
+      testing::beast::error_code ec;
+      const std::string text = ws.Read(ec);
+      if (ec) break;
+      json frame = json::parse(text);
+      const std::string type = frame["type"];
+      if (type == "hello") {
+        followed.hello = frame;
+        if (after_hello) after_hello(followed);
+      } else if (type == "sample") {
+        EXPECT_TRUE(followed.samples == 0 || frame["seq"].get<std::uint64_t>() > followed.last_seq);
+        followed.last_seq = frame["seq"];
+        followed.dropped = frame["dropped"];
+        EXPECT_EQ(frame["values"].size(), followed.hello["channels"].size());
+        ++followed.samples;
+      } else if (type == "status") {
+        followed.status = frame;
+      } else {
+        followed.others.push_back(frame);
+      }
+    }
+    return followed;
+  }
+
+  testing::ScratchDirectory dir_{"wmrlab_runs_test"};
+  std::unique_ptr<Store> store_;
+  std::unique_ptr<StoreWriter> writer_;
+  std::unique_ptr<RunManager> runs_;
+  std::unique_ptr<HttpServer> server_;
+};
+
+TEST_F(RunsServerTest, StartedByRestFollowedOnWebSocketFoundInApiAndSqlite) {
+  const std::int64_t id = StartRun(KanayamaRun(20));  // 20 s simulated in about 1 s
+  WebSocketTestClient ws(port(), "/ws/runs/" + std::to_string(id) + "?rate=30");
+  const Clock::time_point start = Clock::now();
+  const Followed followed = Follow(ws);
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+
+  EXPECT_EQ(followed.hello["run"]["id"], id);
+  EXPECT_GT(followed.hello["channels"].size(), 10u);
+  ASSERT_FALSE(followed.status.is_null());
+  EXPECT_EQ(followed.status["status"], "finished");
+  EXPECT_TRUE(followed.status["metrics"].contains("errors"));
+  // Decimated to about 30 Hz of wall time over about a second.
+  EXPECT_GE(followed.samples, 10) << wall;
+  EXPECT_LE(followed.samples, 30.0 * wall * 1.5 + 3) << wall;
+  EXPECT_EQ(followed.dropped, 0u);
+
+  WaitEnded(id);
+  const json run = GetJson("/api/runs/" + std::to_string(id));
+  EXPECT_EQ(run["status"], "finished");
+  EXPECT_EQ(run["sample_count"], 2001);
+  EXPECT_EQ(run["preset"], "kanayama-circle");
+  EXPECT_LT(run["metrics"]["errors"]["position_error"]["final"].get<double>(), 1e-3);
+  const json series = GetJson("/api/runs/" + std::to_string(id) + "/series?channels=x,y");
+  EXPECT_EQ(series["values"]["x"].size(), 2001u);
+  auto csv = SendOnce(port(), http::verb::get, "/api/runs/" + std::to_string(id) + "/series?format=csv&channels=x");
+  EXPECT_EQ(csv.result_int(), 200);
+  EXPECT_EQ(std::count(csv.body().begin(), csv.body().end(), '\n'), 2002);
+  EXPECT_EQ(csv.body().rfind("t,x\n", 0), 0u);
+
+  // The SQLite file itself, through its own connection.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2((dir_ / "wmrlab.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* statement = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db,
+                               "SELECT r.status, r.sample_count, (SELECT count(*) FROM metrics m WHERE m.run_id = r.id),"
+                               " (SELECT count(*) FROM samples s WHERE s.run_id = r.id) FROM runs r WHERE r.id = ?",
+                               -1, &statement, nullptr),
+            SQLITE_OK);
+  sqlite3_bind_int64(statement, 1, id);
+  ASSERT_EQ(sqlite3_step(statement), SQLITE_ROW);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(statement, 0)), "finished");
+  EXPECT_EQ(sqlite3_column_int64(statement, 1), 2001);
+  EXPECT_EQ(sqlite3_column_int64(statement, 2), 1);
+  EXPECT_GT(sqlite3_column_int64(statement, 3), 0);
+  sqlite3_finalize(statement);
+  sqlite3_close(db);
+
+  // A viewer joining the finished run gets hello with the stored history, then the status.
+  WebSocketTestClient late(port(), "/ws/runs/" + std::to_string(id));
+  const Followed replay = Follow(late);
+  EXPECT_EQ(replay.hello["live"], false);
+  EXPECT_LE(replay.hello["history"]["values"]["x"].size(), kHistoryRows);
+  EXPECT_GT(replay.hello["history"]["values"]["x"].size(), 1000u);
+  EXPECT_EQ(replay.status["status"], "finished");
+  EXPECT_EQ(replay.samples, 0);
+}
+
+TEST_F(RunsServerTest, LiveTuningOverWebSocketAndPatchIsRecordedAsEvents) {
+  const std::int64_t id = StartRun(KanayamaRun(10, 20));  // 2 s of wall time
+  WebSocketTestClient ws(port(), "/ws/runs/" + std::to_string(id));
+  const Followed followed = Follow(ws, [&](Followed&) {
+    ws.Write(R"({"type":"set_params","request_id":"a","params":{"k1":2.5}})");
+    ws.Write(R"({"type":"set_params","request_id":"b","params":{"k1":-1}})");
+    auto patched = SendOnce(port(), http::verb::patch, "/api/runs/" + std::to_string(id) + "/params",
+                            R"({"params":{"k2":3.0}})");
+    EXPECT_EQ(patched.result_int(), 200) << patched.body();
+    auto refused = SendOnce(port(), http::verb::patch, "/api/runs/" + std::to_string(id) + "/params",
+                            R"({"params":{"k3":"fast"}})");
+    EXPECT_EQ(refused.result_int(), 400);
+    EXPECT_EQ(json::parse(refused.body())["error"]["field"], "/params/k3");
+    ws.Write(R"({"type":"set_rate","rate":10})");
+  });
+  ASSERT_EQ(followed.status["status"], "finished");
+  int acks = 0, errors = 0, events = 0;
+  for (const json& frame : followed.others) {
+    if (frame["type"] == "ack") ++acks;
+    if (frame["type"] == "error") {
+      ++errors;
+      EXPECT_EQ(frame["request_id"], "b");
+      EXPECT_EQ(frame["error"]["field"], "/params/k1");
+    }
+    if (frame["type"] == "event" && frame["kind"] == "params_changed") ++events;
+  }
+  EXPECT_EQ(acks, 2);  // set_params a, set_rate
+  EXPECT_EQ(errors, 1);
+  EXPECT_EQ(events, 2);
+
+  WaitEnded(id);
+  const json stored = GetJson("/api/runs/" + std::to_string(id) + "/events?kind=params_changed");
+  ASSERT_EQ(stored["events"].size(), 2u);
+  for (const json& event : stored["events"]) {
+    EXPECT_GT(event["t"].get<double>(), 0.0);
+    EXPECT_LT(event["t"].get<double>(), 20.0);
+  }
+  const std::string both = stored["events"].dump();
+  EXPECT_NE(both.find("2.5"), std::string::npos) << both;
+  EXPECT_NE(both.find("k2"), std::string::npos) << both;
+}
+
+TEST_F(RunsServerTest, ViewerThatStopsReadingSlowsNeitherTheRunNorTheOthers) {
+  const std::int64_t id = StartRun(KanayamaRun(10, 20));  // 2 s of wall time
+  const std::string target = "/ws/runs/" + std::to_string(id) + "?rate=120";
+  WebSocketTestClient stalled(port(), target, 4096);  // reads nothing until the run ended
+  std::vector<Followed> results(2);
+  std::vector<std::thread> readers;
+  for (auto& result : results)
+    readers.emplace_back([&, target] {
+      WebSocketTestClient ws(port(), target);
+      result = Follow(ws);
+    });
+  for (auto& reader : readers) reader.join();
+  WaitEnded(id);
+  const json run = GetJson("/api/runs/" + std::to_string(id));
+  // Paced at 10x: 2 s of wall time, not more.
+  EXPECT_LT(run["wall_seconds"].get<double>(), 2.5);
+  for (const Followed& result : results) {
+    EXPECT_EQ(result.status["status"], "finished");
+    EXPECT_GE(result.samples, 120);  // about 2 s at 120 Hz; well above what a stall would leave
+    EXPECT_EQ(result.dropped, 0u);
+  }
+  const Followed late = Follow(stalled);
+  EXPECT_EQ(late.status["status"], "finished");  // the status frame is never dropped
+  std::printf("stalled viewer: %d sample frames received, last reported dropped=%llu; readers got %d and %d\n",
+              late.samples, static_cast<unsigned long long>(late.dropped), results[0].samples, results[1].samples);
+}
+
+TEST_F(RunsServerTest, StopEndsARunAndDeleteWaitsForIt) {
+  const std::int64_t id = StartRun(KanayamaRun(1, 100));
+  const std::string path = "/api/runs/" + std::to_string(id);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(SendOnce(port(), http::verb::delete_, path).result_int(), 409);
+  EXPECT_EQ(SendOnce(port(), http::verb::post, path + "/stop").result_int(), 202);
+  WaitEnded(id);
+  const json run = GetJson(path);
+  EXPECT_EQ(run["status"], "stopped");
+  EXPECT_LT(run["end_time"].get<double>(), 10.0);
+  EXPECT_EQ(SendOnce(port(), http::verb::post, path + "/stop").result_int(), 409);
+  EXPECT_EQ(SendOnce(port(), http::verb::delete_, path).result_int(), 200);
+  EXPECT_EQ(SendOnce(port(), http::verb::get, path).result_int(), 404);
+}
+
+TEST_F(RunsServerTest, ComparePresetsAndOpenApi) {
+  const std::int64_t a = StartRun(KanayamaRun(0, 5));
+  const std::int64_t b = StartRun(json{{"preset", "kanayama-circle"},
+                                       {"overrides", {{"/duration", 5}, {"/controller/params/k1", 3}}}}
+                                      .dump());
+  WaitEnded(a);
+  WaitEnded(b);
+  const json compare = GetJson("/api/compare?ids=" + std::to_string(a) + "," + std::to_string(b));
+  ASSERT_EQ(compare["runs"].size(), 2u);
+  EXPECT_TRUE(compare["runs"][0]["metrics"].contains("errors"));
+  ASSERT_EQ(compare["differences"].size(), 1u) << compare["differences"].dump();
+  EXPECT_EQ(compare["differences"][0]["pointer"], "/controller/params/k1");
+  EXPECT_EQ(compare["differences"][0]["values"], json::array({1.0, 3}));
+
+  const json presets = GetJson("/api/presets");
+  ASSERT_GE(presets["presets"].size(), 3u);
+  EXPECT_EQ(GetJson("/api/presets/rmpc-cascade")["controller"]["type"], "cascade");
+
+  const json openapi = GetJson("/api/openapi.json");
+  EXPECT_EQ(openapi["openapi"], "3.0.3");
+  for (const char* path : {"/api/runs", "/api/runs/{id}/stop", "/api/runs/{id}/params", "/api/compare",
+                           "/api/presets/{name}", "/api/openapi.json", "/ws/runs/{id}"})
+    EXPECT_TRUE(openapi["paths"].contains(path)) << path;
+  EXPECT_TRUE(openapi["paths"]["/api/runs/{id}/params"].contains("patch"));
+  EXPECT_TRUE(openapi["paths"]["/api/runs/{id}"].contains("delete"));
+}
+
+}  // namespace
+}  // namespace wmrlab
