@@ -66,7 +66,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
       return Close();
     if (ec == http::error::body_limit)
       return Send(ErrorResponse(http::status::payload_too_large, "body_too_large",
-                                "the request body exceeds " + std::to_string(shared_->options.body_limit) + " bytes"),
+                                "the request body exceeds " + std::to_string(shared_->options.body_limit) + " bytes", "body"),
                   /*close=*/true);
     if (ec == http::error::header_limit)
       return Send(ErrorResponse(http::status::request_header_fields_too_large, "headers_too_large",

@@ -132,18 +132,18 @@ Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues) {
 
 json ParseJsonBody(std::string_view body, std::size_t max_depth) {
   if (body.empty())
-    throw ApiError(http::status::bad_request, "invalid_json", "the request body is empty", "",
+    throw ApiError(http::status::bad_request, "invalid_json", "the request body is empty", "body",
                    "send a JSON document with Content-Type: application/json");
   DepthLimitedSax sax(max_depth);
   const bool ok = json::sax_parse(body.begin(), body.end(), &sax);
   if (sax.too_deep())
     throw ApiError(http::status::bad_request, "too_deep",
-                   "the request body nests deeper than " + std::to_string(max_depth) + " levels", "",
+                   "the request body nests deeper than " + std::to_string(max_depth) + " levels", "body",
                    "flatten the document");
   if (!ok) {
     const std::string detail = sax.syntax_error().empty() ? std::string("malformed JSON") : sax.syntax_error();
     throw ApiError(http::status::bad_request, "invalid_json",
-                   "the request body is not valid JSON (at byte " + std::to_string(sax.position()) + "): " + detail);
+                   "the request body is not valid JSON (at byte " + std::to_string(sax.position()) + "): " + detail, "body");
   }
   // Depth is bounded now, so building the DOM (and later copying or dumping it) is safe.
   return json::parse(body.begin(), body.end());

@@ -23,10 +23,10 @@ struct Subcommand {
 
 // New subcommands (batch, ...) join this table.
 constexpr Subcommand kSubcommands[] = {
-    {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
-     &wmrlab::ServeCommand},
     {"run", "run one scenario (a JSON file or a preset name) headless; print its metrics as JSON",
      &wmrlab::RunCommand},
+    {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
+     &wmrlab::ServeCommand},
 };
 
 void PrintUsage(std::ostream& out) {

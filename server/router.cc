@@ -208,7 +208,7 @@ Response Router::Dispatch(const Request& request) const {
     if (std::find(allowed.begin(), allowed.end(), "GET") != allowed.end()) allow += ", HEAD";
     Response response = ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
                                       "this path does not accept " + std::string(ToStd(request.method_string())),
-                                      "", "allowed: " + allow);
+                                      "method", "allowed: " + allow);
     response.set(http::field::allow, allow);  // method names from our own table
     return response;
   }
@@ -216,12 +216,12 @@ Response Router::Dispatch(const Request& request) const {
     for (const auto& route : websocket_routes_)
       if (MatchPattern(route.pattern, target->path))
         return ErrorResponse(http::status::upgrade_required, "upgrade_required",
-                             "this path is a WebSocket endpoint", "", "connect with a WebSocket client");
+                             "this path is a WebSocket endpoint", "path", "connect with a WebSocket client");
   }
   if (target->path == "/api" || StartsWith(target->path, "/api/") || StartsWith(target->path, "/ws/"))
-    return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path);
+    return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
   if (method == http::verb::get && options_.static_files) return options_.static_files->Serve(target->path);
-  return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path);
+  return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
 }
 
 Router::UpgradeDecision Router::Upgrade(const Request& request) const {
@@ -261,7 +261,7 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
     if (decision.refusal) decision.refusal = FinishResponse(std::move(*decision.refusal), false);
     return decision;
   }
-  decision.refusal = ErrorResponse(http::status::not_found, "not_found", "no WebSocket endpoint at " + target->path);
+  decision.refusal = ErrorResponse(http::status::not_found, "not_found", "no WebSocket endpoint at " + target->path, "path");
   return decision;
 }
 

@@ -37,7 +37,7 @@ json RequireObjectBody(const RouteRequest& request) {
   json body = ParseJsonBody(request.http.body());
   if (!body.is_object())
     throw ApiError(http::status::bad_request, "invalid_body", "the body must be a JSON object, got " +
-                   std::string(body.type_name()), "", "send {...}");
+                   std::string(body.type_name()), "body", "send {...}");
   return body;
 }
 

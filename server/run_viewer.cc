@@ -89,7 +89,7 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
   try {
     const json message = ParseJsonBody(text);
     if (!message.is_object())
-      throw ApiError(http::status::bad_request, "invalid_message", "a message must be a JSON object", "",
+      throw ApiError(http::status::bad_request, "invalid_message", "a message must be a JSON object", "message",
                      "{\"type\": \"set_params\", ...} or {\"type\": \"set_rate\", ...}");
     if (message.contains("request_id")) {
       request_id = message["request_id"];

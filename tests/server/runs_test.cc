@@ -6,6 +6,7 @@
 #include <chrono>
 #include <functional>
 #include <thread>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -292,6 +293,215 @@ TEST_F(RunsServerTest, ComparePresetsAndOpenApi) {
     EXPECT_TRUE(openapi["paths"].contains(path)) << path;
   EXPECT_TRUE(openapi["paths"]["/api/runs/{id}/params"].contains("patch"));
   EXPECT_TRUE(openapi["paths"]["/api/runs/{id}"].contains("delete"));
+}
+
+// A digest of every stored run that has ended: its record, events and samples.
+std::string StoredDigest(Store& store, std::int64_t skip_id) {
+  std::string digest;
+  RunQuery query;
+  query.limit = 500;
+  for (const RunRecord& listed : store.ListRuns(query).runs) {
+    if (listed.id == skip_id) continue;
+    const RunRecord run = *store.GetRun(listed.id);
+    digest += RunToJson(run, true).dump();
+    for (const EventRecord& event : store.ListEvents(run.id, std::nullopt, 100000, 0))
+      digest += event.kind + event.data.dump() + std::to_string(event.t);
+    const Series series = *store.GetSeries(run.id, SeriesQuery{});
+    for (const auto& column : series.columns) digest += json(column).dump();
+  }
+  return digest;
+}
+
+struct BadRequest {
+  http::verb method;
+  std::string target;
+  std::string body;
+  int status;
+  std::string field;  // expected error.field
+};
+
+TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
+  const std::int64_t done = StartRun(KanayamaRun(0, 5));
+  WaitEnded(done);
+  // Tuned once, so that its events are part of the digest too.
+  const std::int64_t live = StartRun(KanayamaRun(1, 100));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const std::string before = StoredDigest(*store_, live);
+  ASSERT_FALSE(before.empty());
+
+  const std::string d = std::to_string(done), l = std::to_string(live);
+  auto preset = [](const json& overrides) {
+    return json{{"preset", "kanayama-circle"}, {"overrides", overrides}}.dump();
+  };
+  const std::string deep_array = std::string(100, '[') + std::string(100, ']');
+  std::string deep_object;
+  for (int i = 0; i < 70; ++i) deep_object += "{\"a\":";
+  deep_object += "1" + std::string(70, '}');
+  const std::string huge = "{\"name\":\"" + std::string(2u << 20, 'x') + "\"}";
+  using V = http::verb;
+  const std::vector<BadRequest> cases = {
+      // bad JSON
+      {V::post, "/api/runs", "", 400, "body"},
+      {V::post, "/api/runs", "{", 400, "body"},
+      {V::post, "/api/runs", "{\"a\":}", 400, "body"},
+      {V::post, "/api/runs", "nul", 400, "body"},
+      {V::post, "/api/runs", "[1,2", 400, "body"},
+      {V::post, "/api/runs", "\xff\xfe", 400, "body"},
+      {V::post, "/api/runs", "{'a':1}", 400, "body"},
+      {V::post, "/api/runs", "{\"plant\":1,}", 400, "body"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":", 400, "body"},
+      {V::post, "/api/runs/" + l + "/stop", "not json", 400, "body"},
+      // too deep, too big
+      {V::post, "/api/runs", deep_array, 400, "body"},
+      {V::post, "/api/runs", deep_object, 400, "body"},
+      {V::patch, "/api/runs/" + l + "/params", deep_object, 400, "body"},
+      {V::post, "/api/runs", huge, 413, "body"},
+      {V::patch, "/api/runs/" + l + "/params", huge, 413, "body"},
+      // wrong types
+      {V::post, "/api/runs", "[]", 400, "body"},
+      {V::post, "/api/runs", "3", 400, "body"},
+      {V::post, "/api/runs", "{\"preset\":3}", 400, "/preset"},
+      {V::post, "/api/runs", "{\"preset\":\"kanayama-circle\",\"overrides\":[]}", 400, "/overrides"},
+      {V::post, "/api/runs", preset({{"duration", 1}}), 400, "/overrides/duration"},
+      {V::post, "/api/runs", preset({{"/duration", "long"}}), 400, "/duration"},
+      {V::post, "/api/runs", preset({{"/dt", true}}), 400, "/dt"},
+      {V::post, "/api/runs", preset({{"/seed", -1}}), 400, "/seed"},
+      {V::post, "/api/runs", preset({{"/plant", "unicycle"}}), 400, "/plant"},
+      {V::post, "/api/runs", preset({{"/controller/params/k1", "x"}}), 400, "/controller/params/k1"},
+      {V::post, "/api/runs", preset({{"/record/channels", "x"}}), 400, "/record/channels"},
+      {V::post, "/api/runs", preset({{"/disturbances", json::object()}}), 400, "/disturbances"},
+      {V::post, "/api/runs", preset({{"/name/x", 1}}), 400, "/overrides/~1name~1x"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":[]}", 400, "/params"},
+      {V::patch, "/api/runs/" + l + "/params", "[]", 400, "body"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":{\"k1\":\"x\"}}", 400, "/params/k1"},
+      // unknown fields
+      {V::post, "/api/runs", "{\"preset\":\"kanayama-circle\",\"extra\":1}", 400, "/extra"},
+      {V::post, "/api/runs", preset({{"/bogus", 1}}), 400, "/bogus"},
+      {V::post, "/api/runs", preset({{"/controller/params/k9", 1}}), 400, "/controller/params/k9"},
+      {V::post, "/api/runs", preset({{"/plant/params/wheels", 1}}), 400, "/plant/params/wheels"},
+      {V::post, "/api/runs", preset({{"/controller/type", "nope"}}), 400, "/controller/type"},
+      {V::post, "/api/runs", preset({{"/plant/type", "tank"}}), 400, "/plant/type"},
+      {V::post, "/api/runs", preset({{"/reference/type", "zigzag"}}), 400, "/reference/type"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":{\"k9\":1}}", 400, "/params/k9"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":{\"k1\":1},\"x\":1}", 400, "/x"},
+      {V::get, "/api/runs?limt=5", "", 400, "limt"},
+      {V::get, "/api/presets?x=1", "", 400, "x"},
+      // out of range
+      {V::post, "/api/runs", preset({{"/duration", -1}}), 400, "/duration"},
+      {V::post, "/api/runs", preset({{"/duration", 1e9}}), 400, "/duration"},
+      {V::post, "/api/runs", preset({{"/dt", 0}}), 400, "/dt"},
+      {V::post, "/api/runs", preset({{"/dt", 1}}), 400, "/dt"},
+      {V::post, "/api/runs", preset({{"/controller/params/k1", -2}}), 400, "/controller/params/k1"},
+      {V::post, "/api/runs", preset({{"/realtime_factor", -1}}), 400, "/realtime_factor"},
+      {V::post, "/api/runs", preset({{"/sensor_noise/position_std", -1}}), 400, "/sensor_noise/position_std"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":{\"k1\":-1}}", 400, "/params/k1"},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":{\"k2\":0}}", 400, "/params/k2"},
+      {V::get, "/api/runs?limit=0", "", 400, "limit"},
+      {V::get, "/api/runs?status=bogus", "", 400, "status"},
+      {V::get, "/api/runs/" + d + "/series?max_points=1", "", 400, "max_points"},
+      {V::get, "/api/runs/" + d + "/series?format=xml", "", 400, "format"},
+      {V::get, "/api/runs/" + d + "/series?channels=nope", "", 400, "channels"},
+      // unknown ids and names
+      {V::post, "/api/runs", "{\"preset\":\"nope\"}", 404, "/preset"},
+      {V::post, "/api/runs", "{\"preset\":\"../etc/passwd\"}", 404, "/preset"},
+      {V::get, "/api/presets/nope", "", 404, "name"},
+      {V::get, "/api/runs/999999", "", 404, "id"},
+      {V::get, "/api/runs/abc", "", 400, "id"},
+      {V::get, "/api/runs/0", "", 400, "id"},
+      {V::post, "/api/runs/999999/stop", "", 404, "id"},
+      {V::patch, "/api/runs/999999/params", "{\"params\":{\"k1\":1}}", 404, "id"},
+      {V::delete_, "/api/runs/999999", "", 404, "id"},
+      {V::get, "/api/runs/999999/series", "", 404, "id"},
+      {V::get, "/api/runs/999999/events", "", 404, "id"},
+      {V::get, "/api/compare?ids=" + d + ",999999", "", 404, "id"},
+      {V::get, "/api/compare?ids=a,b", "", 400, "ids"},
+      {V::get, "/api/compare", "", 400, "ids"},
+      {V::get, "/api/nope", "", 404, "path"},
+      // bad methods and states
+      {V::put, "/api/runs", "{}", 405, "method"},
+      {V::delete_, "/api/presets", "", 405, "method"},
+      {V::post, "/api/runs/" + d, "{}", 405, "method"},
+      {V::get, "/api/runs/" + d + "/stop", "", 405, "method"},
+      {V::patch, "/api/compare", "{}", 405, "method"},
+      {V::get, "/ws/runs/" + d, "", 426, "path"},
+      {V::patch, "/api/runs/" + d + "/params", "{\"params\":{\"k1\":1}}", 409, "id"},
+      {V::post, "/api/runs/" + d + "/stop", "", 409, "id"},
+      {V::delete_, "/api/runs/" + l, "", 409, "id"},
+  };
+  ASSERT_GE(cases.size(), 60u);
+  int checked = 0;
+  for (const BadRequest& bad : cases) {
+    auto response = SendOnce(port(), bad.method, bad.target, bad.body);
+    const std::string label = std::string(ToStd(http::to_string(bad.method))) + " " + bad.target + " " +
+                              bad.body.substr(0, 80);
+    EXPECT_EQ(response.result_int(), bad.status) << label << " -> " << response.body().substr(0, 300);
+    const json body = json::parse(response.body(), nullptr, false);
+    ASSERT_TRUE(body.is_object() && body.contains("error")) << label;
+    const json& error = body["error"];
+    EXPECT_TRUE(error["code"].is_string() && error["message"].is_string() && error.contains("hint")) << label;
+    EXPECT_EQ(error["field"], bad.field) << label << " -> " << response.body().substr(0, 300);
+    ++checked;
+  }
+
+  // Bad WebSocket messages: an error frame naming the field each, the connection stays open.
+  WebSocketTestClient ws(port(), "/ws/runs/" + l);
+  const std::vector<std::pair<std::string, std::string>> messages = {
+      {"not json", "body"},
+      {"[1]", "message"},
+      {"{\"type\":3}", "/type"},
+      {"{\"type\":\"dance\"}", "/type"},
+      {"{\"type\":\"set_rate\"}", "/rate"},
+      {"{\"type\":\"set_rate\",\"rate\":1000}", "/rate"},
+      {"{\"type\":\"set_rate\",\"rate\":\"fast\"}", "/rate"},
+      {"{\"type\":\"set_params\"}", "/params"},
+      {"{\"type\":\"set_params\",\"params\":{\"k1\":-3}}", "/params/k1"},
+      {"{\"type\":\"set_params\",\"params\":{\"k1\":1},\"extra\":1}", "/extra"},
+      {"{\"type\":\"set_params\",\"request_id\":[1],\"params\":{\"k1\":1}}", "/request_id"},
+      {deep_object, "body"},
+  };
+  for (const auto& [message, field] : messages) ws.Write(message);
+  std::size_t answered = 0;
+  while (answered < messages.size()) {
+    testing::beast::error_code ec;
+    const json frame = json::parse(ws.Read(ec), nullptr, false);
+    ASSERT_FALSE(ec) << ec.message();
+    if (frame["type"] != "error") continue;  // hello, samples
+    EXPECT_EQ(frame["error"]["field"], messages[answered].second) << messages[answered].first;
+    ++answered;
+    ++checked;
+  }
+  // Refused upgrades answer with the error too.
+  for (const auto& [target, status, field] : std::vector<std::tuple<std::string, int, std::string>>{
+           {"/ws/runs/999999", 404, "id"}, {"/ws/runs/abc", 400, "id"}, {"/ws/runs/" + d + "?rate=0", 400, "rate"},
+           {"/ws/runs/" + d + "?bogus=1", 400, "bogus"}, {"/ws/nope", 404, "path"}}) {
+    testing::net::io_context context;
+    testing::beast::tcp_stream stream(context);
+    stream.expires_after(std::chrono::seconds(10));
+    stream.connect(testing::tcp::endpoint(testing::net::ip::make_address("127.0.0.1"), port()));
+    Request upgrade{http::verb::get, target, 11};
+    upgrade.set(http::field::host, "127.0.0.1");
+    upgrade.set(http::field::connection, "Upgrade");
+    upgrade.set(http::field::upgrade, "websocket");
+    upgrade.set(http::field::sec_websocket_key, "dGhlIHNhbXBsZSBub25jZQ==");
+    upgrade.set(http::field::sec_websocket_version, "13");
+    http::write(stream, upgrade);
+    testing::beast::flat_buffer buffer;
+    http::response<http::string_body> response;
+    http::read(stream, buffer, response);
+    EXPECT_EQ(response.result_int(), status) << target;
+    EXPECT_EQ(json::parse(response.body())["error"]["field"], field) << target;
+    ++checked;
+  }
+  EXPECT_GE(checked, 90);
+
+  // Still up, the live run untouched (no change accepted) and running, the stored runs unchanged.
+  EXPECT_EQ(GetJson("/api/health")["status"], "ok");
+  EXPECT_EQ(GetJson("/api/runs/" + l)["status"], "running");
+  EXPECT_EQ(GetJson("/api/runs/" + l + "/events")["events"].size(), 0u);
+  EXPECT_EQ(store_->ListRuns(RunQuery{}).total, 2);
+  EXPECT_EQ(StoredDigest(*store_, live), before);
+  EXPECT_EQ(SendOnce(port(), http::verb::post, "/api/runs/" + l + "/stop").result_int(), 202);
+  WaitEnded(live);
 }
 
 }  // namespace
