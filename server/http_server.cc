@@ -91,6 +91,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
       decision.refusal->version(request.version());
       return Send(std::move(*decision.refusal), true);
     }
+    if (shared_->options.websocket_send_buffer > 0) {
+      beast::error_code ignored;  // best effort: the default buffer works too, only later
+      stream_.socket().set_option(
+          net::socket_base::send_buffer_size(static_cast<int>(shared_->options.websocket_send_buffer)), ignored);
+    }
     auto session = std::make_shared<WebSocketSession>(std::move(stream_), shared_->router, *decision.route,
                                                       std::move(decision.path_params), shared_->registry,
                                                       shared_->options.websocket_queue_frames,

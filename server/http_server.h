@@ -32,6 +32,10 @@ struct HttpServerOptions {
   std::chrono::seconds write_timeout{30};
   std::size_t websocket_queue_frames = 256;
   std::size_t websocket_read_limit = std::size_t{64} << 10;
+  // SO_SNDBUF of WebSocket connections, 0 = the system's (autotuned up to tcp_wmem's maximum,
+  // 4 MiB here). A small buffer makes a slow viewer's frames wait in its bounded queue, where
+  // the oldest are dropped, instead of in the kernel, where they only grow stale.
+  std::size_t websocket_send_buffer = 0;
   std::chrono::milliseconds stop_grace{3000};
   bool handle_signals = false;  // stop on SIGINT/SIGTERM
 };

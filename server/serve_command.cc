@@ -49,6 +49,8 @@ long long ParseNumber(const std::string& option, const std::string& text, long l
 ServeOptions ParseServeOptions(std::span<const std::string> args) {
   ServeOptions options;
   options.http.handle_signals = true;
+  // About half a second of 30 Hz frames: a slow viewer loses old frames rather than lagging.
+  options.http.websocket_send_buffer = std::size_t{32} << 10;
   if (const char* token = std::getenv("WMRLAB_TOKEN")) options.http.token = token;
   auto environment = [](const char* name) -> std::optional<std::string> {
     const char* value = std::getenv(name);

@@ -50,6 +50,7 @@ class RunsServerTest : public ::testing::Test {
     HttpServerOptions options;
     options.port = 0;
     options.websocket_queue_frames = 16;
+    options.websocket_send_buffer = 8192;
     server_ = std::make_unique<HttpServer>(options, router);
     server_->Start();
   }
@@ -249,6 +250,10 @@ TEST_F(RunsServerTest, ViewerThatStopsReadingSlowsNeitherTheRunNorTheOthers) {
   }
   const Followed late = Follow(stalled);
   EXPECT_EQ(late.status["status"], "finished");  // the status frame is never dropped
+  // ~240 frames of ~350 bytes against 8 KiB of socket buffers and a 16-frame queue: most were
+  // dropped, the count reported to the viewer, and what it got is the newest.
+  EXPECT_GT(late.dropped, 100u);
+  EXPECT_LT(late.samples, 140);
   std::printf("stalled viewer: %d sample frames received, last reported dropped=%llu; readers got %d and %d\n",
               late.samples, static_cast<unsigned long long>(late.dropped), results[0].samples, results[1].samples);
 }
