@@ -34,6 +34,16 @@ void RunBroadcaster::OnStart(const ChannelLayout& layout) {
   history_stride_ = 1;
   started_ = true;
   scratch_.reserve(256 + 24 * layout_.names.size());
+  for (Viewer& viewer : viewers_) Greet(viewer);
+}
+
+void RunBroadcaster::Greet(Viewer& viewer) {
+  if (viewer.greeted) return;
+  json hello = {{"type", "hello"}, {"run", std::move(viewer.run)}, {"channels", layout_.names},
+                {"history", HistoryJson()}, {"live", !finished_}};
+  viewer.handle.send(std::make_shared<const std::string>(SafeDump(hello)));
+  viewer.greeted = true;
+  viewer.run = nullptr;
 }
 
 void RunBroadcaster::AppendHistory(const Sample& sample) {
@@ -96,6 +106,7 @@ void RunBroadcaster::OnSample(const Sample& sample) {
 
 void RunBroadcaster::SendToAll(const Frame& frame) {
   for (Viewer& viewer : viewers_) {
+    Greet(viewer);  // a run that ends before it started (stopped while queued)
     viewer.handle.send(frame);
     ++stats_.frames_sent;
   }
@@ -137,18 +148,17 @@ json RunBroadcaster::HistoryJson() const {
   return {{"downsampled", history_stride_ > 1}, {"stride", history_stride_}, {"values", std::move(values)}};
 }
 
-void RunBroadcaster::Join(ViewerHandle viewer, double rate_hz, const json& run) {
+void RunBroadcaster::Join(ViewerHandle handle, double rate_hz, const json& run) {
   std::unique_lock<std::mutex> lock(mutex_);
-  json hello = {{"type", "hello"}, {"run", run}, {"channels", layout_.names}, {"history", HistoryJson()},
-                {"live", !finished_}};
-  viewer.send(std::make_shared<const std::string>(SafeDump(hello)));
+  Viewer viewer{std::move(handle), PeriodOf(rate_hz), Clock::now(), run, false};
+  if (started_ || finished_) Greet(viewer);
   if (finished_) {
-    viewer.send(final_frame_);
+    viewer.handle.send(final_frame_);
     lock.unlock();
-    viewer.close();
+    viewer.handle.close();
     return;
   }
-  viewers_.push_back(Viewer{std::move(viewer), PeriodOf(rate_hz), Clock::now()});
+  viewers_.push_back(std::move(viewer));
   viewer_count_.store(viewers_.size(), std::memory_order_relaxed);
   RecomputeFastestPeriod();
 }

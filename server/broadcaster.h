@@ -15,7 +15,8 @@
 // dropped and the stride doubles. A joining viewer's hello frame carries it (<= kHistoryRows
 // points per channel) without reading the store, under the same lock that adds the viewer, so
 // no sample falls between the hello and the first live frame. The buffer is reserved at start:
-// the per-sample path appends into preallocated memory.
+// the per-sample path appends into preallocated memory. A viewer joining a run that has not
+// started yet gets its hello when the run starts (the channels are known only then).
 
 #include <atomic>
 #include <chrono>
@@ -79,7 +80,10 @@ class RunBroadcaster : public SampleSink {
     ViewerHandle handle;
     Clock::duration period;
     Clock::time_point next_due;
+    nlohmann::json run;    // for the hello frame, until it is sent
+    bool greeted = false;  // hello sent (held back until the channels are known)
   };
+  void Greet(Viewer& viewer);  // under mutex_
 
   void RecomputeFastestPeriod();  // under mutex_
   void SendToAll(const Frame& frame);  // under mutex_
