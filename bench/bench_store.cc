@@ -7,7 +7,8 @@
 //            transactions of 10 000 rows with one prepared statement: the straightforward
 //            alternative, measured here with the same SQLite settings (WAL, synchronous=NORMAL).
 //
-// Read: a 100 000-sample series of 3 channels (t, x, y), repeated; median and p99 in ms.
+// Read: a 100 000-sample series of 3 channels (t, x, y), repeated; median and p99 in ms. Also
+// the whole GET /api/runs/{id}/series handler for it (store read + JSON text), without sockets.
 // Ends with one JSON line of the figures.
 //
 // Usage: bench_store [samples_for_ingest (default 500000)] [channels (default 31)]
@@ -25,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/api_routes.h"
 #include "server/sqlite_handle.h"
 #include "server/store.h"
 #include "server/store_writer.h"
@@ -195,7 +197,20 @@ int main(int argc, char** argv) {
     });
     std::printf("chunked series read, min/max downsampled to 2000 points: median %.2f ms, p99 %.2f ms\n",
                 reduced.median_ms, reduced.p99_ms);
+    wmrlab::ApiContext context{&store, nullptr, nullptr, "bench"};
+    wmrlab::Request request{wmrlab::http::verb::get, "/api/runs/" + std::to_string(series_run) + "/series", 11};
+    std::size_t body_bytes = 0;
+    const auto handler = TimeReads(kRepeats, kSeriesSamples, [&] {
+      const wmrlab::Response response = wmrlab::HandleGetSeries(
+          context, wmrlab::RouteRequest{request, "", {{"id", std::to_string(series_run)}}, {{"channels", "x,y"}}});
+      body_bytes = response.body().size();
+      return response.result() == wmrlab::http::status::ok ? kSeriesSamples : 0;
+    });
+    std::printf("series handler, JSON response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms\n",
+                body_bytes, handler.median_ms, handler.p99_ms);
     out["chunked"] = {{"ingest_samples_per_s", std::round(rate)},
+                      {"series_handler_json_ms", {{"median", handler.median_ms}, {"p99", handler.p99_ms}}},
+                      {"series_handler_json_bytes", body_bytes},
                       {"series_read_ms", {{"median", read.median_ms}, {"p99", read.p99_ms}}},
                       {"series_read_all_channels_ms", {{"median", all.median_ms}, {"p99", all.p99_ms}}},
                       {"series_read_2000_points_ms", {{"median", reduced.median_ms}, {"p99", reduced.p99_ms}}},

@@ -1,11 +1,13 @@
 #pragma once
-// Every Boost.Asio/Beast header the server uses, included in one place. GCC 12 at -O3 reports
-// -Wnull-dereference inside Asio's scheduler (scheduler.ipp) after inlining it into our code, a
-// false positive in a system header that -Werror would turn into a build failure; the pragma
-// silences exactly that warning for these headers and nothing of ours.
+// Every Boost.Asio/Beast header the server uses, included in one place. GCC 12 reports two
+// false positives inside these system headers after inlining them into our code, which -Werror
+// would turn into build failures: -Wnull-dereference in Asio's scheduler (scheduler.ipp, -O3)
+// and -Wmaybe-uninitialized on a boost::optional in Beast's HTTP parser (-O2 with sanitizers).
+// The pragmas silence exactly those warnings for locations in these headers, nothing of ours.
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wnull-dereference"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>

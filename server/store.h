@@ -9,12 +9,14 @@
 // kSamplesPerChunk consecutive samples; each (chunk, channel) is one row holding that channel's
 // values as raw little-endian float64. Measured with bench/bench_store (Release build, this
 // machine: 2 cores shared with other builds, ext4; 31 channels per sample, about what a
-// diffdrive + MPC run records; 500k samples ingested; read = 100k-sample series of t, x, y):
+// diffdrive + MPC run records; 500k samples ingested; read = 100k-sample series of t, x, y;
+// ranges over three runs):
 //   one row per sample (values blob), 10k rows per transaction:
-//       ingest ≈ 0.49-0.50 M samples/s;  read median 18 ms, p99 19-129 ms (reads every row)
+//       ingest 0.49-0.59 M samples/s;  read median 15-18 ms, p99 17-129 ms (reads every row)
 //   chunked column blobs, 1000 samples per chunk, through StoreSink -> StoreWriter:
-//       ingest ≈ 0.79-0.97 M samples/s;  read median 1.7 ms, p99 2-3 ms
-//       (all 31 channels: median 19 ms; min/max-downsampled to 2000 points: median 2.4 ms)
+//       ingest 0.79-0.97 M samples/s;  read median 1.6-1.8 ms, p99 1.8-3.2 ms
+//       (all 31 channels: median 15-19 ms; min/max-downsampled to 2000 points: median 2.2-2.4 ms;
+//        the whole series handler with its 2.5 MB JSON text: median 14 ms)
 // Chunks win on both counts: one row per 1000 values instead of one per sample (B-tree and
 // per-row costs vanish), and a series read touches only the channels asked for. The price, that
 // the newest partial chunk is rewritten on each commit until full, is small (see StoreWriter).

@@ -5,6 +5,11 @@
 // frames_dropped()); incoming text messages go to the route's on_message. Timeouts are Beast's
 // suggested server settings (idle ping, handshake and close timeouts); incoming messages are
 // capped at `read_limit` bytes.
+//
+// Ownership: the session keeps itself alive while its connection is open (its pending
+// operations own it). Routes must hold it as std::weak_ptr (a broadcaster's viewer list, say):
+// a session must not outlive the HttpServer whose io_context its stream belongs to, and
+// on_close is the moment to forget it.
 
 #include <atomic>
 #include <cstdint>

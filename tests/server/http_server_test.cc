@@ -125,9 +125,11 @@ class WebSocketClient {
 
 // ---- a server over a temporary store, with test WebSocket routes ----
 
+// The last session a test route opened. Weak, as routes must hold sessions: a session must not
+// outlive the server whose io_context its stream belongs to.
 struct Opened {
   std::mutex mutex;
-  std::shared_ptr<WebSocketSession> session;
+  std::weak_ptr<WebSocketSession> session;
 };
 
 class ServerTest : public ::testing::Test {
@@ -369,7 +371,7 @@ TEST_F(ServerTest, SlowViewerLosesOldestFramesNotTheNewest) {
   for (int i = 0; i < 500 && !session; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     std::lock_guard lock(opened_->mutex);
-    session = opened_->session;
+    session = opened_->session.lock();
   }
   ASSERT_TRUE(session);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
