@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include "controllers/simulation_builder.h"
 #include "server/store_writer.h"
+#include "sim/presets.h"
 #include "tests/server/scratch_directory.h"
 
 namespace wmrlab {
@@ -393,6 +395,38 @@ TEST(StoreTest, NonFiniteValuesAndInvalidUtf8AreStoredSafely) {
   EXPECT_TRUE(stored->metrics["rms"].is_null());
   EXPECT_TRUE(std::isnan(store.GetSeries(id, {})->columns[1][0]));
   EXPECT_EQ(stored->scenario["name"], "\xef\xbf\xbd(");  // U+FFFD replacement
+}
+
+// A real simulation (the shipped kanayama-circle preset, shortened) recorded through StoreSink:
+// what the run manager will do, minus the threads.
+TEST(StoreTest, RecordsARealSimulationThroughTheSink) {
+  TempDatabase db;
+  Store store(db.path());
+  StoreWriter writer(store);
+  json scenario = PresetLibrary(std::string(WMRLAB_SOURCE_DIR) + "/presets").Load("kanayama-circle");
+  scenario["duration"] = 2.0;
+  const Scenario parsed = ParseScenario(scenario);
+  auto simulation = BuildSimulation(parsed);
+  const std::int64_t id = store.CreateRun({"kanayama circle", "kanayama-circle", "kanayama", scenario, "test"});
+  StoreSink sink(writer, id);
+  SampleSink* sinks[] = {&sink};
+  const RunOutcome outcome = simulation->Run(sinks);
+  writer.Flush();
+
+  auto run = store.GetRun(id);
+  ASSERT_TRUE(run);
+  EXPECT_EQ(run->status, ToString(outcome.status));
+  EXPECT_GT(outcome.samples, 0u);
+  EXPECT_EQ(run->sample_count, static_cast<std::int64_t>(outcome.samples));
+  EXPECT_EQ(run->samples_dropped, 0);
+  EXPECT_EQ(run->channels, simulation->layout().names);
+  EXPECT_EQ(run->metrics, json::parse(outcome.metrics.dump(-1, ' ', false, json::error_handler_t::replace)));
+  auto series = store.GetSeries(id, SeriesQuery{{"x"}, {}, {}, {}});
+  ASSERT_TRUE(series);
+  ASSERT_EQ(series->columns[0].size(), outcome.samples);
+  EXPECT_TRUE(std::is_sorted(series->columns[0].begin(), series->columns[0].end()));
+  EXPECT_NEAR(series->columns[0].back(), outcome.end_time, 0.1);
+  EXPECT_EQ(store.IntegrityCheck(), "ok");
 }
 
 }  // namespace
