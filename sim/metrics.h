@@ -28,8 +28,9 @@ class MetricsAccumulator {
 
   void AddStep(double t, double dt, std::span<const double> errors, std::span<const double> inputs);
   void AddSolve(const SolverReport& report);
-  // The metrics as JSON: {"errors": {name: {...}}, "inputs": {...}, "solver": {...}}. Every
-  // number finite (a channel that saw no data reports 0), so the JSON is always writable.
+  // The metrics as JSON: {"errors": {name: {...}}, "inputs": {...}, "solver": {...}}. A channel
+  // that saw no data reports 0; a value that is not finite (a diverging run's effort can
+  // overflow) is written as null, so the JSON is always writable and never carries NaN/Inf.
   nlohmann::json Finish() const;
 
  private:
