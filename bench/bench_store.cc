@@ -197,7 +197,9 @@ int main(int argc, char** argv) {
     });
     std::printf("chunked series read, min/max downsampled to 2000 points: median %.2f ms, p99 %.2f ms\n",
                 reduced.median_ms, reduced.p99_ms);
-    wmrlab::ApiContext context{&store, nullptr, nullptr, "bench"};
+    wmrlab::ApiContext context;
+    context.store = &store;
+    context.version = "bench";
     wmrlab::Request request{wmrlab::http::verb::get, "/api/runs/" + std::to_string(series_run) + "/series", 11};
     std::size_t body_bytes = 0;
     const auto handler = TimeReads(kRepeats, kSeriesSamples, [&] {
