@@ -7,6 +7,11 @@
 // capped at `read_limit` bytes. A frame whose text ends with ':' is an open JSON object (a
 // broadcaster's sample frame ending in `"dropped":`): the session appends its own count of
 // dropped frames and the closing brace as it writes it.
+//
+// Ownership: the session keeps itself alive while its connection is open (its pending
+// operations own it). Routes must hold it as std::weak_ptr (a broadcaster's viewer list, say):
+// a session must not outlive the HttpServer whose io_context its stream belongs to, and
+// on_close is the moment to forget it.
 
 #include <atomic>
 #include <cstdint>
