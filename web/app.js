@@ -1,0 +1,386 @@
+// The dashboard page: wires the scenario form, the run view, live tuning, the run list and the
+// compare view to the server (notes/api.md). State that outlives a view lives here: the
+// catalog, the open run and its socket. The address keeps #run=ID or #compare=ID,ID so a view
+// can be reloaded or shared.
+
+import { api, ApiError, isTerminal } from './js/api.js';
+import { RunSocket } from './js/ws_client.js';
+import { ScenarioForm, element } from './js/param_form.js';
+import { RunView } from './js/run_view.js';
+import { TuningPanel } from './js/tuning_panel.js';
+import { RunList } from './js/run_list.js';
+import { CompareView } from './js/compare_view.js';
+
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  catalog: null,
+  presetScenario: null,
+  run: null, // the open run (GET /api/runs/{id} shape)
+  socket: null,
+  reconnects: 0,
+};
+
+// --- messages --------------------------------------------------------------------------
+
+function showMessage(kind, title, error) {
+  const box = $('messages');
+  const details = [];
+  if (error instanceof ApiError || (error && error.code)) {
+    if (error.field) details.push(element('span', { class: 'field-ref mono', text: error.field }));
+    details.push(element('span', { text: error.message || '' }));
+    if (error.hint) details.push(element('span', { class: 'hint', text: `— ${error.hint}` }));
+  } else if (error) {
+    details.push(element('span', { text: String(error.message || error) }));
+  }
+  const close = element('button', { type: 'button', class: 'link close', 'aria-label': 'dismiss', text: '✕' });
+  const node = element('div', { class: `message ${kind}`, role: kind === 'error' ? 'alert' : 'status' }, [
+    element('strong', { text: title }),
+    error && error.code ? element('span', { class: 'code mono', text: error.code }) : null,
+    ...details,
+    close,
+  ]);
+  if (error && Array.isArray(error.issues) && error.issues.length) {
+    const list = element('ul', { class: 'issues' });
+    for (const issue of error.issues.slice(0, 12))
+      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issue.message || issue.rule || ''}` })]));
+    if (error.issues.length > 12) list.append(element('li', { text: `… ${error.issues.length - 12} more` }));
+    node.append(list);
+  }
+  close.addEventListener('click', () => node.remove());
+  box.prepend(node);
+  while (box.children.length > 4) box.lastChild.remove();
+  if (kind !== 'error') setTimeout(() => node.remove(), 5000);
+  return node;
+}
+
+// --- presets and the form ------------------------------------------------------------------
+
+const form = { instance: null };
+
+async function loadPreset(name) {
+  if (!name) return;
+  try {
+    const scenario = await api.preset(name);
+    state.presetScenario = scenario;
+    form.instance.load(scenario);
+    $('preset-summary').textContent = scenario.name || name;
+    $('preset-description').textContent = scenario.description || '(no description)';
+    $('start-button').disabled = false;
+  } catch (error) {
+    showMessage('error', `Preset ${name} could not be loaded`, error);
+  }
+}
+
+async function initPresets() {
+  const select = $('preset-select');
+  let presets = [];
+  try {
+    const answer = await api.presets();
+    presets = Array.isArray(answer.presets) ? answer.presets : [];
+  } catch (error) {
+    showMessage('error', 'Presets are not available', error);
+  }
+  select.replaceChildren();
+  if (!presets.length) {
+    select.append(element('option', { value: '', text: 'no presets' }));
+    return;
+  }
+  for (const preset of presets) {
+    select.append(element('option', { value: preset.name, text: preset.name, title: `${preset.plant || ''} · ${preset.controller || ''}\n${preset.description || ''}` }));
+  }
+  const wanted = presets.find((p) => p.name === 'rmpc-kinematic') ? 'rmpc-kinematic' : presets[0].name;
+  select.value = wanted;
+  select.addEventListener('change', () => loadPreset(select.value));
+  await loadPreset(wanted);
+}
+
+// --- the open run ------------------------------------------------------------------------
+
+let runView;
+let tuning;
+let runList;
+let compareView;
+
+function closeSocket() {
+  if (state.socket) state.socket.close();
+  state.socket = null;
+}
+
+function setRunHeader(run, extra = '') {
+  if (!run) {
+    $('run-title').textContent = 'No run open';
+    $('run-meta').replaceChildren();
+    return;
+  }
+  $('run-title').textContent = `#${run.id} ${run.name || run.preset || ''}`;
+  const meta = [element('span', { class: `badge status-${run.status}`, id: 'run-status', text: run.status, title: run.message || '' }), element('span', { class: 'muted', text: ` ${run.controller || ''}` })];
+  if (run.message && isTerminal(run.status)) meta.push(element('span', { class: 'muted small', text: ` · ${run.message}` }));
+  if (extra) meta.push(element('span', { class: 'muted small', text: ` · ${extra}` }));
+  $('run-meta').replaceChildren(...meta);
+  document.body.dataset.runStatus = run.status;
+  document.body.dataset.runId = String(run.id);
+  $('stop-button').disabled = isTerminal(run.status);
+}
+
+function controllerOf(run) {
+  return run && run.scenario && run.scenario.controller;
+}
+
+// A run that still runs: the socket sends its history, then samples until the status frame.
+function openLive(id) {
+  closeSocket();
+  state.reconnects = 0;
+  connect(id);
+}
+
+function connect(id) {
+  const socket = new RunSocket(id, {
+    onHello(frame) {
+      const run = frame.run && typeof frame.run === 'object' ? frame.run : { id, status: 'running' };
+      state.run = run;
+      runView.reset(run, frame.channels);
+      const history = frame.history && frame.history.values;
+      if (history && typeof history === 'object') runView.loadColumns(history);
+      setRunHeader(run, frame.history && frame.history.downsampled ? 'history downsampled' : '');
+      tuning.load(controllerOf(run), !isTerminal(run.status));
+      runList.setActive(id);
+    },
+    onSample(frame) {
+      runView.addSample(frame);
+      if (Number.isFinite(frame.dropped) && frame.dropped > 0) $('dropped').textContent = `· ${frame.dropped} frames dropped by the server for this viewer`;
+      if (state.run && state.run.status !== 'running') {
+        state.run.status = 'running';
+        setRunHeader(state.run);
+      }
+    },
+    onEvent(frame) {
+      runView.addEvent(frame);
+    },
+    onStatus(frame) {
+      if (!state.run) state.run = { id };
+      Object.assign(state.run, { status: frame.status, message: frame.message, end_time: frame.end_time, metrics: frame.metrics });
+      setRunHeader(state.run, runView.summary(frame.metrics));
+      tuning.setLive(false);
+      runList.refresh();
+      // The stored series has every sample; the live stream was decimated to the viewer's rate.
+      replayStored(id, { keepView: true });
+    },
+    onRemoteError(frame) {
+      if (frame.request_id) return; // a set_params answer: the tuning row shows it
+      showMessage('error', `Run #${id}`, frame.error || {});
+    },
+    onBadFrame(reason) {
+      $('dropped').textContent = `· ${socket.badFrames} unreadable frame(s) ignored (last: ${reason})`;
+    },
+    onClose({ code, reason, clean }) {
+      if (state.socket !== socket) return;
+      state.socket = null;
+      tuning.setLive(false);
+      if (clean) return;
+      // Lost before the status frame: the run may still go on (server restart, network).
+      api
+        .run(id)
+        .then((run) => {
+          if (isTerminal(run.status)) return replayStored(id, { keepView: true });
+          if (state.reconnects++ < 5) {
+            showMessage('warning', `Connection to run #${id} lost (${code}${reason ? `: ${reason}` : ''}); reconnecting`);
+            setTimeout(() => {
+              if (state.run && state.run.id === id && !state.socket) connect(id);
+            }, 1000 * state.reconnects);
+          } else {
+            showMessage('error', `Run #${id}: the connection keeps failing`, { code: `ws_${code}`, message: reason || 'closed' });
+          }
+        })
+        .catch((error) => showMessage('error', `Run #${id}: the connection closed and the run could not be read`, error));
+    },
+  });
+  state.socket = socket;
+}
+
+// A finished run from the store, through the same views, with the replay scrubber.
+async function replayStored(id, { keepView = false } = {}) {
+  try {
+    const run = await api.run(id);
+    if (!keepView) closeSocket();
+    if (!isTerminal(run.status)) {
+      openLive(id);
+      return;
+    }
+    const channels = Array.isArray(run.channels) ? run.channels : [];
+    const wanted = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'].filter((c) => channels.includes(c));
+    const series = wanted.length ? await api.series(id, wanted, 4000) : { values: {} };
+    if (state.run && state.run.id !== id && keepView) return; // the user opened another run meanwhile
+    state.run = run;
+    runView.reset(run, wanted);
+    runView.loadColumns(series.values || {});
+    runView.enableReplay();
+    for (const event of Array.isArray(run.events) ? run.events : []) runView.addEvent(event);
+    if (!Array.isArray(run.events)) {
+      api.events(id).then((answer) => (answer.events || []).forEach((e) => runView.addEvent(e))).catch(() => {});
+    }
+    setRunHeader(run, [runView.summary(run.metrics), series.downsampled ? `${series.window_samples || ''} samples shown as min/max` : ''].filter(Boolean).join(' · '));
+    tuning.load(controllerOf(run), false);
+    runList.setActive(id);
+  } catch (error) {
+    showMessage('error', `Run #${id} could not be opened`, error);
+  }
+}
+
+function openRun(run) {
+  showTab('live');
+  location.hash = `run=${run.id}`;
+  if (isTerminal(run.status)) replayStored(run.id);
+  else {
+    state.run = run;
+    setRunHeader(run);
+    runView.clear();
+    openLive(run.id);
+  }
+}
+
+async function startRun() {
+  const scenario = form.instance.value();
+  form.instance.clearIssues();
+  $('start-button').disabled = true;
+  try {
+    const answer = await api.startRun(scenario);
+    showMessage('info', `Run #${answer.id} ${answer.status || 'started'}`);
+    const run = { id: answer.id, status: answer.status || 'queued', name: scenario.name, controller: scenario.controller && scenario.controller.type, scenario };
+    openRun(run);
+    runList.refresh();
+  } catch (error) {
+    if (error.issues && error.issues.length) {
+      const unmatched = form.instance.showIssues(error.issues);
+      showMessage('error', `The scenario was refused (${error.issues.length} problem${error.issues.length > 1 ? 's' : ''})`, { ...error, issues: unmatched.length ? unmatched : error.issues, message: error.message, code: error.code, field: error.field, hint: error.hint });
+    } else {
+      if (error.field) form.instance.showIssues([{ pointer: error.field, message: error.message }]);
+      showMessage('error', 'The run could not be started', error);
+    }
+  } finally {
+    $('start-button').disabled = false;
+  }
+}
+
+async function stopRun() {
+  if (!state.run) return;
+  $('stop-button').disabled = true;
+  try {
+    await api.stopRun(state.run.id);
+    showMessage('info', `Stop requested for run #${state.run.id}`);
+  } catch (error) {
+    $('stop-button').disabled = false;
+    showMessage('error', `Run #${state.run.id} could not be stopped`, error);
+  }
+}
+
+// Gains go through the socket while it is open; otherwise (a reconnect in progress) PATCH.
+function sendParams(params) {
+  if (!state.run) return Promise.reject({ code: 'no_run', message: 'no run is open' });
+  if (state.socket && state.socket.open) return state.socket.setParams(params);
+  return api.setParams(state.run.id, params).catch((error) => {
+    throw { code: error.code, message: error.message, field: error.field, hint: error.hint };
+  });
+}
+
+// --- tabs --------------------------------------------------------------------------------
+
+function showTab(name) {
+  for (const tab of document.querySelectorAll('.tab')) {
+    const active = tab.dataset.tab === name;
+    tab.classList.toggle('active', active);
+    tab.setAttribute('aria-selected', String(active));
+  }
+  $('live-panel').hidden = name !== 'live';
+  $('compare-panel').hidden = name !== 'compare';
+  document.body.dataset.tab = name;
+}
+
+async function compare(ids) {
+  if (ids.length < 2) {
+    showMessage('warning', 'Select at least two runs to compare');
+    return;
+  }
+  showTab('compare');
+  location.hash = `compare=${ids.join(',')}`;
+  $('compare-hint').textContent = `runs ${ids.map((id) => `#${id}`).join(', ')}`;
+  await compareView.show(ids);
+}
+
+// --- start-up ----------------------------------------------------------------------------
+
+async function init() {
+  runView = new RunView({
+    canvas: $('top-view'),
+    follow: $('follow-robot'),
+    fit: $('fit-view'),
+    charts: $('charts'),
+    events: $('events'),
+    replay: $('replay'),
+    scrubber: $('replay-scrubber'),
+    play: $('replay-play'),
+    speed: $('replay-speed'),
+    time: $('run-time'),
+  });
+  compareView = new CompareView($('compare-panel'), { onError: () => {} });
+  for (const tab of document.querySelectorAll('.tab')) tab.addEventListener('click', () => showTab(tab.dataset.tab));
+
+  api
+    .health()
+    .then((health) => {
+      const version = typeof health.version === 'string' ? health.version : JSON.stringify(health.version);
+      $('server-status').textContent = `server ${version || ''}`;
+      $('server-status').classList.add('ok');
+    })
+    .catch((error) => {
+      $('server-status').textContent = 'server unreachable';
+      $('server-status').classList.add('bad');
+      showMessage('error', 'The server does not answer', error);
+    });
+
+  try {
+    state.catalog = await api.catalog();
+  } catch (error) {
+    showMessage('error', 'The catalog could not be loaded; the form cannot be built', error);
+    state.catalog = { plants: [], references: [], controllers: [], disturbances: [] };
+  }
+  form.instance = new ScenarioForm($('scenario-form'), state.catalog);
+  tuning = new TuningPanel($('tuning-panel'), state.catalog, sendParams);
+  let lastListError = '';
+  runList = new RunList($('run-list'), {
+    onOpen: openRun,
+    onCompare: compare,
+    onError: (error) => {
+      const text = error.describe ? error.describe() : String(error);
+      if (text !== lastListError) showMessage('error', 'The run list could not be refreshed', error);
+      lastListError = text;
+    },
+  });
+
+  $('start-button').addEventListener('click', startRun);
+  $('stop-button').addEventListener('click', stopRun);
+  $('reset-button').addEventListener('click', () => state.presetScenario && form.instance.load(state.presetScenario));
+  $('scenario-form').addEventListener('submit', (event) => {
+    event.preventDefault();
+    startRun();
+  });
+
+  await initPresets();
+
+  const hash = new URLSearchParams(location.hash.slice(1));
+  if (hash.get('run')) {
+    const id = Number(hash.get('run'));
+    if (Number.isInteger(id) && id > 0) api.run(id).then(openRun).catch((error) => showMessage('error', `Run #${id}`, error));
+  } else if (hash.get('compare')) {
+    const ids = hash.get('compare').split(',').map(Number).filter((n) => Number.isInteger(n) && n > 0);
+    runList.select(ids);
+    compare(ids);
+  }
+  document.body.dataset.ready = 'true';
+}
+
+window.addEventListener('unhandledrejection', (event) => {
+  console.error('unhandled', event.reason);
+});
+
+init().catch((error) => showMessage('error', 'The dashboard failed to start', error));

@@ -1,0 +1,96 @@
+// REST client for the wmrlab server (contract: notes/api.md). Every call resolves to the parsed
+// JSON body or rejects with an ApiError that keeps the server's code, message, field, hint and,
+// for an invalid scenario, the list of issues, so the page can point at the offending input.
+
+export class ApiError extends Error {
+  constructor({ status = 0, code = 'network', message = 'request failed', field = '', hint = '', issues = [] } = {}) {
+    super(message);
+    this.name = 'ApiError';
+    this.status = status;
+    this.code = code;
+    this.field = field || '';
+    this.hint = hint || '';
+    this.issues = Array.isArray(issues) ? issues : [];
+  }
+
+  // One line for a status bar: "invalid_parameter (field limit): limit must be ...".
+  describe() {
+    const where = this.field ? ` [${this.field}]` : '';
+    return `${this.code}${where}: ${this.message}`;
+  }
+}
+
+// The mutating routes accept a token (Authorization: Bearer) when the server was started with
+// WMRLAB_TOKEN; the page takes it from ?token= in its own address.
+const token = new URLSearchParams(window.location.search).get('token') || '';
+
+export function authToken() {
+  return token;
+}
+
+async function request(method, path, body) {
+  const headers = { Accept: 'application/json' };
+  if (body !== undefined) headers['Content-Type'] = 'application/json';
+  if (token) headers.Authorization = `Bearer ${token}`;
+  let response;
+  try {
+    response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  } catch (e) {
+    throw new ApiError({ code: 'network', message: `${method} ${path}: ${e.message}` });
+  }
+  const text = await response.text();
+  let parsed = null;
+  if (text) {
+    try {
+      parsed = JSON.parse(text);
+    } catch {
+      if (!response.ok) throw new ApiError({ status: response.status, code: `http_${response.status}`, message: text.slice(0, 300) });
+      throw new ApiError({ status: response.status, code: 'bad_response', message: `${method} ${path}: the answer is not JSON` });
+    }
+  }
+  if (!response.ok) {
+    const error = parsed && typeof parsed === 'object' && parsed.error ? parsed.error : {};
+    throw new ApiError({
+      status: response.status,
+      code: error.code || `http_${response.status}`,
+      message: error.message || response.statusText || `HTTP ${response.status}`,
+      field: error.field,
+      hint: error.hint,
+      issues: error.issues,
+    });
+  }
+  return parsed;
+}
+
+function query(params) {
+  const search = new URLSearchParams();
+  for (const [key, value] of Object.entries(params)) {
+    if (value !== undefined && value !== null && value !== '') search.set(key, String(value));
+  }
+  const text = search.toString();
+  return text ? `?${text}` : '';
+}
+
+export const api = {
+  health: () => request('GET', '/api/health'),
+  catalog: () => request('GET', '/api/catalog'),
+  presets: () => request('GET', '/api/presets'),
+  preset: (name) => request('GET', `/api/presets/${encodeURIComponent(name)}`),
+  listRuns: (params = {}) => request('GET', `/api/runs${query(params)}`),
+  run: (id) => request('GET', `/api/runs/${id}`),
+  series: (id, channels, maxPoints) =>
+    request('GET', `/api/runs/${id}/series${query({ channels: channels && channels.join(','), max_points: maxPoints })}`),
+  events: (id, params = {}) => request('GET', `/api/runs/${id}/events${query(params)}`),
+  startRun: (scenario) => request('POST', '/api/runs', scenario),
+  stopRun: (id) => request('POST', `/api/runs/${id}/stop`, {}),
+  deleteRun: (id) => request('DELETE', `/api/runs/${id}`),
+  setParams: (id, params) => request('PATCH', `/api/runs/${id}/params`, { params }),
+  compare: (ids) => request('GET', `/api/compare${query({ ids: ids.join(',') })}`),
+};
+
+// Terminal statuses (sim/run_status.h and the store): such a run no longer changes.
+export const TERMINAL_STATUSES = new Set(['finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'failed']);
+
+export function isTerminal(status) {
+  return TERMINAL_STATUSES.has(status);
+}

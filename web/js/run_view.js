@@ -1,0 +1,262 @@
+// The view of one run, live or replayed: the top view (reference path, trail, robot, reference
+// pose, MPC horizon), the charts (tracking errors, inputs, solve time when the run records
+// solve_us), the event log and, for a stored run, a time scrubber with play/pause. Live frames
+// (hello history, samples) and a stored series fill the same arrays, so both go through the
+// same drawing code.
+
+import { TopView } from './canvas_view.js';
+import { TimeChart } from './charts.js';
+import { element } from './param_form.js';
+import { formatNumber, formatSeconds } from './format.js';
+
+const KEPT = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'];
+const MAX_TRAIL = 200000;
+
+// Units of the inputs by plant (common.md): the unicycle takes [v, ω]; the diffdrive wheel
+// torques, or voltages when it models its motors.
+function inputSpec(scenario) {
+  const plant = (scenario && scenario.plant) || {};
+  if (plant.type === 'diffdrive') {
+    const motors = plant.params && plant.params.motors;
+    const unit = motors ? 'V' : 'N·m';
+    const name = motors ? 'voltage' : 'τ';
+    return {
+      series: [
+        { label: `u0 = ${name} right [${unit}]`, scale: 'left' },
+        { label: `u1 = ${name} left [${unit}]`, scale: 'left' },
+      ],
+      left: { label: `${motors ? 'wheel voltage' : 'wheel torque'} [${unit}]` },
+    };
+  }
+  return {
+    series: [
+      { label: 'u0 = v [m/s]', scale: 'left' },
+      { label: 'u1 = ω [rad/s]', scale: 'right' },
+    ],
+    left: { label: 'v [m/s]' },
+    right: { label: 'ω [rad/s]' },
+  };
+}
+
+export class RunView {
+  constructor(elements) {
+    this.el = elements;
+    this.view = new TopView(elements.canvas);
+    this.el.canvas.addEventListener('followchange', (event) => {
+      this.el.follow.checked = event.detail;
+    });
+    this.el.follow.addEventListener('change', () => this.view.setFollow(this.el.follow.checked));
+    this.el.fit.addEventListener('click', () => {
+      this.el.follow.checked = false;
+      this.view.resetView();
+    });
+    this.el.scrubber.addEventListener('input', () => {
+      this.pause();
+      this.showIndex(Number(this.el.scrubber.value));
+    });
+    this.el.play.addEventListener('click', () => (this.playing ? this.pause() : this.play()));
+    this.charts = [];
+    this.clear();
+  }
+
+  clear() {
+    this.pause();
+    this.channels = [];
+    this.index = {};
+    this.data = Object.fromEntries(KEPT.map((k) => [k, []]));
+    this.view.clear();
+    for (const chart of this.charts) chart.destroy();
+    this.charts = [];
+    this.el.charts.replaceChildren(element('p', { class: 'muted placeholder', text: 'Charts appear when a run starts or is opened.' }));
+    this.el.events.replaceChildren();
+    this.eventCount = 0;
+    this.el.replay.hidden = true;
+    this.replayIndex = null;
+    this.samples = 0;
+    this.lastT = NaN;
+  }
+
+  // Sets up the views for a run: its channels decide which charts exist.
+  reset(run, channels) {
+    this.clear();
+    this.run = run;
+    this.channels = channels;
+    this.index = Object.fromEntries(channels.map((name, i) => [name, i]));
+    this.el.charts.replaceChildren();
+    const box = (id, title) => {
+      const node = element('div', { class: 'chart', id, 'data-points': '0' }, [element('div', { class: 'chart-title', text: title })]);
+      const body = element('div', { class: 'chart-body' });
+      node.append(body);
+      this.el.charts.append(node);
+      return body;
+    };
+    const has = (name) => name in this.index;
+    this.errorChart = null;
+    this.inputChart = null;
+    this.solveChart = null;
+    if (has('x_e') || has('y_e') || has('theta_e')) {
+      this.errorChart = new TimeChart(box('chart-errors', 'Tracking errors (robot frame)'), {
+        series: [
+          { label: 'x_e [m]', scale: 'left', color: '#1f77b4' },
+          { label: 'y_e [m]', scale: 'left', color: '#d62728' },
+          { label: 'θ_e [rad]', scale: 'right', color: '#2ca02c', dash: [5, 3] },
+        ],
+        left: { label: 'x_e, y_e [m]' },
+        right: { label: 'θ_e [rad]' },
+        group: 'run',
+      });
+      this.charts.push(this.errorChart);
+    }
+    if (has('u0') || has('u1')) {
+      const spec = inputSpec(run && run.scenario);
+      this.inputChart = new TimeChart(box('chart-inputs', 'Control inputs'), {
+        ...spec,
+        series: spec.series.map((s, i) => ({ ...s, color: ['#9467bd', '#ff7f0e'][i] })),
+        group: 'run',
+      });
+      this.charts.push(this.inputChart);
+    }
+    if (has('solve_us')) {
+      this.solveChart = new TimeChart(box('chart-solve', 'MPC solve time'), {
+        series: [{ label: 'solve time [µs]', scale: 'left', color: '#17becf' }],
+        left: { label: 'solve time [µs]' },
+        group: 'run',
+      });
+      this.charts.push(this.solveChart);
+    }
+    if (!this.charts.length) this.el.charts.replaceChildren(element('p', { class: 'muted placeholder', text: `This run records none of x_e, y_e, θ_e, u0, u1 (channels: ${channels.join(', ') || 'none'}).` }));
+    this.el.charts.dataset.count = String(this.charts.length);
+  }
+
+  // Fills from {name: [values]} (hello history or the series endpoint).
+  loadColumns(values) {
+    const get = (name) => (Array.isArray(values[name]) ? values[name] : []);
+    const t = get('t');
+    const n = t.length;
+    for (const name of KEPT) {
+      const column = get(name);
+      this.data[name] = column.length === n ? column.slice() : new Array(n).fill(null);
+    }
+    this.samples = n;
+    this.lastT = n ? t[n - 1] : NaN;
+    if (this.errorChart) this.errorChart.setData(t, [this.data.x_e, this.data.y_e, this.data.theta_e]);
+    if (this.inputChart) this.inputChart.setData(t, [this.data.u0, this.data.u1]);
+    if (this.solveChart) this.solveChart.setData(t, [this.data.solve_us]);
+    this.updateScene();
+  }
+
+  // A live sample: values in the order of the hello frame's channels.
+  addSample(frame) {
+    const values = frame.values;
+    const value = (name) => {
+      const i = this.index[name];
+      const v = i === undefined ? null : values[i];
+      return typeof v === 'number' && Number.isFinite(v) ? v : null;
+    };
+    const t = Number.isFinite(frame.t) ? frame.t : value('t');
+    if (!Number.isFinite(t) || t < this.lastT) return; // stale or repeated
+    this.lastT = t;
+    for (const name of KEPT) {
+      const column = this.data[name];
+      column.push(name === 't' ? t : value(name));
+      if (column.length > MAX_TRAIL) column.splice(0, column.length - MAX_TRAIL);
+    }
+    this.samples += 1;
+    if (this.errorChart) this.errorChart.append(t, [value('x_e'), value('y_e'), value('theta_e')]);
+    if (this.inputChart) this.inputChart.append(t, [value('u0'), value('u1')]);
+    if (this.solveChart) this.solveChart.append(t, [value('solve_us')]);
+    if ('horizon' in frame) this.view.setHorizon(Array.isArray(frame.horizon) ? frame.horizon.filter((p) => Array.isArray(p) && p.length >= 2) : null);
+    this.updateScene();
+  }
+
+  updateScene(upTo) {
+    const d = this.data;
+    const n = upTo === undefined ? d.t.length : upTo + 1;
+    const paths = [];
+    if (d.x_ref.some((v) => v !== null)) paths.push({ label: 'reference path', color: '#9aa3af', width: 1.5, dash: [6, 4], x: d.x_ref, y: d.y_ref });
+    paths.push({ label: 'robot trail', color: '#1f77b4', width: 2, x: d.x, y: d.y, count: n, startMarker: true });
+    const robots = [];
+    const i = n - 1;
+    if (i >= 0) {
+      if (d.x_ref[i] !== null) robots.push({ x: d.x_ref[i], y: d.y_ref[i], theta: d.theta_ref[i], color: '#6b7280', ghost: true, label: 'reference pose' });
+      robots.push({ x: d.x[i], y: d.y[i], theta: d.theta[i], color: '#1f77b4', label: 'robot' });
+    }
+    this.view.setPaths(paths);
+    this.view.setRobots(robots);
+    this.el.time.textContent = i >= 0 && Number.isFinite(d.t[i]) ? `t = ${formatSeconds(d.t[i])}` : '';
+  }
+
+  addEvent(frame) {
+    this.eventCount += 1;
+    const data = frame.data && typeof frame.data === 'object' ? frame.data : {};
+    const summary = frame.kind === 'params_changed' ? JSON.stringify(data.params || data) : JSON.stringify(data);
+    const item = element('li', { class: `event event-${frame.kind}` }, [
+      element('span', { class: 'event-t', text: Number.isFinite(frame.t) ? `${frame.t.toFixed(2)} s` : '' }),
+      element('span', { class: 'event-kind', text: frame.kind || 'event' }),
+      element('span', { class: 'event-data mono', text: summary.length > 160 ? `${summary.slice(0, 160)}…` : summary, title: summary }),
+    ]);
+    this.el.events.prepend(item);
+    while (this.el.events.children.length > 200) this.el.events.lastChild.remove();
+    this.el.events.dataset.count = String(this.eventCount);
+  }
+
+  // A stored run: the scrubber walks the robot along its recorded path.
+  enableReplay() {
+    const n = this.data.t.length;
+    if (n < 2) return;
+    this.el.replay.hidden = false;
+    this.el.scrubber.min = '0';
+    this.el.scrubber.max = String(n - 1);
+    this.el.scrubber.value = String(n - 1);
+    this.replayIndex = n - 1;
+  }
+
+  showIndex(i) {
+    this.replayIndex = i;
+    this.view.setHorizon(null);
+    this.updateScene(i);
+  }
+
+  play() {
+    const n = this.data.t.length;
+    if (n < 2) return;
+    if (this.replayIndex === null || this.replayIndex >= n - 1) this.replayIndex = 0;
+    this.playing = true;
+    this.el.play.textContent = '❚❚';
+    const t = this.data.t;
+    const speed = Number(this.el.speed.value) || 1;
+    let wallStart = performance.now();
+    let simStart = t[this.replayIndex];
+    const step = (now) => {
+      if (!this.playing) return;
+      const target = simStart + ((now - wallStart) / 1000) * speed;
+      let i = this.replayIndex;
+      while (i < n - 1 && t[i + 1] <= target) i++;
+      this.el.scrubber.value = String(i);
+      this.showIndex(i);
+      if (i >= n - 1) {
+        this.pause();
+        return;
+      }
+      this.frame = requestAnimationFrame(step);
+    };
+    this.el.speed.onchange = () => {
+      wallStart = performance.now();
+      simStart = t[this.replayIndex];
+    };
+    this.frame = requestAnimationFrame(step);
+  }
+
+  pause() {
+    this.playing = false;
+    if (this.frame) cancelAnimationFrame(this.frame);
+    this.frame = null;
+    if (this.el.play) this.el.play.textContent = '▶';
+  }
+
+  summary(metrics) {
+    const p = metrics && metrics.errors && metrics.errors.position_error;
+    if (!p) return '';
+    return `RMS ‖e_p‖ ${formatNumber(p.rms, 3)} m · max ${formatNumber(p.e_max, 3)} m · final ${formatNumber(p.final, 3)} m`;
+  }
+}

@@ -1,0 +1,169 @@
+// Live tuning: a slider (and an exact number box) for each tunable parameter (schema
+// "tunable": true) of the running controller; a cascade shows its outer and inner law. A
+// change is sent on release as {"type": "set_params"} through the run's socket (a cascade's
+// changes nest under "outer"/"inner"), and the row shows the server's ack or its error with
+// the field it names. Sliders are logarithmic for positive gains without an upper bound
+// (a decade either side of the start value), linear inside a declared range.
+
+import { element, describeRange } from './param_form.js';
+import { formatNumber } from './format.js';
+
+const STEPS = 1000;
+
+function sliderScale(spec, value) {
+  const lo0 = spec.minimum, hi0 = spec.maximum;
+  if (Number.isFinite(lo0) && Number.isFinite(hi0) && hi0 > lo0) {
+    return { kind: 'linear', lo: lo0, hi: hi0 };
+  }
+  if (value > 0) {
+    let lo = value / 10, hi = value * 10;
+    if (Number.isFinite(lo0)) lo = Math.max(lo, lo0 > 0 ? lo0 : lo);
+    if (Number.isFinite(hi0)) hi = Math.min(hi, hi0);
+    return { kind: 'log', lo, hi };
+  }
+  // Zero (often "no limit") or negative: a linear span of a unit either side.
+  const lo = Number.isFinite(lo0) ? lo0 : value - 1;
+  return { kind: 'linear', lo, hi: Number.isFinite(hi0) ? hi0 : Math.max(lo + 1, value + 1) };
+}
+
+function toPosition(scale, value) {
+  const clamped = Math.min(Math.max(value, scale.lo), scale.hi);
+  const fraction = scale.kind === 'log' ? Math.log(clamped / scale.lo) / Math.log(scale.hi / scale.lo) : (clamped - scale.lo) / (scale.hi - scale.lo);
+  return Math.round(fraction * STEPS);
+}
+
+function fromPosition(scale, position) {
+  const fraction = position / STEPS;
+  const value = scale.kind === 'log' ? scale.lo * (scale.hi / scale.lo) ** fraction : scale.lo + fraction * (scale.hi - scale.lo);
+  return +value.toPrecision(4);
+}
+
+// Nests `changes` for a cascade: path ['outer'] + {k1: 2} -> {outer: {k1: 2}}.
+function nest(path, changes) {
+  return path.reduceRight((inner, key) => ({ [key]: inner }), changes);
+}
+
+export class TuningPanel {
+  // send(params) -> Promise resolving with the ack frame or rejecting with {code, message, field}
+  constructor(container, catalog, send) {
+    this.container = container;
+    this.catalog = catalog;
+    this.send = send;
+    this.enabled = false;
+    this.showEmpty('Start or open a running run to tune its gains.');
+  }
+
+  showEmpty(text) {
+    this.container.replaceChildren(element('p', { class: 'muted', text }));
+    this.rows = [];
+  }
+
+  controllerEntry(type) {
+    return (this.catalog.controllers || []).find((c) => c.name === type);
+  }
+
+  // controller: the run's {type, params}; live: whether changes can be sent now.
+  load(controller, live) {
+    this.container.replaceChildren();
+    this.rows = [];
+    const groups = [];
+    const collect = (component, path, title) => {
+      if (!component || typeof component !== 'object') return;
+      const entry = this.controllerEntry(component.type);
+      if (!entry) return;
+      const params = component.params || {};
+      const tunables = entry.parameters.filter((p) => p.tunable && (p.kind === 'real' || p.kind === 'integer' || p.kind === 'real_array'));
+      if (tunables.length) groups.push({ title, type: component.type, path, params, tunables });
+      for (const spec of entry.parameters) {
+        if (spec.kind === 'object' && params[spec.name] && typeof params[spec.name] === 'object' && params[spec.name].type)
+          collect(params[spec.name], [...path, spec.name], `${spec.name}: ${params[spec.name].type}`);
+      }
+    };
+    collect(controller, [], controller ? controller.type : '');
+    if (!groups.length) {
+      this.showEmpty(controller ? `${controller.type} declares no tunable parameters.` : 'No controller.');
+      return;
+    }
+    for (const group of groups) {
+      const box = element('div', { class: 'tuning-group' }, [element('h3', { text: group.title })]);
+      for (const spec of group.tunables) {
+        const current = group.params[spec.name] !== undefined ? group.params[spec.name] : spec.default;
+        if (spec.kind === 'real_array') {
+          const values = Array.isArray(current) ? [...current] : [];
+          values.forEach((v, i) => box.append(this.row(spec, group.path, v, { index: i, array: values })));
+        } else {
+          box.append(this.row(spec, group.path, Number(current)));
+        }
+      }
+      this.container.append(box);
+    }
+    this.setLive(live);
+  }
+
+  setLive(live) {
+    this.enabled = live;
+    for (const row of this.rows) {
+      row.slider.disabled = !live;
+      row.number.disabled = !live;
+    }
+    this.container.classList.toggle('disabled', !live);
+  }
+
+  row(spec, path, value, arrayInfo) {
+    const name = arrayInfo ? `${spec.name}[${arrayInfo.index}]` : spec.name;
+    const scale = sliderScale(spec, Number.isFinite(value) ? value : 0);
+    const pointer = ['', 'controller', 'params', ...path.flatMap((p) => [p, 'params']), spec.name].join('/') + (arrayInfo ? `/${arrayInfo.index}` : '');
+    const slider = element('input', { type: 'range', min: 0, max: STEPS, step: 1, 'aria-label': name, 'data-param': [...path, name].join('.'), title: `${spec.description}\n${describeRange(spec)}` });
+    slider.value = String(toPosition(scale, value));
+    const number = element('input', { type: 'number', step: 'any', class: 'tune-number', 'aria-label': `${name} value` });
+    number.value = String(value);
+    const status = element('div', { class: 'tune-status' });
+    const label = element('label', { class: 'tune-label', title: `${spec.description}\n${describeRange(spec)}` }, [
+      element('span', { class: 'name', text: name }),
+      element('span', { class: 'unit', text: spec.unit ? `[${spec.unit}]` : '' }),
+    ]);
+    const rangeText = element('div', { class: 'tune-range', text: `${formatNumber(scale.lo)} … ${formatNumber(scale.hi)}${scale.kind === 'log' ? ' (log)' : ''}` });
+    const node = element('div', { class: 'tune-row', 'data-pointer': pointer }, [label, number, slider, rangeText, status]);
+    const row = { spec, slider, number, status, node };
+    this.rows.push(row);
+
+    slider.addEventListener('input', () => {
+      number.value = String(fromPosition(scale, Number(slider.value)));
+    });
+    const commit = (raw) => {
+      const v = Number(raw);
+      let changes;
+      if (arrayInfo) {
+        arrayInfo.array[arrayInfo.index] = Number.isFinite(v) ? v : raw;
+        changes = { [spec.name]: [...arrayInfo.array] };
+      } else {
+        changes = { [spec.name]: Number.isFinite(v) ? v : raw };
+      }
+      this.submit(row, nest(path, changes));
+    };
+    slider.addEventListener('change', () => commit(fromPosition(scale, Number(slider.value))));
+    number.addEventListener('change', () => {
+      const v = Number(number.value);
+      if (Number.isFinite(v)) slider.value = String(toPosition(scale, v));
+      commit(number.value);
+    });
+    return node;
+  }
+
+  async submit(row, params) {
+    row.status.className = 'tune-status pending';
+    row.status.textContent = 'sending…';
+    row.node.classList.remove('refused');
+    try {
+      const ack = await this.send(params);
+      row.status.className = 'tune-status ok';
+      row.status.textContent = `✓ applied${ack && Number.isFinite(ack.t) ? ` at t = ${ack.t.toFixed(2)} s` : ''}`;
+    } catch (error) {
+      const e = error || {};
+      row.status.className = 'tune-status error';
+      row.node.classList.add('refused');
+      row.status.textContent = `✗ ${e.field ? `${e.field}: ` : ''}${e.message || e.code || 'refused'}`;
+      row.status.title = e.hint || '';
+    }
+  }
+}
