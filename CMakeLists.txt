@@ -116,3 +116,21 @@ if(WMRLAB_BUILD_BENCH)
     endif()
   endforeach()
 endif()
+
+# Browser test of the dashboard (tests/web): node's test runner drives Debian's Chromium through
+# playwright-core against the built server. Registered where node, Chromium and the npm packages
+# are present (scripts/setup --browser installs them; scripts/test asks for it).
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS "${PROJECT_SOURCE_DIR}/tests/web/dashboard.test.mjs")
+  find_program(WMRLAB_NODE node)
+  find_program(WMRLAB_CHROMIUM chromium PATHS /usr/bin NO_DEFAULT_PATH)
+  if(WMRLAB_NODE AND WMRLAB_CHROMIUM AND EXISTS "${PROJECT_SOURCE_DIR}/tests/web/node_modules/playwright-core"
+     AND EXISTS "${PROJECT_SOURCE_DIR}/web/node_modules/uplot")
+    add_test(NAME web_dashboard COMMAND "${WMRLAB_NODE}" --test tests/web/dashboard.test.mjs
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(web_dashboard PROPERTIES TIMEOUT 300
+      ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
+  else()
+    message(STATUS "web_dashboard test not registered: needs node, /usr/bin/chromium, tests/web/node_modules "
+                   "and web/node_modules (scripts/setup --browser)")
+  endif()
+endif()

@@ -58,10 +58,32 @@ function showMessage(kind, title, error) {
 
 const form = { instance: null };
 
+const BLANK = '__blank__';
+
+// A scenario from the catalog's defaults, for composing one without a preset.
+function blankScenario() {
+  const pick = (list, preferred) => {
+    const names = (state.catalog[list] || []).map((e) => e.name);
+    return { type: names.includes(preferred) ? preferred : names[0] || '', params: {} };
+  };
+  return {
+    name: 'custom',
+    description: 'Composed in the dashboard from the catalog defaults.',
+    plant: pick('plants', 'unicycle'),
+    reference: pick('references', 'circle'),
+    controller: pick('controllers', 'kanayama'),
+    disturbances: [],
+    duration: 20,
+    dt: 0.001,
+    seed: 1,
+    realtime_factor: 1,
+  };
+}
+
 async function loadPreset(name) {
   if (!name) return;
   try {
-    const scenario = await api.preset(name);
+    const scenario = name === BLANK ? blankScenario() : await api.preset(name);
     state.presetScenario = scenario;
     form.instance.load(scenario);
     $('preset-summary').textContent = scenario.name || name;
@@ -82,14 +104,11 @@ async function initPresets() {
     showMessage('error', 'Presets are not available', error);
   }
   select.replaceChildren();
-  if (!presets.length) {
-    select.append(element('option', { value: '', text: 'no presets' }));
-    return;
-  }
   for (const preset of presets) {
     select.append(element('option', { value: preset.name, text: preset.name, title: `${preset.plant || ''} · ${preset.controller || ''}\n${preset.description || ''}` }));
   }
-  const wanted = presets.find((p) => p.name === 'rmpc-kinematic') ? 'rmpc-kinematic' : presets[0].name;
+  select.append(element('option', { value: BLANK, text: '(blank: catalog defaults)' }));
+  const wanted = presets.find((p) => p.name === 'rmpc-kinematic') ? 'rmpc-kinematic' : presets.length ? presets[0].name : BLANK;
   select.value = wanted;
   select.addEventListener('change', () => loadPreset(select.value));
   await loadPreset(wanted);
