@@ -261,28 +261,28 @@ export class TopView {
       ctx.lineTo(w, Math.round(oy) + 0.5);
     }
     ctx.stroke();
-    // Coordinates of the major lines along the bottom and left edges.
+    // Coordinates along the bottom and left edges, on every line (they are >= 70 px apart).
     ctx.fillStyle = '#7a8494';
     ctx.font = '10px system-ui, sans-serif';
     ctx.textAlign = 'center';
     ctx.textBaseline = 'bottom';
-    for (let v = Math.ceil(topLeft.x / major) * major; v <= bottomRight.x; v += major) {
+    for (let v = Math.ceil(topLeft.x / step) * step; v <= bottomRight.x; v += step) {
       const [px] = this.toScreen(v, 0);
-      if (px > 30 && px < w - 30) ctx.fillText(formatTick(v, major), px, h - 3);
+      if (px > 30 && px < w - 60) ctx.fillText(formatTick(Math.abs(v) < step / 2 ? 0 : v, step), px, h - 3);
     }
     ctx.textAlign = 'left';
     ctx.textBaseline = 'middle';
-    for (let v = Math.ceil(bottomRight.y / major) * major; v <= topLeft.y; v += major) {
+    for (let v = Math.ceil(bottomRight.y / step) * step; v <= topLeft.y; v += step) {
       const [, py] = this.toScreen(0, v);
-      if (py > 12 && py < h - 20) ctx.fillText(formatTick(v, major), 3, py);
+      if (py > 12 && py < h - 60) ctx.fillText(formatTick(Math.abs(v) < step / 2 ? 0 : v, step), 3, py);
     }
     ctx.textAlign = 'right';
     ctx.textBaseline = 'bottom';
     ctx.fillText('x [m] →', w - 6, h - 14);
     ctx.save();
-    ctx.translate(14, 60);
+    ctx.translate(14, h - 40);
     ctx.rotate(-Math.PI / 2);
-    ctx.textAlign = 'right';
+    ctx.textAlign = 'left';
     ctx.fillText('y [m] →', 0, 0);
     ctx.restore();
   }
@@ -426,6 +426,7 @@ export class TopView {
     if (!entries.length) return;
     ctx.save();
     ctx.font = '11px system-ui, sans-serif';
+    ctx.textAlign = 'left';
     const width = Math.max(...entries.map((e) => ctx.measureText(e.label).width)) + 44;
     const height = entries.length * 16 + 8;
     ctx.fillStyle = 'rgba(255,255,255,0.9)';
@@ -465,6 +466,7 @@ export class TopView {
     const text = `x = ${this.pointer.x.toFixed(3)} m, y = ${this.pointer.y.toFixed(3)} m`;
     ctx.save();
     ctx.font = '11px ui-monospace, monospace';
+    ctx.textAlign = 'left';
     const width = ctx.measureText(text).width + 10;
     ctx.fillStyle = 'rgba(255,255,255,0.9)';
     ctx.fillRect(26, h - 34, width, 16);
