@@ -183,7 +183,7 @@ function connect(id) {
       tuning.setLive(false);
       runList.refresh();
       // The stored series has every sample; the live stream was decimated to the viewer's rate.
-      replayStored(id, { keepView: true });
+      replayStored(id, { afterStatus: true });
     },
     onRemoteError(frame) {
       if (frame.request_id) return; // a set_params answer: the tuning row shows it
@@ -201,7 +201,7 @@ function connect(id) {
       api
         .run(id)
         .then((run) => {
-          if (isTerminal(run.status)) return replayStored(id, { keepView: true });
+          if (isTerminal(run.status)) return replayStored(id, { afterStatus: true });
           if (state.reconnects++ < 5) {
             showMessage('warning', `Connection to run #${id} lost (${code}${reason ? `: ${reason}` : ''}); reconnecting`);
             setTimeout(() => {
@@ -218,18 +218,26 @@ function connect(id) {
 }
 
 // A finished run from the store, through the same views, with the replay scrubber.
-async function replayStored(id, { keepView = false } = {}) {
+// afterStatus: called when the live stream ended; the store may take a moment (the writer
+// commits in batches) to hold the final status, so it is polled for a few seconds.
+async function replayStored(id, { afterStatus = false } = {}) {
   try {
-    const run = await api.run(id);
-    if (!keepView) closeSocket();
+    let run = await api.run(id);
+    for (let attempt = 0; afterStatus && !isTerminal(run.status) && attempt < 25; attempt++) {
+      await new Promise((resolve) => setTimeout(resolve, 200));
+      run = await api.run(id);
+    }
+    if (state.run && state.run.id !== id && afterStatus) return; // the user opened another run meanwhile
+    if (!afterStatus) closeSocket();
     if (!isTerminal(run.status)) {
+      if (afterStatus) return; // the live view stays; the list will show the status when stored
       openLive(id);
       return;
     }
     const channels = Array.isArray(run.channels) ? run.channels : [];
     const wanted = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'].filter((c) => channels.includes(c));
     const series = wanted.length ? await api.series(id, wanted, 4000) : { values: {} };
-    if (state.run && state.run.id !== id && keepView) return; // the user opened another run meanwhile
+    if (state.run && state.run.id !== id && afterStatus) return;
     state.run = run;
     runView.reset(run, wanted);
     runView.loadColumns(series.values || {});
@@ -312,6 +320,8 @@ function showTab(name) {
   }
   $('live-panel').hidden = name !== 'live';
   $('compare-panel').hidden = name !== 'compare';
+  // The compare view has no use for the scenario form and wants the width for its table.
+  document.querySelector('.layout').classList.toggle('wide', name === 'compare');
   document.body.dataset.tab = name;
 }
 

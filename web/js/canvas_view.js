@@ -274,7 +274,7 @@ export class TopView {
     ctx.textBaseline = 'middle';
     for (let v = Math.ceil(bottomRight.y / step) * step; v <= topLeft.y; v += step) {
       const [, py] = this.toScreen(0, v);
-      if (py > 12 && py < h - 60) ctx.fillText(formatTick(Math.abs(v) < step / 2 ? 0 : v, step), 3, py);
+      if (py > 12 && py < h - 88) ctx.fillText(formatTick(Math.abs(v) < step / 2 ? 0 : v, step), 3, py);
     }
     ctx.textAlign = 'right';
     ctx.textBaseline = 'bottom';

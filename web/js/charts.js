@@ -29,6 +29,13 @@ export class TimeChart {
     this.plot.over.addEventListener('dblclick', () => {
       this.zoomed = false;
     });
+    // Away from the cursor the legend shows the latest values (the live readout).
+    this.hovering = false;
+    this.plot.over.addEventListener('mouseenter', () => (this.hovering = true));
+    this.plot.over.addEventListener('mouseleave', () => {
+      this.hovering = false;
+      setTimeout(() => this.showLatest(), 0);
+    });
     this.resizeObserver = new ResizeObserver(() => this.fitSize());
     this.resizeObserver.observe(container);
     this.fitSize();
@@ -39,12 +46,12 @@ export class TimeChart {
     const spec = this.spec;
     const scales = { x: { time: false }, left: {} };
     const axes = [
-      { label: 't [s]', labelSize: 14, size: 34, grid: { stroke: '#eef1f5' }, ticks: { stroke: '#d0d6df' } },
-      { scale: 'left', label: spec.left.label, labelSize: 16, size: 56, grid: { stroke: '#eef1f5' }, ticks: { stroke: '#d0d6df' } },
+      { label: 't [s]', labelSize: 14, size: 30, grid: { stroke: '#eef1f5' }, ticks: { stroke: '#d0d6df' } },
+      { scale: 'left', label: spec.left.label, labelSize: 16, size: 56, grid: { stroke: '#eef1f5' }, ticks: { stroke: '#d0d6df' }, ...(spec.left.color ? { stroke: spec.left.color } : {}) },
     ];
     if (spec.right) {
       scales.right = {};
-      axes.push({ scale: 'right', side: 1, label: spec.right.label, labelSize: 16, size: 56, grid: { show: false }, ticks: { stroke: '#d0d6df' } });
+      axes.push({ scale: 'right', side: 1, label: spec.right.label, labelSize: 16, size: 56, grid: { show: false }, ticks: { stroke: '#d0d6df' }, ...(spec.right.color ? { stroke: spec.right.color } : {}) });
     }
     const series = [
       { label: 't [s]', value: (u, v) => (v === null || v === undefined ? '—' : v.toFixed(2)) },
@@ -106,6 +113,11 @@ export class TimeChart {
     this.redraw();
   }
 
+  showLatest() {
+    const n = this.columns[0].length;
+    if (!this.hovering && n > 0) this.plot.setLegend({ idx: n - 1 });
+  }
+
   pointCount() {
     return this.columns[0].length;
   }
@@ -120,6 +132,7 @@ export class TimeChart {
     requestAnimationFrame(() => {
       this.pending = false;
       this.plot.setData(this.columns, !this.zoomed);
+      this.showLatest();
       this.publishCount();
     });
   }

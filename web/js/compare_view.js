@@ -124,8 +124,6 @@ export class CompareView {
       element('thead', {}, [
         element('tr', {}, [
           element('th', { text: 'run' }),
-          element('th', { text: 'controller' }),
-          element('th', { text: 'status' }),
           ...columns.map((m) => element('th', { class: 'num', title: `${m.description}; lower is better`, text: m.unit ? `${m.label} [${m.unit}]` : m.label })),
         ]),
       ]),
@@ -139,9 +137,11 @@ export class CompareView {
       });
       body.append(
         element('tr', {}, [
-          element('td', {}, [element('span', { class: 'swatch', style: `background:${run.color}` }), element('span', { text: this.label(run) })]),
-          element('td', { text: run.detail.controller || '' }),
-          element('td', {}, [element('span', { class: `badge status-${run.detail.status}`, text: run.detail.status })]),
+          element('td', { class: 'run-cell' }, [
+            element('span', { class: 'swatch', style: `background:${run.color}` }),
+            element('span', { text: this.label(run) }),
+            element('span', { class: 'muted', text: `${run.detail.controller || ''} · ${run.detail.status}` }),
+          ]),
           ...cells,
         ]),
       );

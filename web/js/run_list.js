@@ -46,8 +46,8 @@ export class RunList {
       this.refresh();
     });
     this.summary = element('span', { class: 'muted small' });
-    this.older = element('button', { type: 'button', class: 'link', text: 'older ›' });
-    this.newer = element('button', { type: 'button', class: 'link', text: '‹ newer' });
+    this.older = element('button', { type: 'button', class: 'link', text: '›', title: 'older runs', 'aria-label': 'older runs' });
+    this.newer = element('button', { type: 'button', class: 'link', text: '‹', title: 'newer runs', 'aria-label': 'newer runs' });
     this.older.addEventListener('click', () => {
       this.offset += PAGE;
       this.refresh();
@@ -56,17 +56,16 @@ export class RunList {
       this.offset = Math.max(0, this.offset - PAGE);
       this.refresh();
     });
-    this.compareButton = element('button', { type: 'button', class: 'secondary', id: 'compare-button', disabled: true, text: 'Compare selected' });
+    this.compareButton = element('button', { type: 'button', class: 'secondary', id: 'compare-button', disabled: true, text: 'Compare' });
     this.compareButton.addEventListener('click', () => this.handlers.onCompare && this.handlers.onCompare([...this.selected]));
     this.table = element('table', { class: 'runs' });
     const head = element('thead', {}, [
       element('tr', {}, [
-        element('th', { title: 'select for the compare view', text: '' }),
-        element('th', { text: '#' }),
-        element('th', { text: 'name' }),
-        element('th', { text: 'status' }),
-        element('th', { class: 'num', title: 'RMS position error √(x_e² + y_e²) over the run', text: 'RMS [m]' }),
-        element('th', { class: 'num', title: 'largest position error', text: 'e_max [m]' }),
+        element('th', { class: 'col-select', title: 'select for the compare view', text: '' }),
+        element('th', { class: 'col-run', text: 'run' }),
+        element('th', { class: 'col-status', text: 'status' }),
+        element('th', { class: 'num col-metric', title: 'RMS position error √(x_e² + y_e²) over the run', text: 'RMS [m]' }),
+        element('th', { class: 'num col-metric', title: 'largest position error ‖(x_e, y_e)‖', text: 'max [m]' }),
       ]),
     ]);
     this.body = element('tbody');
@@ -135,8 +134,10 @@ export class RunList {
         .join('\n');
       const tr = element('tr', { 'data-run': run.id, class: run.id === this.activeId ? 'active' : '', title }, [
         element('td', {}, [checkbox]),
-        element('td', { class: 'num id', text: String(run.id) }),
-        element('td', { class: 'name' }, [element('div', { text: run.name || run.preset || '(unnamed)' }), element('div', { class: 'muted small', text: `${run.controller} · ${formatClock(run.created_at_ms)}` })]),
+        element('td', { class: 'name' }, [
+          element('div', {}, [element('span', { class: 'id', text: `#${run.id} ` }), element('span', { text: run.name || run.preset || '(unnamed)' })]),
+          element('div', { class: 'muted small', text: `${run.controller} · ${formatClock(run.created_at_ms)}` }),
+        ]),
         element('td', {}, [element('span', { class: `badge status-${run.status}`, text: run.status, title: run.message || run.status })]),
         element('td', { class: 'num', text: rms === undefined ? (isTerminal(run.status) ? '…' : '') : formatNumber(rms, 3) }),
         element('td', { class: 'num', text: emax === undefined ? '' : formatNumber(emax, 3) }),
@@ -144,7 +145,7 @@ export class RunList {
       tr.addEventListener('click', () => this.handlers.onOpen && this.handlers.onOpen(run));
       return tr;
     });
-    if (!rows.length) rows.push(element('tr', {}, [element('td', { colspan: 6, class: 'muted', text: this.filter.status || this.filter.name ? 'No run matches.' : 'No runs yet: pick a preset and press Start.' })]));
+    if (!rows.length) rows.push(element('tr', {}, [element('td', { colspan: 5, class: 'muted', text: this.filter.status || this.filter.name ? 'No run matches.' : 'No runs yet: pick a preset and press Start.' })]));
     this.body.replaceChildren(...rows);
     const last = Math.min(this.offset + this.runs.length, this.total);
     this.summary.textContent = this.total ? `${this.offset + 1}–${last} of ${this.total}` : '';
@@ -156,7 +157,8 @@ export class RunList {
   updateSelection() {
     const n = this.selected.size;
     this.compareButton.disabled = n < 2;
-    this.compareButton.textContent = n ? `Compare ${n} selected` : 'Compare selected';
+    this.compareButton.textContent = n ? `Compare ${n}` : 'Compare';
+    this.compareButton.title = n < 2 ? 'tick two or more runs to compare them' : `compare runs ${[...this.selected].map((id) => `#${id}`).join(', ')}`;
     if (this.handlers.onSelectionChange) this.handlers.onSelectionChange([...this.selected]);
   }
 

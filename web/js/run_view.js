@@ -33,8 +33,8 @@ function inputSpec(scenario) {
       { label: 'u0 = v [m/s]', scale: 'left' },
       { label: 'u1 = ω [rad/s]', scale: 'right' },
     ],
-    left: { label: 'v [m/s]' },
-    right: { label: 'ω [rad/s]' },
+    left: { label: 'v [m/s]', color: '#9467bd' },
+    right: { label: 'ω [rad/s]', color: '#ff7f0e' },
   };
 }
 
@@ -91,6 +91,7 @@ export class RunView {
       return body;
     };
     const has = (name) => name in this.index;
+    this.hasReference = has('x_ref') && has('y_ref');
     this.errorChart = null;
     this.inputChart = null;
     this.solveChart = null;
@@ -102,7 +103,7 @@ export class RunView {
           { label: 'θ_e [rad]', scale: 'right', color: '#2ca02c', dash: [5, 3] },
         ],
         left: { label: 'x_e, y_e [m]' },
-        right: { label: 'θ_e [rad]' },
+        right: { label: 'θ_e [rad]', color: '#2ca02c' },
         group: 'run',
       });
       this.charts.push(this.errorChart);
@@ -173,7 +174,7 @@ export class RunView {
     const d = this.data;
     const n = upTo === undefined ? d.t.length : upTo + 1;
     const paths = [];
-    if (d.x_ref.some((v) => v !== null)) paths.push({ label: 'reference path', color: '#9aa3af', width: 1.5, dash: [6, 4], x: d.x_ref, y: d.y_ref });
+    if (this.hasReference) paths.push({ label: 'reference path', color: '#9aa3af', width: 1.5, dash: [6, 4], x: d.x_ref, y: d.y_ref });
     paths.push({ label: 'robot trail', color: '#1f77b4', width: 2, x: d.x, y: d.y, count: n, startMarker: true });
     const robots = [];
     const i = n - 1;
