@@ -157,6 +157,18 @@ function connect(id) {
   const socket = new RunSocket(id, {
     onHello(frame) {
       const run = frame.run && typeof frame.run === 'object' ? frame.run : { id, status: 'running' };
+      if (!frame.channels.length && !isTerminal(run.status) && state.reconnects < 40) {
+        // Queued: the channel layout exists once the run starts. Ask again shortly.
+        state.run = run;
+        setRunHeader(run, 'waiting for the run to start');
+        state.reconnects += 1;
+        socket.close();
+        setTimeout(() => {
+          if (state.run && state.run.id === id && !state.socket) connect(id);
+        }, 500);
+        return;
+      }
+      state.reconnects = 0;
       state.run = run;
       runView.reset(run, frame.channels);
       const history = frame.history && frame.history.values;
