@@ -136,6 +136,10 @@ function setRunHeader(run, extra = '') {
   const meta = [element('span', { class: `badge status-${run.status}`, id: 'run-status', text: run.status, title: run.message || '' }), element('span', { class: 'muted', text: ` ${run.controller || ''}` })];
   if (run.message && isTerminal(run.status)) meta.push(element('span', { class: 'muted small', text: ` · ${run.message}` }));
   if (extra) meta.push(element('span', { class: 'muted small', text: ` · ${extra}` }));
+  if (isTerminal(run.status)) {
+    meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}/series?format=csv`, download: `wmrlab-run-${run.id}.csv`, title: 'every recorded channel as CSV', text: 'CSV' }));
+    meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}`, target: '_blank', title: 'the run, its scenario and metrics as JSON', text: 'JSON' }));
+  }
   $('run-meta').replaceChildren(...meta);
   document.body.dataset.runStatus = run.status;
   document.body.dataset.runId = String(run.id);
