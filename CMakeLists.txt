@@ -16,6 +16,7 @@ option(WMRLAB_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(WMRLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(WMRLAB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WMRLAB_BUILD_BENCH "Build the benchmark programs in bench/" ON)
+option(WMRLAB_REQUIRE_WEB_TEST "Fail the configure step when the browser test cannot be registered" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -129,6 +130,10 @@ if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS "${PROJECT_SOURCE_DIR}/t
              WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
     set_tests_properties(web_dashboard PROPERTIES TIMEOUT 300
       ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
+  elseif(WMRLAB_REQUIRE_WEB_TEST)
+    # scripts/test asks for the browser test: a missing prerequisite must fail, not skip silently.
+    message(FATAL_ERROR "web_dashboard test cannot be registered: needs node, /usr/bin/chromium, "
+                        "tests/web/node_modules and web/node_modules (scripts/setup --browser)")
   else()
     message(STATUS "web_dashboard test not registered: needs node, /usr/bin/chromium, tests/web/node_modules "
                    "and web/node_modules (scripts/setup --browser)")
