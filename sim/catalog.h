@@ -25,6 +25,7 @@ const DisturbanceRegistry& Disturbances();
 // Registration functions, one per module (defined next to the code they register).
 void RegisterUnicyclePlant(PlantRegistry& registry);
 void RegisterDiffDrivePlant(PlantRegistry& registry);
+void RegisterVelcmdPlant(PlantRegistry& registry);
 void RegisterReferences(ReferenceRegistry& registry);
 void RegisterDisturbances(DisturbanceRegistry& registry);
 

@@ -8,6 +8,7 @@ const PlantRegistry& Plants() {
     PlantRegistry r;
     RegisterUnicyclePlant(r);
     RegisterDiffDrivePlant(r);
+    RegisterVelcmdPlant(r);
     return r;
   }();
   return registry;
