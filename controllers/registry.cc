@@ -11,6 +11,7 @@ const ControllerRegistry& Controllers() {
     RegisterOpenLoopController(r);
     RegisterCascadeController(r);
     RegisterRmpcController(r);
+    RegisterFeedbackLinearizationControllers(r);
     return r;
   }();
   return registry;

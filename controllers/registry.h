@@ -28,5 +28,6 @@ void RegisterRmpcController(ControllerRegistry& registry);
 void RegisterComputedTorqueController(ControllerRegistry& registry);
 void RegisterOpenLoopController(ControllerRegistry& registry);
 void RegisterCascadeController(ControllerRegistry& registry);
+void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
 
 }  // namespace wmrlab
