@@ -12,6 +12,7 @@ const ControllerRegistry& Controllers() {
     RegisterCascadeController(r);
     RegisterRmpcController(r);
     RegisterFeedbackLinearizationControllers(r);
+    RegisterTwoTimeScaleController(r);
     return r;
   }();
   return registry;

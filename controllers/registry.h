@@ -29,5 +29,6 @@ void RegisterComputedTorqueController(ControllerRegistry& registry);
 void RegisterOpenLoopController(ControllerRegistry& registry);
 void RegisterCascadeController(ControllerRegistry& registry);
 void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
+void RegisterTwoTimeScaleController(ControllerRegistry& registry);
 
 }  // namespace wmrlab

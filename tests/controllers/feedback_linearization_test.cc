@@ -9,6 +9,7 @@
 #include "controllers/look_ahead_output.h"
 #include "sim/velcmd_plant.h"
 #include "tests/controllers/closed_loop_run.h"
+#include "tests/controllers/scenario_run.h"
 
 namespace wmrlab {
 namespace {
@@ -18,27 +19,9 @@ using testing::MakeController;
 using testing::MakePlant;
 using testing::RecordedRun;
 using testing::RunClosedLoop;
+using testing::ChannelFigures;
+using testing::Figures;
 using testing::RunPreset;
-
-// RMS, largest and final value of a recorded channel over the samples with t >= from.
-struct ChannelFigures {
-  double rms = 0, max = 0, final = 0;
-};
-ChannelFigures Figures(const RecordedRun& run, const std::string& name, double from = 0.0) {
-  ChannelFigures f;
-  double sum = 0;
-  int count = 0;
-  for (std::size_t i = 0; i < run.rows.size(); ++i) {
-    if (run.Value(i, "t") < from) continue;
-    const double value = run.Value(i, name);
-    sum += value * value;
-    f.max = std::max(f.max, std::fabs(value));
-    ++count;
-  }
-  f.rms = std::sqrt(sum / count);
-  f.final = std::fabs(run.Last(name));
-  return f;
-}
 
 ControllerOutput SizedOutput(const Controller& controller) {
   ControllerOutput out;

@@ -1,0 +1,193 @@
+#include "controllers/two_time_scale_controller.h"
+
+#include <cmath>
+#include <memory>
+
+#include <Eigen/LU>
+
+#include "controllers/plant_models.h"
+#include "sim/catalog.h"
+
+namespace wmrlab {
+
+const ParameterSchema& TwoTimeScaleController::Schema() {
+  static const ParameterSchema schema{
+      Tunable(Positive(Real("k1", 2.0, "1/s", "kinematic gain on the along-track error x_e"))),
+      Tunable(Positive(Real("k2", 4.0, "1/m²", "kinematic gain on the cross-track error y_e (times v_r)"))),
+      Tunable(Positive(Real("k3", 4.0, "1/s", "kinematic gain on sin θ_e"))),
+      Tunable(Positive(Real("q2", 5.0, "1/s", "Q2: gain on the forward velocity error v − v_d"))),
+      Tunable(Positive(Real("q3", 5.0, "1/s", "Q3: gain on the turn-rate error ω − ω_d"))),
+      Positive(Real("epsilon", 0.02, "s", "fast time scale ε of the disturbance estimator (> period / 2)")),
+      Tunable(AtLeast(Real("filter_time_constant", 0.0, "s", "low-pass filter on l (paper 000 Fig. 5); 0 = none"), 0.0)),
+      AtLeast(Real("period", 0.0, "s", "control period; 0 = every integration step"), 0.0),
+      Positive(Real("model_scale", 1.0, "", "the controller's M̄ and C̄ are the plant's times this (1 = exact)")),
+      Object("true_disturbance",
+             "optional disturbance spec {\"type\", \"params\"} recorded as tau_d_true_* next to the estimate "
+             "(diagnostics only; give the scenario's own)",
+             nlohmann::json::object()),
+  };
+  return schema;
+}
+
+nlohmann::json TwoTimeScaleController::Resolve(const nlohmann::json& params, const std::string& pointer,
+                                               ValidationIssues& issues) {
+  nlohmann::json resolved = Schema().Resolve(params, pointer, issues);
+  if (resolved.contains("true_disturbance") && !resolved["true_disturbance"].empty()) {
+    nlohmann::json spec = Disturbances().ResolveSpec(resolved["true_disturbance"], pointer + "/true_disturbance", issues);
+    if (!spec.is_null()) resolved["true_disturbance"] = std::move(spec);
+  }
+  return resolved;
+}
+
+TwoTimeScaleController::TwoTimeScaleController(const nlohmann::json& params, const ControllerContext& context)
+    : params_(params), period_(params.at("period").get<double>()),
+      model_scale_(params.at("model_scale").get<double>()), epsilon_(params.at("epsilon").get<double>()) {
+  const auto model = DiffDriveModelOf(context.plant);
+  if (!model) {
+    const nlohmann::json type = context.plant.type();
+    throw ValidationError("/plant/type", "must be diffdrive for controller two-time-scale (it inverts its dynamics)",
+                          &type);
+  }
+  if (!context.plant.parameters().value("measure_velocity", false)) {
+    const nlohmann::json measured = false;
+    throw ValidationError("/plant/params/measure_velocity",
+                          "must be true for controller two-time-scale (its estimator compares z = [v, ω] with ẑ)",
+                          &measured);
+  }
+  model_ = *model;
+  input_matrix_inverse_ = model_.InputMatrix().inverse();
+  step_ = period_ > 0 ? period_ : context.dt;
+  if (!(epsilon_ > 0.5 * step_)) {
+    throw ValidationError("/controller/params/epsilon",
+                          "must be > half the control step (" + std::to_string(0.5 * step_) +
+                              " s): the discrete estimator w ← (1 − h/ε) w − h Δ is unstable otherwise",
+                          &params.at("epsilon"));
+  }
+  const nlohmann::json& truth = params.at("true_disturbance");
+  if (!truth.empty()) {
+    const auto* entry = Disturbances().Find(truth.at("type").get<std::string>());
+    if (entry) true_disturbance_ = entry->make(truth.at("params"), context.seed, 0);
+  }
+  ReadTunables();
+}
+
+void TwoTimeScaleController::ReadTunables() {
+  k1_ = params_.at("k1").get<double>();
+  k2_ = params_.at("k2").get<double>();
+  k3_ = params_.at("k3").get<double>();
+  q2_ = params_.at("q2").get<double>();
+  q3_ = params_.at("q3").get<double>();
+  filter_time_constant_ = params_.at("filter_time_constant").get<double>();
+}
+
+std::vector<std::string> TwoTimeScaleController::diagnostic_names() const {
+  std::vector<std::string> names = {"v_d",
+                                    "omega_d",
+                                    "v_d_rate",
+                                    "omega_d_rate",
+                                    "v_error",
+                                    "omega_error",
+                                    "l_v",
+                                    "l_omega",
+                                    "l_applied_v",
+                                    "l_applied_omega",
+                                    "disturbance_estimate_v",
+                                    "disturbance_estimate_omega",
+                                    "tau_d_estimate_right",
+                                    "tau_d_estimate_left"};
+  if (true_disturbance_) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
+  return names;
+}
+
+void TwoTimeScaleController::Reset(const Observation&, const ReferencePoint&) {
+  estimator_state_.setZero();
+  filtered_.setZero();
+  first_tick_ = true;
+}
+
+void TwoTimeScaleController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  const Eigen::VectorXd& measured = in.observation.velocity;
+  if (measured.size() < 2) {
+    out.failed = true;
+    out.failure_message = "two-time-scale: the observation carries no velocity";
+    return;
+  }
+  const Eigen::Vector2d nu(measured[0], measured[1]);
+  const ReferencePoint& r = in.reference;
+  const Eigen::Vector3d e = TrackingError(in.observation.pose, r.pose);
+  const double c = std::cos(e.z()), s = std::sin(e.z());
+  const Eigen::Vector2d desired(r.v * c + k1_ * e.x(), r.omega + k2_ * r.v * e.y() + k3_ * s);
+  const double x_rate = nu[1] * e.y() - nu[0] + r.v * c;
+  const double y_rate = -nu[1] * e.x() + r.v * s;
+  const double heading_rate = r.omega - nu[1];
+  const Eigen::Vector2d desired_rate(r.dv * c - r.v * s * heading_rate + k1_ * x_rate,
+                                     r.domega + k2_ * (r.dv * e.y() + r.v * y_rate) + k3_ * c * heading_rate);
+  const Eigen::Vector2d velocity_error = nu - desired;
+  const Eigen::Vector2d nominal(desired_rate[0] + e.x() - q2_ * velocity_error[0],
+                                desired_rate[1] + s - q3_ * velocity_error[1]);
+
+  // The estimator starts at ẑ = z: no estimate before the first measurement.
+  if (first_tick_) estimator_state_ = nu;
+  const Eigen::Vector2d l = (estimator_state_ - nu) / epsilon_;
+  if (filter_time_constant_ > 0) {
+    const double keep = first_tick_ ? 0.0 : std::exp(-step_ / filter_time_constant_);
+    filtered_ = l + keep * (filtered_ - l);
+  } else {
+    filtered_ = l;
+  }
+  const Eigen::Vector2d u = nominal + filtered_;
+  // dẑ/dt = −(ẑ − z)/ε + u, explicit Euler over the coming interval (u is held over it).
+  estimator_state_ += step_ * (-(estimator_state_ - nu) / epsilon_ + u);
+  first_tick_ = false;
+
+  const Eigen::Vector2d inertia = model_scale_ * model_.Inertia();
+  const Eigen::Vector2d force = inertia.cwiseProduct(u) + model_scale_ * model_.CoriolisTimesVelocity(nu);
+  const Eigen::Vector2d torque = input_matrix_inverse_ * force;
+  const Eigen::Vector2d command = model_.motors ? model_.VoltageFor(torque, nu) : torque;
+  out.command[0] = command[0];
+  out.command[1] = command[1];
+
+  const Eigen::Vector2d torque_estimate = input_matrix_inverse_ * inertia.cwiseProduct(filtered_);
+  Eigen::Index k = 0;
+  for (double value : {desired[0], desired[1], desired_rate[0], desired_rate[1], velocity_error[0], velocity_error[1],
+                       l[0], l[1], filtered_[0], filtered_[1], -filtered_[0], -filtered_[1], torque_estimate[0],
+                       torque_estimate[1]})
+    out.diagnostics[k++] = value;
+  if (true_disturbance_) {
+    true_disturbance_value_.Clear();
+    true_disturbance_->AddTo(in.observation.t, true_disturbance_value_);
+    out.diagnostics[k++] = true_disturbance_value_.torque[0];
+    out.diagnostics[k++] = true_disturbance_value_.torque[1];
+  }
+}
+
+ValidationIssues TwoTimeScaleController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
+  ValidationIssues issues;
+  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
+  return issues;
+}
+
+void TwoTimeScaleController::ApplyChanges(const nlohmann::json& changes) {
+  ValidationIssues issues;
+  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
+  ReadTunables();
+}
+
+void RegisterTwoTimeScaleController(ControllerRegistry& registry) {
+  ControllerRegistry::Entry entry;
+  entry.name = "two-time-scale";
+  entry.description =
+      "C4 (paper 000 section A, paper 001 eqs. 9-10): Kanayama virtual velocity, backstepped computed torque "
+      "u = u* + l with a fast disturbance estimator l = (ẑ − z)/ε, dẑ/dt = −(ẑ − z)/ε + u, and an optional "
+      "low-pass filter on l (Fig. 4 no filter, Fig. 5 with filter). diffdrive with measured velocity; records "
+      "the disturbance estimate next to a given true disturbance.";
+  entry.schema = TwoTimeScaleController::Schema();
+  entry.resolve = &TwoTimeScaleController::Resolve;
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<TwoTimeScaleController>(params, context);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace wmrlab
