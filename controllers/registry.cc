@@ -13,6 +13,7 @@ const ControllerRegistry& Controllers() {
     RegisterRmpcController(r);
     RegisterFeedbackLinearizationControllers(r);
     RegisterTwoTimeScaleController(r);
+    RegisterBacksteppingObserverController(r);
     return r;
   }();
   return registry;

@@ -30,5 +30,6 @@ void RegisterOpenLoopController(ControllerRegistry& registry);
 void RegisterCascadeController(ControllerRegistry& registry);
 void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
 void RegisterTwoTimeScaleController(ControllerRegistry& registry);
+void RegisterBacksteppingObserverController(ControllerRegistry& registry);
 
 }  // namespace wmrlab

@@ -6,7 +6,6 @@
 #include <Eigen/LU>
 
 #include "controllers/plant_models.h"
-#include "sim/catalog.h"
 
 namespace wmrlab {
 
@@ -21,10 +20,7 @@ const ParameterSchema& TwoTimeScaleController::Schema() {
       Tunable(AtLeast(Real("filter_time_constant", 0.0, "s", "low-pass filter on l (paper 000 Fig. 5); 0 = none"), 0.0)),
       AtLeast(Real("period", 0.0, "s", "control period; 0 = every integration step"), 0.0),
       Positive(Real("model_scale", 1.0, "", "the controller's M̄ and C̄ are the plant's times this (1 = exact)")),
-      Object("true_disturbance",
-             "optional disturbance spec {\"type\", \"params\"} recorded as tau_d_true_* next to the estimate "
-             "(diagnostics only; give the scenario's own)",
-             nlohmann::json::object()),
+      DisturbanceTruth::Spec(),
   };
   return schema;
 }
@@ -32,10 +28,7 @@ const ParameterSchema& TwoTimeScaleController::Schema() {
 nlohmann::json TwoTimeScaleController::Resolve(const nlohmann::json& params, const std::string& pointer,
                                                ValidationIssues& issues) {
   nlohmann::json resolved = Schema().Resolve(params, pointer, issues);
-  if (resolved.contains("true_disturbance") && !resolved["true_disturbance"].empty()) {
-    nlohmann::json spec = Disturbances().ResolveSpec(resolved["true_disturbance"], pointer + "/true_disturbance", issues);
-    if (!spec.is_null()) resolved["true_disturbance"] = std::move(spec);
-  }
+  DisturbanceTruth::Resolve(resolved, pointer, issues);
   return resolved;
 }
 
@@ -63,11 +56,7 @@ TwoTimeScaleController::TwoTimeScaleController(const nlohmann::json& params, con
                               " s): the discrete estimator w ← (1 − h/ε) w − h Δ is unstable otherwise",
                           &params.at("epsilon"));
   }
-  const nlohmann::json& truth = params.at("true_disturbance");
-  if (!truth.empty()) {
-    const auto* entry = Disturbances().Find(truth.at("type").get<std::string>());
-    if (entry) true_disturbance_ = entry->make(truth.at("params"), context.seed, 0);
-  }
+  true_disturbance_ = DisturbanceTruth(params.at("true_disturbance"), context.seed);
   ReadTunables();
 }
 
@@ -95,7 +84,7 @@ std::vector<std::string> TwoTimeScaleController::diagnostic_names() const {
                                     "disturbance_estimate_omega",
                                     "tau_d_estimate_right",
                                     "tau_d_estimate_left"};
-  if (true_disturbance_) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
+  if (true_disturbance_.present()) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
   return names;
 }
 
@@ -153,11 +142,10 @@ void TwoTimeScaleController::Compute(const ControllerInput& in, ControllerOutput
                        l[0], l[1], filtered_[0], filtered_[1], -filtered_[0], -filtered_[1], torque_estimate[0],
                        torque_estimate[1]})
     out.diagnostics[k++] = value;
-  if (true_disturbance_) {
-    true_disturbance_value_.Clear();
-    true_disturbance_->AddTo(in.observation.t, true_disturbance_value_);
-    out.diagnostics[k++] = true_disturbance_value_.torque[0];
-    out.diagnostics[k++] = true_disturbance_value_.torque[1];
+  if (true_disturbance_.present()) {
+    const Eigen::Vector2d truth = true_disturbance_.TorqueAt(in.observation.t);
+    out.diagnostics[k++] = truth[0];
+    out.diagnostics[k++] = truth[1];
   }
 }
 

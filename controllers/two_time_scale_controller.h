@@ -54,9 +54,9 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "controllers/disturbance_truth.h"
 #include "controllers/registry.h"
 #include "sim/diffdrive_plant.h"
-#include "sim/disturbance.h"
 
 namespace wmrlab {
 
@@ -88,8 +88,7 @@ class TwoTimeScaleController final : public Controller {
   double period_ = 0.0, step_ = 1e-3;
   double model_scale_ = 1.0, epsilon_ = 0.02;
   double k1_ = 2, k2_ = 4, k3_ = 4, q2_ = 5, q3_ = 5, filter_time_constant_ = 0;
-  std::unique_ptr<Disturbance> true_disturbance_;  // diagnostics only
-  PlantDisturbance true_disturbance_value_;
+  DisturbanceTruth true_disturbance_;  // diagnostics only
 
   // Memory restored by Reset.
   Eigen::Vector2d estimator_state_ = Eigen::Vector2d::Zero();  // ẑ

@@ -1,0 +1,57 @@
+#pragma once
+// The "true disturbance" a disturbance-estimating controller records next to its estimate, so a
+// chart can plot both (two-time-scale, backstepping-observer). The controller is given a copy of
+// the scenario's disturbance spec as its `true_disturbance` parameter and evaluates it at the
+// observation time for the diagnostic channels only: the law never reads it. (A controller sees
+// neither the scenario's disturbances nor the plant's state, by design; passing the spec in keeps
+// that wall and keeps the truth computed by the same code that disturbs the plant.)
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "sim/catalog.h"
+#include "sim/parameters.h"
+
+namespace wmrlab {
+
+class DisturbanceTruth {
+ public:
+  // The parameter declaration: an object, {} (the default) for none.
+  static ParameterSpec Spec() {
+    return Object("true_disturbance",
+                  "optional disturbance spec {\"type\", \"params\"} recorded as tau_d_true_right/left next to the "
+                  "estimate (diagnostics only; give the scenario's own)",
+                  nlohmann::json::object());
+  }
+  // Resolves a non-empty spec with the disturbance catalog (issues under pointer/true_disturbance).
+  static void Resolve(nlohmann::json& resolved, const std::string& pointer, ValidationIssues& issues) {
+    if (!resolved.contains("true_disturbance") || resolved["true_disturbance"].empty()) return;
+    nlohmann::json spec = Disturbances().ResolveSpec(resolved["true_disturbance"], pointer + "/true_disturbance", issues);
+    if (!spec.is_null()) resolved["true_disturbance"] = std::move(spec);
+  }
+
+  DisturbanceTruth() = default;
+  // `spec` as Resolve left it; `seed` the run's (for a gaussian truth).
+  DisturbanceTruth(const nlohmann::json& spec, std::uint64_t seed) {
+    if (spec.empty()) return;
+    if (const auto* entry = Disturbances().Find(spec.at("type").get<std::string>()))
+      disturbance_ = entry->make(spec.at("params"), seed, 0);
+  }
+
+  bool present() const { return disturbance_ != nullptr; }
+  // τ_d [right, left] at time t. No allocation.
+  Eigen::Vector2d TorqueAt(double t) {
+    value_.Clear();
+    disturbance_->AddTo(t, value_);
+    return value_.torque;
+  }
+
+ private:
+  std::unique_ptr<Disturbance> disturbance_;
+  PlantDisturbance value_;
+};
+
+}  // namespace wmrlab
