@@ -28,5 +28,8 @@ void RegisterRmpcController(ControllerRegistry& registry);
 void RegisterComputedTorqueController(ControllerRegistry& registry);
 void RegisterOpenLoopController(ControllerRegistry& registry);
 void RegisterCascadeController(ControllerRegistry& registry);
+void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
+void RegisterTwoTimeScaleController(ControllerRegistry& registry);
+void RegisterBacksteppingObserverController(ControllerRegistry& registry);
 
 }  // namespace wmrlab
