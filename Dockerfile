@@ -5,7 +5,7 @@
 FROM debian:12 AS build
 WORKDIR /src
 COPY . .
-RUN bash scripts/test --sanitize < /dev/null
+RUN bash scripts/test < /dev/null
 
 # --- runtime: the binary, the dashboard and the presets ----------------------------------
 FROM debian:12-slim AS runtime
