@@ -1,6 +1,8 @@
 #include "server/http_server.h"
 
+#include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <optional>
 
@@ -64,17 +66,24 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   void OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == net::error::operation_aborted)
       return Close();
-    if (ec == http::error::body_limit)
+    // A refused request may still be arriving: drain it after the answer (see LingeringClose).
+    if (ec == http::error::body_limit) {
+      linger_ = true;
       return Send(ErrorResponse(http::status::payload_too_large, "body_too_large",
                                 "the request body exceeds " + std::to_string(shared_->options.body_limit) + " bytes", "body"),
                   /*close=*/true);
-    if (ec == http::error::header_limit)
+    }
+    if (ec == http::error::header_limit) {
+      linger_ = true;
       return Send(ErrorResponse(http::status::request_header_fields_too_large, "headers_too_large",
                                 "the request headers are too large"),
                   true);
-    if (ec && ec != http::error::partial_message && IsHttpParseError(ec))
+    }
+    if (ec && ec != http::error::partial_message && IsHttpParseError(ec)) {
+      linger_ = true;
       return Send(ErrorResponse(http::status::bad_request, "bad_request", "malformed HTTP request: " + ec.message()),
                   true);
+    }
     if (ec) return Close();
 
     Request request = parser_->release();
@@ -115,8 +124,28 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
 
   void OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
     writing_ = false;
+    if (!ec && linger_ && !closing_) return LingeringClose();
     if (ec || close_after_write_ || closing_) return Close();
     DoRead();
+  }
+
+  // Closing a socket whose receive buffer still holds unread bytes makes the kernel send a reset,
+  // and a client still writing its (refused, too large) body then gets EPIPE or ECONNRESET
+  // instead of our 413. So: stop sending, read and discard what the client still sends until it
+  // closes, up to a byte and time bound, then close (what HTTP servers call a lingering close).
+  void LingeringClose() {
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    stream_.expires_after(kLingerTime);
+    DrainSome();
+  }
+  void DrainSome() {
+    stream_.async_read_some(net::buffer(drain_),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t bytes) {
+                              self->drained_ += bytes;
+                              if (ec || self->closing_ || self->drained_ > kLingerBytes) return self->Close();
+                              self->DrainSome();
+                            });
   }
 
   void Close() {
@@ -134,6 +163,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   bool writing_ = false;
   bool closing_ = false;
   bool close_after_write_ = false;
+  bool linger_ = false;
+  static constexpr std::chrono::seconds kLingerTime{2};
+  static constexpr std::size_t kLingerBytes = 64u << 20;
+  std::array<char, 16384> drain_{};
+  std::size_t drained_ = 0;
 };
 
 }  // namespace

@@ -275,6 +275,21 @@ TEST_F(ServerTest, OversizedBodyGets413) {
   EXPECT_EQ(Get(port(), "/api/health").result(), http::status::ok);
 }
 
+// The body here is far larger than the socket buffers, so the client is still writing when the
+// server answers: a server that closed at once would reset the connection and the client would
+// see EPIPE or ECONNRESET instead of the 413 (it did, now and then, in CI).
+TEST_F(ServerTest, OversizedBodyStillBeingSentGets413NotAReset) {
+  HttpServerOptions options;
+  options.body_limit = 1024;
+  StartServer(options);
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const auto response = HttpClient(port()).Send(http::verb::post, "/api/echo", std::string(8u << 20, 'x'));
+    EXPECT_EQ(response.result(), http::status::payload_too_large);
+    EXPECT_EQ(ErrorOf(response)["code"], "body_too_large");
+  }
+  EXPECT_EQ(Get(port(), "/api/health").result(), http::status::ok);
+}
+
 TEST_F(ServerTest, SilentConnectionsTimeOut) {
   HttpServerOptions options;
   options.read_timeout = std::chrono::seconds(1);
