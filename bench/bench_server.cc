@@ -3,7 +3,8 @@
 //   live      the rmpc-cascade preset run through the server (POST /api/runs) as fast as it
 //             goes, every control tick recorded (record.rate 0) and stored, one WebSocket
 //             viewer at 30 Hz: real-time factor (simulated / wall seconds, from the run's
-//             record), against the same scenario built and run in-process without sinks.
+//             record), against the same scenario built and run in-process without sinks; then
+//             the same with the outer MPC on the Gauss-Newton real-time iteration.
 //   fanout    100 WebSocket viewers at 30 Hz on one paced run (kanayama-circle, real time):
 //             frames per viewer and the age of each frame on arrival. A paced run's sample at
 //             simulated time t is produced at wall time t0 + t (realtime_factor 1), so a
@@ -178,43 +179,48 @@ int main(int argc, char** argv) {
     scenario["record"]["rate"] = 0;
     scenario["duration"] = 120;
     scenario["realtime_factor"] = 0;
-    {
-      auto simulation = wmrlab::BuildSimulation(wmrlab::ParseScenario(scenario));
+    auto measure_live = [&](const json& live_scenario, const std::string& prefix) {
+      auto simulation = wmrlab::BuildSimulation(wmrlab::ParseScenario(live_scenario));
       const wmrlab::RunOutcome bare = simulation->Run({});
-      figures["live_no_sinks_realtime_factor"] = bare.end_time / bare.wall_seconds;
-      std::printf("rmpc-cascade in-process, no sinks: %.0fx real time (%llu samples)\n", bare.end_time / bare.wall_seconds,
-                  static_cast<unsigned long long>(bare.samples));
-    }
-    std::vector<double> factors;
-    double ingest = 0;
-    std::int64_t stored = 0, dropped_samples = 0;
-    std::size_t viewer_frames = 0;
-    for (int repeat = 0; repeat < 3; ++repeat) {
-      auto created = Send(port, http::verb::post, "/api/runs", scenario.dump());
-      const std::int64_t id = json::parse(created.body())["id"];
-      net::io_context client;
-      auto viewer = Connect(client, port, "/ws/runs/" + std::to_string(id) + "?rate=30");
-      ReadLoop(viewer, Clock::now());
-      client.run();  // until the server closes after the status frame
-      WaitEnded(port, id);
-      const json run = RunRecord(port, id);
-      const double wall = run["wall_seconds"];
-      factors.push_back(run["end_time"].get<double>() / wall);
-      stored = run["sample_count"];
-      dropped_samples = run["samples_dropped"];
-      ingest = static_cast<double>(stored) / wall;
-      viewer_frames = viewer->arrivals.size();
-      std::printf("live run %lld: %.0fx real time, %lld samples stored (%lld dropped), viewer got %zu frames%s\n",
-                  static_cast<long long>(id), factors.back(), static_cast<long long>(stored),
-                  static_cast<long long>(dropped_samples), viewer_frames, viewer->got_status ? " + status" : "");
-    }
-    std::sort(factors.begin(), factors.end());
-    figures["live_realtime_factor_median"] = factors[factors.size() / 2];
-    figures["live_realtime_factor_min"] = factors.front();
-    figures["live_samples_stored"] = stored;
-    figures["live_samples_dropped"] = dropped_samples;
-    figures["live_store_samples_per_s"] = ingest;
-    figures["live_viewer_frames"] = viewer_frames;
+      figures[prefix + "no_sinks_realtime_factor"] = bare.end_time / bare.wall_seconds;
+      std::printf("%s in-process, no sinks: %.0fx real time (%llu samples)\n", prefix.c_str(),
+                  bare.end_time / bare.wall_seconds, static_cast<unsigned long long>(bare.samples));
+      std::vector<double> factors;
+      double ingest = 0;
+      std::int64_t stored = 0, dropped_samples = 0;
+      std::size_t viewer_frames = 0;
+      for (int repeat = 0; repeat < 3; ++repeat) {
+        auto created = Send(port, http::verb::post, "/api/runs", live_scenario.dump());
+        const std::int64_t id = json::parse(created.body())["id"];
+        net::io_context client;
+        auto viewer = Connect(client, port, "/ws/runs/" + std::to_string(id) + "?rate=30");
+        ReadLoop(viewer, Clock::now());
+        client.run();  // until the server closes after the status frame
+        WaitEnded(port, id);
+        const json run = RunRecord(port, id);
+        const double wall = run["wall_seconds"];
+        factors.push_back(run["end_time"].get<double>() / wall);
+        stored = run["sample_count"];
+        dropped_samples = run["samples_dropped"];
+        ingest = static_cast<double>(stored) / wall;
+        viewer_frames = viewer->arrivals.size();
+        std::printf("%s run %lld: %.0fx real time, %lld samples stored (%lld dropped), viewer got %zu frames%s\n",
+                    prefix.c_str(), static_cast<long long>(id), factors.back(), static_cast<long long>(stored),
+                    static_cast<long long>(dropped_samples), viewer_frames, viewer->got_status ? " + status" : "");
+      }
+      std::sort(factors.begin(), factors.end());
+      figures[prefix + "realtime_factor_median"] = factors[factors.size() / 2];
+      figures[prefix + "realtime_factor_min"] = factors.front();
+      figures[prefix + "samples_stored"] = stored;
+      figures[prefix + "samples_dropped"] = dropped_samples;
+      figures[prefix + "store_samples_per_s"] = ingest;
+      figures[prefix + "viewer_frames"] = viewer_frames;
+    };
+    measure_live(scenario, "live_");
+    // The same with the outer MPC on the Gauss-Newton real-time iteration (bench_sim's faster variant).
+    json rti = scenario;
+    rti["controller"]["params"]["outer"]["params"]["solver"] = "gauss-newton-rti";
+    measure_live(rti, "live_rti_");
 
     // ---- fanout: N viewers at 30 Hz on one paced run ----
     json paced = context->presets->Load("kanayama-circle");
