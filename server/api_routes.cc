@@ -206,9 +206,17 @@ Response HandleListRuns(const ApiContext& context, const RouteRequest& request) 
 Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
   const std::int64_t id = RunId(request);
-  auto run = RequireStore(context).GetRun(id);
+  Store& store = RequireStore(context);
+  auto run = store.GetRun(id);
   if (!run) throw RunNotFound(id);
-  return JsonResponse(http::status::ok, RunToJson(*run, true));
+  json body = RunToJson(*run, true);
+  // The first events inline (api.md: "run plus scenario, metrics, events, channels"); all of
+  // them, paged, from /api/runs/{id}/events.
+  json events = json::array();
+  for (const auto& event : store.ListEvents(id, std::nullopt, kRunEventsInline, 0))
+    events.push_back({{"id", event.id}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}});
+  body["events"] = std::move(events);
+  return JsonResponse(http::status::ok, body);
 }
 
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request) {

@@ -50,6 +50,7 @@ struct ApiContext {
 
 inline constexpr int kMaxRunsPageSize = 500;
 inline constexpr std::size_t kMaxSeriesPoints = 1000000;
+inline constexpr int kRunEventsInline = 1000;  // events GET /api/runs/{id} includes
 
 Response HandleHealth(const ApiContext& context, const RouteRequest& request);
 Response HandleCatalog(const ApiContext& context, const RouteRequest& request);

@@ -222,6 +222,7 @@ TEST_F(RunsServerTest, LiveTuningOverWebSocketAndPatchIsRecordedAsEvents) {
     EXPECT_GT(event["t"].get<double>(), 0.0);
     EXPECT_LT(event["t"].get<double>(), 20.0);
   }
+  EXPECT_EQ(GetJson("/api/runs/" + std::to_string(id))["events"].size(), 2u);
   const std::string both = stored["events"].dump();
   EXPECT_NE(both.find("2.5"), std::string::npos) << both;
   EXPECT_NE(both.find("k2"), std::string::npos) << both;
