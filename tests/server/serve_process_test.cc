@@ -8,10 +8,14 @@
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
+#include <stdexcept>
+#include <string>
+#include <vector>
 #include <thread>
 
 #include <gtest/gtest.h>
 
+#include "server/serve_command.h"
 #include "server/store.h"
 #include "tests/server/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
@@ -143,6 +147,35 @@ TEST(ServeProcess, SigtermStopsCleanlyAndRecordsTheRunningRunAsInterrupted) {
   EXPECT_EQ(store.recovered_interrupted(), 0);  // the server recorded it itself
   EXPECT_EQ(store.IntegrityCheck(), "ok");
   ExpectInterruptedWithSamples(store, id);
+}
+
+TEST(ServeOptions, DocumentedOptionsAndEnvironment) {
+  const std::vector<std::string> none;
+  ServeOptions defaults = ParseServeOptions(none);
+  EXPECT_EQ(defaults.http.address, "127.0.0.1");
+  EXPECT_EQ(defaults.http.port, 8080);
+  EXPECT_EQ(defaults.database, "data/wmrlab.db");
+
+  setenv("WMRLAB_HOST", "127.0.0.2", 1);
+  setenv("WMRLAB_PORT", "9001", 1);
+  setenv("WMRLAB_DATA_DIR", "/tmp/somewhere", 1);
+  ServeOptions from_environment = ParseServeOptions(none);
+  EXPECT_EQ(from_environment.http.address, "127.0.0.2");
+  EXPECT_EQ(from_environment.http.port, 9001);
+  EXPECT_EQ(from_environment.database, "/tmp/somewhere/wmrlab.db");
+  // The command line wins.
+  const std::vector<std::string> args = {"--host", "127.0.0.3", "--port=9002", "--data-dir", "d"};
+  ServeOptions overridden = ParseServeOptions(args);
+  EXPECT_EQ(overridden.http.address, "127.0.0.3");
+  EXPECT_EQ(overridden.http.port, 9002);
+  EXPECT_EQ(overridden.database, "d/wmrlab.db");
+  setenv("WMRLAB_PORT", "http", 1);
+  EXPECT_THROW(ParseServeOptions(none), std::invalid_argument);
+  unsetenv("WMRLAB_HOST");
+  unsetenv("WMRLAB_PORT");
+  unsetenv("WMRLAB_DATA_DIR");
+  const std::vector<std::string> bad = {"--data-dir", ""};
+  EXPECT_THROW(ParseServeOptions(bad), std::invalid_argument);
 }
 
 }  // namespace
