@@ -51,7 +51,7 @@ void RunBroadcaster::AppendHistory(const Sample& sample) {
   if (width == 0 || sample.values.size() != width) return;
   if (history_rows_ == kHistoryRows) {
     // Keep every other row: the stride doubles and the buffer is half full again.
-    for (std::size_t row = 0; row < kHistoryRows / 2; ++row)
+    for (std::size_t row = 1; row < kHistoryRows / 2; ++row)  // row 0 stays where it is
       std::copy_n(history_.begin() + static_cast<std::ptrdiff_t>(2 * row * width), width,
                   history_.begin() + static_cast<std::ptrdiff_t>(row * width));
     history_rows_ = kHistoryRows / 2;

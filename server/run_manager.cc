@@ -95,6 +95,11 @@ void RunManager::WorkerLoop() {
       queue_.pop_front();
     }
     Execute(run);
+    {
+      std::lock_guard<std::mutex> run_lock(run->mutex);
+      run->simulation = nullptr;
+      run->ended = true;
+    }
     // Until the store has the outcome, a viewer joining must still find the broadcaster (it
     // holds the final frame); waiting here is waiting for the writer thread, not SQLite work.
     writer_.Flush();
@@ -147,6 +152,7 @@ bool RunManager::Stop(std::int64_t id) {
   auto run = Find(id);
   if (!run) return false;
   std::lock_guard<std::mutex> lock(run->mutex);
+  if (run->ended) return false;
   run->stop_requested = true;
   if (run->simulation) run->simulation->RequestStop();
   return true;
@@ -157,6 +163,7 @@ RunManager::ChangeOutcome RunManager::ChangeParameters(std::int64_t id, const nl
   auto run = Find(id);
   if (!run) return outcome;
   std::lock_guard<std::mutex> lock(run->mutex);
+  if (run->ended) return outcome;  // kNotActive
   if (!run->simulation) {
     outcome.result = ChangeResult::kNotStarted;
     return outcome;

@@ -81,6 +81,7 @@ class RunManager {
     std::mutex mutex;  // guards simulation and stop_requested
     Simulation* simulation = nullptr;
     bool stop_requested = false;
+    bool ended = false;  // Run returned; the worker waits for the store before forgetting it
   };
 
   void WorkerLoop();
