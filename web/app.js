@@ -357,6 +357,7 @@ async function compare(ids) {
 async function init() {
   runView = new RunView({
     canvas: $('top-view'),
+    legend: $('top-view-legend'),
     follow: $('follow-robot'),
     fit: $('fit-view'),
     charts: $('charts'),

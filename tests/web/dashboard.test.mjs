@@ -36,6 +36,8 @@ let page;
 const pageErrors = [];
 let firstRunId;
 let secondRunId;
+// Set when the WebSocket route has passed a sample frame and injected bad frames after it.
+let injected = false;
 
 function waitForListening(child) {
   return new Promise((resolve, reject) => {
@@ -124,6 +126,21 @@ before(async () => {
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
   });
   page = context.pages()[0] || (await context.newPage());
+  // Bad frames injected into the live stream must be ignored, never break the page. Routing
+  // patches the page's WebSocket, so it is set up before the page loads.
+  await page.routeWebSocket(/\/ws\/runs\//, (ws) => {
+    const upstream = ws.connectToServer();
+    ws.onMessage((message) => upstream.send(message));
+    upstream.onMessage((message) => {
+      ws.send(message);
+      if (!injected && typeof message === 'string' && message.includes('"sample"')) {
+        injected = true;
+        ws.send('{ this is not json');
+        ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
+        ws.send(JSON.stringify({ type: 'mystery' }));
+      }
+    });
+  });
   page.on('pageerror', (error) => pageErrors.push(error.message));
   page.on('console', (message) => {
     if (message.type() === 'error' && !/Failed to load resource/.test(message.text())) pageErrors.push(message.text());
@@ -184,22 +201,7 @@ test('an invalid scenario is refused and the field is shown with the message', a
 });
 
 test('a run starts from the page and streams: the top view redraws and the charts grow', async () => {
-  // Bad frames injected into the live stream must be ignored, never break the page.
-  let injected = false;
-  await page.routeWebSocket(/\/ws\/runs\//, (ws) => {
-    const upstream = ws.connectToServer();
-    ws.onMessage((message) => upstream.send(message));
-    upstream.onMessage((message) => {
-      ws.send(message);
-      if (!injected && typeof message === 'string' && message.includes('"sample"')) {
-        injected = true;
-        ws.send('{ this is not json');
-        ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
-        ws.send(JSON.stringify({ type: 'mystery' }));
-      }
-    });
-  });
-  firstRunId = await startFromForm({ realtimeFactor: 2 });
+  firstRunId = await startFromForm({ realtimeFactor: 1 });
   assert.ok(firstRunId > 0);
   await page.waitForFunction(() => document.body.dataset.runStatus === 'running', null, { timeout: 15000 });
   await page.locator('#chart-errors').waitFor({ timeout: 10000 });
@@ -233,12 +235,14 @@ test('a run starts from the page and streams: the top view redraws and the chart
 
 test('a gain slider changes the running controller and the store records params_changed', async () => {
   assert.equal(await page.evaluate(() => document.body.dataset.runStatus), 'running', 'the run ended before the slider could be moved');
-  const slider = page.locator('#tuning-panel input[type="range"][data-param="k1"]');
+  const row = page.locator('#tuning-panel .tune-row').filter({ has: page.locator('input[type="range"][data-param="k1"]') });
+  const slider = row.locator('input[type="range"]');
   await slider.waitFor({ timeout: 5000 });
   assert.ok(await slider.isEnabled());
-  const number = page.locator('#tuning-panel .tune-row', { has: slider }).locator('.tune-number');
+  const number = row.locator('.tune-number');
   const before = Number(await number.inputValue());
   // Drag the thumb to the right, as a user would.
+  await slider.scrollIntoViewIfNeeded();
   const box = await slider.boundingBox();
   const position = Number(await slider.inputValue()) / Number(await slider.getAttribute('max'));
   const x = box.x + 8 + position * (box.width - 16);
@@ -248,7 +252,7 @@ test('a gain slider changes the running controller and the store records params_
   await page.mouse.up();
   const after = Number(await number.inputValue());
   assert.ok(after > before, `the slider did not raise k1 (${before} -> ${after})`);
-  const status = page.locator('#tuning-panel .tune-row', { has: slider }).locator('.tune-status');
+  const status = row.locator('.tune-status');
   await until('the ack of set_params', async () => /applied/.test(await status.textContent()), 10000);
   const event = await until('a params_changed event in the store', async () => {
     const answer = await getJson(`/api/runs/${firstRunId}/events`);
@@ -287,7 +291,6 @@ test('Stop ends the run and the stored run replays through the same views', asyn
 });
 
 test('a second run with another gain, then the compare view overlays both', async () => {
-  await page.unrouteAll({ behavior: 'ignoreErrors' });
   await page.locator('[data-pointer="/controller/params/k1"]').fill('2.5');
   await page.locator('[data-pointer="/duration"]').fill('12');
   secondRunId = await startFromForm({ realtimeFactor: 0 });

@@ -214,10 +214,13 @@ export class TopView {
     ctx.fillRect(0, 0, w, h);
     this.drawGrid(ctx, w, h);
     for (const path of this.paths) this.drawPath(ctx, path);
-    if (this.horizon) this.drawHorizon(ctx, this.horizon);
     for (const robot of this.robots) this.drawRobot(ctx, robot);
+    // Over the robot: at a slow reference the whole horizon lies within the robot's disc.
+    if (this.horizon) this.drawHorizon(ctx, this.horizon);
     this.drawScaleBar(ctx, w, h);
-    if (this.options.legend) this.drawLegend(ctx);
+    // A legend outside the canvas (legendElement) never hides the data; else it is drawn on it.
+    if (this.options.legendElement) this.updateHtmlLegend();
+    else if (this.options.legend) this.drawLegend(ctx);
     this.drawPointer(ctx, h);
     this.drawCount += 1;
     this.canvas.dataset.draws = String(this.drawCount);
@@ -419,6 +422,29 @@ export class TopView {
     if (this.horizon) entries.push({ label: 'MPC predicted horizon', color: '#e8710a', dash: [4, 3], kind: 'dots' });
     for (const robot of this.robots) if (robot.label) entries.push({ label: robot.label, color: robot.ghost ? '#ffffff' : robot.color, stroke: robot.ghost ? robot.color : '#0b2942', kind: 'robot' });
     return entries;
+  }
+
+  updateHtmlLegend() {
+    const entries = this.legendEntries();
+    const key = JSON.stringify(entries);
+    if (key === this.legendKey) return;
+    this.legendKey = key;
+    const items = entries.map((entry) => {
+      const item = document.createElement('span');
+      item.className = 'legend-item';
+      const swatch = document.createElement('span');
+      swatch.className = `legend-swatch legend-${entry.kind}`;
+      if (entry.kind === 'robot') {
+        swatch.style.background = entry.color;
+        swatch.style.borderColor = entry.stroke;
+      } else {
+        swatch.style.borderTopColor = entry.color;
+        swatch.style.borderTopStyle = entry.dash && entry.dash.length ? 'dashed' : 'solid';
+      }
+      item.append(swatch, document.createTextNode(entry.label));
+      return item;
+    });
+    this.options.legendElement.replaceChildren(...items);
   }
 
   drawLegend(ctx) {

@@ -26,7 +26,7 @@ export class CompareView {
     this.chartBox = root.querySelector('#compare-chart');
     this.tableBox = root.querySelector('#compare-table');
     this.differencesBox = root.querySelector('#compare-differences');
-    this.view = new TopView(this.canvas);
+    this.view = new TopView(this.canvas, { legendElement: root.querySelector('#compare-legend') });
     this.chart = null;
   }
 

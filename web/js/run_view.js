@@ -41,7 +41,7 @@ function inputSpec(scenario) {
 export class RunView {
   constructor(elements) {
     this.el = elements;
-    this.view = new TopView(elements.canvas);
+    this.view = new TopView(elements.canvas, { legendElement: elements.legend });
     this.el.canvas.addEventListener('followchange', (event) => {
       this.el.follow.checked = event.detail;
     });
@@ -84,8 +84,8 @@ export class RunView {
     this.index = Object.fromEntries(channels.map((name, i) => [name, i]));
     this.el.charts.replaceChildren();
     const box = (id, title) => {
-      const node = element('div', { class: 'chart', id, 'data-points': '0' }, [element('div', { class: 'chart-title', text: title })]);
-      const body = element('div', { class: 'chart-body' });
+      const node = element('div', { class: 'chart' }, [element('div', { class: 'chart-title', text: title })]);
+      const body = element('div', { class: 'chart-body', id }); // TimeChart publishes data-points here
       node.append(body);
       this.el.charts.append(node);
       return body;

@@ -123,7 +123,7 @@ export class TuningPanel {
       element('span', { class: 'unit', text: spec.unit ? `[${spec.unit}]` : '' }),
     ]);
     const rangeText = element('div', { class: 'tune-range', text: `${formatNumber(scale.lo)} … ${formatNumber(scale.hi)}${scale.kind === 'log' ? ' (log)' : ''}` });
-    const node = element('div', { class: 'tune-row', 'data-pointer': pointer }, [label, number, slider, rangeText, status]);
+    const node = element('div', { class: 'tune-row', 'data-tune-pointer': pointer }, [label, number, slider, rangeText, status]);
     slider.title = `${name}: ${rangeText.textContent}`;
     const row = { spec, slider, number, status, node };
     this.rows.push(row);
