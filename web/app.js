@@ -24,7 +24,8 @@ const state = {
 // --- messages --------------------------------------------------------------------------
 
 function showMessage(kind, title, error) {
-  const box = $('messages');
+  // Errors stay at the top until dismissed; notices go to the corner and fade.
+  const box = kind === 'error' || kind === 'warning' ? $('messages') : $('notices');
   const details = [];
   if (error instanceof ApiError || (error && error.code)) {
     if (error.field) details.push(element('span', { class: 'field-ref mono', text: error.field }));
@@ -50,7 +51,7 @@ function showMessage(kind, title, error) {
   close.addEventListener('click', () => node.remove());
   box.prepend(node);
   while (box.children.length > 4) box.lastChild.remove();
-  if (kind !== 'error') setTimeout(() => node.remove(), 5000);
+  if (kind !== 'error') setTimeout(() => node.remove(), kind === 'info' ? 3000 : 6000);
   return node;
 }
 

@@ -73,7 +73,7 @@ export class TimeChart {
       axes,
       series,
       legend: { live: true },
-      cursor: { drag: { x: true, y: false, setScale: true }, sync: spec.group ? { key: spec.group } : undefined },
+      cursor: { y: false, drag: { x: true, y: false, setScale: true }, sync: spec.group ? { key: spec.group } : undefined },
       hooks: { setSelect: [(u) => { if (u.select.width > 0) this.zoomed = true; }] },
     };
   }
@@ -111,6 +111,13 @@ export class TimeChart {
     this.columns = [[], ...this.spec.series.map(() => [])];
     this.zoomed = false;
     this.redraw();
+  }
+
+  // Puts the cursor (and so the legend's readout) at time t, as the replay scrubber moves.
+  markTime(t) {
+    if (!Number.isFinite(t) || this.hovering) return;
+    const left = this.plot.valToPos(t, 'x');
+    if (Number.isFinite(left)) this.plot.setCursor({ left, top: 1 });
   }
 
   showLatest() {

@@ -216,6 +216,7 @@ export class RunView {
     this.replayIndex = i;
     this.view.setHorizon(null);
     this.updateScene(i);
+    for (const chart of this.charts) chart.markTime(this.data.t[i]);
   }
 
   play() {

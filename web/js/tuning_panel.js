@@ -163,7 +163,10 @@ export class TuningPanel {
       const e = error || {};
       row.status.className = 'tune-status error';
       row.node.classList.add('refused');
-      row.status.textContent = `✗ ${e.field ? `${e.field}: ` : ''}${e.message || e.code || 'refused'}`;
+      const message = e.message || e.code || 'refused';
+      // The server's message often starts with the pointer already.
+      const field = e.field && !message.startsWith(e.field) ? `${e.field}: ` : '';
+      row.status.textContent = `✗ ${field}${message}`;
       row.status.title = e.hint || '';
     }
   }
