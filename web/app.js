@@ -44,7 +44,7 @@ function showMessage(kind, title, error) {
   if (error && Array.isArray(error.issues) && error.issues.length) {
     const list = element('ul', { class: 'issues' });
     for (const issue of error.issues.slice(0, 12))
-      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issue.message || issue.rule || ''}` })]));
+      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issue.rule ? `${issue.rule}${issue.got !== undefined ? `, got ${issue.got}` : ''}` : issue.message || ''}` })]));
     if (error.issues.length > 12) list.append(element('li', { text: `… ${error.issues.length - 12} more` }));
     node.append(list);
   }
@@ -296,7 +296,8 @@ async function startRun() {
   } catch (error) {
     if (error.issues && error.issues.length) {
       const unmatched = form.instance.showIssues(error.issues);
-      showMessage('error', `The scenario was refused (${error.issues.length} problem${error.issues.length > 1 ? 's' : ''})`, { ...error, issues: unmatched.length ? unmatched : error.issues, message: error.message, code: error.code, field: error.field, hint: error.hint });
+      // The banner lists the issues (their joined text would repeat them); the fields show them too.
+      showMessage('error', `The scenario was refused (${error.issues.length} problem${error.issues.length > 1 ? 's' : ''})`, { code: error.code, message: unmatched.length ? `${unmatched.length} not shown in the form:` : 'marked in the form:', issues: unmatched.length ? unmatched : error.issues });
     } else {
       if (error.field) form.instance.showIssues([{ pointer: error.field, message: error.message }]);
       showMessage('error', 'The run could not be started', error);

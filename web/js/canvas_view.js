@@ -217,6 +217,13 @@ export class TopView {
     for (const robot of this.robots) this.drawRobot(ctx, robot);
     // Over the robot: at a slow reference the whole horizon lies within the robot's disc.
     if (this.horizon) this.drawHorizon(ctx, this.horizon);
+    if (!this.paths.length && !this.robots.length && this.options.emptyText) {
+      ctx.fillStyle = '#8a93a1';
+      ctx.font = '13px system-ui, sans-serif';
+      ctx.textAlign = 'center';
+      ctx.textBaseline = 'middle';
+      ctx.fillText(this.options.emptyText, w / 2, h / 2 - 20);
+    }
     this.drawScaleBar(ctx, w, h);
     // A legend outside the canvas (legendElement) never hides the data; else it is drawn on it.
     if (this.options.legendElement) this.updateHtmlLegend();

@@ -375,7 +375,9 @@ export class ScenarioForm {
       }
       best.classList.add('invalid');
       const row = best.closest('.field') || best.closest('fieldset') || best.parentElement;
-      const text = `${issue.message || issue.rule || 'invalid'}${issue.got !== undefined ? ` (got ${JSON.stringify(issue.got)})` : ''}`;
+      // Beside the field the pointer is redundant: the rule and the value given.
+      const got = issue.got === undefined || issue.got === null ? '' : `, got ${typeof issue.got === 'string' ? issue.got : JSON.stringify(issue.got)}`;
+      const text = issue.rule ? `${issue.rule}${got}` : issue.message || 'invalid';
       row.append(element('div', { class: 'issue', text, title: pointer }));
       if (!this.container.querySelector('.issue.scrolled')) {
         row.scrollIntoView({ block: 'nearest' });

@@ -41,7 +41,7 @@ function inputSpec(scenario) {
 export class RunView {
   constructor(elements) {
     this.el = elements;
-    this.view = new TopView(elements.canvas, { legendElement: elements.legend });
+    this.view = new TopView(elements.canvas, { legendElement: elements.legend, emptyText: 'Start a run, or open one from the list on the right.' });
     this.el.canvas.addEventListener('followchange', (event) => {
       this.el.follow.checked = event.detail;
     });
