@@ -155,7 +155,19 @@ function controllerOf(run) {
 function openLive(id) {
   closeSocket();
   state.reconnects = 0;
+  Object.assign(stream, { dropped: 0, badFrames: 0, lastBad: '' });
+  showStreamNote();
   connect(id);
+}
+
+// What the stream lost: frames the server dropped for this (slow) viewer, frames we could not read.
+const stream = { dropped: 0, badFrames: 0, lastBad: '' };
+
+function showStreamNote() {
+  const parts = [];
+  if (stream.dropped > 0) parts.push(`${stream.dropped} frames dropped by the server for this viewer`);
+  if (stream.badFrames > 0) parts.push(`${stream.badFrames} unreadable frame(s) ignored (last: ${stream.lastBad})`);
+  $('dropped').textContent = parts.length ? `· ${parts.join(' · ')}` : '';
 }
 
 function connect(id) {
@@ -184,7 +196,10 @@ function connect(id) {
     },
     onSample(frame) {
       runView.addSample(frame);
-      if (Number.isFinite(frame.dropped) && frame.dropped > 0) $('dropped').textContent = `· ${frame.dropped} frames dropped by the server for this viewer`;
+      if (Number.isFinite(frame.dropped) && frame.dropped !== stream.dropped) {
+        stream.dropped = frame.dropped;
+        showStreamNote();
+      }
       if (state.run && state.run.status !== 'running') {
         state.run.status = 'running';
         setRunHeader(state.run);
@@ -207,7 +222,9 @@ function connect(id) {
       showMessage('error', `Run #${id}`, frame.error || {});
     },
     onBadFrame(reason) {
-      $('dropped').textContent = `· ${socket.badFrames} unreadable frame(s) ignored (last: ${reason})`;
+      stream.badFrames = socket.badFrames;
+      stream.lastBad = reason;
+      showStreamNote();
     },
     onClose({ code, reason, clean }) {
       if (state.socket !== socket) return;
