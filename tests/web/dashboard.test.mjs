@@ -130,10 +130,12 @@ before(async () => {
   // patches the page's WebSocket, so it is set up before the page loads.
   await page.routeWebSocket(/\/ws\/runs\//, (ws) => {
     const upstream = ws.connectToServer();
+    let injectedHere = false; // into every connection, after its first sample
     ws.onMessage((message) => upstream.send(message));
     upstream.onMessage((message) => {
       ws.send(message);
-      if (!injected && typeof message === 'string' && message.includes('"sample"')) {
+      if (!injectedHere && typeof message === 'string' && message.includes('"type":"sample"')) {
+        injectedHere = true;
         injected = true;
         ws.send('{ this is not json');
         ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
@@ -164,6 +166,16 @@ test('the page loads its modules and builds the form from the catalog and the pr
   const catalog = await getJson('/api/catalog');
   const presets = await getJson('/api/presets');
   assert.ok(presets.presets.some((p) => p.name === PRESET), `the server lists no preset ${PRESET}`);
+  // A cascade shows its outer and inner law, each with its own schema's inputs.
+  if (presets.presets.some((p) => p.name === 'rmpc-cascade')) {
+    await page.locator('#preset-select').selectOption('rmpc-cascade');
+    await page.waitForFunction(() => document.querySelector('#preset-summary').textContent === 'rmpc-cascade');
+    assert.equal(await page.locator('[data-pointer="/controller/type"]').inputValue(), 'cascade');
+    assert.equal(await page.locator('[data-pointer="/controller/params/outer/type"]').inputValue(), 'rmpc');
+    assert.equal(await page.locator('[data-pointer="/controller/params/inner/type"]').inputValue(), 'computed-torque');
+    assert.equal(await page.locator('[data-pointer="/controller/params/outer/params/horizon"]').count(), 1);
+    assert.equal(await page.locator('[data-pointer="/controller/params/inner/params/kp"]').count(), 1);
+  }
   await page.locator('#preset-select').selectOption(PRESET);
   await page.waitForFunction(() => document.querySelector('#preset-summary').textContent === 'rmpc-kinematic');
   assert.equal(await page.locator('[data-pointer="/controller/type"]').inputValue(), 'rmpc');
@@ -193,7 +205,7 @@ test('an invalid scenario is refused and the field is shown with the message', a
   assert.match(await message.textContent(), /\/dt/);
   const issue = page.locator('[data-pointer="/dt"]').locator('xpath=..').locator('.issue');
   await issue.waitFor({ timeout: 5000 });
-  assert.match(await issue.textContent(), /0\.1|dt|must/);
+  assert.match(await issue.textContent(), /0\.1/); // the rule names the largest dt
   assert.ok(await page.locator('[data-pointer="/dt"]').evaluate((n) => n.classList.contains('invalid')));
   await page.screenshot({ path: path.join(artifacts, '02-invalid-scenario.png') });
   await page.locator('[data-pointer="/dt"]').fill(String((await getJson(`/api/presets/${PRESET}`)).dt));
@@ -219,7 +231,10 @@ test('a run starts from the page and streams: the top view redraws and the chart
   await page.locator('#chart-solve').waitFor({ timeout: 5000 });
   assert.ok((await points('#chart-solve')) > 0);
   assert.ok(injected, 'no sample frame passed the stream');
-  await until('the bad frames to be counted', async () => /unreadable frame/.test(await page.locator('#dropped').textContent()));
+  let note = '';
+  await until('the bad frames to be counted', async () => /unreadable frame/.test((note = await page.locator('#dropped').textContent()))).catch((error) => {
+    throw new Error(`${error.message}; the stream note says "${note}"`);
+  });
   // Zoom and pan leave the view usable; follow keeps the robot in the centre.
   const box = await page.locator('#top-view').boundingBox();
   await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);

@@ -125,7 +125,12 @@ export class TuningPanel {
     const rangeText = element('div', { class: 'tune-range', text: `${formatNumber(scale.lo)} … ${formatNumber(scale.hi)}${scale.kind === 'log' ? ' (log)' : ''}` });
     const node = element('div', { class: 'tune-row', 'data-tune-pointer': pointer }, [label, number, slider, rangeText, status]);
     slider.title = `${name}: ${rangeText.textContent}`;
-    const row = { spec, slider, number, status, node };
+    const row = { spec, slider, number, status, node, accepted: value };
+    // A refused value leaves the slider where the controller's value still is.
+    row.revert = () => {
+      slider.value = String(toPosition(scale, row.accepted));
+      if (arrayInfo) arrayInfo.array[arrayInfo.index] = row.accepted;
+    };
     this.rows.push(row);
 
     slider.addEventListener('input', () => {
@@ -140,7 +145,7 @@ export class TuningPanel {
       } else {
         changes = { [spec.name]: Number.isFinite(v) ? v : raw };
       }
-      this.submit(row, nest(path, changes));
+      this.submit(row, nest(path, changes), Number.isFinite(v) ? v : null);
     };
     slider.addEventListener('change', () => commit(fromPosition(scale, Number(slider.value))));
     number.addEventListener('change', () => {
@@ -151,16 +156,18 @@ export class TuningPanel {
     return node;
   }
 
-  async submit(row, params) {
+  async submit(row, params, value) {
     row.status.className = 'tune-status pending';
     row.status.textContent = 'sending…';
     row.node.classList.remove('refused');
     try {
       const ack = await this.send(params);
+      if (value !== null) row.accepted = value;
       row.status.className = 'tune-status ok';
       row.status.textContent = `✓ applied${ack && Number.isFinite(ack.t) ? ` at t = ${ack.t.toFixed(2)} s` : ''}`;
     } catch (error) {
       const e = error || {};
+      row.revert();
       row.status.className = 'tune-status error';
       row.node.classList.add('refused');
       const message = e.message || e.code || 'refused';
