@@ -11,6 +11,9 @@ const ControllerRegistry& Controllers() {
     RegisterOpenLoopController(r);
     RegisterCascadeController(r);
     RegisterRmpcController(r);
+    RegisterFeedbackLinearizationControllers(r);
+    RegisterTwoTimeScaleController(r);
+    RegisterBacksteppingObserverController(r);
     return r;
   }();
   return registry;
