@@ -16,7 +16,7 @@ option(WMRLAB_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(WMRLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(WMRLAB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WMRLAB_BUILD_BENCH "Build the benchmark programs in bench/" ON)
-option(WMRLAB_WEB_TEST "Register the dashboard's browser test (tests/web); not yet passing, so opt-in" OFF)
+option(WMRLAB_WEB_TEST "Register the dashboard's browser test (tests/web); scripts/test turns it on" OFF)
 option(WMRLAB_REQUIRE_WEB_TEST "Fail the configure step when the browser test cannot be registered" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
