@@ -332,3 +332,13 @@ test('a second run with another gain, then the compare view overlays both', asyn
 test('the page raised no script errors', () => {
   assert.deepEqual(pageErrors, []);
 });
+
+test('the server stops cleanly on SIGTERM after the session', async () => {
+  await context.close();
+  context = null;
+  const exited = new Promise((resolve) => server.once('exit', (code, signal) => resolve({ code, signal })));
+  server.kill('SIGTERM');
+  const result = await Promise.race([exited, new Promise((resolve) => setTimeout(() => resolve({ code: 'timeout' }), 15000))]);
+  assert.deepEqual(result, { code: 0, signal: null }, `server log:\n${serverLog}`);
+  assert.doesNotMatch(serverLog, /Sanitizer|runtime error/, serverLog);
+});
