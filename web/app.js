@@ -24,7 +24,8 @@ const state = {
 // --- messages --------------------------------------------------------------------------
 
 function showMessage(kind, title, error) {
-  const box = $('messages');
+  // Errors stay at the top until dismissed; notices go to the corner and fade.
+  const box = kind === 'error' || kind === 'warning' ? $('messages') : $('notices');
   const details = [];
   if (error instanceof ApiError || (error && error.code)) {
     if (error.field) details.push(element('span', { class: 'field-ref mono', text: error.field }));
@@ -43,14 +44,14 @@ function showMessage(kind, title, error) {
   if (error && Array.isArray(error.issues) && error.issues.length) {
     const list = element('ul', { class: 'issues' });
     for (const issue of error.issues.slice(0, 12))
-      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issue.message || issue.rule || ''}` })]));
+      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issue.rule ? `${issue.rule}${issue.got !== undefined ? `, got ${issue.got}` : ''}` : issue.message || ''}` })]));
     if (error.issues.length > 12) list.append(element('li', { text: `… ${error.issues.length - 12} more` }));
     node.append(list);
   }
   close.addEventListener('click', () => node.remove());
   box.prepend(node);
   while (box.children.length > 4) box.lastChild.remove();
-  if (kind !== 'error') setTimeout(() => node.remove(), 5000);
+  if (kind !== 'error') setTimeout(() => node.remove(), kind === 'info' ? 3000 : 6000);
   return node;
 }
 
@@ -154,7 +155,19 @@ function controllerOf(run) {
 function openLive(id) {
   closeSocket();
   state.reconnects = 0;
+  Object.assign(stream, { dropped: 0, badFrames: 0, lastBad: '' });
+  showStreamNote();
   connect(id);
+}
+
+// What the stream lost: frames the server dropped for this (slow) viewer, frames we could not read.
+const stream = { dropped: 0, badFrames: 0, lastBad: '' };
+
+function showStreamNote() {
+  const parts = [];
+  if (stream.dropped > 0) parts.push(`${stream.dropped} frames dropped by the server for this viewer`);
+  if (stream.badFrames > 0) parts.push(`${stream.badFrames} unreadable frame(s) ignored (last: ${stream.lastBad})`);
+  $('dropped').textContent = parts.length ? `· ${parts.join(' · ')}` : '';
 }
 
 function connect(id) {
@@ -183,7 +196,10 @@ function connect(id) {
     },
     onSample(frame) {
       runView.addSample(frame);
-      if (Number.isFinite(frame.dropped) && frame.dropped > 0) $('dropped').textContent = `· ${frame.dropped} frames dropped by the server for this viewer`;
+      if (Number.isFinite(frame.dropped) && frame.dropped !== stream.dropped) {
+        stream.dropped = frame.dropped;
+        showStreamNote();
+      }
       if (state.run && state.run.status !== 'running') {
         state.run.status = 'running';
         setRunHeader(state.run);
@@ -206,7 +222,9 @@ function connect(id) {
       showMessage('error', `Run #${id}`, frame.error || {});
     },
     onBadFrame(reason) {
-      $('dropped').textContent = `· ${socket.badFrames} unreadable frame(s) ignored (last: ${reason})`;
+      stream.badFrames = socket.badFrames;
+      stream.lastBad = reason;
+      showStreamNote();
     },
     onClose({ code, reason, clean }) {
       if (state.socket !== socket) return;
@@ -295,7 +313,8 @@ async function startRun() {
   } catch (error) {
     if (error.issues && error.issues.length) {
       const unmatched = form.instance.showIssues(error.issues);
-      showMessage('error', `The scenario was refused (${error.issues.length} problem${error.issues.length > 1 ? 's' : ''})`, { ...error, issues: unmatched.length ? unmatched : error.issues, message: error.message, code: error.code, field: error.field, hint: error.hint });
+      // The banner lists the issues (their joined text would repeat them); the fields show them too.
+      showMessage('error', `The scenario was refused (${error.issues.length} problem${error.issues.length > 1 ? 's' : ''})`, { code: error.code, message: unmatched.length ? `${unmatched.length} not shown in the form:` : 'marked in the form:', issues: unmatched.length ? unmatched : error.issues });
     } else {
       if (error.field) form.instance.showIssues([{ pointer: error.field, message: error.message }]);
       showMessage('error', 'The run could not be started', error);
@@ -357,6 +376,7 @@ async function compare(ids) {
 async function init() {
   runView = new RunView({
     canvas: $('top-view'),
+    legend: $('top-view-legend'),
     follow: $('follow-robot'),
     fit: $('fit-view'),
     charts: $('charts'),

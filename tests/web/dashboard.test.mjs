@@ -36,6 +36,8 @@ let page;
 const pageErrors = [];
 let firstRunId;
 let secondRunId;
+// Set when the WebSocket route has passed a sample frame and injected bad frames after it.
+let injected = false;
 
 function waitForListening(child) {
   return new Promise((resolve, reject) => {
@@ -124,6 +126,23 @@ before(async () => {
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
   });
   page = context.pages()[0] || (await context.newPage());
+  // Bad frames injected into the live stream must be ignored, never break the page. Routing
+  // patches the page's WebSocket, so it is set up before the page loads.
+  await page.routeWebSocket(/\/ws\/runs\//, (ws) => {
+    const upstream = ws.connectToServer();
+    let injectedHere = false; // into every connection, after its first sample
+    ws.onMessage((message) => upstream.send(message));
+    upstream.onMessage((message) => {
+      ws.send(message);
+      if (!injectedHere && typeof message === 'string' && message.includes('"type":"sample"')) {
+        injectedHere = true;
+        injected = true;
+        ws.send('{ this is not json');
+        ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
+        ws.send(JSON.stringify({ type: 'mystery' }));
+      }
+    });
+  });
   page.on('pageerror', (error) => pageErrors.push(error.message));
   page.on('console', (message) => {
     if (message.type() === 'error' && !/Failed to load resource/.test(message.text())) pageErrors.push(message.text());
@@ -147,6 +166,16 @@ test('the page loads its modules and builds the form from the catalog and the pr
   const catalog = await getJson('/api/catalog');
   const presets = await getJson('/api/presets');
   assert.ok(presets.presets.some((p) => p.name === PRESET), `the server lists no preset ${PRESET}`);
+  // A cascade shows its outer and inner law, each with its own schema's inputs.
+  if (presets.presets.some((p) => p.name === 'rmpc-cascade')) {
+    await page.locator('#preset-select').selectOption('rmpc-cascade');
+    await page.waitForFunction(() => document.querySelector('#preset-summary').textContent === 'rmpc-cascade');
+    assert.equal(await page.locator('[data-pointer="/controller/type"]').inputValue(), 'cascade');
+    assert.equal(await page.locator('[data-pointer="/controller/params/outer/type"]').inputValue(), 'rmpc');
+    assert.equal(await page.locator('[data-pointer="/controller/params/inner/type"]').inputValue(), 'computed-torque');
+    assert.equal(await page.locator('[data-pointer="/controller/params/outer/params/horizon"]').count(), 1);
+    assert.equal(await page.locator('[data-pointer="/controller/params/inner/params/kp"]').count(), 1);
+  }
   await page.locator('#preset-select').selectOption(PRESET);
   await page.waitForFunction(() => document.querySelector('#preset-summary').textContent === 'rmpc-kinematic');
   assert.equal(await page.locator('[data-pointer="/controller/type"]').inputValue(), 'rmpc');
@@ -176,7 +205,7 @@ test('an invalid scenario is refused and the field is shown with the message', a
   assert.match(await message.textContent(), /\/dt/);
   const issue = page.locator('[data-pointer="/dt"]').locator('xpath=..').locator('.issue');
   await issue.waitFor({ timeout: 5000 });
-  assert.match(await issue.textContent(), /0\.1|dt|must/);
+  assert.match(await issue.textContent(), /0\.1/); // the rule names the largest dt
   assert.ok(await page.locator('[data-pointer="/dt"]').evaluate((n) => n.classList.contains('invalid')));
   await page.screenshot({ path: path.join(artifacts, '02-invalid-scenario.png') });
   await page.locator('[data-pointer="/dt"]').fill(String((await getJson(`/api/presets/${PRESET}`)).dt));
@@ -184,22 +213,7 @@ test('an invalid scenario is refused and the field is shown with the message', a
 });
 
 test('a run starts from the page and streams: the top view redraws and the charts grow', async () => {
-  // Bad frames injected into the live stream must be ignored, never break the page.
-  let injected = false;
-  await page.routeWebSocket(/\/ws\/runs\//, (ws) => {
-    const upstream = ws.connectToServer();
-    ws.onMessage((message) => upstream.send(message));
-    upstream.onMessage((message) => {
-      ws.send(message);
-      if (!injected && typeof message === 'string' && message.includes('"sample"')) {
-        injected = true;
-        ws.send('{ this is not json');
-        ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
-        ws.send(JSON.stringify({ type: 'mystery' }));
-      }
-    });
-  });
-  firstRunId = await startFromForm({ realtimeFactor: 2 });
+  firstRunId = await startFromForm({ realtimeFactor: 1 });
   assert.ok(firstRunId > 0);
   await page.waitForFunction(() => document.body.dataset.runStatus === 'running', null, { timeout: 15000 });
   await page.locator('#chart-errors').waitFor({ timeout: 10000 });
@@ -217,7 +231,10 @@ test('a run starts from the page and streams: the top view redraws and the chart
   await page.locator('#chart-solve').waitFor({ timeout: 5000 });
   assert.ok((await points('#chart-solve')) > 0);
   assert.ok(injected, 'no sample frame passed the stream');
-  await until('the bad frames to be counted', async () => /unreadable frame/.test(await page.locator('#dropped').textContent()));
+  let note = '';
+  await until('the bad frames to be counted', async () => /unreadable frame/.test((note = await page.locator('#dropped').textContent()))).catch((error) => {
+    throw new Error(`${error.message}; the stream note says "${note}"`);
+  });
   // Zoom and pan leave the view usable; follow keeps the robot in the centre.
   const box = await page.locator('#top-view').boundingBox();
   await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
@@ -233,12 +250,14 @@ test('a run starts from the page and streams: the top view redraws and the chart
 
 test('a gain slider changes the running controller and the store records params_changed', async () => {
   assert.equal(await page.evaluate(() => document.body.dataset.runStatus), 'running', 'the run ended before the slider could be moved');
-  const slider = page.locator('#tuning-panel input[type="range"][data-param="k1"]');
+  const row = page.locator('#tuning-panel .tune-row').filter({ has: page.locator('input[type="range"][data-param="k1"]') });
+  const slider = row.locator('input[type="range"]');
   await slider.waitFor({ timeout: 5000 });
   assert.ok(await slider.isEnabled());
-  const number = page.locator('#tuning-panel .tune-row', { has: slider }).locator('.tune-number');
+  const number = row.locator('.tune-number');
   const before = Number(await number.inputValue());
   // Drag the thumb to the right, as a user would.
+  await slider.scrollIntoViewIfNeeded();
   const box = await slider.boundingBox();
   const position = Number(await slider.inputValue()) / Number(await slider.getAttribute('max'));
   const x = box.x + 8 + position * (box.width - 16);
@@ -248,7 +267,7 @@ test('a gain slider changes the running controller and the store records params_
   await page.mouse.up();
   const after = Number(await number.inputValue());
   assert.ok(after > before, `the slider did not raise k1 (${before} -> ${after})`);
-  const status = page.locator('#tuning-panel .tune-row', { has: slider }).locator('.tune-status');
+  const status = row.locator('.tune-status');
   await until('the ack of set_params', async () => /applied/.test(await status.textContent()), 10000);
   const event = await until('a params_changed event in the store', async () => {
     const answer = await getJson(`/api/runs/${firstRunId}/events`);
@@ -287,7 +306,6 @@ test('Stop ends the run and the stored run replays through the same views', asyn
 });
 
 test('a second run with another gain, then the compare view overlays both', async () => {
-  await page.unrouteAll({ behavior: 'ignoreErrors' });
   await page.locator('[data-pointer="/controller/params/k1"]').fill('2.5');
   await page.locator('[data-pointer="/duration"]').fill('12');
   secondRunId = await startFromForm({ realtimeFactor: 0 });
@@ -313,4 +331,14 @@ test('a second run with another gain, then the compare view overlays both', asyn
 
 test('the page raised no script errors', () => {
   assert.deepEqual(pageErrors, []);
+});
+
+test('the server stops cleanly on SIGTERM after the session', async () => {
+  await context.close();
+  context = null;
+  const exited = new Promise((resolve) => server.once('exit', (code, signal) => resolve({ code, signal })));
+  server.kill('SIGTERM');
+  const result = await Promise.race([exited, new Promise((resolve) => setTimeout(() => resolve({ code: 'timeout' }), 15000))]);
+  assert.deepEqual(result, { code: 0, signal: null }, `server log:\n${serverLog}`);
+  assert.doesNotMatch(serverLog, /Sanitizer|runtime error/, serverLog);
 });

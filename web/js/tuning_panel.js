@@ -123,9 +123,14 @@ export class TuningPanel {
       element('span', { class: 'unit', text: spec.unit ? `[${spec.unit}]` : '' }),
     ]);
     const rangeText = element('div', { class: 'tune-range', text: `${formatNumber(scale.lo)} … ${formatNumber(scale.hi)}${scale.kind === 'log' ? ' (log)' : ''}` });
-    const node = element('div', { class: 'tune-row', 'data-pointer': pointer }, [label, number, slider, rangeText, status]);
+    const node = element('div', { class: 'tune-row', 'data-tune-pointer': pointer }, [label, number, slider, rangeText, status]);
     slider.title = `${name}: ${rangeText.textContent}`;
-    const row = { spec, slider, number, status, node };
+    const row = { spec, slider, number, status, node, accepted: value };
+    // A refused value leaves the slider where the controller's value still is.
+    row.revert = () => {
+      slider.value = String(toPosition(scale, row.accepted));
+      if (arrayInfo) arrayInfo.array[arrayInfo.index] = row.accepted;
+    };
     this.rows.push(row);
 
     slider.addEventListener('input', () => {
@@ -140,7 +145,7 @@ export class TuningPanel {
       } else {
         changes = { [spec.name]: Number.isFinite(v) ? v : raw };
       }
-      this.submit(row, nest(path, changes));
+      this.submit(row, nest(path, changes), Number.isFinite(v) ? v : null);
     };
     slider.addEventListener('change', () => commit(fromPosition(scale, Number(slider.value))));
     number.addEventListener('change', () => {
@@ -151,19 +156,24 @@ export class TuningPanel {
     return node;
   }
 
-  async submit(row, params) {
+  async submit(row, params, value) {
     row.status.className = 'tune-status pending';
     row.status.textContent = 'sending…';
     row.node.classList.remove('refused');
     try {
       const ack = await this.send(params);
+      if (value !== null) row.accepted = value;
       row.status.className = 'tune-status ok';
       row.status.textContent = `✓ applied${ack && Number.isFinite(ack.t) ? ` at t = ${ack.t.toFixed(2)} s` : ''}`;
     } catch (error) {
       const e = error || {};
+      row.revert();
       row.status.className = 'tune-status error';
       row.node.classList.add('refused');
-      row.status.textContent = `✗ ${e.field ? `${e.field}: ` : ''}${e.message || e.code || 'refused'}`;
+      const message = e.message || e.code || 'refused';
+      // The server's message often starts with the pointer already.
+      const field = e.field && !message.startsWith(e.field) ? `${e.field}: ` : '';
+      row.status.textContent = `✗ ${field}${message}`;
       row.status.title = e.hint || '';
     }
   }
