@@ -1,5 +1,6 @@
 #include "sim/disturbances.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
@@ -128,6 +129,70 @@ class GaussianDisturbance final : public Disturbance {
   std::array<NoiseStream, kMaxChannels> streams_;
 };
 
+// A seeded random walk, linearly interpolated between knots every `hold` seconds so the signal
+// (a slip velocity) is continuous: w_0 = start, w_k = clamp(w_{k−1} + intensity · √hold · N_k,
+// ±limit) (limit 0 = unbounded), N_k = NoiseStream(seed, GaussianDisturbanceStream(index,
+// channel)).Gaussian(k). Still a pure function of t: the walk is replayed from knot 0 whenever t
+// moves back past the knot last reached (rare: the loop only moves forward, RK4 stages stay
+// within one step), and cached otherwise, so a run costs O(1) per call.
+class RandomWalkDisturbance final : public Disturbance {
+ public:
+  RandomWalkDisturbance(const json& params, std::uint64_t seed, int index)
+      : routing_(Routing::FromParams(params)), start_(params["start"].get<double>()),
+        step_std_(params["intensity"].get<double>() * std::sqrt(params["hold"].get<double>())),
+        hold_(params["hold"].get<double>()), limit_(params["limit"].get<double>()) {
+    for (int c = 0; c < kMaxChannels; ++c) {
+      const auto i = static_cast<std::size_t>(c);
+      streams_[i] = NoiseStream(seed, GaussianDisturbanceStream(index, c));
+      knot_[i] = 0;
+      value_[i] = Clamp(start_);
+      next_[i] = Step(c, 0, value_[i]);
+    }
+  }
+  std::string type() const override { return "random-walk"; }
+  void AddTo(double t, PlantDisturbance& out) const override {
+    const double position = std::max(t, 0.0) / hold_;
+    const double slot = std::floor(position);
+    const auto knot = static_cast<std::uint64_t>(slot);
+    const double fraction = position - slot;
+    for (int c = 0; c < routing_.channels; ++c) {
+      const double weight = routing_.weights[static_cast<std::size_t>(c)];
+      if (weight == 0.0) continue;
+      Advance(c, knot);
+      const auto i = static_cast<std::size_t>(c);
+      routing_.Add(c, weight * (value_[i] + fraction * (next_[i] - value_[i])), out);
+    }
+  }
+
+ private:
+  double Clamp(double value) const { return limit_ > 0 ? std::clamp(value, -limit_, limit_) : value; }
+  // w_{k+1} from w_k.
+  double Step(int channel, std::uint64_t k, double value) const {
+    return Clamp(value + step_std_ * streams_[static_cast<std::size_t>(channel)].Gaussian(k + 1));
+  }
+  // Moves the cached pair (w_k, w_{k+1}) of `channel` to knot k.
+  void Advance(int channel, std::uint64_t knot) const {
+    const auto i = static_cast<std::size_t>(channel);
+    if (knot < knot_[i]) {
+      knot_[i] = 0;
+      value_[i] = Clamp(start_);
+      next_[i] = Step(channel, 0, value_[i]);
+    }
+    while (knot_[i] < knot) {
+      value_[i] = next_[i];
+      ++knot_[i];
+      next_[i] = Step(channel, knot_[i], value_[i]);
+    }
+  }
+
+  Routing routing_;
+  double start_, step_std_, hold_, limit_;
+  std::array<NoiseStream, kMaxChannels> streams_;
+  // The cache: knot index reached and the walk's value there and at the next knot.
+  mutable std::array<std::uint64_t, kMaxChannels> knot_{};
+  mutable std::array<double, kMaxChannels> value_{}, next_{};
+};
+
 class Paper000TorqueDisturbance final : public Disturbance {
  public:
   explicit Paper000TorqueDisturbance(const json& params) : scale_(params["scale"].get<double>()) {}
@@ -230,6 +295,28 @@ void RegisterDisturbances(DisturbanceRegistry& registry) {
     entry.resolve = RoutingResolve(entry.schema);
     entry.make = [](const json& params, std::uint64_t seed, int index) -> std::unique_ptr<Disturbance> {
       return std::make_unique<GaussianDisturbance>(params, seed, index);
+    };
+    registry.Add(std::move(entry));
+  }
+  {
+    DisturbanceRegistry::Entry entry;
+    entry.name = "random-walk";
+    entry.description =
+        "A seeded random walk, continuous in time: knots every `hold` seconds, w_k = clamp(w_{k-1} + "
+        "intensity · sqrt(hold) · N(0, 1), ±limit) from w_0 = start, linear in between; an independent walk "
+        "per channel from the run's seed and this entry's list position, reproducible and a pure function of "
+        "t. Paper 004's slowly varying wheel slip (target slip).";
+    entry.schema = SchemaWith({Real("start", 0.0, "N·m, m/s or rad/s (by target)", "value at t = 0"),
+                               AtLeast(Real("intensity", 0.01, "(by target)/sqrt(s)",
+                                            "diffusion: the walk's standard deviation grows as intensity · sqrt(t)"),
+                                       0.0),
+                               Positive(Real("hold", 0.5, "s", "time between knots")),
+                               AtLeast(Real("limit", 0.0, "N·m, m/s or rad/s (by target)",
+                                            "the walk is clamped to ±limit; 0 = unbounded"),
+                                       0.0)});
+    entry.resolve = RoutingResolve(entry.schema);
+    entry.make = [](const json& params, std::uint64_t seed, int index) -> std::unique_ptr<Disturbance> {
+      return std::make_unique<RandomWalkDisturbance>(params, seed, index);
     };
     registry.Add(std::move(entry));
   }

@@ -14,8 +14,10 @@
 //             for [k·hold, (k+1)·hold) is NoiseStream(seed, GaussianDisturbanceStream(index,
 //             channel)).Gaussian(k), so the signal is a pure function of t (RK4 stages, replays)
 //             and each channel and each list entry draws its own independent stream.
+//   random-walk  a seeded random walk with knots every `hold` s, linear in between (continuous),
+//             optionally clamped to ±limit (paper 004's slowly varying slip)
 //   paper000-torque  τ_d = scale · [sin(t/20), 2 sin(t/20)] on [right, left] (paper 000, Sect. 4)
-// All are deterministic for a seed; only `gaussian` depends on it.
+// All are deterministic for a seed; only `gaussian` and `random-walk` depend on it.
 
 #include <cstdint>
 
