@@ -27,6 +27,7 @@ void RegisterUnicyclePlant(PlantRegistry& registry);
 void RegisterDiffDrivePlant(PlantRegistry& registry);
 void RegisterVelcmdPlant(PlantRegistry& registry);
 void RegisterReferences(ReferenceRegistry& registry);
+void RegisterSequenceReference(ReferenceRegistry& registry);  // sim/sequence_reference.cc
 void RegisterDisturbances(DisturbanceRegistry& registry);
 
 }  // namespace wmrlab

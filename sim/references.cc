@@ -578,6 +578,7 @@ void RegisterReferences(ReferenceRegistry& registry) {
   RegisterRectangle(registry);
   RegisterFigureEight(registry);
   RegisterWaypoints(registry);
+  RegisterSequenceReference(registry);
 }
 
 }  // namespace wmrlab

@@ -13,6 +13,8 @@
 //   rectangle     constant speed round a rectangle with circular-arc corners (ω_r jumps at arc ends)
 //   figure-eight  lemniscate of Gerono at a constant parameter rate
 //   waypoints     straight legs joined by circular fillets, constant speed, holds the last point
+//   sequence      segments of the types above one after another, each moved to start where the last
+//                 ended (sim/sequence_reference.cc; position and heading continuous)
 
 #include <vector>
 
