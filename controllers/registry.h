@@ -31,5 +31,6 @@ void RegisterCascadeController(ControllerRegistry& registry);
 void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
 void RegisterTwoTimeScaleController(ControllerRegistry& registry);
 void RegisterBacksteppingObserverController(ControllerRegistry& registry);
+void RegisterFuzzySlipControllers(ControllerRegistry& registry);  // fuzzy-t1, fuzzy-it2
 
 }  // namespace wmrlab
