@@ -17,10 +17,16 @@
 // The switch near the singularity (eq. 11): h is singular at e_p1 = 0. The paper switches to
 // another law inside |e_p1| < λ; its printed form is garbled in our copy, so we state ours:
 // inside the band h (in the feedforward, the feedback and the adaptive law alike) is evaluated
-// with e_p1 replaced by λ·sgn(e_p1) (sgn 0 = +1). That is continuous at |e_p1| = λ, keeps
-// ‖h⁻¹‖ ≤ 2b/(λ r²)·(…) bounded, and equals the paper's law outside the band. The diagnostic
-// `singular_band` is 1 while it is in force. The wheel-speed command is clamped to
-// ±wheel_speed_limit.
+// with e_p1 = +λ. Row 1 of h does not depend on e_p1, so ė_p1 = −Λ1 e_p1 − … still holds there;
+// row 2 becomes (e_p1/λ)× the commanded one: the turn rate ω = (q2 + …)/λ then steers the
+// heading so that the lateral error decays (a look-ahead of λ in effect). `band` chooses where:
+//   forward (default): e_p1 < λ, so a target just behind never makes the robot reverse;
+//   symmetric: |e_p1| < λ, the paper's band; beyond −λ the law drives backwards towards the
+//     target, and after an overshoot it turns the robot round (measured in the preset's
+//     description). Using sgn(e_p1)·λ inside the band flips the sign of the heading loop at
+//     every crossing of e_p1 = 0 (we tried it: forwards-backwards flips), so we do not.
+// The diagnostic `singular_band` is 1 while the band is in force. The wheel-speed command is
+// clamped to ±wheel_speed_limit.
 //
 // Inner loop (wheel velocity). Wheel speeds w = X ν (encoders; X = [[1, b], [1, −b]]/r):
 //   ẇ = g τ − X M̂⁻¹ Ĉ(ν) ν + d_v,   g = X M̂⁻¹ B̄   (from P2: M̄ ν̇ + C̄ ν = B̄ (τ − τ_d))
