@@ -119,25 +119,30 @@ if(WMRLAB_BUILD_BENCH)
   endforeach()
 endif()
 
-# Browser test of the dashboard (tests/web): node's test runner drives Debian's Chromium through
-# playwright-core against the built server. Registered where node, Chromium and the npm packages
-# are present (scripts/setup --browser installs them; scripts/test asks for it).
-if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY
-   AND EXISTS "${PROJECT_SOURCE_DIR}/tests/web/dashboard.test.mjs")
+# Browser tests of the dashboard (tests/web/*.test.mjs, one CTest test each, sharing
+# tests/web/harness.mjs): node's test runner drives Debian's Chromium through playwright-core
+# against the built server. Registered where node, Chromium and the npm packages are present
+# (scripts/setup --browser installs them; scripts/test asks for it).
+file(GLOB WMRLAB_WEB_TEST_FILES CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/web/*.test.mjs")
+if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_WEB_TEST_FILES)
   find_program(WMRLAB_NODE node)
   find_program(WMRLAB_CHROMIUM chromium PATHS /usr/bin NO_DEFAULT_PATH)
   if(WMRLAB_NODE AND WMRLAB_CHROMIUM AND EXISTS "${PROJECT_SOURCE_DIR}/tests/web/node_modules/playwright-core"
      AND EXISTS "${PROJECT_SOURCE_DIR}/web/node_modules/uplot")
-    add_test(NAME web_dashboard COMMAND "${WMRLAB_NODE}" --test tests/web/dashboard.test.mjs
-             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-    set_tests_properties(web_dashboard PROPERTIES TIMEOUT 300
-      ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
+    foreach(web_test IN LISTS WMRLAB_WEB_TEST_FILES)
+      get_filename_component(web_test_file "${web_test}" NAME)
+      string(REPLACE ".test.mjs" "" web_test_name "${web_test_file}")
+      add_test(NAME web_${web_test_name} COMMAND "${WMRLAB_NODE}" --test "tests/web/${web_test_file}"
+               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+      set_tests_properties(web_${web_test_name} PROPERTIES TIMEOUT 300 LABELS browser
+        ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
+    endforeach()
   elseif(WMRLAB_REQUIRE_WEB_TEST)
-    # scripts/test asks for the browser test: a missing prerequisite must fail, not skip silently.
-    message(FATAL_ERROR "web_dashboard test cannot be registered: needs node, /usr/bin/chromium, "
+    # scripts/test asks for the browser tests: a missing prerequisite must fail, not skip silently.
+    message(FATAL_ERROR "the browser tests cannot be registered: they need node, /usr/bin/chromium, "
                         "tests/web/node_modules and web/node_modules (scripts/setup --browser)")
   else()
-    message(STATUS "web_dashboard test not registered: needs node, /usr/bin/chromium, tests/web/node_modules "
+    message(STATUS "browser tests not registered: they need node, /usr/bin/chromium, tests/web/node_modules "
                    "and web/node_modules (scripts/setup --browser)")
   endif()
 endif()

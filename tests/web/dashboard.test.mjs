@@ -5,164 +5,59 @@
 // stream does not break the page, a gain slider changes the running controller (the store then
 // holds a params_changed event), an invalid scenario is refused with its field shown, a stored
 // run replays, and the compare view overlays two runs with the best metrics marked.
-// Screenshots go to tests/web/artifacts/ (git-ignored).
+// The server and browser come from harness.mjs.
 //
 //   WMRLAB_BINARY=build/wmrlab node --test tests/web/dashboard.test.mjs
-// Environment: WMRLAB_BINARY (default build/wmrlab), WMRLAB_CHROMIUM (default /usr/bin/chromium).
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
-import { createHash } from 'node:crypto';
-import fs from 'node:fs';
-import os from 'node:os';
-import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { startSession, until } from './harness.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
-const repo = path.resolve(here, '..', '..');
-const binary = path.resolve(repo, process.env.WMRLAB_BINARY || 'build/wmrlab');
-const chromiumPath = process.env.WMRLAB_CHROMIUM || '/usr/bin/chromium';
-const artifacts = path.join(here, 'artifacts');
 const PRESET = 'rmpc-kinematic';
 
-let scratch;
-let server;
-let serverLog = '';
-let base;
-let context;
+let session;
 let page;
-const pageErrors = [];
 let firstRunId;
 let secondRunId;
 // Set when the WebSocket route has passed a sample frame and injected bad frames after it.
 let injected = false;
 
-function waitForListening(child) {
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`server did not start within 20 s:\n${serverLog}`)), 20000);
-    const onData = (chunk) => {
-      serverLog += chunk;
-      const match = /listening on (http:\/\/[^\s/]+)\//.exec(serverLog);
-      if (match) {
-        clearTimeout(timer);
-        resolve(match[1]);
-      }
-    };
-    child.stdout.on('data', onData);
-    child.stderr.on('data', (chunk) => (serverLog += chunk));
-    child.on('exit', (code) => {
-      clearTimeout(timer);
-      reject(new Error(`server exited with ${code}:\n${serverLog}`));
-    });
-  });
-}
-
-async function getJson(route) {
-  const response = await fetch(`${base}${route}`);
-  const body = await response.json();
-  assert.ok(response.ok, `GET ${route}: ${response.status} ${JSON.stringify(body)}`);
-  return body;
-}
-
-async function until(what, check, timeoutMs = 20000, intervalMs = 200) {
-  const deadline = Date.now() + timeoutMs;
-  let last;
-  while (Date.now() < deadline) {
-    try {
-      last = await check();
-      if (last) return last;
-    } catch (error) {
-      last = error;
-    }
-    await new Promise((r) => setTimeout(r, intervalMs));
-  }
-  throw new Error(`timed out waiting for ${what} (last: ${last instanceof Error ? last.message : JSON.stringify(last)})`);
-}
-
-// A digest of the canvas's pixels: changes when anything on it is redrawn differently.
-function canvasDigest(selector) {
-  return page.evaluate((s) => document.querySelector(s).toDataURL('image/png'), selector).then((url) => createHash('sha256').update(url).digest('hex'));
-}
-
-// Share of canvas pixels that are not the white background (the grid alone is a few percent).
-function inkFraction(selector) {
-  return page.evaluate((s) => {
-    const canvas = document.querySelector(s);
-    const data = canvas.getContext('2d').getImageData(0, 0, canvas.width, canvas.height).data;
-    let ink = 0;
-    for (let i = 0; i < data.length; i += 4) if (data[i] < 200 || data[i + 1] < 200 || data[i + 2] < 200) ink++;
-    return ink / (data.length / 4);
-  }, selector);
-}
-
-const points = (selector) => page.locator(selector).getAttribute('data-points').then(Number);
-
-async function startFromForm({ realtimeFactor }) {
-  await page.locator('[data-pointer="/realtime_factor"]').fill(String(realtimeFactor));
-  const before = await page.evaluate(() => document.body.dataset.runId || '');
-  await page.locator('#start-button').click();
-  await page.waitForFunction((previous) => document.body.dataset.runId && document.body.dataset.runId !== previous, before, { timeout: 15000 });
-  return Number(await page.evaluate(() => document.body.dataset.runId));
-}
+const getJson = (route) => session.getJson(route);
+const canvasDigest = (selector) => session.canvasDigest(selector);
+const inkFraction = (selector) => session.inkFraction(selector);
+const points = (selector) => session.points(selector);
+const startFromForm = (options) => session.startFromForm(options);
 
 before(async () => {
-  assert.ok(fs.existsSync(binary), `no server binary at ${binary} (set WMRLAB_BINARY)`);
-  assert.ok(fs.existsSync(chromiumPath), `no Chromium at ${chromiumPath} (scripts/setup --browser installs it)`);
-  assert.ok(fs.existsSync(path.join(repo, 'web', 'node_modules', 'uplot', 'dist', 'uPlot.esm.js')), 'uPlot missing: run scripts/setup (npm ci --prefix web)');
-  fs.mkdirSync(artifacts, { recursive: true });
-  scratch = fs.mkdtempSync(path.join(os.tmpdir(), 'wmrlab-web-test-'));
-  server = spawn(binary, ['serve', '--port', '0', '--db', path.join(scratch, 'data', 'wmrlab.db'), '--web', path.join(repo, 'web')], {
-    cwd: repo,
-    env: { ...process.env, WMRLAB_TOKEN: '' },
-    stdio: ['ignore', 'pipe', 'pipe'],
+  session = await startSession({
+    // Bad frames injected into the live stream must be ignored, never break the page. Routing
+    // patches the page's WebSocket, so it is set up before the page loads.
+    beforeLoad: (p) =>
+      p.routeWebSocket(/\/ws\/runs\//, (ws) => {
+        const upstream = ws.connectToServer();
+        let injectedHere = false; // into every connection, after its first sample
+        ws.onMessage((message) => upstream.send(message));
+        upstream.onMessage((message) => {
+          ws.send(message);
+          if (!injectedHere && typeof message === 'string' && message.includes('"type":"sample"')) {
+            injectedHere = true;
+            injected = true;
+            ws.send('{ this is not json');
+            ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
+            ws.send(JSON.stringify({ type: 'mystery' }));
+          }
+        });
+      }),
   });
-  base = await waitForListening(server);
-  context = await chromium.launchPersistentContext(path.join(scratch, 'profile'), {
-    executablePath: chromiumPath,
-    headless: true,
-    viewport: { width: 1280, height: 800 },
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-  });
-  page = context.pages()[0] || (await context.newPage());
-  // Bad frames injected into the live stream must be ignored, never break the page. Routing
-  // patches the page's WebSocket, so it is set up before the page loads.
-  await page.routeWebSocket(/\/ws\/runs\//, (ws) => {
-    const upstream = ws.connectToServer();
-    let injectedHere = false; // into every connection, after its first sample
-    ws.onMessage((message) => upstream.send(message));
-    upstream.onMessage((message) => {
-      ws.send(message);
-      if (!injectedHere && typeof message === 'string' && message.includes('"type":"sample"')) {
-        injectedHere = true;
-        injected = true;
-        ws.send('{ this is not json');
-        ws.send(JSON.stringify({ type: 'sample', t: 'soon', values: 'none' }));
-        ws.send(JSON.stringify({ type: 'mystery' }));
-      }
-    });
-  });
-  page.on('pageerror', (error) => pageErrors.push(error.message));
-  page.on('console', (message) => {
-    if (message.type() === 'error' && !/Failed to load resource/.test(message.text())) pageErrors.push(message.text());
-  });
+  page = session.page;
 });
 
 after(async () => {
-  if (context) await context.close().catch(() => {});
-  if (server && server.exitCode === null) {
-    const exited = new Promise((resolve) => server.once('exit', resolve));
-    server.kill('SIGTERM');
-    await Promise.race([exited, new Promise((r) => setTimeout(r, 5000))]);
-    if (server.exitCode === null) server.kill('SIGKILL');
-  }
-  if (scratch) fs.rmSync(scratch, { recursive: true, force: true });
+  if (session) await session.close();
 });
 
 test('the page loads its modules and builds the form from the catalog and the preset', async () => {
-  await page.goto(`${base}/`);
-  await page.waitForFunction(() => document.body.dataset.ready === 'true', null, { timeout: 15000 });
+  await session.open('/');
   const catalog = await getJson('/api/catalog');
   const presets = await getJson('/api/presets');
   assert.ok(presets.presets.some((p) => p.name === PRESET), `the server lists no preset ${PRESET}`);
@@ -193,7 +88,7 @@ test('the page loads its modules and builds the form from the catalog and the pr
   // The preset's value, not the default, is in the form.
   const scenario = await getJson(`/api/presets/${PRESET}`);
   assert.equal(Number(await page.locator('[data-pointer="/controller/params/horizon"]').inputValue()), scenario.controller.params.horizon);
-  await page.screenshot({ path: path.join(artifacts, '01-form.png') });
+  await session.screenshot('01-form.png');
 });
 
 test('an invalid scenario is refused and the field is shown with the message', async () => {
@@ -207,7 +102,7 @@ test('an invalid scenario is refused and the field is shown with the message', a
   await issue.waitFor({ timeout: 5000 });
   assert.match(await issue.textContent(), /0\.1/); // the rule names the largest dt
   assert.ok(await page.locator('[data-pointer="/dt"]').evaluate((n) => n.classList.contains('invalid')));
-  await page.screenshot({ path: path.join(artifacts, '02-invalid-scenario.png') });
+  await session.screenshot('02-invalid-scenario.png');
   await page.locator('[data-pointer="/dt"]').fill(String((await getJson(`/api/presets/${PRESET}`)).dt));
   await page.locator('.message .close').first().click();
 });
@@ -280,7 +175,7 @@ test('a gain slider changes the running controller and the store records params_
   await number.press('Enter');
   await until('the refusal', async () => /✗/.test(await status.textContent()), 10000);
   assert.match(await status.textContent(), /k1/);
-  await page.screenshot({ path: path.join(artifacts, '03-live-run.png') });
+  await session.screenshot('03-live-run.png');
 });
 
 test('Stop ends the run and the stored run replays through the same views', async () => {
@@ -302,7 +197,7 @@ test('Stop ends the run and the stored run replays through the same views', asyn
   });
   await page.waitForTimeout(200);
   assert.notEqual(await canvasDigest('#top-view'), digest, 'moving the replay scrubber did not move the robot');
-  await page.screenshot({ path: path.join(artifacts, '04-replay.png') });
+  await session.screenshot('04-replay.png');
 });
 
 test('a second run with another gain, then the compare view overlays both', async () => {
@@ -326,19 +221,17 @@ test('a second run with another gain, then the compare view overlays both', asyn
   assert.ok((await page.locator('#compare-chart').getAttribute('data-points')) > 0);
   assert.ok((await inkFraction('#compare-canvas')) > 0.01, 'the compare view drew no paths');
   await page.waitForTimeout(300);
-  await page.screenshot({ path: path.join(artifacts, '05-compare.png') });
+  await session.screenshot('05-compare.png');
 });
 
 test('the page raised no script errors', () => {
-  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(session.pageErrors, []);
 });
 
 test('the server stops cleanly on SIGTERM after the session', async () => {
-  await context.close();
-  context = null;
-  const exited = new Promise((resolve) => server.once('exit', (code, signal) => resolve({ code, signal })));
-  server.kill('SIGTERM');
-  const result = await Promise.race([exited, new Promise((resolve) => setTimeout(() => resolve({ code: 'timeout' }), 15000))]);
-  assert.deepEqual(result, { code: 0, signal: null }, `server log:\n${serverLog}`);
-  assert.doesNotMatch(serverLog, /Sanitizer|runtime error/, serverLog);
+  const result = await session.close();
+  const log = session.serverLog();
+  session = null;
+  assert.deepEqual(result, { code: 0, signal: null }, `server log:\n${log}`);
+  assert.doesNotMatch(log, /Sanitizer|runtime error/, log);
 });
