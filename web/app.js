@@ -269,7 +269,8 @@ async function replayStored(id, { afterStatus = false } = {}) {
       return;
     }
     const channels = Array.isArray(run.channels) ? run.channels : [];
-    const wanted = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'].filter((c) => channels.includes(c));
+    // Every channel: the generic charts show whatever the run recorded.
+    const wanted = channels.includes('t') || !channels.length ? channels : ['t', ...channels];
     const series = wanted.length ? await api.series(id, wanted, 4000) : { values: {} };
     if (state.run && state.run.id !== id && afterStatus) return;
     state.run = run;
@@ -290,7 +291,7 @@ async function replayStored(id, { afterStatus = false } = {}) {
 
 function openRun(run) {
   showTab('live');
-  location.hash = `run=${run.id}`;
+  setHash(`run=${run.id}`);
   if (isTerminal(run.status)) replayStored(run.id);
   else {
     state.run = run;
@@ -366,7 +367,7 @@ async function compare(ids) {
     return;
   }
   showTab('compare');
-  location.hash = `compare=${ids.join(',')}`;
+  setHash(`compare=${ids.join(',')}`);
   $('compare-hint').textContent = `runs ${ids.map((id) => `#${id}`).join(', ')}`;
   await compareView.show(ids);
 }
@@ -380,6 +381,7 @@ async function init() {
     follow: $('follow-robot'),
     fit: $('fit-view'),
     charts: $('charts'),
+    panels: $('scene-panels'),
     events: $('events'),
     replay: $('replay'),
     scrubber: $('replay-scrubber'),
@@ -432,6 +434,22 @@ async function init() {
 
   await initPresets();
 
+  openFromHash();
+  // A shared link pasted into this tab changes only the hash: open what it names.
+  window.addEventListener('hashchange', openFromHash);
+  document.body.dataset.ready = 'true';
+}
+
+// The URL's hash names a run (#run=7) or a comparison (#compare=3,4,5): a share link. The
+// page sets the hash itself as the user opens runs; those changes are not acted on twice.
+let ownHash = null;
+function setHash(hash) {
+  ownHash = `#${hash}`;
+  location.hash = hash;
+}
+function openFromHash() {
+  if (location.hash === ownHash) return;
+  ownHash = location.hash;
   const hash = new URLSearchParams(location.hash.slice(1));
   if (hash.get('run')) {
     const id = Number(hash.get('run'));
@@ -441,7 +459,6 @@ async function init() {
     runList.select(ids);
     compare(ids);
   }
-  document.body.dataset.ready = 'true';
 }
 
 window.addEventListener('unhandledrejection', (event) => {

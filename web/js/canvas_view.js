@@ -36,7 +36,7 @@ export class TopView {
     this.context = canvas.getContext('2d');
     this.options = { legend: true, ...options };
     this.paths = []; // {label, color, width, dash, x: number[], y: number[], count?}
-    this.robots = []; // {x, y, theta, color, label, ghost}
+    this.robots = []; // {x, y, theta, color, label, ghost, point (a dot, no heading)}
     this.horizon = null; // [[x, y, theta], ...]
     this.center = { x: 0, y: 0 };
     this.scale = 200; // pixels per metre
@@ -208,7 +208,7 @@ export class TopView {
     ctx.setTransform(this.ratio, 0, 0, this.ratio, 0, 0);
     const w = this.cssWidth, h = this.cssHeight;
     if (this.autoFit) this.fit();
-    const followed = this.follow && this.robots.find((r) => !r.ghost);
+    const followed = this.follow && this.robots.find((r) => !r.ghost && !r.point);
     if (followed && Number.isFinite(followed.x) && Number.isFinite(followed.y)) this.center = { x: followed.x, y: followed.y };
     ctx.fillStyle = '#ffffff';
     ctx.fillRect(0, 0, w, h);
@@ -364,6 +364,19 @@ export class TopView {
   drawRobot(ctx, robot) {
     if (!Number.isFinite(robot.x) || !Number.isFinite(robot.y)) return;
     const [px, py] = this.toScreen(robot.x, robot.y);
+    if (robot.point) {
+      // A point of interest without a heading (a look-ahead point, an end effector...).
+      ctx.save();
+      ctx.fillStyle = robot.color || '#555';
+      ctx.strokeStyle = '#ffffff';
+      ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      ctx.arc(px, py, 4.5, 0, 2 * Math.PI);
+      ctx.fill();
+      ctx.stroke();
+      ctx.restore();
+      return;
+    }
     const theta = Number.isFinite(robot.theta) ? robot.theta : 0;
     const radius = robot.ghost ? 6 : 9;
     ctx.save();
@@ -427,7 +440,7 @@ export class TopView {
     const entries = [];
     for (const path of this.paths) if (path.label) entries.push({ label: path.label, color: path.color, dash: path.dash, kind: 'line' });
     if (this.horizon) entries.push({ label: 'MPC predicted horizon', color: '#e8710a', dash: [4, 3], kind: 'dots' });
-    for (const robot of this.robots) if (robot.label) entries.push({ label: robot.label, color: robot.ghost ? '#ffffff' : robot.color, stroke: robot.ghost ? robot.color : '#0b2942', kind: 'robot' });
+    for (const robot of this.robots) if (robot.label) entries.push({ label: robot.label, color: robot.ghost ? '#ffffff' : robot.color, stroke: robot.ghost ? robot.color : robot.point ? robot.color : '#0b2942', kind: 'robot' });
     return entries;
   }
 

@@ -2,7 +2,8 @@
 // and right, each with its unit), a live legend, drag-to-zoom on t (double-click resets) and a
 // cursor shared by the charts of one group. Live samples are appended to plain arrays and drawn
 // at most once per animation frame; past `maxPoints` every other point is dropped so that a
-// long run stays cheap. The container's data-points attribute tells how many points it holds.
+// long run stays cheap. The container's data-points attribute tells how many points it holds,
+// data-live-series how many series have a value at the last one.
 
 import uPlot from 'uplot';
 
@@ -129,8 +130,12 @@ export class TimeChart {
     return this.columns[0].length;
   }
 
+  // data-points: samples held; data-live-series: series with a finite value at the last sample
+  // (a series that never gets data shows up there, not in the point count).
   publishCount() {
     this.container.dataset.points = String(this.pointCount());
+    const last = this.columns[0].length - 1;
+    this.container.dataset.liveSeries = String(last < 0 ? 0 : this.columns.slice(1).filter((c) => Number.isFinite(c[last])).length);
   }
 
   redraw() {

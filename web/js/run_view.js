@@ -1,13 +1,20 @@
 // The view of one run, live or replayed: the top view (reference path, trail, robot, reference
-// pose, MPC horizon), the charts (tracking errors, inputs, solve time when the run records
-// solve_us), the event log and, for a stored run, a time scrubber with play/pause. Live frames
-// (hello history, samples) and a stored series fill the same arrays, so both go through the
-// same drawing code.
+// pose, MPC horizon, and what the scene hooks of web/js/scenes/ add for the plant or controller),
+// the charts (tracking errors, inputs, solve time when the run records solve_us, the hooks'
+// declared charts, then every other recorded channel grouped by quantity with a picker), the
+// event log and, for a stored run, a time scrubber with play/pause. Live frames (hello history,
+// samples) and a stored series fill the same arrays, so both go through the same drawing code.
 
 import { TopView } from './canvas_view.js';
 import { TimeChart } from './charts.js';
 import { element } from './param_form.js';
 import { formatNumber, formatSeconds } from './format.js';
+import { chartId, groupChannels, SHOWN_ELSEWHERE } from './channel_groups.js';
+import { scenesFor } from './scene_hooks.js';
+import './scenes/index.js';
+
+// Channel groups charted when a run opens; the picker shows the rest.
+const DEFAULT_GROUPS = 6;
 
 const KEPT = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'];
 const MAX_TRAIL = 200000;
@@ -56,6 +63,7 @@ export class RunView {
     });
     this.el.play.addEventListener('click', () => (this.playing ? this.pause() : this.play()));
     this.charts = [];
+    this.panels = [];
     this.clear();
   }
 
@@ -67,6 +75,11 @@ export class RunView {
     this.view.clear();
     for (const chart of this.charts) chart.destroy();
     this.charts = [];
+    this.extraCharts = []; // {chart, channels}
+    for (const panel of this.panels || []) panel.destroy();
+    this.panels = [];
+    this.scenes = [];
+    if (this.el.panels) this.el.panels.replaceChildren();
     this.el.charts.replaceChildren(element('p', { class: 'muted placeholder', text: 'Charts appear when a run starts or is opened.' }));
     this.el.events.replaceChildren();
     this.eventCount = 0;
@@ -125,8 +138,71 @@ export class RunView {
       });
       this.charts.push(this.solveChart);
     }
-    if (!this.charts.length) this.el.charts.replaceChildren(element('p', { class: 'muted placeholder', text: `This run records none of x_e, y_e, θ_e, u0, u1 (channels: ${channels.join(', ') || 'none'}).` }));
+    for (const name of channels) if (!(name in this.data)) this.data[name] = [];
+    this.scenes = scenesFor(run && run.scenario, channels);
+    this.addExtraCharts(run, channels, box);
+    for (const scene of this.scenes) {
+      if (!scene.panel || !this.el.panels) continue;
+      const container = element('div', { class: 'scene-panel', 'data-scene': scene.name });
+      this.el.panels.append(container);
+      try {
+        scene.panel.create(container, run && run.scenario);
+        this.panels.push(scene.panel);
+      } catch (error) {
+        console.warn(`scene ${scene.name}: ${error.message}`);
+      }
+    }
+    if (!this.charts.length) this.el.charts.replaceChildren(element('p', { class: 'muted placeholder', text: `This run records no channel to chart (channels: ${channels.join(', ') || 'none'}).` }));
     this.el.charts.dataset.count = String(this.charts.length);
+  }
+
+  // The hooks' declared charts, then one chart per group of the remaining channels; the first
+  // DEFAULT_GROUPS groups are shown, a row of toggles above them shows or hides any group.
+  addExtraCharts(run, channels, box) {
+    const declared = [];
+    for (const scene of this.scenes) {
+      if (typeof scene.charts !== 'function') continue;
+      try {
+        for (const spec of scene.charts(channels, run && run.scenario) || []) {
+          const series = (spec.series || []).filter((s) => channels.includes(s.channel));
+          if (series.length) declared.push({ ...spec, series });
+        }
+      } catch (error) {
+        console.warn(`scene ${scene.name}: ${error.message}`);
+      }
+    }
+    const claimed = new Set(SHOWN_ELSEWHERE);
+    for (const spec of declared) for (const s of spec.series) claimed.add(s.channel);
+    const groups = groupChannels(channels, claimed);
+    const make = (key, title, spec, visible) => {
+      const body = box(chartId(key), title);
+      const node = body.parentElement;
+      node.dataset.group = key;
+      node.hidden = !visible;
+      const chart = new TimeChart(body, { ...spec, group: 'run' });
+      const entry = { key, title, chart, node, channels: spec.series.map((s) => s.channel) };
+      this.extraCharts.push(entry);
+      this.charts.push(chart);
+      return entry;
+    };
+    for (const spec of declared) make(spec.key, spec.title, spec, true);
+    groups.forEach((group, i) =>
+      make(group.key, group.title, { series: group.channels.map((c) => ({ channel: c, label: c, scale: 'left' })), left: { label: group.key.startsWith('*_') ? group.title : group.key } }, i < DEFAULT_GROUPS),
+    );
+    if (!groups.length) return;
+    // The picker: one toggle per group, above the extra charts.
+    const picker = element('div', { class: 'channel-picker', id: 'channel-picker' }, [element('span', { class: 'muted small', text: 'channels:' })]);
+    for (const entry of this.extraCharts.slice(declared.length)) {
+      const input = element('input', { type: 'checkbox', 'data-group': entry.key });
+      input.checked = !entry.node.hidden;
+      input.addEventListener('change', () => {
+        entry.node.hidden = !input.checked;
+        if (input.checked) entry.chart.fitSize();
+      });
+      picker.append(element('label', { class: 'small', title: entry.channels.join(', ') }, [input, document.createTextNode(` ${entry.key}`)]));
+    }
+    const firstExtra = this.extraCharts[declared.length];
+    this.el.charts.insertBefore(picker, firstExtra.node);
   }
 
   // Fills from {name: [values]} (hello history or the series endpoint).
@@ -134,7 +210,7 @@ export class RunView {
     const get = (name) => (Array.isArray(values[name]) ? values[name] : []);
     const t = get('t');
     const n = t.length;
-    for (const name of KEPT) {
+    for (const name of new Set([...KEPT, ...this.channels])) {
       const column = get(name);
       this.data[name] = column.length === n ? column.slice() : new Array(n).fill(null);
     }
@@ -143,6 +219,7 @@ export class RunView {
     if (this.errorChart) this.errorChart.setData(t, [this.data.x_e, this.data.y_e, this.data.theta_e]);
     if (this.inputChart) this.inputChart.setData(t, [this.data.u0, this.data.u1]);
     if (this.solveChart) this.solveChart.setData(t, [this.data.solve_us]);
+    for (const extra of this.extraCharts) extra.chart.setData(t, extra.channels.map((c) => this.data[c]));
     this.updateScene();
   }
 
@@ -157,7 +234,7 @@ export class RunView {
     const t = Number.isFinite(frame.t) ? frame.t : value('t');
     if (!Number.isFinite(t) || t < this.lastT) return; // stale or repeated
     this.lastT = t;
-    for (const name of KEPT) {
+    for (const name in this.data) {
       const column = this.data[name];
       column.push(name === 't' ? t : value(name));
       if (column.length > MAX_TRAIL) column.splice(0, column.length - MAX_TRAIL);
@@ -166,6 +243,7 @@ export class RunView {
     if (this.errorChart) this.errorChart.append(t, [value('x_e'), value('y_e'), value('theta_e')]);
     if (this.inputChart) this.inputChart.append(t, [value('u0'), value('u1')]);
     if (this.solveChart) this.solveChart.append(t, [value('solve_us')]);
+    for (const extra of this.extraCharts) extra.chart.append(t, extra.channels.map(value));
     if ('horizon' in frame) this.view.setHorizon(Array.isArray(frame.horizon) ? frame.horizon.filter((p) => Array.isArray(p) && p.length >= 2) : null);
     this.updateScene();
   }
@@ -181,6 +259,23 @@ export class RunView {
     if (i >= 0) {
       if (d.x_ref[i] !== null) robots.push({ x: d.x_ref[i], y: d.y_ref[i], theta: d.theta_ref[i], color: '#6b7280', ghost: true, label: 'reference pose' });
       robots.push({ x: d.x[i], y: d.y[i], theta: d.theta[i], color: '#1f77b4', label: 'robot' });
+    }
+    for (const scene of this.scenes) {
+      if (typeof scene.scene !== 'function') continue;
+      try {
+        const extra = scene.scene(d, n, this.run && this.run.scenario) || {};
+        paths.push(...(extra.paths || []));
+        robots.push(...(extra.robots || []));
+      } catch (error) {
+        console.warn(`scene ${scene.name}: ${error.message}`);
+      }
+    }
+    for (const panel of this.panels) {
+      try {
+        panel.update(d, n);
+      } catch (error) {
+        console.warn(`scene panel: ${error.message}`);
+      }
     }
     this.view.setPaths(paths);
     this.view.setRobots(robots);
