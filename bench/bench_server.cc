@@ -216,11 +216,12 @@ int main(int argc, char** argv) {
       figures[prefix + "store_samples_per_s"] = ingest;
       figures[prefix + "viewer_frames"] = viewer_frames;
     };
+    // The preset as shipped (outer MPC on the Gauss-Newton real-time iteration), then with
+    // NLopt's SLSQP outer (bench_sim's slower variant).
     measure_live(scenario, "live_");
-    // The same with the outer MPC on the Gauss-Newton real-time iteration (bench_sim's faster variant).
-    json rti = scenario;
-    rti["controller"]["params"]["outer"]["params"]["solver"] = "gauss-newton-rti";
-    measure_live(rti, "live_rti_");
+    json slsqp = scenario;
+    slsqp["controller"]["params"]["outer"]["params"]["solver"] = "nlopt";
+    measure_live(slsqp, "live_slsqp_");
 
     // ---- fanout: N viewers at 30 Hz on one paced run ----
     json paced = context->presets->Load("kanayama-circle");

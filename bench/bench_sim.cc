@@ -107,8 +107,8 @@ int main() {
   std::printf("P2 RK4 dt=1ms, hand-inlined baseline: median %.2f M steps/s\n", baseline.median / 1e6);
   std::printf("interface / baseline: %.2f\n", ours.median / baseline.median);
 
-  // Closed loop: the rmpc-cascade preset without sinks, as shipped (NLopt SLSQP) and with the
-  // outer MPC switched to the Gauss-Newton real-time iteration.
+  // Closed loop: the rmpc-cascade preset without sinks with each outer solver: the Gauss-Newton
+  // real-time iteration (as shipped) and NLopt's SLSQP.
   const nlohmann::json preset = wmrlab::PresetLibrary(wmrlab::FindPresetsDirectory()).Load("rmpc-cascade");
   auto realtime_factors_of = [](const nlohmann::json& scenario_json, double& simulated) {
     std::vector<double> factors;
@@ -123,27 +123,29 @@ int main() {
     return factors;
   };
   double simulated = 0;
-  const std::vector<double> slsqp_factors = realtime_factors_of(preset, simulated);
-  nlohmann::json rti_preset = preset;
+  nlohmann::json slsqp_preset = preset, rti_preset = preset;
+  slsqp_preset["controller"]["params"]["outer"]["params"]["solver"] = "nlopt";
   rti_preset["controller"]["params"]["outer"]["params"]["solver"] = "gauss-newton-rti";
+  const std::vector<double> slsqp_factors = realtime_factors_of(slsqp_preset, simulated);
   const std::vector<double> rti_factors = realtime_factors_of(rti_preset, simulated);
   const Stats rtf = Summarise(slsqp_factors), rti_rtf = Summarise(rti_factors);
   const double rtf_min = *std::min_element(slsqp_factors.begin(), slsqp_factors.end());
   const double rti_min = *std::min_element(rti_factors.begin(), rti_factors.end());
-  std::printf("rmpc-cascade closed loop (%.0f s simulated, no sinks), SLSQP: median %.0fx real time, slowest %.0fx\n",
-              simulated, rtf.median, rtf_min);
-  std::printf("rmpc-cascade closed loop, Gauss-Newton RTI outer: median %.0fx real time, slowest %.0fx\n",
-              rti_rtf.median, rti_min);
+  std::printf("rmpc-cascade closed loop (%.0f s simulated, no sinks), Gauss-Newton RTI outer (as shipped): median %.0fx "
+              "real time, slowest %.0fx\n",
+              simulated, rti_rtf.median, rti_min);
+  std::printf("rmpc-cascade closed loop, NLopt SLSQP outer: median %.0fx real time, slowest %.0fx (RTI / SLSQP %.1f)\n",
+              rtf.median, rtf_min, rti_rtf.median / rtf.median);
 
   nlohmann::json figures = {{"bench", "sim"},
                             {"p2_rk4_steps_per_s_median", ours.median},
                             {"p2_rk4_steps_per_s_p99_slowest", slowest},
                             {"p2_rk4_inline_baseline_steps_per_s_median", baseline.median},
                             {"interface_to_baseline_ratio", ours.median / baseline.median},
-                            {"rmpc_cascade_realtime_factor_median", rtf.median},
-                            {"rmpc_cascade_realtime_factor_min", rtf_min},
-                            {"rmpc_cascade_rti_realtime_factor_median", rti_rtf.median},
-                            {"rmpc_cascade_rti_realtime_factor_min", rti_min}};
+                            {"rmpc_cascade_realtime_factor_median", rti_rtf.median},
+                            {"rmpc_cascade_realtime_factor_min", rti_min},
+                            {"rmpc_cascade_slsqp_realtime_factor_median", rtf.median},
+                            {"rmpc_cascade_slsqp_realtime_factor_min", rtf_min}};
   std::printf("%s\n", figures.dump().c_str());
   return 0;
 }

@@ -230,5 +230,30 @@ TEST(Cascade, PresetRmpcCascadeRunsTheTubeMpcOverComputedTorque) {
   EXPECT_GE(run.layout.IndexOf("solve_us"), 0);
 }
 
+// The preset drives its outer MPC with the Gauss-Newton real-time iteration (12-25x faster than
+// NLopt's SLSQP here, see bench_sim); both solve the same problem, so the closed loops must agree.
+TEST(Cascade, PresetRmpcCascadeTracksAlikeWithTheRtiAndWithSlsqp) {
+  if (!Controllers().Find("rmpc")) GTEST_SKIP() << "rmpc is not registered in this build";
+  const auto rti = testing::RunPreset("rmpc-cascade");
+  const auto slsqp = testing::RunPreset(
+      "rmpc-cascade", {{"controller", {{"params", {{"outer", {{"params", {{"solver", "nlopt"}}}}}}}}}});
+  ASSERT_EQ(rti.outcome.status, RunStatus::kFinished) << rti.outcome.message;
+  ASSERT_EQ(slsqp.outcome.status, RunStatus::kFinished) << slsqp.outcome.message;
+  ASSERT_EQ(rti.rows.size(), slsqp.rows.size());
+  double largest_gap = 0;
+  for (std::size_t i = 0; i < rti.rows.size(); ++i)
+    largest_gap = std::max(largest_gap, std::hypot(rti.Value(i, "x") - slsqp.Value(i, "x"), rti.Value(i, "y") - slsqp.Value(i, "y")));
+  const double rti_final = std::hypot(rti.Last("x_e"), rti.Last("y_e"));
+  const double slsqp_final = std::hypot(slsqp.Last("x_e"), slsqp.Last("y_e"));
+  std::printf("rmpc-cascade RTI vs SLSQP outer: largest path gap %.3g m, final error %.3g vs %.3g m\n", largest_gap,
+              rti_final, slsqp_final);
+  // Measured: path gap 8.5e-3 m at most (during the first turn), final errors 1.86e-4 and 1.88e-4 m.
+  EXPECT_LT(largest_gap, 0.02);
+  EXPECT_LT(rti_final, 1e-3);
+  EXPECT_LT(slsqp_final, 1e-3);
+  EXPECT_EQ(rti.outcome.metrics["solver"]["failures"], 0);
+  EXPECT_EQ(slsqp.outcome.metrics["solver"]["failures"], 0);
+}
+
 }  // namespace
 }  // namespace wmrlab

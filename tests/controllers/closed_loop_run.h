@@ -103,10 +103,12 @@ inline RecordedRun RunClosedLoop(const nlohmann::json& plant_spec, const nlohman
 
 // Runs presets/<name>.json as written (noise-free presets only: the sensor noise streams are
 // the scenario builder's business).
-inline RecordedRun RunPreset(const std::string& name) {
+// `patch` (an RFC 7386 merge patch) changes the preset first, e.g. to swap a solver.
+inline RecordedRun RunPreset(const std::string& name, const nlohmann::json& patch = nullptr) {
   std::ifstream file(std::string(WMRLAB_SOURCE_DIR) + "/presets/" + name + ".json");
   EXPECT_TRUE(file.good()) << name;
-  const nlohmann::json preset = nlohmann::json::parse(file);
+  nlohmann::json preset = nlohmann::json::parse(file);
+  if (!patch.is_null()) preset.merge_patch(patch);
   const nlohmann::json noise = preset.value("sensor_noise", nlohmann::json::object());
   for (const auto& [key, value] : noise.items())
     EXPECT_EQ(value, 0) << "RunPreset handles noise-free presets only: " << key;
