@@ -26,12 +26,17 @@ const CHARTS = {
   '#chart-ch-fuzzy_weights_velocity': 4,
 };
 
-test('a live fuzzy-slip run grows its slip, wheel-speed and weight charts', async () => {
-  const created = await session.sendJson('POST', '/api/runs', { preset: 'fuzzy-slip', overrides: { '/realtime_factor': 2 } });
-  assert.equal(created.status, 201, JSON.stringify(created.body));
-  const id = created.body.id;
-  await session.open(`/#run=${id}`);
+test('fuzzy-slip started from the form grows its slip, wheel-speed and weight charts live', async () => {
+  await session.open('/');
+  await page.locator('#preset-select').selectOption('fuzzy-slip');
+  await page.waitForFunction(() => document.querySelector('#preset-summary').textContent === 'fuzzy-slip');
+  const id = await session.startFromForm({ realtimeFactor: 2 });
   await page.waitForFunction(() => document.body.dataset.runStatus === 'running', null, { timeout: 15000 });
+  // The form sent the preset's controller unchanged (its true_disturbances list included).
+  const stored = await session.getJson(`/api/runs/${id}`);
+  assert.equal(stored.scenario.controller.type, 'fuzzy-it2');
+  assert.equal(stored.scenario.controller.params.true_disturbances.length, 5);
+  assert.equal(stored.scenario.reference.type, 'sequence');
   for (const chart of Object.keys(CHARTS)) await page.locator(chart).waitFor({ timeout: 10000 });
   const first = {};
   for (const chart of Object.keys(CHARTS))

@@ -215,7 +215,8 @@ class ComponentForm {
     for (const spec of specs) {
       const pointer = `${this.pointer}/params/${spec.name}`;
       const given = params[spec.name];
-      if (spec.kind === 'object' && (isComponent(given) || isComponent(spec.default) || this.kind === 'controllers')) {
+      if (spec.kind === 'object' && !Array.isArray(given) && !Array.isArray(spec.default) && (isComponent(given) || isComponent(spec.default) || this.kind === 'controllers')) {
+        // (An array-valued object parameter, e.g. a list of disturbance specs, is edited as JSON.)
         // A nested law (a cascade's outer/inner).
         const nested = new ComponentForm(this.catalog, 'controllers', isComponent(given) ? given : isComponent(spec.default) ? spec.default : { type: this.defaultNested(spec.name), params: {} }, pointer, {
           title: `${spec.name}`,
