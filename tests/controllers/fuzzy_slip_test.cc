@@ -4,9 +4,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "sim/catalog.h"
 #include "tests/controllers/scenario_run.h"
 
 namespace wmrlab {
@@ -199,13 +202,37 @@ void Print(const char* name, const PresetFigures& f) {
 struct Measured {
   PresetFigures it2, t1;
   double max_error_after_first_joint = 0;
+  double slip_truth_mismatch = 0;  // recorded slip_* against the scenario's disturbances
 };
+
+// Largest difference between the recorded slip channels and the scenario's own disturbances
+// evaluated at the sample times (the same seed and list positions as the plant's).
+double SlipTruthMismatch(const json& scenario, const RecordedRun& run) {
+  std::vector<std::unique_ptr<Disturbance>> disturbances;
+  for (std::size_t i = 0; i < scenario["disturbances"].size(); ++i) {
+    ValidationIssues issues;
+    const json spec = Disturbances().ResolveSpec(scenario["disturbances"][i], "/d", issues);
+    disturbances.push_back(Disturbances().Find(spec["type"])->make(spec["params"], scenario["seed"].get<std::uint64_t>(),
+                                                                   static_cast<int>(i)));
+  }
+  double worst = 0;
+  for (std::size_t row = 0; row < run.rows.size(); row += 37) {
+    PlantDisturbance d;
+    for (const auto& disturbance : disturbances) disturbance->AddTo(run.Value(row, "t"), d);
+    worst = std::max({worst, std::fabs(d.slip[0] - run.Value(row, "slip_right")),
+                      std::fabs(d.slip[1] - run.Value(row, "slip_left")),
+                      std::fabs(d.slip[2] - run.Value(row, "slip_lateral")),
+                      std::fabs(d.torque[1] - run.Value(row, "tau_d_true_left"))});
+  }
+  return worst;
+}
 const Measured& BothPresets() {
   static const Measured measured = [] {
     Measured m;
     RecordedRun run;
     m.it2 = Measure("fuzzy-slip", &run);
     m.max_error_after_first_joint = run.MaxPositionError(19.0);
+    m.slip_truth_mismatch = SlipTruthMismatch(LoadPreset("fuzzy-slip"), run);
     m.t1 = Measure("fuzzy-slip-t1");
     Print("fuzzy-slip (IT2)", m.it2);
     Print("fuzzy-slip-t1 (T1)", m.t1);
@@ -230,6 +257,8 @@ TEST(FuzzySlip, BothLoopsCloseOnTheFuzzySlipPresets) {
   // The reference changes shape at 20 s (line -> circle) and 45 s (circle -> sine); the error
   // stays bounded through both joints.
   EXPECT_LT(BothPresets().max_error_after_first_joint, 0.08);
+  // The slip the charts show is the slip the plant felt.
+  EXPECT_LT(BothPresets().slip_truth_mismatch, 1e-12);
 }
 
 TEST(FuzzySlip, MeasuredRankingOfTypeOneAgainstIntervalTypeTwo) {

@@ -216,7 +216,7 @@ TEST(TwoTimeScale, RefusesWhatItCannotRun) {
   Controllers().ResolveSpec({{"type", "two-time-scale"}, {"params", {{"true_disturbance", {{"type", "wind"}}}}}},
                             "/controller", issues);
   EXPECT_EQ(issues.Message(),
-            "/controller/params/true_disturbance/type: must be one of: constant, gaussian, paper000-torque, sine, step, "
+            "/controller/params/true_disturbance/type: must be one of: constant, gaussian, paper000-torque, random-walk, sine, step, "
             "got \"wind\"");
 }
 
