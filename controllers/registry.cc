@@ -14,6 +14,7 @@ const ControllerRegistry& Controllers() {
     RegisterFeedbackLinearizationControllers(r);
     RegisterTwoTimeScaleController(r);
     RegisterBacksteppingObserverController(r);
+    RegisterFormationDmpcController(r);
     return r;
   }();
   return registry;

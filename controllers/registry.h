@@ -31,5 +31,6 @@ void RegisterCascadeController(ControllerRegistry& registry);
 void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
 void RegisterTwoTimeScaleController(ControllerRegistry& registry);
 void RegisterBacksteppingObserverController(ControllerRegistry& registry);
+void RegisterFormationDmpcController(ControllerRegistry& registry);  // paper 001, plant group
 
 }  // namespace wmrlab

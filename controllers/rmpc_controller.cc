@@ -43,6 +43,9 @@ TubeMpcSettings SettingsFromParameters(const nlohmann::json& p) {
                : terminal == "none" ? TerminalConstraintMode::kNone
                                     : TerminalConstraintMode::kHard;
   s.slack_weight = p.at("slack_weight").get<double>();
+  s.k3_terminal = p.at("terminal_heading_gain").get<double>();
+  s.terminal_bound = p.at("terminal_bound").get<double>();
+  s.look_ahead = p.at("look_ahead").get<double>();
   return s;
 }
 
@@ -86,6 +89,15 @@ const ParameterSchema& RmpcController::Schema() {
              "nlopt: the algorithm above to convergence; gauss-newton-rti: rti_iterations Gauss-Newton SQP steps per tick"),
       Between(Integer("rti_iterations", 1, "gauss-newton-rti: SQP steps per tick (1 = real-time iteration)"), 1, 1000),
       Boolean("warm_start", true, "start each solve from the shifted last plan (else from the Kanayama rollout)"),
+      AtLeast(Real("terminal_heading_gain", 0.0, "m/(rad·s)",
+                   "k3 of a terminal set k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| (paper 001 eq. 8); 0: no heading term (paper 000)"),
+              0.0),
+      AtLeast(Real("terminal_bound", 0.0, "m/s",
+                   "right side of the terminal set (paper 001: a(1 − λ_r)); 0: a λ_tube (paper 000 eq. 10)"),
+              0.0),
+      AtLeast(Real("look_ahead", 0.0, "m",
+                   "d: regulate the error of the point d ahead of the axle (paper 001 eq. 3); 0: the axle (paper 000)"),
+              0.0),
   };
   return schema;
 }
@@ -180,9 +192,15 @@ int RmpcController::Solve(SolverReport& report) {
 }
 
 void RmpcController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  Eigen::Vector3d e0 = TrackingError(in.observation.pose, in.reference.pose);
+  e0.x() -= settings_.look_ahead;
+  ComputeFromError(e0, ReferenceMotion{in.reference.v, 0.0, in.reference.omega}, in.observation.pose, out);
+}
+
+void RmpcController::ComputeFromError(const Eigen::Vector3d& e0, const ReferenceMotion& reference,
+                                      const Eigen::Vector3d& pose, ControllerOutput& out) {
   const auto start = std::chrono::steady_clock::now();
-  const Eigen::Vector3d e0 = TrackingError(in.observation.pose, in.reference.pose);
-  problem_.SetMeasuredError(e0, in.reference.v, in.reference.omega);
+  problem_.SetMeasuredError(e0, reference);
 
   // First guess: the shifted last plan, or the terminal controller rolled out.
   if (warm_start_ && have_plan_)
@@ -227,7 +245,7 @@ void RmpcController::Compute(const ControllerInput& in, ControllerOutput& out) {
 
   const int N = settings_.horizon;
   out.predicted_poses.resize(static_cast<std::size_t>(N + 1));
-  out.predicted_poses[0] = in.observation.pose;
+  out.predicted_poses[0] = pose;
   for (int i = 0; i < N; ++i) {
     out.predicted_poses[static_cast<std::size_t>(i + 1)] = UnicycleArcStep(
         out.predicted_poses[static_cast<std::size_t>(i)], Eigen::Vector2d(plan_[2 * i], plan_[2 * i + 1]), settings_.delta);
@@ -237,7 +255,7 @@ void RmpcController::Compute(const ControllerInput& in, ControllerOutput& out) {
   out.diagnostics[0] = std::fabs(e0.x()) + std::fabs(e0.y());
   out.diagnostics[1] = problem_.InputTube(v, omega);
   out.diagnostics[2] = terminal_measure;
-  out.diagnostics[3] = std::max(0.0, terminal_measure - settings_.a * settings_.lambda_tube);
+  out.diagnostics[3] = std::max(0.0, terminal_measure - settings_.TerminalBound());
   report.solve_time_us = MicrosecondsSince(start);
 }
 

@@ -49,7 +49,10 @@
 //   (Kanayama heading gain), terminal_constraint "hard" | "soft" | "none", slack_weight ρ = 1000
 //   [s/m], algorithm "SLSQP" | "MMA" | "CCSAQ" | "COBYLA", max_iterations 100, tolerance 1e-6
 //   (NLopt ftol_rel and xtol_rel; RTI relative step), constraint_tolerance 1e-6, solver
-//   "nlopt" | "gauss-newton-rti", rti_iterations 1, warm_start true.
+//   "nlopt" | "gauss-newton-rti", rti_iterations 1, warm_start true; for paper 001's followers
+//   (formation-dmpc) terminal_heading_gain k3 [m/(rad·s)] and terminal_bound [m/s] (terminal set
+//   k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| ≤ bound; defaults 0 and 0 = paper 000's a λ_tube), and
+//   look_ahead d [m] (the error of the point d ahead of the axle; default 0).
 //   Tunable while running: q, r, heading_weight, terminal_heading_weight, k1, k2, k3,
 //   slack_weight (ApplyChanges takes effect at the next tick).
 //
@@ -86,6 +89,12 @@ class RmpcController final : public Controller {
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
+  // One tick from an error measured by the caller (e0 of the point look_ahead ahead of the axle)
+  // and the reference's held motion; `pose` is the robot's pose for the predicted horizon. What
+  // Compute does after measuring the tracking error; formation-dmpc drives each robot with it.
+  // `out` as for Compute (command 2, diagnostics 4).
+  void ComputeFromError(const Eigen::Vector3d& e0, const ReferenceMotion& reference, const Eigen::Vector3d& pose,
+                        ControllerOutput& out);
 
   nlohmann::json parameters() const override { return params_; }
   ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;

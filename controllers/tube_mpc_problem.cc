@@ -41,20 +41,24 @@ constexpr double kFaceSigns[4][2] = {{1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
 
 }  // namespace
 
-Eigen::Vector3d ErrorTransition(const Eigen::Vector3d& e, const Eigen::Vector2d& u, double v_r, double omega_r,
-                                double delta, Eigen::Matrix3d* A, Eigen::Matrix<double, 3, 2>* B) {
+Eigen::Vector3d ErrorTransition(const Eigen::Vector3d& e, const Eigen::Vector2d& u, const ReferenceMotion& reference,
+                                double look_ahead, double delta, Eigen::Matrix3d* A, Eigen::Matrix<double, 3, 2>* B) {
   const double v = u.x(), omega = u.y();
   const ArcTerms robot = Arc(omega, delta);
-  const ArcTerms reference = Arc(omega_r, delta);
+  const ArcTerms arc_r = Arc(reference.omega, delta);
   const double ct = std::cos(e.z()), st = std::sin(e.z());
-  const Eigen::Vector2d d_r(v_r * reference.s, v_r * reference.c);
-  // p = e_xy + R(θ_e) d_r − d, in the robot's frame at the interval start.
-  const Eigen::Vector2d p(e.x() + ct * d_r.x() - st * d_r.y() - v * robot.s,
+  // Reference displacement in its own frame: ∫R(ω_r t) dt [v_r, w_r] = [[S, −C], [C, S]] [v_r, w_r].
+  const Eigen::Vector2d d_r(reference.v * arc_r.s - reference.lateral * arc_r.c,
+                            reference.v * arc_r.c + reference.lateral * arc_r.s);
+  // p = (e_xy + [d, 0]) + R(θ_e) d_r − d_robot, in the robot's frame at the interval start: the
+  // axle's error; the point d ahead is [d, 0] behind it in every robot frame.
+  const Eigen::Vector2d p(e.x() + look_ahead + ct * d_r.x() - st * d_r.y() - v * robot.s,
                           e.y() + st * d_r.x() + ct * d_r.y() - v * robot.c);
   const double phi = omega * delta;
   const double cf = std::cos(phi), sf = std::sin(phi);
-  // e⁺_xy = R(φ)ᵀ p with R(φ)ᵀ = [[c, s], [−s, c]].
-  const Eigen::Vector3d next(cf * p.x() + sf * p.y(), -sf * p.x() + cf * p.y(), e.z() + (omega_r - omega) * delta);
+  // e⁺_xy = R(φ)ᵀ p − [d, 0] with R(φ)ᵀ = [[c, s], [−s, c]].
+  const Eigen::Vector3d next(cf * p.x() + sf * p.y() - look_ahead, -sf * p.x() + cf * p.y(),
+                             e.z() + (reference.omega - omega) * delta);
   if (A) {
     // ∂p/∂θ_e = R'(θ_e) d_r with R' = [[−s, −c], [c, −s]].
     const Eigen::Vector2d dp_dtheta(-st * d_r.x() - ct * d_r.y(), ct * d_r.x() - st * d_r.y());
@@ -86,28 +90,34 @@ TubeMpcProblem::TubeMpcProblem(const TubeMpcSettings& settings) : settings_(sett
   assert(settings.horizon >= 1 && settings.delta > 0);
   const int n_stages = settings_.horizon;
   variable_count_ = 2 * n_stages + (has_slack() ? 1 : 0);
-  constraint_count_ = kStageConstraints * n_stages +
-                      (settings_.terminal == TerminalConstraintMode::kNone ? 0 : kTerminalConstraints);
+  terminal_faces_ = settings_.terminal == TerminalConstraintMode::kNone ? 0
+                    : settings_.k3_terminal > 0                      ? 2 * kTerminalConstraints
+                                                                     : kTerminalConstraints;
+  constraint_count_ = kStageConstraints * n_stages + terminal_faces_;
   const auto stages = static_cast<std::size_t>(n_stages);
   cached_z_.assign(static_cast<std::size_t>(variable_count_), 0.0);
   errors_.assign(stages + 1, Eigen::Vector3d::Zero());
   state_jacobians_.assign(stages, Eigen::Matrix3d::Zero());
   input_jacobians_.assign(stages, Eigen::Matrix<double, 3, 2>::Zero());
-  terminal_sensitivities_.assign(stages, Eigen::Matrix2d::Zero());
+  terminal_sensitivities_.assign(stages, Eigen::Matrix<double, 3, 2>::Zero());
   state_sensitivity_.setZero(3, 2 * n_stages);
   next_sensitivity_.setZero(3, 2 * n_stages);
 }
 
 void TubeMpcProblem::UpdateSettings(const TubeMpcSettings& settings) {
-  assert(settings.horizon == settings_.horizon && settings.terminal == settings_.terminal);
+  assert(settings.horizon == settings_.horizon && settings.terminal == settings_.terminal &&
+         (settings.k3_terminal > 0) == (settings_.k3_terminal > 0));
   settings_ = settings;
   cache_valid_ = false;
 }
 
 void TubeMpcProblem::SetMeasuredError(const Eigen::Vector3d& e0, double v_r, double omega_r) {
+  SetMeasuredError(e0, ReferenceMotion{v_r, 0.0, omega_r});
+}
+
+void TubeMpcProblem::SetMeasuredError(const Eigen::Vector3d& e0, const ReferenceMotion& reference) {
   e0_ = e0;
-  v_r_ = v_r;
-  omega_r_ = omega_r;
+  reference_ = reference;
   cache_valid_ = false;
 }
 
@@ -120,14 +130,13 @@ void TubeMpcProblem::Evaluate(const double* z, bool with_derivatives) {
   for (int i = 0; i < settings_.horizon; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const Eigen::Vector2d u(z[2 * i], z[2 * i + 1]);
-    errors_[k + 1] = ErrorTransition(errors_[k], u, v_r_, omega_r_, settings_.delta,
+    errors_[k + 1] = ErrorTransition(errors_[k], u, reference_, settings_.look_ahead, settings_.delta,
                                      with_derivatives ? &state_jacobians_[k] : nullptr,
                                      with_derivatives ? &input_jacobians_[k] : nullptr);
   }
   if (with_derivatives) {
-    // ∂[x_N, y_N]/∂u_i = G_{i+1} B_i with G_N = [I 0], G_i = G_{i+1} A_i.
-    Eigen::Matrix<double, 2, 3> G;
-    G << 1, 0, 0, 0, 1, 0;
+    // ∂e_N/∂u_i = G_{i+1} B_i with G_N = I, G_i = G_{i+1} A_i.
+    Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
     for (int i = settings_.horizon - 1; i >= 0; --i) {
       const auto k = static_cast<std::size_t>(i);
       terminal_sensitivities_[k] = G * input_jacobians_[k];
@@ -149,15 +158,18 @@ void TubeMpcProblem::StageResiduals(const Eigen::Vector3d& e, double v, double o
   r[0] = sq_x * e.x();
   r[1] = sq_y * e.y();
   r[2] = sq_theta * e.z();
-  r[3] = sr_1 * (v - v_r_ * ct);  // −(first component of u_e, eq. 8)
-  r[4] = paper ? sr_2 * v_r_ * st : sr_2 * (omega - omega_r_);
+  // R(θ_e) [v_r, w_r]: the reference's velocity in the robot frame (w_r = 0: [v_r cos, v_r sin]).
+  const double v_r = reference_.v, w_r = reference_.lateral;
+  const double along = v_r * ct - w_r * st, across = v_r * st + w_r * ct;
+  r[3] = sr_1 * (v - along);  // −(first component of u_e, eq. 8)
+  r[4] = paper ? sr_2 * across : sr_2 * (omega - reference_.omega);
   if (Je) {
     Je->setZero();
     (*Je)(0, 0) = sq_x;
     (*Je)(1, 1) = sq_y;
     (*Je)(2, 2) = sq_theta;
-    (*Je)(3, 2) = sr_1 * v_r_ * st;
-    (*Je)(4, 2) = paper ? sr_2 * v_r_ * ct : 0.0;
+    (*Je)(3, 2) = sr_1 * across;
+    (*Je)(4, 2) = paper ? sr_2 * along : 0.0;
   }
   if (Ju) {
     Ju->setZero();
@@ -227,15 +239,18 @@ void TubeMpcProblem::Constraints(const double* z, double* values, double* jacobi
   Evaluate(z, jacobian != nullptr);
   const Eigen::Vector3d& eN = errors_.back();
   const double slack = has_slack() ? z[2 * N] : 0.0;
-  for (int f = 0; f < kTerminalConstraints; ++f) {
+  const double bound = settings_.TerminalBound();
+  for (int f = 0; f < terminal_faces_; ++f) {
     const int row = kStageConstraints * N + f;
-    const double cx = kFaceSigns[f][0] * settings_.k1, cy = kFaceSigns[f][1] * settings_.k2;
-    values[row] = cx * eN.x() + cy * eN.y() - a * lambda - slack;
+    // Faces 0-3: ±k1 x ± k2 y (+ k3 θ when there are 8); faces 4-7 the same with − k3 θ.
+    const double cx = kFaceSigns[f % 4][0] * settings_.k1, cy = kFaceSigns[f % 4][1] * settings_.k2;
+    const double ct = terminal_faces_ == kTerminalConstraints ? 0.0 : (f < 4 ? 1.0 : -1.0) * settings_.k3_terminal;
+    values[row] = cx * eN.x() + cy * eN.y() + ct * eN.z() - bound - slack;
     if (!jacobian) continue;
     for (int i = 0; i < N; ++i) {
-      const Eigen::Matrix2d& T = terminal_sensitivities_[static_cast<std::size_t>(i)];
-      jacobian[row * n + 2 * i] = cx * T(0, 0) + cy * T(1, 0);
-      jacobian[row * n + 2 * i + 1] = cx * T(0, 1) + cy * T(1, 1);
+      const Eigen::Matrix<double, 3, 2>& T = terminal_sensitivities_[static_cast<std::size_t>(i)];
+      jacobian[row * n + 2 * i] = cx * T(0, 0) + cy * T(1, 0) + ct * T(2, 0);
+      jacobian[row * n + 2 * i + 1] = cx * T(0, 1) + cy * T(1, 1) + ct * T(2, 1);
     }
     if (has_slack()) jacobian[row * n + 2 * N] = -1.0;
   }
@@ -305,7 +320,7 @@ void TubeMpcProblem::TerminalPosition(const double* z, Eigen::Vector2d& position
   const int n = variable_count_;
   std::fill(jacobian, jacobian + 2 * n, 0.0);
   for (int i = 0; i < settings_.horizon; ++i) {
-    const Eigen::Matrix2d& T = terminal_sensitivities_[static_cast<std::size_t>(i)];
+    const Eigen::Matrix<double, 3, 2>& T = terminal_sensitivities_[static_cast<std::size_t>(i)];
     jacobian[2 * i] = T(0, 0);
     jacobian[2 * i + 1] = T(0, 1);
     jacobian[n + 2 * i] = T(1, 0);
@@ -330,13 +345,14 @@ double TubeMpcProblem::InputViolation(const double* z) const {
 double TubeMpcProblem::TerminalMeasure(const double* z) {
   Evaluate(z, false);
   const Eigen::Vector3d& eN = errors_.back();
-  return settings_.k1 * std::fabs(eN.x()) + settings_.k2 * std::fabs(eN.y());
+  return settings_.k1 * std::fabs(eN.x()) + settings_.k2 * std::fabs(eN.y()) +
+         (terminal_faces_ > kTerminalConstraints ? settings_.k3_terminal * std::fabs(eN.z()) : 0.0);
 }
 
 double TubeMpcProblem::TerminalExcess(const double* z) {
   const double measure = TerminalMeasure(z);
   if (!std::isfinite(measure)) return std::numeric_limits<double>::infinity();
-  return std::max(0.0, measure - settings_.a * settings_.lambda_tube);
+  return std::max(0.0, measure - settings_.TerminalBound());
 }
 
 Eigen::Vector2d TubeMpcProblem::ProjectToInputSet(const Eigen::Vector2d& u) const {
@@ -355,10 +371,10 @@ void TubeMpcProblem::SetSlackFromExcess(double* z) {
 void TubeMpcProblem::TerminalControllerPlan(const KanayamaGains& gains, double* z) {
   Eigen::Vector3d e = e0_;
   for (int i = 0; i < settings_.horizon; ++i) {
-    const Eigen::Vector2d u = ProjectToInputSet(KanayamaLaw(e, v_r_, omega_r_, gains));
+    const Eigen::Vector2d u = ProjectToInputSet(KanayamaLaw(e, reference_.v, reference_.omega, gains));
     z[2 * i] = u.x();
     z[2 * i + 1] = u.y();
-    e = ErrorTransition(e, u, v_r_, omega_r_, settings_.delta);
+    e = ErrorTransition(e, u, reference_, settings_.look_ahead, settings_.delta);
   }
   SetSlackFromExcess(z);
 }
@@ -370,9 +386,9 @@ void TubeMpcProblem::ShiftedPlan(const double* previous, const KanayamaGains& ga
     const Eigen::Vector2d u = ProjectToInputSet(Eigen::Vector2d(previous[2 * i + 2], previous[2 * i + 3]));
     z[2 * i] = u.x();
     z[2 * i + 1] = u.y();
-    e = ErrorTransition(e, u, v_r_, omega_r_, settings_.delta);
+    e = ErrorTransition(e, u, reference_, settings_.look_ahead, settings_.delta);
   }
-  const Eigen::Vector2d last = ProjectToInputSet(KanayamaLaw(e, v_r_, omega_r_, gains));
+  const Eigen::Vector2d last = ProjectToInputSet(KanayamaLaw(e, reference_.v, reference_.omega, gains));
   z[2 * N - 2] = last.x();
   z[2 * N - 1] = last.y();
   SetSlackFromExcess(z);

@@ -18,6 +18,17 @@
 // ReferencePoint (the controller sees only that point), which is exact for paper 000's
 // constant-speed circle.
 //
+// Generalisation for paper 001's formation followers (controllers/formation_dmpc_controller.h):
+// the reference may also move sideways in its own frame (body velocity [v_r, w_r], a formation
+// slot L at bearing ψ from a turning leader moves with w_r = L ω_i cos ψ), so d_r above becomes
+// [[S(ω_r), −C(ω_r)], [C(ω_r), S(ω_r)]] [v_r, w_r]; the error may be that of a point d ahead of
+// the axle (look_ahead: e_xy = R(θ)ᵀ[p_r − p] − [d, 0]), whose map is the axle's map applied to
+// e_xy + [d, 0] and shifted back; and the terminal set may weigh the heading too,
+// k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| ≤ bound (8 faces), with its own bound (paper 001 eq. 8:
+// a(1 − λ_r)). With w_r = 0, d = 0, k3 = 0 and bound a λ_tube everything is paper 000's problem.
+// In the costs v_r cos θ_e becomes the x-part of R(θ_e)[v_r, w_r] (the speed that holds x_e
+// still) and paper-eq9's v_r sin θ_e its y-part.
+//
 // Decision variables z = [v_0, ω_0, …, v_{N−1}, ω_{N−1}] (+ one slack s for a soft terminal set).
 // Cost (left-point rule of eq. 9's integral), e_0 = the measured error:
 //   J = Σ_{i<N} δ ‖r(e_i, u_i)‖² + ½ (x_e,N² + y_e,N²) + w_θN θ_e,N² (+ ρ s)
@@ -56,12 +67,31 @@ struct TubeMpcSettings {
   double k1 = 1.2, k2 = 1.2;        // terminal-set gains [1/s]
   TerminalConstraintMode terminal = TerminalConstraintMode::kHard;
   double slack_weight = 1000.0;     // ρ [cost per m/s of terminal-set excess]
+  double k3_terminal = 0.0;         // terminal-set weight on |θ_e,N| [m/(rad·s)]; 0: paper 000's 4-face set
+  double terminal_bound = 0.0;      // right side of the terminal set [m/s]; <= 0: a λ_tube (paper 000)
+  double look_ahead = 0.0;          // d: the error is of the point d ahead of the axle [m]
+
+  double TerminalBound() const { return terminal_bound > 0 ? terminal_bound : a * lambda_tube; }
+};
+
+// How the reference moves over the horizon (held): forward speed v, sideways speed `lateral` in
+// its own frame, turn rate ω.
+struct ReferenceMotion {
+  double v = 0.0;        // m/s
+  double lateral = 0.0;  // m/s, to the reference's left
+  double omega = 0.0;    // rad/s
 };
 
 // One interval of the exact error map. A = ∂e⁺/∂e, B = ∂e⁺/∂u (either may be null).
-Eigen::Vector3d ErrorTransition(const Eigen::Vector3d& e, const Eigen::Vector2d& u, double v_r, double omega_r,
-                                double delta, Eigen::Matrix3d* A = nullptr,
+Eigen::Vector3d ErrorTransition(const Eigen::Vector3d& e, const Eigen::Vector2d& u, const ReferenceMotion& reference,
+                                double look_ahead, double delta, Eigen::Matrix3d* A = nullptr,
                                 Eigen::Matrix<double, 3, 2>* B = nullptr);
+// Paper 000's case: no sideways reference motion, the axle's error.
+inline Eigen::Vector3d ErrorTransition(const Eigen::Vector3d& e, const Eigen::Vector2d& u, double v_r, double omega_r,
+                                       double delta, Eigen::Matrix3d* A = nullptr,
+                                       Eigen::Matrix<double, 3, 2>* B = nullptr) {
+  return ErrorTransition(e, u, ReferenceMotion{v_r, 0.0, omega_r}, 0.0, delta, A, B);
+}
 
 // The unicycle's exact zero-order-hold step in world coordinates (arc of radius v/ω).
 Eigen::Vector3d UnicycleArcStep(const Eigen::Vector3d& pose, const Eigen::Vector2d& u, double delta);
@@ -69,7 +99,7 @@ Eigen::Vector3d UnicycleArcStep(const Eigen::Vector3d& pose, const Eigen::Vector
 class TubeMpcProblem {
  public:
   static constexpr int kStageConstraints = 4;
-  static constexpr int kTerminalConstraints = 4;
+  static constexpr int kTerminalConstraints = 4;  // without a heading term (8 with k3_terminal > 0)
   static constexpr int kStageResiduals = 5;
   static constexpr int kTerminalResiduals = 3;
 
@@ -82,9 +112,11 @@ class TubeMpcProblem {
 
   // The measured error and the reference's (held) speeds for the next solves.
   void SetMeasuredError(const Eigen::Vector3d& e0, double v_r, double omega_r);
+  void SetMeasuredError(const Eigen::Vector3d& e0, const ReferenceMotion& reference);
+  const ReferenceMotion& reference_motion() const { return reference_; }
   const Eigen::Vector3d& measured_error() const { return e0_; }
-  double v_r() const { return v_r_; }
-  double omega_r() const { return omega_r_; }
+  double v_r() const { return reference_.v; }
+  double omega_r() const { return reference_.omega; }
 
   int horizon() const { return settings_.horizon; }
   int variable_count() const { return variable_count_; }
@@ -107,8 +139,8 @@ class TubeMpcProblem {
   // Checks on a candidate, independent of what a solver claims.
   double InputTube(double v, double omega) const;  // |v|/a + |ω|/b
   double InputViolation(const double* z) const;    // max_i (|v_i|/a + |ω_i|/b − λ)⁺, inf if not finite
-  double TerminalMeasure(const double* z);         // k1 |x_e,N| + k2 |y_e,N|
-  double TerminalExcess(const double* z);          // (terminal measure − a λ)⁺, inf if not finite
+  double TerminalMeasure(const double* z);         // k1 |x_e,N| + k2 |y_e,N| (+ k3 |θ_e,N|)
+  double TerminalExcess(const double* z);          // (terminal measure − bound)⁺, inf if not finite
 
   // The predicted errors e_0..e_N of the last evaluated z (after any call above taking z).
   const Eigen::Vector3d& PredictedError(int i) const { return errors_[static_cast<std::size_t>(i)]; }
@@ -133,8 +165,9 @@ class TubeMpcProblem {
   TubeMpcSettings settings_;
   int variable_count_ = 0;
   int constraint_count_ = 0;
+  int terminal_faces_ = 0;
   Eigen::Vector3d e0_ = Eigen::Vector3d::Zero();
-  double v_r_ = 0, omega_r_ = 0;
+  ReferenceMotion reference_;
 
   // Evaluation cache: the z last rolled out, and whether its derivatives are stored.
   std::vector<double> cached_z_;
@@ -143,8 +176,8 @@ class TubeMpcProblem {
   std::vector<Eigen::Vector3d> errors_;              // e_0..e_N
   std::vector<Eigen::Matrix3d> state_jacobians_;     // A_i
   std::vector<Eigen::Matrix<double, 3, 2>> input_jacobians_;  // B_i
-  // Work for the terminal-position sensitivities, ∂[x_N, y_N]/∂u_i.
-  std::vector<Eigen::Matrix<double, 2, 2>> terminal_sensitivities_;
+  // Work for the terminal sensitivities, ∂e_N/∂u_i.
+  std::vector<Eigen::Matrix<double, 3, 2>> terminal_sensitivities_;
   // Gauss-Newton work: ∂e_i/∂z, 3×(2N).
   Eigen::MatrixXd state_sensitivity_, next_sensitivity_;
 };

@@ -26,6 +26,7 @@ const DisturbanceRegistry& Disturbances();
 void RegisterUnicyclePlant(PlantRegistry& registry);
 void RegisterDiffDrivePlant(PlantRegistry& registry);
 void RegisterVelcmdPlant(PlantRegistry& registry);
+void RegisterGroupPlant(PlantRegistry& registry);  // sim/group_plant.cc
 void RegisterReferences(ReferenceRegistry& registry);
 void RegisterDisturbances(DisturbanceRegistry& registry);
 

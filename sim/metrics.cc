@@ -76,6 +76,30 @@ void MetricsAccumulator::AddSolve(const SolverReport& report) {
   max_violation_ = std::max(max_violation_, report.violation);
 }
 
+void MetricsAccumulator::DeclareOutputs(std::vector<std::string> names) {
+  outputs_.clear();
+  for (auto& name : names) {
+    OutputChannel channel;
+    channel.name = std::move(name);
+    outputs_.push_back(std::move(channel));
+  }
+}
+
+void MetricsAccumulator::AddOutputs(double dt, std::span<const double> values) {
+  const std::size_t n = std::min(values.size(), outputs_.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    OutputChannel& c = outputs_[i];
+    const double y = values[i];
+    c.min = c.seen ? std::min(c.min, y) : y;
+    c.max = c.seen ? std::max(c.max, y) : y;
+    c.seen = true;
+    c.sum += y * dt;
+    c.sum_sq += y * y * dt;
+    c.time += dt;
+    c.last = y;
+  }
+}
+
 nlohmann::json MetricsAccumulator::Finish() const {
   const double T = duration_;
   nlohmann::json errors = nlohmann::json::object();
@@ -113,6 +137,16 @@ nlohmann::json MetricsAccumulator::Finish() const {
                         {"inputs", std::move(inputs)},
                         {"effort", Finite(effort)},
                         {"chattering_l2", Finite(chattering)}};
+  if (!outputs_.empty()) {
+    nlohmann::json outputs = nlohmann::json::object();
+    for (const auto& c : outputs_) {
+      const double mean = c.time > 0 ? c.sum / c.time : c.last;
+      const double mean_square = c.time > 0 ? c.sum_sq / c.time : c.last * c.last;
+      outputs[c.name] = {{"min", Finite(c.min)}, {"max", Finite(c.max)}, {"mean", Finite(mean)},
+                         {"rms", Finite(std::sqrt(mean_square))}, {"final", Finite(c.last)}};
+    }
+    out["outputs"] = std::move(outputs);
+  }
   if (solves_ > 0) {
     out["solver"] = {{"solves", solves_},
                      {"failures", solver_failures_},

@@ -9,6 +9,8 @@
 // Inputs u: effort ∫uᵀu dt, chattering L²(τ) = ∫(u − ū)ᵀ(u − ū) dt / T (paper 003), per-channel
 // peak |u|. Solver: solve-time median / p99 / max, failures, fallbacks, largest violation.
 // Constraint violations: count of ticks where a controller reported violation > tolerance.
+// Outputs (a plant's Outputs() and a controller's diagnostics, by name): min, max, mean = ∫y dt / T,
+// rms = √(∫y² dt / T) and final, under "outputs" (absent when none were declared).
 // Integrals use the rectangle rule at the integration step dt (dt ≤ 1 ms in practice).
 
 #include <span>
@@ -28,6 +30,9 @@ class MetricsAccumulator {
 
   void AddStep(double t, double dt, std::span<const double> errors, std::span<const double> inputs);
   void AddSolve(const SolverReport& report);
+  // Names the values AddOutputs will receive, in order (call before the first AddOutputs).
+  void DeclareOutputs(std::vector<std::string> names);
+  void AddOutputs(double dt, std::span<const double> values);
   // The metrics as JSON: {"errors": {name: {...}}, "inputs": {...}, "solver": {...}}. A channel
   // that saw no data reports 0; a value that is not finite (a diverging run's effort can
   // overflow) is written as null, so the JSON is always writable and never carries NaN/Inf.
@@ -47,6 +52,12 @@ class MetricsAccumulator {
   };
   std::vector<ErrorChannel> errors_;
   std::vector<InputChannel> inputs_;
+  struct OutputChannel {
+    std::string name;
+    double min = 0, max = 0, sum = 0, sum_sq = 0, last = 0, time = 0;
+    bool seen = false;
+  };
+  std::vector<OutputChannel> outputs_;
   double duration_ = 0;
   double first_t_ = 0;
   bool started_ = false;

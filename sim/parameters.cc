@@ -16,6 +16,7 @@ const char* ToString(ParameterKind kind) {
     case ParameterKind::kRealArray: return "real_array";
     case ParameterKind::kTable: return "table";
     case ParameterKind::kObject: return "object";
+    case ParameterKind::kObjectArray: return "object_array";
   }
   return "unknown";
 }
@@ -86,6 +87,12 @@ ParameterSpec Object(std::string name, std::string description, nlohmann::json d
   spec.kind = ParameterKind::kObject;
   spec.default_value = std::move(default_value);
   spec.description = std::move(description);
+  return spec;
+}
+
+ParameterSpec ObjectArray(std::string name, std::string description, nlohmann::json default_value) {
+  ParameterSpec spec = Object(std::move(name), std::move(description), std::move(default_value));
+  spec.kind = ParameterKind::kObjectArray;
   return spec;
 }
 
@@ -255,6 +262,19 @@ bool CheckParameterValue(const ParameterSpec& spec, const nlohmann::json& value,
         return false;
       }
       return true;
+    case ParameterKind::kObjectArray: {
+      if (!value.is_array()) {
+        issues.Add(pointer, "must be an array of objects", &value);
+        return false;
+      }
+      bool ok = true;
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        if (value[i].is_object()) continue;
+        issues.Add(pointer + "/" + std::to_string(i), "must be an object", &value[i]);
+        ok = false;
+      }
+      return ok;
+    }
   }
   return false;
 }

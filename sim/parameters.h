@@ -22,6 +22,7 @@ enum class ParameterKind {
   kRealArray,  // array of finite numbers; `length` fixes its size when > 0
   kTable,      // array of rows, each an array of finite numbers (e.g. open-loop commands)
   kObject,     // nested object validated by the owner (e.g. a cascade's inner controller)
+  kObjectArray,  // array of objects validated by the owner (e.g. a group's robots)
 };
 
 const char* ToString(ParameterKind kind);
@@ -51,6 +52,7 @@ ParameterSpec RealArray(std::string name, std::vector<double> default_value, int
                         std::string description);
 ParameterSpec Table(std::string name, std::string description);
 ParameterSpec Object(std::string name, std::string description, nlohmann::json default_value = nullptr);
+ParameterSpec ObjectArray(std::string name, std::string description, nlohmann::json default_value = nullptr);
 
 // Range modifiers, applied to a spec: Real(...) | Positive() style would need operators; plain
 // functions read just as well: AtLeast(Real(...), 0).

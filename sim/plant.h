@@ -3,6 +3,7 @@
 // by the simulation loop (MuJoCo's model/data split), so one Plant can serve many runs.
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,20 @@ class Plant {
   // False once the state has left the region where the model means anything (or is not
   // finite): the loop then ends the run as diverged.
   virtual bool WithinBounds(const Eigen::VectorXd& x) const;
+
+  // Quantities the plant derives from its state that the single-robot channels do not show (a
+  // group's formation errors and the distance between its robots). The loop records them as
+  // the last channels of a sample and summarises each in the run's metrics under
+  // "outputs" (min, max, mean, rms, final; see sim/metrics.h). Outputs must not allocate.
+  virtual const std::vector<std::string>& output_names() const {
+    static const std::vector<std::string> none;
+    return none;
+  }
+  virtual void Outputs(double t, const Eigen::VectorXd& x, std::span<double> out) const {
+    (void)t;
+    (void)x;
+    (void)out;
+  }
 
   // Kinetic energy, where the plant has one (tests and diagnostics); NaN otherwise.
   virtual double KineticEnergy(const Eigen::VectorXd& x) const {

@@ -9,6 +9,7 @@ const PlantRegistry& Plants() {
     RegisterUnicyclePlant(r);
     RegisterDiffDrivePlant(r);
     RegisterVelcmdPlant(r);
+    RegisterGroupPlant(r);
     return r;
   }();
   return registry;

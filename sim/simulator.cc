@@ -1,5 +1,6 @@
 #include "sim/simulator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -40,6 +41,9 @@ void Simulation::BuildLayout() {
   for (const auto& name : controller_->diagnostic_names()) all_names_.push_back(name);
   if (controller_->reports_solver())
     for (const char* name : kSolverChannels) all_names_.push_back(name);
+  for (const auto& name : plant_->output_names()) all_names_.push_back(name);
+  outputs_.assign(plant_->output_names().size(), 0.0);
+  metric_outputs_.assign(outputs_.size() + controller_->diagnostic_names().size(), 0.0);
   all_values_.assign(all_names_.size(), 0.0);
 
   layout_.names.clear();
@@ -108,6 +112,7 @@ void Simulation::FillChannels(double t) {
     all_values_[k++] = s.violation;
     all_values_[k++] = s.failed ? 1.0 : 0.0;
   }
+  for (double value : outputs_) all_values_[k++] = value;
   for (std::size_t i = 0; i < recorded_index_.size(); ++i) recorded_values_[i] = all_values_[recorded_index_[i]];
 }
 
@@ -145,6 +150,11 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
   output_.command = Eigen::VectorXd::Zero(controller_->command_size());
   output_.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller_->diagnostic_names().size()));
   MetricsAccumulator metrics(ErrorNames(), plant_->input_names(), config_.settling_bands);
+  {
+    std::vector<std::string> output_names = plant_->output_names();
+    for (const auto& name : controller_->diagnostic_names()) output_names.push_back(name);
+    if (!output_names.empty()) metrics.DeclareOutputs(std::move(output_names));
+  }
 
   for (SampleSink* sink : sinks) sink->OnStart(layout_);
   auto emit_event = [&](RunEvent event) {
@@ -201,6 +211,13 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
     const Eigen::Vector3d error = TrackingError(plant_->Pose(x_), reference_point_.pose);
     const double errors[kErrorChannels] = {error.x(), error.y(), error.z(), std::hypot(error.x(), error.y())};
     metrics.AddStep(t, step < total_steps ? dt : 0.0, errors, std::span<const double>(u_.data(), u_.size()));
+    if (!metric_outputs_.empty()) {
+      plant_->Outputs(t, x_, outputs_);
+      std::copy(outputs_.begin(), outputs_.end(), metric_outputs_.begin());
+      for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i)
+        metric_outputs_[outputs_.size() + static_cast<std::size_t>(i)] = output_.diagnostics[i];
+      metrics.AddOutputs(step < total_steps ? dt : 0.0, metric_outputs_);
+    }
 
     if (step % record_every == 0 || step == total_steps) {
       FillChannels(t);

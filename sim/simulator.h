@@ -45,7 +45,8 @@ class Simulation {
   // Channel names of the recorded samples: t, the plant state, the inputs u0.., the reference
   // (x_ref, y_ref, theta_ref, v_ref, omega_ref), the errors (x_e, y_e, theta_e), the
   // controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
-  // solver_status, solver_cost, solver_violation, solver_failed. Filtered by record_channels.
+  // solver_status, solver_cost, solver_violation, solver_failed, then the plant's outputs
+  // (Plant::output_names). Filtered by record_channels.
   const ChannelLayout& layout() const { return layout_; }
   const Plant& plant() const { return *plant_; }
   const Controller& controller() const { return *controller_; }
@@ -81,6 +82,8 @@ class Simulation {
   std::vector<std::string> all_names_;
   std::vector<double> all_values_;
   std::vector<double> recorded_values_;
+  std::vector<double> outputs_;         // the plant's Outputs() at the current step
+  std::vector<double> metric_outputs_;  // outputs_ then the controller's diagnostics, for the metrics
 
   // Loop state, preallocated.
   Eigen::VectorXd x_, u_;
