@@ -18,8 +18,9 @@ constexpr double kStillSlotSpeed = 1e-6;
 const GroupPlant& GroupOf(const Plant& plant) {
   const auto* group = dynamic_cast<const GroupPlant*>(&plant);
   if (group) return *group;
-  const nlohmann::json got = plant.type();
-  throw ValidationError("/plant/type", "must be group for controller formation-dmpc (a formation of robots, paper 001)",
+  // A factory's issues live under its own component (simulation_builder re-roots the others).
+  const nlohmann::json got = "formation-dmpc on plant " + plant.type();
+  throw ValidationError("/controller/type", "must drive a plant of type group (formation-dmpc steers a formation, paper 001)",
                         &got);
 }
 
@@ -106,9 +107,10 @@ FormationDmpcController::FormationDmpcController(const nlohmann::json& params, c
   ValidationIssues issues;
   for (int k = 0; k < group.robot_count(); ++k) {
     if (group.robot(k).type() == "unicycle") continue;
-    const nlohmann::json got = group.robot(k).type();
-    issues.Add("/plant/params/robots/" + std::to_string(k) + "/plant/type",
-               "must be unicycle for formation-dmpc (it commands [v, ω]; a dynamic robot needs an inner loop)", &got);
+    const nlohmann::json got = "robot " + std::to_string(k) + " of type " + group.robot(k).type();
+    issues.Add("/controller/type",
+               "must drive unicycle robots only (formation-dmpc commands [v, ω]; a dynamic robot needs an inner loop)",
+               &got);
   }
   issues.ThrowIfAny();
 
