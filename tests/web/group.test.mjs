@@ -30,16 +30,16 @@ test('a stored formation-five run draws every robot and its slot and charts the 
   await session.open(`/#run=${id}`);
   await page.locator('#replay').waitFor({ state: 'visible', timeout: 15000 });
 
+  const items = page.locator('#top-view-legend .legend-item');
   const legend = await until('the group on the legend', async () => {
-    const text = await page.locator('#top-view-legend').textContent();
-    return /robot 4/.test(text) && text;
+    const texts = (await items.allTextContents()).map((t) => t.trim());
+    return texts.includes('robot 4') && texts;
   });
-  assert.match(legend, /\brobot\b/, 'the lead robot is not drawn');
-  for (let k = 1; k <= 4; k += 1) {
-    assert.match(legend, new RegExp(`robot ${k}\\b`), `robot ${k} is not drawn`);
-    assert.match(legend, new RegExp(`slot of robot ${k}\\b`), `robot ${k}'s slot is not drawn`);
-    assert.match(legend, new RegExp(`robot ${k} trail`), `robot ${k}'s trail is not drawn`);
-  }
+  for (const label of ['robot', 'robot trail'])
+    assert.ok(legend.includes(label), `the lead's ${label} is not drawn: ${legend.join(' | ')}`);
+  for (let k = 1; k <= 4; k += 1)
+    for (const label of [`robot ${k}`, `slot of robot ${k}`, `robot ${k} trail`])
+      assert.ok(legend.includes(label), `${label} is not drawn: ${legend.join(' | ')}`);
 
   // Ink: every follower's colour appears on the canvas (trails and bodies), not only in the legend.
   const inked = await page.evaluate((colors) => {
@@ -78,7 +78,7 @@ test('a live formation-five run grows its formation charts', async () => {
     await page.waitForTimeout(1500);
     assert.ok((await session.points(chart)) > first, `${chart} did not grow while the run streamed`);
   }
-  assert.match(await page.locator('#top-view-legend').textContent(), /slot of robot 4/);
+  assert.ok((await page.locator('#top-view-legend .legend-item').allTextContents()).some((t) => t.trim() === 'slot of robot 4'), 'the slots are not drawn live');
   await session.screenshot('group-02-formation-five-live.png');
   await session.sendJson('POST', `/api/runs/${id}/stop`);
 });
