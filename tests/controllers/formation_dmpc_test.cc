@@ -285,6 +285,22 @@ TEST(FormationDmpc, ParallelSolveEqualsSequentialBitForBit) {
   EXPECT_GT(compared, 10000u);
 }
 
+TEST(FormationDmpc, ParallelNloptSolvesEqualSequentialOnes) {
+  // formation-line solves with NLopt's SLSQP: one optimiser per robot, used from worker threads.
+  nlohmann::json scenario = LoadPreset("formation-line");
+  scenario["duration"] = 5.0;
+  scenario["controller"]["params"]["threads"] = 0;
+  const RecordedRun sequential = RunScenario(scenario);
+  scenario["controller"]["params"]["threads"] = 1;
+  const RecordedRun parallel = RunScenario(scenario);
+  ASSERT_EQ(sequential.rows.size(), parallel.rows.size());
+  for (std::size_t c = 0; c < sequential.layout.names.size(); ++c) {
+    if (sequential.layout.names[c].rfind("solve_us", 0) == 0) continue;
+    for (std::size_t i = 0; i < sequential.rows.size(); ++i)
+      ASSERT_EQ(sequential.rows[i][c], parallel.rows[i][c]) << sequential.layout.names[c] << " at row " << i;
+  }
+}
+
 TEST(FormationDmpc, RefusesPlantsItCannotDrive) {
   nlohmann::json single = LoadPreset("formation-line");
   single["plant"] = {{"type", "unicycle"}};

@@ -65,5 +65,31 @@ TEST(Metrics, SummarisesSolverReports) {
   EXPECT_DOUBLE_EQ(s["solve_us_max"].get<double>(), 100.0);
 }
 
+TEST(Metrics, SummarisesDeclaredOutputs) {
+  MetricsAccumulator metrics({"e"}, {"u0"}, {0.1});
+  metrics.DeclareOutputs({"distance", "flag"});
+  // distance(t) = 2 + sin(2πt) on [0, 1]; flag is 1 on the second half only.
+  const double dt = 1e-4;
+  const int steps = 10000;
+  for (int k = 0; k <= steps; ++k) {
+    const double t = k * dt;
+    const double outputs[] = {2.0 + std::sin(2 * M_PI * t), t >= 0.5 ? 1.0 : 0.0};
+    metrics.AddOutputs(k < steps ? dt : 0.0, outputs);
+  }
+  const nlohmann::json m = metrics.Finish();
+  const auto& distance = m["outputs"]["distance"];
+  EXPECT_NEAR(distance["min"].get<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(distance["max"].get<double>(), 3.0, 1e-6);
+  EXPECT_NEAR(distance["mean"].get<double>(), 2.0, 1e-6);
+  EXPECT_NEAR(distance["rms"].get<double>(), std::sqrt(4.5), 1e-6);  // mean of 4 + 4 sin + sin²
+  EXPECT_NEAR(distance["final"].get<double>(), 2.0, 1e-9);
+  const auto& flag = m["outputs"]["flag"];
+  EXPECT_EQ(flag["min"].get<double>(), 0.0);
+  EXPECT_EQ(flag["max"].get<double>(), 1.0);
+  EXPECT_NEAR(flag["mean"].get<double>(), 0.5, 1e-3);
+  // Without declared outputs there is no "outputs" section.
+  EXPECT_FALSE(MetricsAccumulator({"e"}, {"u0"}, {0.1}).Finish().contains("outputs"));
+}
+
 }  // namespace
 }  // namespace wmrlab
