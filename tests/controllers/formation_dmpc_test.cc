@@ -301,6 +301,47 @@ TEST(FormationDmpc, ParallelNloptSolvesEqualSequentialOnes) {
   }
 }
 
+TEST(FormationDmpc, TunesItsWeightsOnEveryRobot) {
+  const nlohmann::json preset = LoadPreset("formation-line");
+  auto plant = testing::MakePlant(preset["plant"]);
+  auto controller = testing::MakeController(preset["controller"], *plant, 0.01);
+  EXPECT_FALSE(controller->ValidateChanges({{"a", 1.0}}, "/params").empty());  // not tunable
+  EXPECT_FALSE(controller->ValidateChanges({{"q", {-1.0, 0.1}}}, "/params").empty());
+  ASSERT_TRUE(controller->ValidateChanges({{"q", {0.5, 0.3}}, {"p", {0.2, 0.1}}}, "/params").empty());
+  controller->ApplyChanges({{"q", {0.5, 0.3}}, {"p", {0.2, 0.1}}});
+  EXPECT_EQ(controller->parameters()["q"], nlohmann::json({0.5, 0.3}));
+  // Each robot's problem now weighs [x_e, y_e, θ_e] by diag(0.5, 0.3, 0.3): run a tick and
+  // compare with a controller built with those weights from the start.
+  nlohmann::json tuned_spec = preset["controller"];
+  tuned_spec["params"]["q"] = {0.5, 0.3};
+  tuned_spec["params"]["p"] = {0.2, 0.1};
+  auto tuned = testing::MakeController(tuned_spec, *plant, 0.01);
+  Observation observation;
+  plant->Observe(0.0, plant->InitialState(), SensorNoise{}, 0, observation);
+  ReferencePoint reference;
+  reference.pose = observation.pose;
+  reference.v = 0.15;
+  ControllerOutput a, b;
+  for (ControllerOutput* out : {&a, &b}) {
+    out->command = Eigen::VectorXd::Zero(4);
+    out->diagnostics = Eigen::VectorXd::Zero(10);
+  }
+  controller->Reset(observation, reference);
+  tuned->Reset(observation, reference);
+  controller->Compute({observation, reference}, a);
+  tuned->Compute({observation, reference}, b);
+  EXPECT_EQ(a.command, b.command);
+  EXPECT_EQ(a.solver.cost, b.solver.cost);
+  // ...and the weights matter: the untuned controller commands something else.
+  auto untuned = testing::MakeController(preset["controller"], *plant, 0.01);
+  ControllerOutput c;
+  c.command = Eigen::VectorXd::Zero(4);
+  c.diagnostics = Eigen::VectorXd::Zero(10);
+  untuned->Reset(observation, reference);
+  untuned->Compute({observation, reference}, c);
+  EXPECT_GT((c.command - b.command).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 TEST(FormationDmpc, RefusesPlantsItCannotDrive) {
   nlohmann::json single = LoadPreset("formation-line");
   single["plant"] = {{"type", "unicycle"}};
