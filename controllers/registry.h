@@ -31,6 +31,7 @@ void RegisterCascadeController(ControllerRegistry& registry);
 void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
 void RegisterTwoTimeScaleController(ControllerRegistry& registry);
 void RegisterBacksteppingObserverController(ControllerRegistry& registry);
+void RegisterFormationDmpcController(ControllerRegistry& registry);  // paper 001, plant group
 void RegisterFuzzySlipControllers(ControllerRegistry& registry);  // fuzzy-t1, fuzzy-it2
 
 }  // namespace wmrlab
