@@ -151,6 +151,7 @@ json RunToJson(const RunRecord& run, bool detail) {
     out["channels"] = run.channels;
     out["metrics"] = run.metrics;
     out["event_count"] = run.event_count;
+    out["manifest"] = run.manifest;
   }
   return out;
 }

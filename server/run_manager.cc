@@ -3,6 +3,7 @@
 #include <exception>
 
 #include "controllers/simulation_builder.h"
+#include "server/manifest.h"
 #include "server/version.h"
 #include "sim/simulator.h"
 
@@ -13,8 +14,13 @@ namespace {
 // that stop is recorded as interrupted rather than stopped (nobody asked for it).
 class RunSinks : public SampleSink {
  public:
-  RunSinks(StoreSink& store, RunBroadcaster& broadcaster, const bool& shutting_down, std::mutex& shutdown_mutex)
-      : store_(store), broadcaster_(broadcaster), shutting_down_(shutting_down), shutdown_mutex_(shutdown_mutex) {}
+  RunSinks(StoreSink& store, RunBroadcaster& broadcaster, const bool& shutting_down, std::mutex& shutdown_mutex,
+           std::string& final_status)
+      : store_(store),
+        broadcaster_(broadcaster),
+        shutting_down_(shutting_down),
+        shutdown_mutex_(shutdown_mutex),
+        final_status_(final_status) {}
   void OnStart(const ChannelLayout& layout) override {
     store_.OnStart(layout);
     broadcaster_.OnStart(layout);
@@ -38,6 +44,7 @@ class RunSinks : public SampleSink {
       recorded.status = RunStatus::kInterrupted;
       recorded.message = "the server stopped during the run";
     }
+    final_status_ = ToString(recorded.status);
     store_.OnFinish(recorded);
     broadcaster_.OnFinish(recorded);
   }
@@ -47,6 +54,7 @@ class RunSinks : public SampleSink {
   RunBroadcaster& broadcaster_;
   const bool& shutting_down_;
   std::mutex& shutdown_mutex_;
+  std::string& final_status_;
 };
 
 }  // namespace
@@ -61,14 +69,27 @@ RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions opti
 RunManager::~RunManager() { Shutdown(); }
 
 RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, std::optional<std::string> preset) {
+  SubmitOptions options;
+  options.preset = std::move(preset);
+  return Submit(scenario_json, std::move(options));
+}
+
+RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, SubmitOptions options) {
   Scenario scenario = ParseScenario(scenario_json);  // throws ValidationError with every issue
+  if (!options.scheduled_changes.empty()) {
+    // Validated against the built controller now, so a bad replay is a 400, not a failed run.
+    std::unique_ptr<Simulation> probe = BuildSimulation(scenario);
+    probe->ScheduleParameterChanges(options.scheduled_changes).ThrowIfAny();
+  }
   auto run = std::make_shared<ActiveRun>();
   NewRun record;
   record.name = scenario.name;
-  record.preset = std::move(preset);
+  record.preset = std::move(options.preset);
   record.controller = scenario.controller.type;
   record.scenario = ToJson(scenario);
   record.code_version = CodeVersion();
+  record.manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
+  run->scheduled_changes = std::move(options.scheduled_changes);
 
   std::lock_guard<std::mutex> lock(mutex_);
   if (shutting_down_) throw std::runtime_error("the server is stopping");
@@ -103,17 +124,35 @@ void RunManager::WorkerLoop() {
     // Until the store has the outcome, a viewer joining must still find the broadcaster (it
     // holds the final frame); waiting here is waiting for the writer thread, not SQLite work.
     writer_.Flush();
-    std::lock_guard<std::mutex> lock(mutex_);
-    active_.erase(run->id);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      active_.erase(run->id);
+    }
+    NotifyFinished(run->id, run->final_status);
   }
+}
+
+void RunManager::AddFinishedListener(FinishedListener listener) {
+  std::lock_guard<std::mutex> lock(listeners_mutex_);
+  listeners_.push_back(std::move(listener));
+}
+
+void RunManager::NotifyFinished(std::int64_t id, const std::string& status) {
+  std::vector<FinishedListener> listeners;
+  {
+    std::lock_guard<std::mutex> lock(listeners_mutex_);
+    listeners = listeners_;
+  }
+  for (const auto& listener : listeners) listener(id, status);
 }
 
 void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   StoreSink store_sink(writer_, run->id);
-  RunSinks sinks(store_sink, *run->broadcaster, shutting_down_, mutex_);
+  RunSinks sinks(store_sink, *run->broadcaster, shutting_down_, mutex_, run->final_status);
   std::unique_ptr<Simulation> simulation;
   try {
     simulation = BuildSimulation(run->scenario);
+    if (!run->scheduled_changes.empty()) simulation->ScheduleParameterChanges(run->scheduled_changes).ThrowIfAny();
   } catch (const std::exception& e) {
     // The scenario passed ParseScenario; a build failure here is the controller's refusal.
     RunOutcome outcome;
@@ -211,8 +250,11 @@ void RunManager::Shutdown() {
     writer_.RunFinished(run->id, outcome);
     run->broadcaster->OnFinish(outcome);
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  active_.clear();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    active_.clear();
+  }
+  for (const auto& run : never_started) NotifyFinished(run->id, ToString(RunStatus::kInterrupted));
 }
 
 }  // namespace wmrlab

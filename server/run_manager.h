@@ -13,6 +13,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -27,11 +28,11 @@
 #include "server/store.h"
 #include "server/store_writer.h"
 #include "sim/scenario.h"
+#include "sim/simulator.h"
 #include "sim/validation.h"
 
 namespace wmrlab {
 
-class Simulation;
 
 struct RunManagerOptions {
   int workers = 0;  // 0: std::thread::hardware_concurrency() (at least 1)
@@ -50,6 +51,21 @@ class RunManager {
   };
   // Throws ValidationError (every issue) for an invalid scenario.
   Submitted Submit(const nlohmann::json& scenario, std::optional<std::string> preset);
+
+  struct SubmitOptions {
+    std::optional<std::string> preset;
+    // Event replay: changes applied at the control ticks of their times (Simulation::
+    // ScheduleParameterChanges); their issues are reported under /changes/<i>.
+    std::vector<Simulation::TimedChange> scheduled_changes;
+    std::optional<std::int64_t> replayed_from;  // recorded in the manifest
+  };
+  Submitted Submit(const nlohmann::json& scenario, SubmitOptions options);
+
+  // Called on a worker thread once a run has ended and its outcome is in the store (and for
+  // each queued run Shutdown records as interrupted). One listener (the batch and tuning
+  // drivers share it through ResearchEvents); it must not block.
+  using FinishedListener = std::function<void(std::int64_t id, const std::string& status)>;
+  void AddFinishedListener(FinishedListener listener);
 
   // False when the run is not queued or running here.
   bool Stop(std::int64_t id);
@@ -77,11 +93,13 @@ class RunManager {
   struct ActiveRun {
     std::int64_t id = 0;
     Scenario scenario;
+    std::vector<Simulation::TimedChange> scheduled_changes;
     std::shared_ptr<RunBroadcaster> broadcaster;
     std::mutex mutex;  // guards simulation and stop_requested
     Simulation* simulation = nullptr;
     bool stop_requested = false;
     bool ended = false;  // Run returned; the worker waits for the store before forgetting it
+    std::string final_status;  // as recorded (set by the sinks' OnFinish)
   };
 
   void WorkerLoop();
@@ -97,6 +115,9 @@ class RunManager {
   int idle_workers_ = 0;
   bool shutting_down_ = false;
   std::vector<std::thread> threads_;
+  std::mutex listeners_mutex_;
+  std::vector<FinishedListener> listeners_;
+  void NotifyFinished(std::int64_t id, const std::string& status);
 };
 
 }  // namespace wmrlab

@@ -88,13 +88,71 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
           CREATE INDEX events_by_run ON events(run_id, t);
         )sql");
       },
+      // 1 -> 2: the research loop (docs/research-api.md): run manifests, golden runs per preset,
+      // batches with their members, tunings with their trials, presets promoted from runs.
+      [](Database& db) {
+        db.Execute(R"sql(
+          ALTER TABLE runs ADD COLUMN manifest TEXT;            -- JSON; null for runs made before v2
+
+          CREATE TABLE golden_runs (
+            preset  TEXT PRIMARY KEY,
+            run_id  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+            set_at  INTEGER NOT NULL                            -- Unix ms
+          );
+
+          CREATE TABLE batches (
+            id         INTEGER PRIMARY KEY AUTOINCREMENT,
+            name       TEXT NOT NULL,
+            spec       TEXT NOT NULL,                           -- JSON, as posted
+            plan       TEXT NOT NULL,                           -- JSON array of members {values, seed}
+            status     TEXT NOT NULL,                           -- running, finished, cancelled, interrupted
+            message    TEXT NOT NULL DEFAULT '',
+            created_at INTEGER NOT NULL,
+            ended_at   INTEGER
+          );
+          -- A member gets its row when its run is created; the run keeps its own status.
+          CREATE TABLE batch_members (
+            batch_id     INTEGER NOT NULL REFERENCES batches(id) ON DELETE CASCADE,
+            member_index INTEGER NOT NULL,
+            run_id       INTEGER REFERENCES runs(id) ON DELETE SET NULL,
+            PRIMARY KEY (batch_id, member_index)
+          );
+          CREATE INDEX batch_members_by_run ON batch_members(run_id);
+
+          CREATE TABLE tunings (
+            id         INTEGER PRIMARY KEY AUTOINCREMENT,
+            name       TEXT NOT NULL,
+            spec       TEXT NOT NULL,
+            status     TEXT NOT NULL,                           -- running, finished, cancelled, failed, interrupted
+            message    TEXT NOT NULL DEFAULT '',
+            created_at INTEGER NOT NULL,
+            ended_at   INTEGER
+          );
+          CREATE TABLE tuning_trials (
+            tuning_id   INTEGER NOT NULL REFERENCES tunings(id) ON DELETE CASCADE,
+            trial_index INTEGER NOT NULL,
+            gains       TEXT NOT NULL,                          -- JSON pointer -> value
+            objective   REAL,                                   -- null: not finite
+            status      TEXT NOT NULL,                          -- finished, or why it was penalised
+            run_ids     TEXT NOT NULL,                          -- JSON array
+            PRIMARY KEY (tuning_id, trial_index)
+          );
+
+          CREATE TABLE promoted_presets (
+            name       TEXT PRIMARY KEY,
+            scenario   TEXT NOT NULL,                           -- JSON
+            source_run INTEGER,
+            created_at INTEGER NOT NULL
+          );
+        )sql");
+      },
   };
   return migrations;
 }
 
 void Migrate(Database& db) {
   const auto& migrations = Migrations();
-  static_assert(kStoreSchemaVersion == 1, "add a migration when the schema version changes");
+  static_assert(kStoreSchemaVersion == 2, "add a migration when the schema version changes");
   while (true) {
     WriteTransaction transaction(db);  // re-read inside the lock: another process may migrate too
     const std::int64_t version = db.QueryInteger("PRAGMA user_version");
@@ -265,6 +323,13 @@ int Store::MarkInterrupted() {
     WHERE status IN ('queued', 'running'))sql");
   update.Bind(1, UnixMillisNow()).Run();
   const int changed = writer_->Changes();
+  // A batch or tuning is driven by the server process that started it; it does not resume.
+  for (const char* table : {"batches", "tunings"}) {
+    Statement drivers(*writer_, std::string("UPDATE ") + table +
+                                    " SET status = 'interrupted', message = 'the server stopped while it ran', "
+                                    "ended_at = ?1 WHERE status = 'running'");
+    drivers.Bind(1, UnixMillisNow()).Run();
+  }
   transaction.Commit();
   return changed;
 }
@@ -273,15 +338,17 @@ std::int64_t Store::CreateRun(const NewRun& run) {
   std::lock_guard lock(write_mutex_);
   WriteTransaction transaction(*writer_);
   Statement insert(*writer_, R"sql(
-    INSERT INTO runs (name, preset, controller, scenario, status, created_at, code_version)
-    VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6))sql");
+    INSERT INTO runs (name, preset, controller, scenario, status, created_at, code_version, manifest)
+    VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6, ?7))sql");
   insert.Bind(1, std::string_view(run.name))
       .Bind(2, run.preset)
       .Bind(3, std::string_view(run.controller))
       .Bind(4, std::string_view(DumpForStorage(run.scenario)))
       .Bind(5, UnixMillisNow())
-      .Bind(6, std::string_view(run.code_version))
-      .Run();
+      .Bind(6, std::string_view(run.code_version));
+  if (run.manifest.is_null()) insert.BindNull(7);
+  else insert.Bind(7, std::string_view(DumpForStorage(run.manifest)));
+  insert.Run();
   const std::int64_t id = writer_->LastInsertRowId();
   transaction.Commit();
   return id;
@@ -420,12 +487,13 @@ std::optional<RunRecord> Store::GetRun(std::int64_t id) {
   auto lease = AcquireReader();
   Database& db = *lease;
   ReadTransaction snapshot(db);
-  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + ", scenario, channels FROM runs WHERE id = ?1");
+  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + ", scenario, channels, manifest FROM runs WHERE id = ?1");
   select.Bind(1, id);
   if (!select.Step()) return std::nullopt;
   RunRecord run = ReadRunSummary(select);
   run.scenario = ParseStored(select.OptionalText(15));
   json channels = ParseStored(select.OptionalText(16));
+  run.manifest = ParseStored(select.OptionalText(17));
   if (channels.is_array())
     for (const auto& name : channels)
       if (name.is_string()) run.channels.push_back(name.get<std::string>());
@@ -555,6 +623,19 @@ Store::DeleteResult Store::DeleteRun(std::int64_t id) {
   remove.Bind(1, id).Run();
   transaction.Commit();
   return DeleteResult::kDeleted;
+}
+
+void Store::Write(const std::function<void(Database&)>& work) {
+  std::lock_guard lock(write_mutex_);
+  WriteTransaction transaction(*writer_);
+  work(*writer_);
+  transaction.Commit();
+}
+
+void Store::Read(const std::function<void(Database&)>& work) {
+  auto lease = AcquireReader();
+  ReadTransaction snapshot(*lease);
+  work(*lease);
 }
 
 std::string Store::IntegrityCheck() {

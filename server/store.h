@@ -26,6 +26,7 @@
 // so HTTP reads proceed while the writer commits.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -59,7 +60,7 @@ class UnknownChannelError : public StoreError {
 };
 
 inline constexpr std::size_t kSamplesPerChunk = 1000;
-inline constexpr int kStoreSchemaVersion = 1;
+inline constexpr int kStoreSchemaVersion = 2;
 inline constexpr int kStoreBusyTimeoutMs = 5000;
 
 // Run status as stored: the two lifecycle states before a RunStatus exists, then the RunStatus
@@ -75,6 +76,7 @@ struct NewRun {
   std::string controller;             // controller type ("rmpc", "cascade", ...)
   nlohmann::json scenario;            // the validated scenario
   std::string code_version;
+  nlohmann::json manifest;            // reproducibility manifest (server/manifest.h); null = none
 };
 
 struct RunRecord {
@@ -98,6 +100,7 @@ struct RunRecord {
   std::vector<std::string> channels;
   nlohmann::json metrics;  // null when none stored
   std::int64_t event_count = 0;
+  nlohmann::json manifest;  // null for runs stored before schema version 2
 };
 
 struct RunQuery {
@@ -205,6 +208,13 @@ class Store {
   // Deletes the run with its samples, metrics and events. A queued or running run is refused
   // (kActive): its writer would go on inserting rows for it.
   DeleteResult DeleteRun(std::int64_t id);
+
+  // Runs `work` on the write connection inside one BEGIN IMMEDIATE transaction, committed when
+  // it returns (rolled back when it throws). For the tables of the research loop
+  // (server/research_store.*), which keep their SQL next to their logic.
+  void Write(const std::function<void(Database&)>& work);
+  // Runs `work` on a read connection inside one read snapshot.
+  void Read(const std::function<void(Database&)>& work);
 
   // "ok", or SQLite's list of problems (PRAGMA integrity_check and foreign_key_check).
   std::string IntegrityCheck();

@@ -1,5 +1,6 @@
 #include "sim/simulator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -72,6 +73,25 @@ ValidationIssues Simulation::RequestParameterChange(const nlohmann::json& change
     pending_changes_.push_back(changes);
     has_pending_.store(true, std::memory_order_release);
   }
+  return issues;
+}
+
+ValidationIssues Simulation::ScheduleParameterChanges(std::vector<TimedChange> changes) {
+  ValidationIssues issues;
+  for (std::size_t i = 0; i < changes.size(); ++i) {
+    const std::string pointer = "/changes/" + std::to_string(i);
+    if (!std::isfinite(changes[i].t) || changes[i].t < 0)
+    {
+      const nlohmann::json got(changes[i].t);
+      issues.Add(pointer + "/t", "must be a finite time >= 0 s", &got);
+    }
+    issues.Append(controller_->ValidateChanges(changes[i].params, pointer + "/params"));
+  }
+  if (!issues.empty()) return issues;
+  std::stable_sort(changes.begin(), changes.end(),
+                   [](const TimedChange& a, const TimedChange& b) { return a.t < b.t; });
+  scheduled_changes_ = std::move(changes);
+  next_scheduled_ = 0;
   return issues;
 }
 
@@ -165,6 +185,11 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
     reference_point_ = reference_->At(t);
 
     if (step % control_every == 0) {
+      while (next_scheduled_ < scheduled_changes_.size() && scheduled_changes_[next_scheduled_].t <= t + 0.5 * dt) {
+        const nlohmann::json& change = scheduled_changes_[next_scheduled_++].params;
+        controller_->ApplyChanges(change);
+        emit_event({t, "params_changed", {{"params", change}, {"parameters", controller_->parameters()}}});
+      }
       if (has_pending_.load(std::memory_order_acquire)) {
         std::vector<nlohmann::json> changes;
         {

@@ -61,6 +61,17 @@ class Simulation {
   // as a "params_changed" event with the time it took effect. Returns the issues (empty = accepted).
   ValidationIssues RequestParameterChange(const nlohmann::json& changes);
 
+  // Call before Run: changes to apply at given times, as a stored run's "params_changed" events
+  // record them (event replay). Each is applied at the first control tick at or after its time
+  // (within half a step, so a time recorded as step * dt lands on that very step), before the
+  // controller computes, exactly as a live change is, and is recorded as the same event. The
+  // changes are validated here; the issues name /changes/<i>/params. Empty = accepted.
+  struct TimedChange {
+    double t = 0;
+    nlohmann::json params;
+  };
+  ValidationIssues ScheduleParameterChanges(std::vector<TimedChange> changes);
+
   // Simulated time reached so far (thread-safe, for progress reports).
   double progress_time() const { return progress_time_.load(std::memory_order_relaxed); }
 
@@ -95,6 +106,8 @@ class Simulation {
   std::mutex pending_mutex_;
   std::vector<nlohmann::json> pending_changes_;
   std::atomic<bool> has_pending_{false};
+  std::vector<TimedChange> scheduled_changes_;  // sorted by t; consumed in order
+  std::size_t next_scheduled_ = 0;
   bool ran_ = false;
 };
 
