@@ -1,0 +1,80 @@
+#include "server/scenario_source.h"
+
+#include "controllers/simulation_builder.h"
+#include "sim/scenario.h"
+
+namespace wmrlab {
+
+using json = nlohmann::json;
+
+std::optional<json> CanonicalScenario(const json& scenario, const std::string& at, ValidationIssues& issues) {
+  try {
+    return ToJson(ParseScenario(scenario));
+  } catch (const ValidationError& e) {
+    for (const ValidationIssue& issue : e.issues()) issues.AddRendered(at + issue.pointer, issue.rule, issue.got);
+    return std::nullopt;
+  }
+}
+
+std::optional<ResolvedBase> ResolveBase(const json& base, const std::string& at, const PresetLoader& presets,
+                                        ValidationIssues& issues) {
+  const std::size_t before = issues.size();
+  if (!base.is_object()) {
+    issues.Add(at, "must be {\"preset\": name, \"overrides\": {...}} or {\"scenario\": {...}}", &base);
+    return std::nullopt;
+  }
+  for (const auto& [key, value] : base.items())
+    if (key != "preset" && key != "overrides" && key != "scenario")
+      issues.Add(at + "/" + PointerToken(key), "is not a known field (known: preset, overrides, scenario)", &value);
+  ResolvedBase resolved;
+  json scenario;
+  if (base.contains("scenario")) {
+    if (base.contains("preset") || base.contains("overrides"))
+      issues.Add(at, "give either scenario or preset (with overrides), not both", &base);
+    scenario = base["scenario"];
+    if (issues.size() != before) return std::nullopt;
+    auto canonical = CanonicalScenario(scenario, at + "/scenario", issues);
+    if (!canonical) return std::nullopt;
+    resolved.scenario = std::move(*canonical);
+    return resolved;
+  }
+  if (!base.contains("preset")) {
+    issues.Add(at + "/preset", "is required (or scenario)");
+    return std::nullopt;
+  }
+  const json& name = base["preset"];
+  std::optional<json> loaded;
+  if (!name.is_string()) issues.Add(at + "/preset", "must be a preset name (GET /api/presets)", &name);
+  else if (!presets || !(loaded = presets(name.get<std::string>())))
+    issues.Add(at + "/preset", "must name a preset (GET /api/presets lists them)", &name);
+  if (!loaded) return std::nullopt;
+  scenario = std::move(*loaded);
+  resolved.preset = name.get<std::string>();
+  if (base.contains("overrides")) {
+    const json& overrides = base["overrides"];
+    if (!overrides.is_object()) {
+      issues.Add(at + "/overrides", "must be an object of JSON pointer -> value", &overrides);
+      return std::nullopt;
+    }
+    for (const auto& [pointer, value] : overrides.items()) {
+      const std::string field = at + "/overrides/" + PointerToken(pointer);
+      const json key(pointer);
+      if (pointer.empty() || pointer.front() != '/') {
+        issues.Add(field, "keys must be JSON pointers such as /controller/params/k1", &key);
+        continue;
+      }
+      try {
+        scenario[json::json_pointer(pointer)] = value;
+      } catch (const json::exception&) {
+        issues.Add(field, "must lead through objects of the preset", &key);
+      }
+    }
+  }
+  if (issues.size() != before) return std::nullopt;
+  auto canonical = CanonicalScenario(scenario, at, issues);
+  if (!canonical) return std::nullopt;
+  resolved.scenario = std::move(*canonical);
+  return resolved;
+}
+
+}  // namespace wmrlab
