@@ -14,7 +14,9 @@
 //   PATCH  /api/runs/{id}/params       {"params": {...}} live tuning -> 200 {"accepted": true}
 //   GET    /api/runs/{id}/series?format=csv
 //   GET    /api/presets, /api/presets/{name}
-//   GET    /api/compare?ids=1,2        scenario differences as JSON pointers, metrics side by side
+//   GET    /api/compare?ids=1,2        (or batch=, tuning=, a filter) differences, parameters, metric table
+//   ... and the research loop: bands, golden, check, rerun, manifest, promote, export, batches,
+//   tunings (docs/research-api.md)
 //   GET    /api/openapi.json           this table, as OpenAPI 3.0
 //   WS     /ws/runs/{id}?rate=30       live frames (see server/run_viewer.h)
 //
@@ -39,6 +41,10 @@
 
 namespace wmrlab {
 
+class ResearchStore;
+class BatchManager;
+class TuningManager;
+
 struct ApiContext {
   Store* store = nullptr;                      // required by the runs routes
   const StoreWriter* writer = nullptr;         // optional: its counters appear in /api/health
@@ -46,6 +52,9 @@ struct ApiContext {
   std::string version;                         // reported by /api/health
   RunManager* runs = nullptr;                  // required by POST /api/runs, stop, params, /ws/runs
   std::shared_ptr<const PresetLibrary> presets;  // required by /api/presets and {"preset": ...}
+  ResearchStore* research = nullptr;             // golden runs, batches, tunings, promoted presets
+  BatchManager* batches = nullptr;               // required by POST /api/batches
+  TuningManager* tunings = nullptr;              // required by POST /api/tunings
 };
 
 inline constexpr int kMaxRunsPageSize = 500;
@@ -65,6 +74,26 @@ Response HandleChangeParams(const ApiContext& context, const RouteRequest& reque
 Response HandleListPresets(const ApiContext& context, const RouteRequest& request);
 Response HandleGetPreset(const ApiContext& context, const RouteRequest& request);
 Response HandleCompare(const ApiContext& context, const RouteRequest& request);
+// The research loop (server/research_handlers.cc, docs/research-api.md).
+Response HandleCompareBands(const ApiContext& context, const RouteRequest& request);
+Response HandleListGolden(const ApiContext& context, const RouteRequest& request);
+Response HandleGetGolden(const ApiContext& context, const RouteRequest& request);
+Response HandleSetGolden(const ApiContext& context, const RouteRequest& request);
+Response HandleClearGolden(const ApiContext& context, const RouteRequest& request);
+Response HandleCheckRun(const ApiContext& context, const RouteRequest& request);
+Response HandleRerun(const ApiContext& context, const RouteRequest& request);
+Response HandleManifest(const ApiContext& context, const RouteRequest& request);
+Response HandlePromote(const ApiContext& context, const RouteRequest& request);
+Response HandleExportRun(const ApiContext& context, const RouteRequest& request);
+Response HandleCreateBatch(const ApiContext& context, const RouteRequest& request);
+Response HandleListBatches(const ApiContext& context, const RouteRequest& request);
+Response HandleGetBatch(const ApiContext& context, const RouteRequest& request);
+Response HandleCancelBatch(const ApiContext& context, const RouteRequest& request);
+Response HandleCreateTuning(const ApiContext& context, const RouteRequest& request);
+Response HandleListTunings(const ApiContext& context, const RouteRequest& request);
+Response HandleGetTuning(const ApiContext& context, const RouteRequest& request);
+Response HandleCancelTuning(const ApiContext& context, const RouteRequest& request);
+Response HandleApplyTuning(const ApiContext& context, const RouteRequest& request);
 
 // The OpenAPI 3.0 document of ApiRoutes and ApiWebSocketRoutes.
 nlohmann::json OpenApiDocument(const std::string& version);

@@ -6,6 +6,7 @@
 
 #include "server/api_routes.h"
 #include "server/json_response.h"
+#include "server/research_store.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -47,6 +48,8 @@ json LoadPreset(const ApiContext& context, const json& name, const std::string& 
                    field, "GET /api/presets lists the names");
   const std::string text = name.get<std::string>();
   const PresetLibrary& presets = RequirePresets(context);
+  if (IsValidPresetName(text) && !presets.Contains(text) && context.research)
+    if (auto promoted = context.research->PromotedPreset(text)) return *promoted;  // made by POST /api/runs/{id}/promote
   if (!IsValidPresetName(text) || !presets.Contains(text))
     throw ApiError(http::status::not_found, "preset_not_found", "no preset " + SafeDump(name), field,
                    "GET /api/presets lists the names");
@@ -187,56 +190,21 @@ Response HandleListPresets(const ApiContext& context, const RouteRequest& reques
       // An unreadable file is not a preset; GET /api/presets/{name} reports its error.
     }
   }
+  if (context.research)
+    for (const std::string& name : context.research->PromotedPresetNames()) {
+      auto scenario = context.research->PromotedPreset(name);
+      if (!scenario || !scenario->is_object()) continue;
+      list.push_back({{"name", name}, {"title", scenario->value("name", name)},
+                      {"description", scenario->value("description", "")},
+                      {"plant", (*scenario)["plant"].value("type", "")}, {"controller", (*scenario)["controller"].value("type", "")},
+                      {"source", "promoted"}});
+    }
   return JsonResponse(http::status::ok, {{"presets", std::move(list)}});
 }
 
 Response HandleGetPreset(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
   return JsonResponse(http::status::ok, LoadPreset(context, json(request.Param("name")), "name"));
-}
-
-Response HandleCompare(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"ids"});
-  const auto text = request.Query("ids");
-  if (!text)
-    throw ApiError(http::status::bad_request, "missing_parameter", "ids is required", "ids", "e.g. ?ids=1,2");
-  std::vector<std::int64_t> ids;
-  std::size_t start = 0;
-  while (start <= text->size()) {
-    const std::size_t comma = std::min(text->find(',', start), text->size());
-    try {
-      ids.push_back(ParseRunId(text->substr(start, comma - start)));
-    } catch (const ApiError&) {
-      throw ApiError(http::status::bad_request, "invalid_parameter", "ids must be run ids separated by commas, got " +
-                     SafeDump(json(*text)), "ids", "e.g. ?ids=1,2");
-    }
-    start = comma + 1;
-  }
-  if (ids.size() < 1 || ids.size() > 20)
-    throw ApiError(http::status::bad_request, "invalid_parameter", "ids must name 1 to 20 runs", "ids");
-  if (!context.store) throw ApiError(http::status::service_unavailable, "no_store", "this server runs without a store");
-
-  json runs = json::array();
-  std::vector<json> flat;
-  std::set<std::string> pointers;
-  for (std::int64_t id : ids) {
-    auto run = context.store->GetRun(id);
-    if (!run) throw RunNotFoundError(id);
-    runs.push_back(RunToJson(*run, true));
-    flat.push_back(run->scenario.flatten());
-    for (const auto& [pointer, value] : flat.back().items()) pointers.insert(pointer);
-  }
-  json differences = json::array();
-  for (const std::string& pointer : pointers) {
-    json values = json::array();
-    bool differ = false;
-    for (const json& scenario : flat) {
-      values.push_back(scenario.contains(pointer) ? scenario[pointer] : json(nullptr));
-      differ = differ || values.back() != values.front();
-    }
-    if (differ) differences.push_back({{"pointer", pointer}, {"values", std::move(values)}});
-  }
-  return JsonResponse(http::status::ok, {{"ids", ids}, {"runs", std::move(runs)}, {"differences", std::move(differences)}});
 }
 
 }  // namespace wmrlab

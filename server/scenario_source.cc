@@ -1,11 +1,28 @@
 #include "server/scenario_source.h"
 
 #include "controllers/simulation_builder.h"
+#include "server/research_store.h"
+#include "sim/presets.h"
 #include "sim/scenario.h"
 
 namespace wmrlab {
 
 using json = nlohmann::json;
+
+PresetLoader MakePresetLoader(std::shared_ptr<const PresetLibrary> library, ResearchStore* research) {
+  return [library, research](const std::string& name) -> std::optional<json> {
+    if (!IsValidPresetName(name)) return std::nullopt;
+    if (library && library->Contains(name)) {
+      try {
+        return library->Load(name);
+      } catch (const std::exception&) {
+        return std::nullopt;
+      }
+    }
+    if (research) return research->PromotedPreset(name);
+    return std::nullopt;
+  };
+}
 
 std::optional<json> CanonicalScenario(const json& scenario, const std::string& at, ValidationIssues& issues) {
   try {

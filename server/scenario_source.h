@@ -4,6 +4,7 @@
 // pointer into it finds every field). Problems are reported under `at` (e.g. /base).
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -15,6 +16,12 @@ namespace wmrlab {
 
 // A preset's scenario JSON by name, nullopt when there is none (file presets, then promoted).
 using PresetLoader = std::function<std::optional<nlohmann::json>(const std::string& name)>;
+
+class PresetLibrary;
+class ResearchStore;
+
+// File presets of `library` (may be null), then the presets promoted into `research` (may be null).
+PresetLoader MakePresetLoader(std::shared_ptr<const PresetLibrary> library, ResearchStore* research);
 
 struct ResolvedBase {
   nlohmann::json scenario;  // canonical (ToJson(ParseScenario(...)))

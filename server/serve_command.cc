@@ -1,5 +1,9 @@
 #include "server/serve_command.h"
 
+#include "server/batch_manager.h"
+#include "server/research_store.h"
+#include "server/tuning_manager.h"
+
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
@@ -115,6 +119,10 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
           << " run(s) left running by the previous server as interrupted\n";
     StoreWriter writer(store);
     RunManager runs(store, writer, RunManagerOptions{options.workers});
+    ResearchStore research(store);
+    auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
+    BatchManager batches(research, runs, MakePresetLoader(presets, &research));
+    TuningManager tunings(research, runs, MakePresetLoader(presets, &research));
 
     auto context = std::make_shared<ApiContext>();
     context->store = &store;
@@ -122,7 +130,10 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     context->catalog = [] { return BuiltInCatalog(); };
     context->version = CodeVersion();
     context->runs = &runs;
-    context->presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
+    context->presets = presets;
+    context->research = &research;
+    context->batches = &batches;
+    context->tunings = &tunings;
 
     RouterOptions router_options;
     router_options.token = options.http.token;
@@ -139,7 +150,10 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     out << "wmrlab serve: listening on http://" << options.http.address << ":" << server.port() << "/ (store "
         << options.database << ")" << std::endl;
     server.Wait();  // until SIGINT/SIGTERM
-    // Running and queued runs become interrupted; their samples so far are written.
+    // Batches and tunings first (they would submit more), then the runs: running and queued
+    // ones become interrupted; their samples so far are written.
+    batches.Shutdown();
+    tunings.Shutdown();
     runs.Shutdown();
     writer.Stop();
     const StoreWriterStats stats = writer.stats();
