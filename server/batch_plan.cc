@@ -9,6 +9,11 @@ namespace {
 
 using json = nlohmann::json;
 
+// 7 written in C++ is a signed JSON integer, "7" parsed from text an unsigned one: both count.
+bool IsNonNegativeInteger(const json& value) {
+  return value.is_number_unsigned() || (value.is_number_integer() && value.get<std::int64_t>() >= 0);
+}
+
 void Issue(ValidationIssues& issues, const std::string& pointer, const std::string& rule, const json& got) {
   issues.Add(pointer, rule, &got);
 }
@@ -151,7 +156,7 @@ json BatchMember::ToJson() const { return {{"values", values}, {"seed", seed ? j
 BatchMember BatchMember::FromJson(const json& json_value) {
   BatchMember member;
   if (json_value.contains("values") && json_value["values"].is_object()) member.values = json_value["values"];
-  if (json_value.contains("seed") && json_value["seed"].is_number_unsigned())
+  if (json_value.contains("seed") && IsNonNegativeInteger(json_value["seed"]))
     member.seed = json_value["seed"].get<std::uint64_t>();
   return member;
 }
@@ -222,7 +227,7 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
   }
   if (document.contains("seed")) {
     const json& seed = document["seed"];
-    if (!seed.is_number_unsigned()) Issue(issues, "/seed", "must be an integer >= 0", seed);
+    if (!IsNonNegativeInteger(seed)) Issue(issues, "/seed", "must be an integer >= 0", seed);
     else spec.seed = seed.get<std::uint64_t>();
   }
   if (document.contains("seeds")) {
@@ -230,7 +235,7 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
     if (seeds.is_array()) {
       if (seeds.empty()) Issue(issues, "/seeds", "must not be empty", seeds);
       for (std::size_t i = 0; i < seeds.size(); ++i) {
-        if (!seeds[i].is_number_unsigned()) Issue(issues, "/seeds/" + std::to_string(i), "must be an integer >= 0", seeds[i]);
+        if (!IsNonNegativeInteger(seeds[i])) Issue(issues, "/seeds/" + std::to_string(i), "must be an integer >= 0", seeds[i]);
         else spec.seeds.push_back(seeds[i].get<std::uint64_t>());
       }
     } else if (seeds.is_object()) {

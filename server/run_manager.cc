@@ -88,12 +88,12 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, Su
   record.controller = scenario.controller.type;
   record.scenario = ToJson(scenario);
   record.code_version = CodeVersion();
-  record.manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
+  const nlohmann::json manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
   run->scheduled_changes = std::move(options.scheduled_changes);
 
   std::lock_guard<std::mutex> lock(mutex_);
   if (shutting_down_) throw std::runtime_error("the server is stopping");
-  run->id = store_.CreateRun(record);
+  run->id = store_.CreateRun(record, manifest);
   run->scenario = std::move(scenario);
   run->broadcaster = std::make_shared<RunBroadcaster>(run->id);
   const bool free_worker = idle_workers_ > static_cast<int>(queue_.size());

@@ -334,7 +334,7 @@ int Store::MarkInterrupted() {
   return changed;
 }
 
-std::int64_t Store::CreateRun(const NewRun& run) {
+std::int64_t Store::CreateRun(const NewRun& run, const json& manifest) {
   std::lock_guard lock(write_mutex_);
   WriteTransaction transaction(*writer_);
   Statement insert(*writer_, R"sql(
@@ -346,8 +346,8 @@ std::int64_t Store::CreateRun(const NewRun& run) {
       .Bind(4, std::string_view(DumpForStorage(run.scenario)))
       .Bind(5, UnixMillisNow())
       .Bind(6, std::string_view(run.code_version));
-  if (run.manifest.is_null()) insert.BindNull(7);
-  else insert.Bind(7, std::string_view(DumpForStorage(run.manifest)));
+  if (manifest.is_null()) insert.BindNull(7);
+  else insert.Bind(7, std::string_view(DumpForStorage(manifest)));
   insert.Run();
   const std::int64_t id = writer_->LastInsertRowId();
   transaction.Commit();

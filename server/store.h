@@ -76,7 +76,6 @@ struct NewRun {
   std::string controller;             // controller type ("rmpc", "cascade", ...)
   nlohmann::json scenario;            // the validated scenario
   std::string code_version;
-  nlohmann::json manifest;            // reproducibility manifest (server/manifest.h); null = none
 };
 
 struct RunRecord {
@@ -195,7 +194,8 @@ class Store {
   // Runs marked interrupted when this store opened.
   int recovered_interrupted() const { return recovered_interrupted_; }
 
-  std::int64_t CreateRun(const NewRun& run);
+  // `manifest`: the run's reproducibility manifest (server/manifest.h); null = none.
+  std::int64_t CreateRun(const NewRun& run, const nlohmann::json& manifest = nullptr);
   std::unique_ptr<StoreWriteTransaction> BeginWrite();
 
   RunPage ListRuns(const RunQuery& query);

@@ -10,6 +10,11 @@ namespace {
 
 using json = nlohmann::json;
 
+// 7 written in C++ is a signed JSON integer, "7" parsed from text an unsigned one: both count.
+bool IsNonNegativeInteger(const json& value) {
+  return value.is_number_unsigned() || (value.is_number_integer() && value.get<std::int64_t>() >= 0);
+}
+
 nlopt::algorithm AlgorithmOf(const std::string& name) {
   if (name == "bobyqa") return nlopt::LN_BOBYQA;
   if (name == "cobyla") return nlopt::LN_COBYLA;
@@ -168,7 +173,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
         issues.Add("/objective/seeds", "must be an array of 1 to 64 seeds", &seeds);
       else
         for (std::size_t i = 0; i < seeds.size(); ++i) {
-          if (!seeds[i].is_number_unsigned()) issues.Add("/objective/seeds/" + std::to_string(i), "must be an integer >= 0", &seeds[i]);
+          if (!IsNonNegativeInteger(seeds[i])) issues.Add("/objective/seeds/" + std::to_string(i), "must be an integer >= 0", &seeds[i]);
           else spec.seeds.push_back(seeds[i].get<std::uint64_t>());
         }
     }
@@ -202,7 +207,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
     }
   }
   if (document.contains("seed")) {
-    if (!document["seed"].is_number_unsigned()) issues.Add("/seed", "must be an integer >= 0", &document["seed"]);
+    if (!IsNonNegativeInteger(document["seed"])) issues.Add("/seed", "must be an integer >= 0", &document["seed"]);
     else spec.seed = document["seed"].get<std::uint64_t>();
   }
   if (auto penalty = FiniteField(document, "penalty", "", issues)) spec.penalty = *penalty;
