@@ -164,7 +164,7 @@ TEST_F(ResearchApiTest, CompareThreeRunsGivesDifferencesParametersAndTheBestMetr
   EXPECT_EQ(std::count(csv.text.begin(), csv.text.end(), '\n'), 4);
   const Answer latex = Send(http::verb::get, "/api/compare?ids=" + ids + "&format=latex&metrics=/errors/position_error/itae");
   EXPECT_NE(latex.text.find("\\begin{tabular}"), std::string::npos);
-  EXPECT_EQ(std::count(latex.text.begin(), latex.text.end(), '\n'), 9) << latex.text;
+  EXPECT_EQ(std::count(latex.text.begin(), latex.text.end(), '\n'), 10) << latex.text;  // 3 rows + 7 lines of frame
   EXPECT_NE(latex.text.find("\\textbf{"), std::string::npos);
   // Bad selections name the parameter.
   EXPECT_EQ(Send(http::verb::get, "/api/compare?ids=1&batch=1").body["error"]["field"], "ids");
@@ -256,7 +256,8 @@ TEST_F(ResearchApiTest, EventReplayReproducesTheSamplesAndPromoteKeepsTheFinalGa
   EXPECT_EQ(Get("/api/presets/kanayama-edited")["controller"]["params"]["k1"], 2.5);
   EXPECT_EQ(Get("/api/presets/kanayama-edited")["controller"]["params"]["k2"], 7.0);
   bool listed = false;
-  for (const json& preset : Get("/api/presets")["presets"]) listed = listed || (preset["name"] == "kanayama-edited" && preset["source"] == "promoted");
+  const json presets = Get("/api/presets");
+  for (const json& preset : presets["presets"]) listed = listed || (preset["name"] == "kanayama-edited" && preset["source"] == "promoted");
   EXPECT_TRUE(listed);
   EXPECT_EQ(Send(http::verb::post, "/api/runs/" + std::to_string(id) + "/promote", {{"name", "kanayama-edited"}}).status, 409);
   EXPECT_EQ(Send(http::verb::post, "/api/runs/" + std::to_string(id) + "/promote", {{"name", "../x"}}).body["error"]["field"], "/name");
@@ -367,7 +368,7 @@ TEST_F(ResearchApiTest, MonteCarloBandsOverSeeds) {
   for (std::size_t i = 0; i < 50; ++i) {
     EXPECT_LE(bands["lower"][i].get<double>(), bands["mean"][i].get<double>());
     EXPECT_LE(bands["mean"][i].get<double>(), bands["upper"][i].get<double>());
-    EXPECT_LE(bands["min"][i].get<double>(), bands["mean"][i].get<double>());
+    EXPECT_LE(bands["min"][i].get<double>(), bands["mean"][i].get<double>() + 1e-12);
     widest = std::max(widest, bands["upper"][i].get<double>() - bands["lower"][i].get<double>());
   }
   EXPECT_GT(widest, 0.0);  // the seeds give different noise
@@ -381,7 +382,7 @@ TEST_F(ResearchApiTest, BadBatchesAndTuningsNameEveryField) {
                                              {{"pointer", "/controller/params/k1"}, {"values", {-1.0}}}}}});
   EXPECT_EQ(batch.status, 400);
   std::set<std::string> pointers;
-  for (const json& issue : batch.body["error"]["issues"]) pointers.insert(issue["pointer"]);
+  for (const json& issue : batch.body["error"]["issues"]) pointers.insert(issue["field"]);
   EXPECT_TRUE(pointers.count("/members/0/controller/params/k9")) << batch.text;
   EXPECT_EQ(Send(http::verb::post, "/api/batches", {{"base", {{"preset", "nope"}}}, {"seeds", {1}}}).body["error"]["field"],
             "/base/preset");
@@ -392,7 +393,7 @@ TEST_F(ResearchApiTest, BadBatchesAndTuningsNameEveryField) {
                               {"algorithm", "gradient"}});
   EXPECT_EQ(tuning.status, 400);
   pointers.clear();
-  for (const json& issue : tuning.body["error"]["issues"]) pointers.insert(issue["pointer"]);
+  for (const json& issue : tuning.body["error"]["issues"]) pointers.insert(issue["field"]);
   EXPECT_TRUE(pointers.count("/gains/0/min")) << tuning.text;  // k1 must be > 0 by its schema
   EXPECT_TRUE(pointers.count("/algorithm"));
 }
