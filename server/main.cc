@@ -1,6 +1,7 @@
 // The wmrlab program: one binary, subcommands chosen from one table.
 //   wmrlab serve [--host H] [--port N] [--data-dir D]   the server (dashboard, REST, WebSocket)
 //   wmrlab run <scenario.json | preset> ...   one headless run, metrics as JSON on stdout
+//   wmrlab batch <batch.json> ...             a batch headless into the store, progress on stderr
 //   wmrlab --help | --version
 
 #include <iostream>
@@ -9,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "server/batch_command.h"
 #include "server/run_command.h"
 #include "server/serve_command.h"
 #include "server/version.h"
@@ -23,6 +25,8 @@ struct Subcommand {
 
 // New subcommands (batch, ...) join this table.
 constexpr Subcommand kSubcommands[] = {
+    {"batch", "run a batch (grid, random, Latin hypercube, list, Monte Carlo seeds) headless into the store",
+     &wmrlab::BatchCommand},
     {"run", "run one scenario (a JSON file or a preset name) headless; print its metrics as JSON",
      &wmrlab::RunCommand},
     {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
