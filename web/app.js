@@ -10,6 +10,7 @@ import { RunView } from './js/run_view.js';
 import { TuningPanel } from './js/tuning_panel.js';
 import { RunList } from './js/run_list.js';
 import { CompareView } from './js/compare_view.js';
+import { ResearchPanel } from './js/research_panel.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -121,6 +122,7 @@ let runView;
 let tuning;
 let runList;
 let compareView;
+let research;
 
 function closeSocket() {
   if (state.socket) state.socket.close();
@@ -356,8 +358,9 @@ function showTab(name) {
   }
   $('live-panel').hidden = name !== 'live';
   $('compare-panel').hidden = name !== 'compare';
-  // The compare view has no use for the scenario form and wants the width for its table.
-  document.querySelector('.layout').classList.toggle('wide', name === 'compare');
+  $('research-panel').hidden = name !== 'research';
+  // The compare and research views have no use for the scenario form and want the width.
+  document.querySelector('.layout').classList.toggle('wide', name === 'compare' || name === 'research');
   document.body.dataset.tab = name;
 }
 
@@ -370,6 +373,26 @@ async function compare(ids) {
   setHash(`compare=${ids.join(',')}`);
   $('compare-hint').textContent = `runs ${ids.map((id) => `#${id}`).join(', ')}`;
   await compareView.show(ids);
+}
+
+// A batch's or a tuning's runs, compared (share links #batch=ID, #tuning=ID).
+async function compareGroup(kind, id) {
+  let ids = [];
+  try {
+    if (kind === 'batch') ids = (await api.batch(id, true)).members.map((m) => m.run_id).filter(Boolean);
+    else ids = (await api.tuning(id)).trials.flatMap((t) => t.run_ids);
+  } catch (error) {
+    showMessage('error', `The ${kind} could not be loaded`, error);
+    return;
+  }
+  if (!ids.length) {
+    showMessage('warning', `The ${kind} has no runs yet`);
+    return;
+  }
+  showTab('compare');
+  setHash(`${kind}=${id}`);
+  $('compare-hint').textContent = `${kind} #${id}: ${ids.length} runs`;
+  await compareView.show(ids, { [kind]: id });
 }
 
 // --- start-up ----------------------------------------------------------------------------
@@ -390,6 +413,14 @@ async function init() {
     time: $('run-time'),
   });
   compareView = new CompareView($('compare-panel'), { onError: () => {} });
+  research = new ResearchPanel($('research-panel'), {
+    onCompareBatch: (id) => compareGroup('batch', id),
+    onCompareTuning: (id) => compareGroup('tuning', id),
+    onOpenRun: (id) => {
+      showTab('live');
+      openRun({ id });
+    },
+  });
   for (const tab of document.querySelectorAll('.tab')) tab.addEventListener('click', () => showTab(tab.dataset.tab));
 
   api
@@ -454,6 +485,10 @@ function openFromHash() {
   if (hash.get('run')) {
     const id = Number(hash.get('run'));
     if (Number.isInteger(id) && id > 0) api.run(id).then(openRun).catch((error) => showMessage('error', `Run #${id}`, error));
+  } else if (hash.get('batch') || hash.get('tuning')) {
+    const kind = hash.get('batch') ? 'batch' : 'tuning';
+    const id = Number(hash.get(kind));
+    if (Number.isInteger(id) && id > 0) compareGroup(kind, id);
   } else if (hash.get('compare')) {
     const ids = hash.get('compare').split(',').map(Number).filter((n) => Number.isInteger(n) && n > 0);
     runList.select(ids);

@@ -86,6 +86,21 @@ export const api = {
   deleteRun: (id) => request('DELETE', `/api/runs/${id}`),
   setParams: (id, params) => request('PATCH', `/api/runs/${id}/params`, { params }),
   compare: (ids) => request('GET', `/api/compare${query({ ids: ids.join(',') })}`),
+  // The research loop (docs/research-api.md).
+  compareQuery: (selection) => query(selection),
+  compareSelection: (selection) => request('GET', `/api/compare${query(selection)}`),
+  bands: (selection, channel, points = 200) => request('GET', `/api/compare/bands${query({ ...selection, channel, points })}`),
+  setGolden: (preset, runId) => request('PUT', `/api/presets/${encodeURIComponent(preset)}/golden`, { run_id: runId }),
+  check: (id, body = {}) => request('POST', `/api/runs/${id}/check`, body),
+  rerun: (id, replayEvents = true) => request('POST', `/api/runs/${id}/rerun`, { replay_events: replayEvents }),
+  promote: (id, name) => request('POST', `/api/runs/${id}/promote`, { name }),
+  startBatch: (document) => request('POST', '/api/batches', document),
+  batch: (id, members = false) => request('GET', `/api/batches/${id}${query({ members: members ? 1 : 0 })}`),
+  cancelBatch: (id) => request('POST', `/api/batches/${id}/cancel`, {}),
+  startTuning: (document) => request('POST', '/api/tunings', document),
+  tuning: (id) => request('GET', `/api/tunings/${id}`),
+  cancelTuning: (id) => request('POST', `/api/tunings/${id}/cancel`, {}),
+  applyTuning: (id) => request('POST', `/api/tunings/${id}/apply`, {}),
 };
 
 // Terminal statuses (sim/run_status.h and the store): such a run no longer changes.

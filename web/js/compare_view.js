@@ -8,6 +8,7 @@ import { TopView } from './canvas_view.js';
 import { TimeChart, joinSeries, PALETTE } from './charts.js';
 import { element } from './param_form.js';
 import { KEY_METRICS, formatNumber, metricAt } from './format.js';
+import { ResearchCompare } from './research_compare.js';
 
 const SERIES_POINTS = 3000;
 
@@ -28,9 +29,12 @@ export class CompareView {
     this.differencesBox = root.querySelector('#compare-differences');
     this.view = new TopView(this.canvas, { legendElement: root.querySelector('#compare-legend') });
     this.chart = null;
+    this.research = new ResearchCompare(root.querySelector('#compare-research'));
   }
 
-  async show(ids) {
+  // `selection`: what GET /api/compare is asked (default {ids}); a batch or tuning passes its own.
+  async show(ids, selection = null) {
+    const points = ids.length > 10 ? 500 : SERIES_POINTS;
     this.root.dataset.state = 'loading';
     this.tableBox.replaceChildren(element('p', { class: 'muted', text: `Loading runs ${ids.join(', ')}…` }));
     let runs;
@@ -41,7 +45,7 @@ export class CompareView {
           const available = new Set(detail.channels || []);
           const wanted = ['t', 'x', 'y', 'x_ref', 'y_ref', 'x_e', 'y_e'].filter((c) => available.has(c));
           let series = { values: {} };
-          if (wanted.length) series = await api.series(id, wanted, SERIES_POINTS);
+          if (wanted.length) series = await api.series(id, wanted, points);
           return { id, detail, values: series.values || {} };
         }),
       );
@@ -56,6 +60,7 @@ export class CompareView {
     this.drawErrors(runs);
     this.drawTable(runs);
     this.loadDifferences(ids);
+    await this.research.show(selection || { ids: ids.join(',') });
     this.root.dataset.state = 'ready';
     this.root.dataset.runs = ids.join(',');
   }
