@@ -213,6 +213,37 @@ TEST(Simulation, AppliesALiveParameterChangeAtTheNextTickAndRecordsIt) {
   EXPECT_NEAR(sink.Value(30, "u0"), 3.0 * 0.3, 1e-12);  // new gain from it
 }
 
+TEST(Simulation, AScheduledChangeReplaysALiveOneSampleForSample) {
+  SimulationConfig config;
+  config.duration = 1.0;
+  config.dt = 0.01;
+  config.record_rate = 100;
+  Harness live = Make(0.1, config);
+  CollectingSink live_sink;
+  live_sink.change_at = 25;
+  RunWith(*live.simulation, live_sink);
+  ASSERT_EQ(live_sink.events.size(), 1u);
+
+  Harness replay = Make(0.1, config);
+  const ValidationIssues issues =
+      replay.simulation->ScheduleParameterChanges({{live_sink.events[0].t, live_sink.events[0].data["params"]}});
+  EXPECT_TRUE(issues.empty()) << issues.Message();
+  CollectingSink replay_sink;
+  RunWith(*replay.simulation, replay_sink);
+  EXPECT_EQ(replay_sink.rows, live_sink.rows);
+  ASSERT_EQ(replay_sink.events.size(), 1u);
+  EXPECT_EQ(replay_sink.events[0].t, live_sink.events[0].t);
+  EXPECT_EQ(replay_sink.events[0].data, live_sink.events[0].data);
+}
+
+TEST(Simulation, RefusesAScheduledChangeNamingItsIndex) {
+  Harness h = Make(0.1, SimulationConfig{});
+  const ValidationIssues issues = h.simulation->ScheduleParameterChanges({{0.5, {{"gain", 2.0}}}, {-1.0, {{"gain", -3.0}}}});
+  ASSERT_EQ(issues.size(), 2u);
+  EXPECT_EQ(issues.issues()[0].pointer, "/changes/1/t");
+  EXPECT_EQ(issues.issues()[1].pointer, "/changes/1/params/gain");
+}
+
 TEST(Simulation, RejectsAnInvalidLiveChangeWithTheField) {
   Harness h = Make(0.1, SimulationConfig{});
   const ValidationIssues bad = h.simulation->RequestParameterChange({{"gain", -1.0}});
