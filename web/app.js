@@ -141,7 +141,8 @@ function setRunHeader(run, extra = '') {
   if (extra) meta.push(element('span', { class: 'muted small', text: ` · ${extra}` }));
   if (isTerminal(run.status)) {
     meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}/series?format=csv`, download: `wmrlab-run-${run.id}.csv`, title: 'every recorded channel as CSV', text: 'CSV' }));
-    meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}`, target: '_blank', title: 'the run, its scenario and metrics as JSON', text: 'JSON' }));
+    meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}/export`, download: `wmrlab-run-${run.id}.json`, title: 'the run, its manifest, events and every sample as one JSON document', text: 'JSON' }));
+    meta.push(...researchButtons(run));
   }
   $('run-meta').replaceChildren(...meta);
   document.body.dataset.runStatus = run.status;
@@ -256,6 +257,37 @@ function connect(id) {
 // A finished run from the store, through the same views, with the replay scrubber.
 // afterStatus: called when the live stream ended; the store may take a moment (the writer
 // commits in batches) to hold the final status, so it is polled for a few seconds.
+// Event replay and promotion of a stored run (docs/research-api.md).
+function researchButtons(run) {
+  const button = (id, text, title, onClick) => {
+    const node = element('button', { type: 'button', class: 'small-button', id, title, text });
+    node.addEventListener('click', onClick);
+    return node;
+  };
+  return [
+    button('rerun-button', 'Re-run with same edits', 'run the stored scenario again, replaying its live gain changes at the same ticks (same samples)', async () => {
+      try {
+        const started = await api.rerun(run.id, true);
+        openRun({ id: started.id, status: started.status });
+      } catch (error) {
+        showMessage('error', `Run #${run.id} could not be re-run`, error);
+      }
+    }),
+    button('promote-button', 'Promote gains', 'save the scenario with the gains in force at the end as a new preset', async () => {
+      const name = window.prompt('Name of the new preset (letters, digits, -, _, .)', `${run.preset || 'run'}-${run.id}`);
+      if (!name) return;
+      try {
+        await api.promote(run.id, name);
+        showMessage('info', `Preset ${name} saved from run #${run.id}`);
+        const select = $('preset-select');
+        select.insertBefore(element('option', { value: name, text: name, title: `promoted from run #${run.id}` }), select.lastElementChild);
+      } catch (error) {
+        showMessage('error', `Run #${run.id} could not be promoted`, error);
+      }
+    }),
+  ];
+}
+
 async function replayStored(id, { afterStatus = false } = {}) {
   try {
     let run = await api.run(id);

@@ -103,6 +103,20 @@ test('a small batch started from the dashboard reaches 100 %', async () => {
   assert.match(await page.evaluate(() => location.hash), /^#batch=\d+$/);
 });
 
+test('a stored run re-runs from the run view with the same samples', async () => {
+  const id = await startRun({});
+  await waitEnded(id);
+  await session.open(`/#run=${id}`);
+  await page.locator('#rerun-button').waitFor({ timeout: 15000 });
+  await page.locator('#rerun-button').click();
+  await page.waitForFunction((previous) => document.body.dataset.runId && document.body.dataset.runId !== String(previous), id, { timeout: 15000 });
+  const again = Number(await page.evaluate(() => document.body.dataset.runId));
+  assert.equal((await waitEnded(again)).status, 'finished');
+  const check = await session.sendJson('POST', `/api/runs/${again}/check`, { baseline: id });
+  assert.equal(check.body.pass, true, JSON.stringify(check.body.failed_channels));
+  assert.equal((await session.getJson(`/api/runs/${again}/manifest`)).replayed_from, id);
+});
+
 test('the page raised no script errors', () => {
   assert.deepEqual(session.pageErrors, []);
 });
