@@ -51,21 +51,6 @@ std::optional<double> OptionalFinite(const RouteRequest& request, const std::str
   return value;
 }
 
-std::vector<std::string> SplitList(const std::string& text, const std::string& field) {
-  std::vector<std::string> items;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    std::string item = text.substr(start, comma - start);
-    if (item.empty())
-      throw ApiError(http::status::bad_request, "invalid_parameter",
-                     field + " must be a comma-separated list without empty items, got " + Quoted(text), field);
-    items.push_back(std::move(item));
-    start = comma + 1;
-  }
-  return items;
-}
-
 std::int64_t RunId(const RouteRequest& request) { return ParseRunId(request.Param("id")); }
 
 Store& RequireStore(const ApiContext& context) {
@@ -122,6 +107,21 @@ void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::s
       throw ApiError(http::status::bad_request, "unknown_parameter", "unknown query parameter " + Quoted(key), key,
                      names.empty() ? "this route takes no query parameters" : "known: " + names);
   }
+}
+
+std::vector<std::string> SplitList(const std::string& text, const std::string& field) {
+  std::vector<std::string> items;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    std::string item = text.substr(start, comma - start);
+    if (item.empty())
+      throw ApiError(http::status::bad_request, "invalid_parameter",
+                     field + " must be a comma-separated list without empty items, got " + Quoted(text), field);
+    items.push_back(std::move(item));
+    start = comma + 1;
+  }
+  return items;
 }
 
 std::int64_t ParseRunId(const std::string& text) {

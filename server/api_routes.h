@@ -109,6 +109,8 @@ std::int64_t ParseRunId(const std::string& text);
 // Refuses a query parameter the route does not list (400 naming it).
 void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::string_view> known);
 ApiError RunNotFoundError(std::int64_t id);
+// "a,b,c" -> {a, b, c}; an empty item is a 400 naming `field`.
+std::vector<std::string> SplitList(const std::string& text, const std::string& field);
 
 // The route table. The context must outlive the routes (shared ownership keeps it so).
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context);

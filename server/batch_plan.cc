@@ -1,5 +1,7 @@
 #include "server/batch_plan.h"
 
+#include "server/json_fields.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -9,10 +11,6 @@ namespace {
 
 using json = nlohmann::json;
 
-// 7 written in C++ is a signed JSON integer, "7" parsed from text an unsigned one: both count.
-bool IsNonNegativeInteger(const json& value) {
-  return value.is_number_unsigned() || (value.is_number_integer() && value.get<std::int64_t>() >= 0);
-}
 
 void Issue(ValidationIssues& issues, const std::string& pointer, const std::string& rule, const json& got) {
   issues.Add(pointer, rule, &got);
@@ -45,26 +43,13 @@ std::optional<std::int64_t> Integer(const json& object, const char* key, const s
   return value.get<std::int64_t>();
 }
 
-void RequireKnownKeys(const json& object, const std::string& at, std::initializer_list<const char*> known,
-                      ValidationIssues& issues) {
-  for (const auto& [key, value] : object.items()) {
-    bool found = false;
-    std::string names;
-    for (const char* name : known) {
-      found = found || key == name;
-      names += (names.empty() ? "" : ", ") + std::string(name);
-    }
-    if (!found) Issue(issues, at + "/" + PointerToken(key), "is not a known field (known: " + names + ")", value);
-  }
-}
-
 BatchParameter ParseParameter(const json& item, const std::string& at, bool needs_range, ValidationIssues& issues) {
   BatchParameter parameter;
   if (!item.is_object()) {
     Issue(issues, at, "must be an object {\"pointer\", \"values\" | \"min\", \"max\"}", item);
     return parameter;
   }
-  RequireKnownKeys(item, at, {"pointer", "values", "min", "max", "steps", "scale", "integer"}, issues);
+  RequireKnownFields(item, at, {"pointer", "values", "min", "max", "steps", "scale", "integer"}, issues);
   if (!item.contains("pointer")) Missing(issues, at + "/pointer", "is required (a JSON pointer into the scenario)");
   else if (!IsPointer(item["pointer"]))
     Issue(issues, at + "/pointer", "must be a JSON pointer such as /controller/params/k1", item["pointer"]);
@@ -167,7 +152,7 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
     Issue(issues, "", "a batch must be a JSON object", document);
     return spec;
   }
-  RequireKnownKeys(document, "",
+  RequireKnownFields(document, "",
                    {"name", "base", "mode", "parameters", "samples", "seed", "points", "seeds", "max_parallel"}, issues);
   if (document.contains("name")) {
     if (!document["name"].is_string() || document["name"].get<std::string>().size() > 200)
@@ -239,7 +224,7 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
         else spec.seeds.push_back(seeds[i].get<std::uint64_t>());
       }
     } else if (seeds.is_object()) {
-      RequireKnownKeys(seeds, "/seeds", {"first", "count"}, issues);
+      RequireKnownFields(seeds, "/seeds", {"first", "count"}, issues);
       const auto first = Integer(seeds, "first", "/seeds", 0, std::int64_t{1} << 52, issues);
       const auto count = Integer(seeds, "count", "/seeds", 1, static_cast<std::int64_t>(kMaxBatchMembers), issues);
       if (!seeds.contains("count")) Missing(issues, "/seeds/count", "is required");

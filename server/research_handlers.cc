@@ -66,21 +66,6 @@ int QueryInteger(const RouteRequest& request, const std::string& name, int fallb
   return value;
 }
 
-std::vector<std::string> SplitComma(const std::string& text, const std::string& field) {
-  std::vector<std::string> items;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    std::string item = text.substr(start, comma - start);
-    if (item.empty())
-      throw ApiError(http::status::bad_request, "invalid_parameter",
-                     field + " must be a comma-separated list without empty items, got " + Quoted(text), field);
-    items.push_back(std::move(item));
-    start = comma + 1;
-  }
-  return items;
-}
-
 json OptionalObjectBody(const RouteRequest& request) {
   if (request.http.body().empty()) return json::object();
   json body = ParseJsonBody(request.http.body());
@@ -127,7 +112,7 @@ std::vector<std::int64_t> SelectedRunIds(const ApiContext& context, const RouteR
                    "ids", "e.g. ?ids=1,2,3 or ?batch=7");
   std::vector<std::int64_t> ids;
   if (by_ids) {
-    for (const std::string& item : SplitComma(*request.Query("ids"), "ids")) {
+    for (const std::string& item : SplitList(*request.Query("ids"), "ids")) {
       try {
         ids.push_back(PositiveId(item, "ids"));
       } catch (const ApiError&) {
@@ -151,7 +136,7 @@ std::vector<std::int64_t> SelectedRunIds(const ApiContext& context, const RouteR
   } else {
     RunQuery query;
     query.limit = QueryInteger(request, "limit", 50, 1, static_cast<int>(kMaxCompareRuns));
-    if (auto status = request.Query("status")) query.statuses = SplitComma(*status, "status");
+    if (auto status = request.Query("status")) query.statuses = SplitList(*status, "status");
     query.controller = request.Query("controller");
     query.preset = request.Query("preset");
     query.name_contains = request.Query("name");
@@ -179,7 +164,7 @@ Response HandleCompare(const ApiContext& context, const RouteRequest& request) {
   std::vector<RunRecord> runs;
   for (std::int64_t id : SelectedRunIds(context, request)) runs.push_back(RequireRun(store, id));
   std::vector<std::string> metrics;
-  if (auto list = request.Query("metrics")) metrics = SplitComma(*list, "metrics");
+  if (auto list = request.Query("metrics")) metrics = SplitList(*list, "metrics");
   json comparison = CompareRuns(runs, metrics);
   // The metrics in each run (the two-run view reads them there) and the golden baseline.
   std::optional<std::string> common_preset = runs.front().preset;

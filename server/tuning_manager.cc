@@ -5,15 +5,13 @@
 
 #include <nlopt.hpp>
 
+#include "server/json_fields.h"
+
 namespace wmrlab {
 namespace {
 
 using json = nlohmann::json;
 
-// 7 written in C++ is a signed JSON integer, "7" parsed from text an unsigned one: both count.
-bool IsNonNegativeInteger(const json& value) {
-  return value.is_number_unsigned() || (value.is_number_integer() && value.get<std::int64_t>() >= 0);
-}
 
 nlopt::algorithm AlgorithmOf(const std::string& name) {
   if (name == "bobyqa") return nlopt::LN_BOBYQA;
@@ -23,19 +21,6 @@ nlopt::algorithm AlgorithmOf(const std::string& name) {
   if (name == "direct") return nlopt::GN_DIRECT;
   if (name == "direct_l") return nlopt::GN_DIRECT_L;
   return nlopt::GN_CRS2_LM;  // "crs2"
-}
-
-void RequireKnown(const json& object, const std::string& at, std::initializer_list<const char*> known,
-                  ValidationIssues& issues) {
-  for (const auto& [key, value] : object.items()) {
-    bool found = false;
-    std::string names;
-    for (const char* name : known) {
-      found = found || key == name;
-      names += (names.empty() ? "" : ", ") + std::string(name);
-    }
-    if (!found) issues.Add(at + "/" + PointerToken(key), "is not a known field (known: " + names + ")", &value);
-  }
 }
 
 std::optional<double> FiniteField(const json& object, const char* key, const std::string& at, ValidationIssues& issues) {
@@ -70,7 +55,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
   ValidationIssues issues;
   TuningSpec spec;
   if (!document.is_object()) throw ValidationError("", "a tuning must be a JSON object", &document);
-  RequireKnown(document, "", {"name", "base", "gains", "objective", "algorithm", "budget", "seed", "penalty"}, issues);
+  RequireKnownFields(document, "", {"name", "base", "gains", "objective", "algorithm", "budget", "seed", "penalty"}, issues);
   if (document.contains("name")) {
     if (!document["name"].is_string()) issues.Add("/name", "must be a string", &document["name"]);
     else spec.name = document["name"].get<std::string>();
@@ -94,7 +79,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
         issues.Add(at, "must be an object {\"pointer\", \"min\", \"max\", \"initial\"}", &item);
         continue;
       }
-      RequireKnown(item, at, {"pointer", "min", "max", "initial"}, issues);
+      RequireKnownFields(item, at, {"pointer", "min", "max", "initial"}, issues);
       TuningGain gain;
       const std::size_t before = issues.size();
       if (!item.contains("pointer") || !item["pointer"].is_string() || item["pointer"].get<std::string>().empty() ||
@@ -145,7 +130,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
   else if (!document["objective"].is_object()) issues.Add("/objective", "must be an object", &document["objective"]);
   else {
     const json& objective = document["objective"];
-    RequireKnown(objective, "/objective", {"terms", "seeds"}, issues);
+    RequireKnownFields(objective, "/objective", {"terms", "seeds"}, issues);
     if (!objective.contains("terms") || !objective["terms"].is_array() || objective["terms"].empty())
       issues.Add("/objective/terms", "must be a non-empty array of {\"metric\": \"/errors/position/itae\", \"weight\": 1}",
                  objective.contains("terms") ? &objective["terms"] : nullptr);
@@ -157,7 +142,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
           issues.Add(at, "must be an object {\"metric\", \"weight\"}", &term);
           continue;
         }
-        RequireKnown(term, at, {"metric", "weight"}, issues);
+        RequireKnownFields(term, at, {"metric", "weight"}, issues);
         ObjectiveTerm parsed;
         if (!term.contains("metric") || !term["metric"].is_string() || term["metric"].get<std::string>().empty() ||
             term["metric"].get<std::string>().front() != '/')
@@ -193,7 +178,7 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
     const json& budget = document["budget"];
     if (!budget.is_object()) issues.Add("/budget", "must be {\"trials\": n, \"seconds\": s}", &budget);
     else {
-      RequireKnown(budget, "/budget", {"trials", "seconds"}, issues);
+      RequireKnownFields(budget, "/budget", {"trials", "seconds"}, issues);
       if (budget.contains("trials")) {
         const json& trials = budget["trials"];
         if (!trials.is_number_integer() || trials.get<std::int64_t>() < 1 || trials.get<std::int64_t>() > 10000)

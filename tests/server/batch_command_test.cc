@@ -16,7 +16,7 @@ namespace {
 
 using json = nlohmann::json;
 
-int Run(const std::vector<std::string>& args, std::string& out, std::string& err) {
+int RunBatch(const std::vector<std::string>& args, std::string& out, std::string& err) {
   std::ostringstream o, e;
   const int code = BatchCommand(args, o, e);
   out = o.str();
@@ -32,7 +32,7 @@ TEST(BatchCommandTest, RunsABatchIntoTheStoreAndPrintsItsOutcome) {
                               {"points", {{{"/controller/params/k1", 1.0}}, {{"/controller/params/k1", 2000.0}}}}}
                               .dump();
   std::string out, err;
-  const int code = Run({file, "--data-dir", (dir / "data").string(), "--workers", "2"}, out, err);
+  const int code = RunBatch({file, "--data-dir", (dir / "data").string(), "--workers", "2"}, out, err);
   EXPECT_EQ(code, 1) << err;  // the k1 = 2000 member diverges
   const json batch = json::parse(out);
   EXPECT_EQ(batch["status"], "finished");
@@ -48,11 +48,11 @@ TEST(BatchCommandTest, ListsEveryProblemOfABadBatch) {
   const std::string file = (dir / "bad.json").string();
   std::ofstream(file) << R"({"base": {"preset": "kanayama-circle"}, "mode": "lhs", "parameters": [{"pointer": "/x"}]})";
   std::string out, err;
-  EXPECT_EQ(Run({file, "--data-dir", (dir / "data").string()}, out, err), 2);
+  EXPECT_EQ(RunBatch({file, "--data-dir", (dir / "data").string()}, out, err), 2);
   EXPECT_NE(err.find("/samples"), std::string::npos) << err;
   EXPECT_NE(err.find("/parameters/0/min"), std::string::npos) << err;
-  EXPECT_EQ(Run({}, out, err), 2);
-  EXPECT_EQ(Run({file, "--bogus"}, out, err), 2);
+  EXPECT_EQ(RunBatch({}, out, err), 2);
+  EXPECT_EQ(RunBatch({file, "--bogus"}, out, err), 2);
   EXPECT_NE(err.find("--bogus"), std::string::npos);
 }
 
