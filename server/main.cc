@@ -25,10 +25,10 @@ struct Subcommand {
 
 // New subcommands (batch, ...) join this table.
 constexpr Subcommand kSubcommands[] = {
-    {"batch", "run a batch (grid, random, Latin hypercube, list, Monte Carlo seeds) headless into the store",
-     &wmrlab::BatchCommand},
     {"run", "run one scenario (a JSON file or a preset name) headless; print its metrics as JSON",
      &wmrlab::RunCommand},
+    {"batch", "run a batch (grid, random, Latin hypercube, list, Monte Carlo seeds) headless into the store",
+     &wmrlab::BatchCommand},
     {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
      &wmrlab::ServeCommand},
 };

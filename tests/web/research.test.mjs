@@ -98,7 +98,7 @@ test('a small batch started from the dashboard reaches 100 %', async () => {
   await session.screenshot('research-batch.png');
 
   await page.locator('#batch-compare').click();
-  await page.locator('#compare-research[data-state="ready"]').waitFor({ timeout: 30000 });
+  await page.locator('#compare-research[data-state="ready"][data-selection*="batch"]').waitFor({ timeout: 30000 });
   assert.equal(await page.locator('#compare-parallel polyline[data-run]').count(), 9);
   assert.match(await page.evaluate(() => location.hash), /^#batch=\d+$/);
 });

@@ -34,6 +34,8 @@ export class ResearchCompare {
   // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes).
   async show(selection) {
     this.selection = selection;
+    this.root.dataset.state = 'loading';
+    this.root.dataset.selection = JSON.stringify(selection);
     this.root.replaceChildren(element('p', { class: 'muted', text: 'Loading the comparison…' }));
     try {
       this.comparison = await api.compareSelection(selection);
