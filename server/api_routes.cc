@@ -51,21 +51,6 @@ std::optional<double> OptionalFinite(const RouteRequest& request, const std::str
   return value;
 }
 
-std::vector<std::string> SplitList(const std::string& text, const std::string& field) {
-  std::vector<std::string> items;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    std::string item = text.substr(start, comma - start);
-    if (item.empty())
-      throw ApiError(http::status::bad_request, "invalid_parameter",
-                     field + " must be a comma-separated list without empty items, got " + Quoted(text), field);
-    items.push_back(std::move(item));
-    start = comma + 1;
-  }
-  return items;
-}
-
 std::int64_t RunId(const RouteRequest& request) { return ParseRunId(request.Param("id")); }
 
 Store& RequireStore(const ApiContext& context) {
@@ -124,6 +109,21 @@ void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::s
   }
 }
 
+std::vector<std::string> SplitList(const std::string& text, const std::string& field) {
+  std::vector<std::string> items;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    std::string item = text.substr(start, comma - start);
+    if (item.empty())
+      throw ApiError(http::status::bad_request, "invalid_parameter",
+                     field + " must be a comma-separated list without empty items, got " + Quoted(text), field);
+    items.push_back(std::move(item));
+    start = comma + 1;
+  }
+  return items;
+}
+
 std::int64_t ParseRunId(const std::string& text) {
   return ParseInteger(text, "id", 1, std::numeric_limits<std::int64_t>::max());
 }
@@ -151,6 +151,7 @@ json RunToJson(const RunRecord& run, bool detail) {
     out["channels"] = run.channels;
     out["metrics"] = run.metrics;
     out["event_count"] = run.event_count;
+    out["manifest"] = run.manifest;
   }
   return out;
 }
@@ -340,8 +341,54 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "live tuning: validated now, applied at the next control tick, stored as an event", {},
        "{\"params\": {...}} (a cascade nests {\"outer\": {...}} / {\"inner\": {...}})", {200, 400, 404, 409}},
       {http::verb::get, "/api/compare", &HandleCompare, false,
-       "runs side by side: scenario differences as JSON pointers with per-run values, metrics", {"ids"}, nullptr,
+       "runs side by side: scenario differences, parameters, metric table with the best per column (json, csv, latex)",
+       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "metrics", "format"}, nullptr,
        {200, 400, 404}},
+      {http::verb::get, "/api/compare/bands", &HandleCompareBands, false,
+       "Monte Carlo band of one channel over runs: mean, 95 % confidence band of the mean, min, max",
+       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "channel", "points"}, nullptr,
+       {200, 400, 404}},
+      {http::verb::get, "/api/golden", &HandleListGolden, false, "the golden (baseline) run of each preset", {}, nullptr,
+       {200}},
+      {http::verb::get, "/api/presets/{name}/golden", &HandleGetGolden, false, "a preset's golden run", {}, nullptr,
+       {200, 404}},
+      {http::verb::put, "/api/presets/{name}/golden", &HandleSetGolden, true, "mark an ended run as the preset's baseline",
+       {}, "{\"run_id\": id}", {200, 400, 404, 409}},
+      {http::verb::delete_, "/api/presets/{name}/golden", &HandleClearGolden, true, "unmark the preset's baseline", {},
+       nullptr, {200, 404}},
+      {http::verb::post, "/api/runs/{id}/check", &HandleCheckRun, true,
+       "check a run against a baseline with abs/rel/time tolerances per channel and metric: pass/fail, first violations",
+       {}, "{\"baseline\", \"default\", \"channels\", \"metrics\", \"only_listed\"} (all optional)", {200, 400, 404, 409}},
+      {http::verb::post, "/api/runs/{id}/rerun", &HandleRerun, true,
+       "run the stored scenario again, replaying its live parameter changes at their ticks (bit for bit)", {},
+       "{\"replay_events\": true} (optional)", {201, 400, 404}},
+      {http::verb::get, "/api/runs/{id}/manifest", &HandleManifest, false,
+       "the run's reproducibility manifest: scenario hash, seed, code and solver versions", {}, nullptr, {200, 404}},
+      {http::verb::post, "/api/runs/{id}/promote", &HandlePromote, true,
+       "turn the run's scenario with its final gains into a new (stored) preset", {},
+       "{\"name\": preset name, \"description\": text}", {201, 400, 404, 409}},
+      {http::verb::get, "/api/runs/{id}/export", &HandleExportRun, false,
+       "the whole run as one JSON document: record, manifest, events, every sample", {"format"}, nullptr, {200, 400, 404}},
+      {http::verb::post, "/api/batches", &HandleCreateBatch, true,
+       "start a batch: base scenario x grid | random | lhs | list over declared parameters x seeds", {},
+       "see docs/research-api.md", {201, 400}},
+      {http::verb::get, "/api/batches", &HandleListBatches, false, "batches, newest first, with progress",
+       {"limit", "offset"}, nullptr, {200, 400}},
+      {http::verb::get, "/api/batches/{id}", &HandleGetBatch, false,
+       "a batch's progress (done / running / queued / failed, ETA) and members", {"members"}, nullptr, {200, 400, 404}},
+      {http::verb::post, "/api/batches/{id}/cancel", &HandleCancelBatch, true,
+       "cancel a batch: in-flight members stop within a step, no more start", {}, nullptr, {202, 404, 409}},
+      {http::verb::post, "/api/tunings", &HandleCreateTuning, true,
+       "start an automatic tuning of gains with an NLopt derivative-free algorithm; every trial a stored run", {},
+       "see docs/research-api.md", {201, 400}},
+      {http::verb::get, "/api/tunings", &HandleListTunings, false, "tunings, newest first", {"limit", "offset"}, nullptr,
+       {200, 400}},
+      {http::verb::get, "/api/tunings/{id}", &HandleGetTuning, false, "a tuning's trials, objective history and best gains",
+       {}, nullptr, {200, 404}},
+      {http::verb::post, "/api/tunings/{id}/cancel", &HandleCancelTuning, true, "stop a tuning", {}, nullptr,
+       {202, 404, 409}},
+      {http::verb::post, "/api/tunings/{id}/apply", &HandleApplyTuning, true, "start a run with the best gains found", {},
+       nullptr, {201, 404, 409}},
       {http::verb::get, "/api/openapi.json", &HandleOpenApi, false, "this document", {}, nullptr, {200}},
   };
   return specs;
