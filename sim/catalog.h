@@ -26,7 +26,9 @@ const DisturbanceRegistry& Disturbances();
 void RegisterUnicyclePlant(PlantRegistry& registry);
 void RegisterDiffDrivePlant(PlantRegistry& registry);
 void RegisterVelcmdPlant(PlantRegistry& registry);
+void RegisterWmmPlant(PlantRegistry& registry);
 void RegisterReferences(ReferenceRegistry& registry);
+void RegisterInvoluteHelixReference(ReferenceRegistry& registry);
 void RegisterDisturbances(DisturbanceRegistry& registry);
 
 }  // namespace wmrlab

@@ -18,13 +18,14 @@ using nlohmann::json;
 
 namespace {
 
-enum class Target { kTorque, kPoseRate, kSlip };
+enum class Target { kTorque, kPoseRate, kSlip, kForce };
 
 constexpr int kMaxChannels = 3;
 
 Target ParseTarget(const std::string& name) {
   if (name == "pose_rate") return Target::kPoseRate;
   if (name == "slip") return Target::kSlip;
+  if (name == "force") return Target::kForce;
   return Target::kTorque;
 }
 
@@ -54,6 +55,7 @@ struct Routing {
       case Target::kTorque: out.torque[channel] += value; break;
       case Target::kPoseRate: out.pose_rate[channel] += value; break;
       case Target::kSlip: out.slip[channel] += value; break;
+      case Target::kForce: out.force[channel] += value; break;
     }
   }
 };
@@ -147,8 +149,9 @@ class Paper000TorqueDisturbance final : public Disturbance {
 
 std::vector<ParameterSpec> RoutingSpecs() {
   return {
-      Choice("target", "torque", {"torque", "pose_rate", "slip"},
-             "what is disturbed: wheel torques τ_d [right, left], pose rates [ẋ, ẏ, θ̇], or slip [ċ_R, ċ_L, η̇]"),
+      Choice("target", "torque", {"torque", "pose_rate", "slip", "force"},
+             "what is disturbed: wheel torques τ_d [right, left], pose rates [ẋ, ẏ, θ̇], slip [ċ_R, ċ_L, η̇], "
+             "or the force on a manipulator's end effector [F_x, F_y, F_z] (N, world frame)"),
       Between(Integer("channel", 0, "which channel of the target gets the signal (0-based) when no weights are given"),
               0, kMaxChannels - 1),
       RealArray("weights", {}, 0, "",

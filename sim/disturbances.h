@@ -5,6 +5,7 @@
 //   target "torque"    -> τ_d [right, left] wheel torques [N·m]   (2 channels)
 //   target "pose_rate" -> additive [ẋ, ẏ, θ̇] [m/s, m/s, rad/s]    (3 channels, kinematic plants)
 //   target "slip"      -> [ċ_R, ċ_L, η̇] slip velocities [m/s]      (3 channels, paper 004)
+//   target "force"     -> [F_x, F_y, F_z] on an end effector [N]  (3 channels, paper 003's wmm)
 // either on one `channel` or, with `weights`, on every channel scaled by its weight.
 // Signals:
 //   sine      offset + amplitude · sin(frequency · t + phase)

@@ -3,6 +3,7 @@
 // by the simulation loop (MuJoCo's model/data split), so one Plant can serve many runs.
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,19 @@ class Plant {
   // False once the state has left the region where the model means anything (or is not
   // finite): the loop then ends the run as diverged.
   virtual bool WithinBounds(const Eigen::VectorXd& x) const;
+
+  // Plant-specific channels beyond the planar pose (e.g. a manipulator's end-effector tracking
+  // error per direction, its position and the contact force). The simulator records them after
+  // x_e, y_e, theta_e, and gives each tracking_error_names() channel the error metrics of
+  // sim/metrics.h under its name, accumulated at every integration step. Defaults: none.
+  virtual const std::vector<std::string>& tracking_error_names() const;
+  virtual const std::vector<std::string>& output_names() const;
+  // Writes tracking_error_names().size() errors, then output_names().size() values, into `out`
+  // (sized to hold both) for the true state x at time t against `reference`. Must not allocate.
+  virtual void Outputs(double t, const Eigen::VectorXd& x, const ReferencePoint& reference,
+                       std::span<double> out) const {
+    (void)t, (void)x, (void)reference, (void)out;
+  }
 
   // Kinetic energy, where the plant has one (tests and diagnostics); NaN otherwise.
   virtual double KineticEnergy(const Eigen::VectorXd& x) const {

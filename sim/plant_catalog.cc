@@ -9,6 +9,7 @@ const PlantRegistry& Plants() {
     RegisterUnicyclePlant(r);
     RegisterDiffDrivePlant(r);
     RegisterVelcmdPlant(r);
+    RegisterWmmPlant(r);
     return r;
   }();
   return registry;

@@ -7,6 +7,7 @@ const ReferenceRegistry& References() {
   static const ReferenceRegistry registry = [] {
     ReferenceRegistry r;
     RegisterReferences(r);
+    RegisterInvoluteHelixReference(r);
     return r;
   }();
   return registry;

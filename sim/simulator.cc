@@ -10,7 +10,7 @@ namespace wmrlab {
 namespace {
 constexpr const char* kSolverChannels[] = {"solve_us",        "solver_iterations", "solver_status",
                                            "solver_cost",     "solver_violation",  "solver_failed"};
-constexpr int kErrorChannels = 4;  // x_e, y_e, θ_e, ‖[x_e, y_e]‖
+constexpr std::size_t kErrorChannels = 4;  // x_e, y_e, θ_e, ‖[x_e, y_e]‖
 
 std::vector<std::string> ErrorNames() { return {"x_e", "y_e", "theta_e", "position_error"}; }
 }  // namespace
@@ -37,6 +37,10 @@ void Simulation::BuildLayout() {
   for (const char* name : {"x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref"}) all_names_.push_back(name);
   for (const auto& name : ErrorNames())
     if (name != "position_error") all_names_.push_back(name);
+  for (const auto& name : plant_->tracking_error_names()) all_names_.push_back(name);
+  for (const auto& name : plant_->output_names()) all_names_.push_back(name);
+  plant_outputs_.assign(plant_->tracking_error_names().size() + plant_->output_names().size(), 0.0);
+  step_errors_.assign(kErrorChannels + plant_->tracking_error_names().size(), 0.0);
   for (const auto& name : controller_->diagnostic_names()) all_names_.push_back(name);
   if (controller_->reports_solver())
     for (const char* name : kSolverChannels) all_names_.push_back(name);
@@ -98,6 +102,7 @@ void Simulation::FillChannels(double t) {
   all_values_[k++] = error.x();
   all_values_[k++] = error.y();
   all_values_[k++] = error.z();
+  for (double value : plant_outputs_) all_values_[k++] = value;  // computed for this step by Run
   for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i) all_values_[k++] = output_.diagnostics[i];
   if (controller_->reports_solver()) {
     const SolverReport& s = output_.solver;
@@ -144,7 +149,9 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
   rk4_.Resize(x_.size());
   output_.command = Eigen::VectorXd::Zero(controller_->command_size());
   output_.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller_->diagnostic_names().size()));
-  MetricsAccumulator metrics(ErrorNames(), plant_->input_names(), config_.settling_bands);
+  std::vector<std::string> error_names = ErrorNames();
+  for (const auto& name : plant_->tracking_error_names()) error_names.push_back(name);
+  MetricsAccumulator metrics(std::move(error_names), plant_->input_names(), config_.settling_bands);
 
   for (SampleSink* sink : sinks) sink->OnStart(layout_);
   auto emit_event = [&](RunEvent event) {
@@ -199,8 +206,15 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
     }
 
     const Eigen::Vector3d error = TrackingError(plant_->Pose(x_), reference_point_.pose);
-    const double errors[kErrorChannels] = {error.x(), error.y(), error.z(), std::hypot(error.x(), error.y())};
-    metrics.AddStep(t, step < total_steps ? dt : 0.0, errors, std::span<const double>(u_.data(), u_.size()));
+    step_errors_[0] = error.x();
+    step_errors_[1] = error.y();
+    step_errors_[2] = error.z();
+    step_errors_[3] = std::hypot(error.x(), error.y());
+    if (!plant_outputs_.empty()) {
+      plant_->Outputs(t, x_, reference_point_, plant_outputs_);
+      for (std::size_t i = kErrorChannels; i < step_errors_.size(); ++i) step_errors_[i] = plant_outputs_[i - kErrorChannels];
+    }
+    metrics.AddStep(t, step < total_steps ? dt : 0.0, step_errors_, std::span<const double>(u_.data(), u_.size()));
 
     if (step % record_every == 0 || step == total_steps) {
       FillChannels(t);

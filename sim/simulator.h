@@ -43,8 +43,8 @@ class Simulation {
   ~Simulation();
 
   // Channel names of the recorded samples: t, the plant state, the inputs u0.., the reference
-  // (x_ref, y_ref, theta_ref, v_ref, omega_ref), the errors (x_e, y_e, theta_e), the
-  // controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
+  // (x_ref, y_ref, theta_ref, v_ref, omega_ref), the errors (x_e, y_e, theta_e), the plant's
+  // tracking errors and outputs (Plant::tracking_error_names, output_names), the controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
   // solver_status, solver_cost, solver_violation, solver_failed. Filtered by record_channels.
   const ChannelLayout& layout() const { return layout_; }
   const Plant& plant() const { return *plant_; }
@@ -81,6 +81,8 @@ class Simulation {
   std::vector<std::string> all_names_;
   std::vector<double> all_values_;
   std::vector<double> recorded_values_;
+  std::vector<double> plant_outputs_;  // Plant::Outputs of the current step: its errors, then its values
+  std::vector<double> step_errors_;    // the pose errors, then the plant's tracking errors, for the metrics
 
   // Loop state, preallocated.
   Eigen::VectorXd x_, u_;

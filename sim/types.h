@@ -21,6 +21,12 @@ struct ReferencePoint {
   double domega = 0.0;                                     // ω̇_r [rad/s²]
   Eigen::Vector2d velocity = Eigen::Vector2d::Zero();      // ẋ_r, ẏ_r [m/s]
   Eigen::Vector2d acceleration = Eigen::Vector2d::Zero();  // ẍ_r, ÿ_r [m/s²]
+  // Plant-specific reference values beyond the planar pose, e.g. a manipulator's end-effector
+  // and joint references (sim/involute_helix_reference.h says what each entry is). Empty for
+  // planar references. Inline storage (at most kMaxReferenceExtra values): no heap allocation
+  // when a reference point is made or copied on the hot path.
+  static constexpr int kMaxReferenceExtra = 32;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxReferenceExtra, 1> extra;
 };
 
 // What the sensors report. Only `pose` is guaranteed; `velocity` is filled by plants whose
@@ -38,10 +44,12 @@ struct PlantDisturbance {
   Eigen::Vector2d torque = Eigen::Vector2d::Zero();     // τ_d on [right, left] wheels [N·m]
   Eigen::Vector3d pose_rate = Eigen::Vector3d::Zero();  // additive [ẋ, ẏ, θ̇] (kinematic plants) [m/s, rad/s]
   Eigen::Vector3d slip = Eigen::Vector3d::Zero();       // ċ_R, ċ_L longitudinal, η̇ lateral [m/s]
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();      // external force on a manipulator's end effector, world [x, y, z] [N]
   void Clear() {
     torque.setZero();
     pose_rate.setZero();
     slip.setZero();
+    force.setZero();
   }
 };
 
