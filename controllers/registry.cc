@@ -14,6 +14,7 @@ const ControllerRegistry& Controllers() {
     RegisterFeedbackLinearizationControllers(r);
     RegisterTwoTimeScaleController(r);
     RegisterBacksteppingObserverController(r);
+    RegisterWmmControllers(r);
     return r;
   }();
   return registry;

@@ -31,5 +31,6 @@ void RegisterCascadeController(ControllerRegistry& registry);
 void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  // fl, adaptive-fl, arfl-pid
 void RegisterTwoTimeScaleController(ControllerRegistry& registry);
 void RegisterBacksteppingObserverController(ControllerRegistry& registry);
+void RegisterWmmControllers(ControllerRegistry& registry);  // pid, smc, dcic (paper 003)
 
 }  // namespace wmrlab

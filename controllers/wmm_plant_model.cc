@@ -1,5 +1,6 @@
 #include "controllers/wmm_plant_model.h"
 
+#include "sim/parameters.h"
 #include "sim/wmm_plant.h"
 
 namespace wmrlab {
@@ -25,6 +26,8 @@ std::optional<WmmGeometry> WmmGeometryOf(const Plant& plant) {
   g.link2_inertia = p.at("link2_inertia").get<double>();
   g.link2_axial_inertia = p.at("link2_axial_inertia").get<double>();
   g.gravity = p.at("gravity").get<double>();
+  const auto actuator = ReadRealArray(p.at("actuator_inertia"));
+  for (int i = 0; i < 4; ++i) g.actuator_inertia[i] = actuator[static_cast<std::size_t>(i)];
   return g;
 }
 

@@ -99,6 +99,8 @@ void MassMatrixAndEeJacobian(const WmmGeometry& g, const T& phi, const T& theta1
   const T link2_yaw_inertia = g.link2_inertia * (c2 * c2) + g.link2_axial_inertia * (s2 * s2);
   AddRotational(link2_yaw_inertia, kPhi, kJoint1, m);
   AddRotational(T(g.link2_inertia), kJoint2, -1, m);
+  const int actuated[4] = {kRight, kLeft, kJoint1, kJoint2};
+  for (int i = 0; i < 4; ++i) AddRotational(T(g.actuator_inertia[i]), actuated[i], -1, m);
 
   ee = Link2PointJacobian(g, phi, theta1, theta2, g.link2_length);
 }

@@ -22,7 +22,8 @@
 // Jacobian J_v = ∂p_com/∂P and its angular-velocity Jacobian J_ω: platform (COM at the axle
 // midpoint, yaw inertia I_p), two wheels (centres ∓b n̂, spin inertia I_w, inertia about a
 // diameter I_m), link 1 (COM on the joint axis, yaw inertia I_1), link 2 (slender rod, COM at
-// l_2/2, inertia I_2⊥ about axes across it and I_2∥ about its axis). C(P, Ṗ) from M's
+// l_2/2, inertia I_2⊥ about axes across it and I_2∥ about its axis), and each actuator's
+// reflected rotor inertia on its own coordinate. C(P, Ṗ) from M's
 // Christoffel symbols C_ij = Σ_k ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk) Ṗ_k, with ∂M/∂P taken by
 // Eigen's forward AutoDiff (M depends on φ, θ_1, θ_2 only). Gravity G = ∂V/∂P, V = g m_2 z_2.
 // Eliminating the constraint force (multiply by Sᵀ, eq. 12):
@@ -58,6 +59,10 @@ struct WmmGeometry {
   double link2_inertia = 4.5e-4;      // I_2⊥ about its COM, across the rod [kg m²] (assumed: m l²/12)
   double link2_axial_inertia = 2e-5;  // I_2∥ about the rod's axis [kg m²] (assumed)
   double gravity = 9.81;              // g [m/s²]
+  // Reflected rotor inertia of each actuator (J_rotor n² through its gearbox) on θ_R, θ_L, θ_1,
+  // θ_2 [kg m²] (assumed: a 1e-6 kg m² rotor behind a 100:1 gear). It dominates the small links'
+  // inertia, as in real geared arms, and sets how fast the paper's gains may be sampled.
+  double actuator_inertia[4] = {0.01, 0.01, 0.01, 0.01};
 };
 
 using Vector4 = Eigen::Matrix<double, 4, 1>;

@@ -197,6 +197,10 @@ ParameterSchema WmmSchema() {
       Positive(Real("link1_inertia", g.link1_inertia, "kg m^2", "I_1 of link 1 about its axis (assumed: 2 cm radius cylinder)")),
       Positive(Real("link2_inertia", g.link2_inertia, "kg m^2", "I_2 of link 2 about its COM across the rod (assumed: m l^2 / 12)")),
       AtLeast(Real("link2_axial_inertia", g.link2_axial_inertia, "kg m^2", "link 2 about its own axis (assumed)"), 0.0),
+      AtLeast(RealArray("actuator_inertia", {0.01, 0.01, 0.01, 0.01}, 4, "kg m^2",
+                        "reflected rotor inertia J n^2 of the actuators of theta_R, theta_L, theta_1, theta_2 (assumed: "
+                        "1e-6 kg m^2 rotors behind 100:1 gears)"),
+              0.0),
       AtLeast(Real("gravity", g.gravity, "m/s^2", "g; 0 switches gravity off"), 0.0),
       AtLeast(RealArray("viscous_friction", {0.0, 0.0, 0.0, 0.0}, 4, "N m s/rad", "viscous friction on theta_R, theta_L, theta_1, theta_2"), 0.0),
       AtLeast(RealArray("max_torque", {0.0, 0.0, 0.0, 0.0}, 4, "N m", "saturation of |tau| per input; 0 = none"), 0.0),
@@ -250,6 +254,8 @@ void RegisterWmmPlant(PlantRegistry& registry) {
     g.link2_inertia = p.at("link2_inertia").get<double>();
     g.link2_axial_inertia = p.at("link2_axial_inertia").get<double>();
     g.gravity = p.at("gravity").get<double>();
+    const auto actuator = ReadRealArray(p.at("actuator_inertia"));
+    for (int i = 0; i < 4; ++i) g.actuator_inertia[i] = actuator[static_cast<std::size_t>(i)];
     auto read4 = [&](const char* name) {
       const auto v = ReadRealArray(p.at(name));
       return Vector4(v[0], v[1], v[2], v[3]);

@@ -1,0 +1,16 @@
+// Paper 003's three controllers for the wmm, registered together (controllers/registry.h).
+#include "controllers/registry.h"
+
+namespace wmrlab {
+
+void RegisterWmmPidController(ControllerRegistry& registry);           // controllers/wmm_pid_controller.cc
+void RegisterWmmSlidingModeController(ControllerRegistry& registry);   // controllers/wmm_sliding_mode_controller.cc
+void RegisterWmmImpedanceController(ControllerRegistry& registry);     // controllers/wmm_impedance_controller.cc
+
+void RegisterWmmControllers(ControllerRegistry& registry) {
+  RegisterWmmPidController(registry);
+  RegisterWmmSlidingModeController(registry);
+  RegisterWmmImpedanceController(registry);
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,178 @@
+#include "controllers/wmm_impedance_controller.h"
+
+#include <memory>
+
+#include <Eigen/Cholesky>
+
+#include "controllers/wmm_plant_model.h"
+
+namespace wmrlab {
+
+namespace {
+Eigen::Vector3d Read3(const nlohmann::json& value) {
+  const auto v = ReadRealArray(value);
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+constexpr double kPseudoInverseDamping = 1e-6;  // m², regularises JᵀJ near a singularity
+}  // namespace
+
+const ParameterSchema& WmmImpedanceController::Schema() {
+  static const ParameterSchema schema = [] {
+    ParameterSchema s;
+    AddSlidingModeParameters(s, 30.0);
+    s.Add(Tunable(Positive(RealArray("impedance_mass", {1.0, 1.0, 1.0}, 3, "kg", "M_i of the target impedance (eq. 13)"))));
+    s.Add(Tunable(AtLeast(RealArray("impedance_damping", {100.0, 100.0, 100.0}, 3, "N·s/m", "C_i of the target impedance"), 0.0)));
+    s.Add(Tunable(AtLeast(RealArray("impedance_stiffness", {2000.0, 2000.0, 2000.0}, 3, "N/m", "K_i of the target impedance"), 0.0)));
+    s.Add(Tunable(RealArray("desired_force", {0.0, 0.0, 0.0}, 3, "N", "F_d, the force to apply to the environment")));
+    s.Add(Between(RealArray("compliant", {1.0, 0.0, 0.0}, 3, "", "1 where the impedance loop corrects the reference (x: the wall's normal)"), 0.0, 1.0));
+    s.Add(Boolean("force_feedforward", true, "compensate the estimated external force: tau -= J_e^T F_hat"));
+    s.Add(Positive(Real("encoder_std", 5e-4, "rad", "EKF: noise of the encoders")));
+    s.Add(Positive(Real("rate_std", 0.02, "rad/s", "EKF: noise of the rate sensors")));
+    s.Add(Positive(Real("acceleration_std", 0.1, "m/s^2", "EKF: noise of the accelerometer")));
+    s.Add(Positive(Real("force_std", 0.2, "N", "EKF: noise of the force sensor")));
+    s.Add(Positive(Real("process_acceleration_std", 20.0, "rad/s^2", "EKF: white joint acceleration the model misses")));
+    s.Add(Positive(Real("process_force_std", 100.0, "N/sqrt(s)", "EKF: random-walk intensity of the external force")));
+    return s;
+  }();
+  return schema;
+}
+
+WmmImpedanceController::WmmImpedanceController(const nlohmann::json& params, const ControllerContext& context)
+    : params_(params),
+      model_(RequireWmm(context, "dcic")),
+      period_(params.at("period").get<double>()),
+      model_scale_(params.at("model_scale").get<double>()) {
+  step_ = period_ > 0 ? period_ : context.dt;
+  reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(), step_);
+  WmmEstimatorNoise noise;
+  noise.encoder_std = params.at("encoder_std").get<double>();
+  noise.rate_std = params.at("rate_std").get<double>();
+  noise.acceleration_std = params.at("acceleration_std").get<double>();
+  noise.force_std = params.at("force_std").get<double>();
+  noise.process_acceleration_std = params.at("process_acceleration_std").get<double>();
+  noise.process_force_std = params.at("process_force_std").get<double>();
+  estimator_ = WmmStateEstimator(model_, step_, noise);
+  compliant_ = Read3(params.at("compliant"));
+  force_feedforward_ = params.at("force_feedforward").get<bool>();
+  ReadTunables();
+}
+
+void WmmImpedanceController::ReadTunables() {
+  gains_ = ReadSlidingModeGains(params_);
+  impedance_mass_ = Read3(params_.at("impedance_mass"));
+  impedance_damping_ = Read3(params_.at("impedance_damping"));
+  impedance_stiffness_ = Read3(params_.at("impedance_stiffness"));
+  desired_force_ = Read3(params_.at("desired_force"));
+}
+
+std::vector<std::string> WmmImpedanceController::diagnostic_names() const {
+  std::vector<std::string> names = WmmReferenceDiagnosticNames();
+  names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2", "est_theta_1", "est_theta_2", "est_theta_r_dot",
+                             "est_theta_l_dot", "est_theta_1_dot", "est_theta_2_dot", "est_force_x", "est_force_y",
+                             "est_force_z", "feedback_force_x", "feedback_force_y", "feedback_force_z", "impedance_dx",
+                             "impedance_dy", "impedance_dz"});
+  return names;
+}
+
+void WmmImpedanceController::Reset(const Observation& first, const ReferencePoint&) {
+  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
+  ReadJointState(first, q, rate);
+  reference_.Reset(first.pose.z(), q[0], q[1]);
+  estimator_.Reset(first);
+  offset_.setZero();
+  offset_rate_.setZero();
+  last_torque_.setZero();
+  first_tick_ = true;
+}
+
+void WmmImpedanceController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  Vector4 measured_q, measured_rate;
+  if (!ReadJointState(in.observation, measured_q, measured_rate)) {
+    out.failed = true;
+    out.failure_message = "dcic: the observation carries no joint state (plant wmm required)";
+    return;
+  }
+  const JointReference& r = reference_.Update(in.reference);
+  if (!r.valid) {
+    out.failed = true;
+    out.failure_message = "dcic: the reference has no end-effector target (use involute-helix)";
+    return;
+  }
+  // Inner loop's estimator: the first tick starts from the measurement itself.
+  if (!first_tick_ && !estimator_.Step(in.observation, last_torque_)) {
+    out.failed = true;
+    out.failure_message = "dcic: the Kalman update failed (innovation covariance not positive definite)";
+    return;
+  }
+  first_tick_ = false;
+  const Vector4 q = estimator_.q(), rate = estimator_.rate();
+  const Eigen::Vector3d force = estimator_.force();
+
+  // Outer loop: impedance on the force the robot applies, F_f = −F̂.
+  const Eigen::Vector3d feedback = -force;
+  const Eigen::Vector3d offset_acc =
+      compliant_.cwiseProduct((desired_force_ - feedback - impedance_damping_.cwiseProduct(offset_rate_) -
+                               impedance_stiffness_.cwiseProduct(offset_))
+                                  .cwiseQuotient(impedance_mass_));
+  offset_rate_ += step_ * offset_acc;
+  offset_ += step_ * offset_rate_;
+
+  WmmTerms terms;
+  model_.Evaluate(in.observation.pose, q[2], q[3], rate, terms);
+  // The correction goes to the arm only (θ_1, θ_2): a lasting offset of the wheel angles would
+  // turn the platform and drift it sideways (the constraint is not integrable).
+  const Matrix34& j = terms.ee_jacobian;
+  const Eigen::Matrix<double, 3, 2> arm = j.rightCols<2>();
+  const Eigen::Matrix2d jtj = arm.transpose() * arm + kPseudoInverseDamping * Eigen::Matrix2d::Identity();
+  const Eigen::Matrix<double, 2, 3> arm_pseudo_inverse = jtj.llt().solve(arm.transpose());
+  Vector4 q_target = r.q, rate_target = r.rate, acceleration_target = r.acceleration;
+  q_target.tail<2>() += arm_pseudo_inverse * offset_;
+  rate_target.tail<2>() += arm_pseudo_inverse * offset_rate_;
+  acceleration_target.tail<2>() += arm_pseudo_inverse * offset_acc;
+
+  Vector4 surface;
+  Vector4 torque = SlidingModeTorque(terms, model_scale_, gains_, q_target, rate_target, acceleration_target, q, rate,
+                                     surface);
+  if (force_feedforward_) torque -= j.transpose() * force;
+  out.command = torque;
+  last_torque_ = torque;
+
+  Eigen::Index k = WriteReferenceDiagnostics(r, measured_q, out.diagnostics);
+  for (int i = 0; i < 4; ++i) out.diagnostics[k++] = surface[i];
+  out.diagnostics[k++] = q[2];
+  out.diagnostics[k++] = q[3];
+  for (int i = 0; i < 4; ++i) out.diagnostics[k++] = rate[i];
+  for (int i = 0; i < 3; ++i) out.diagnostics[k++] = force[i];
+  for (int i = 0; i < 3; ++i) out.diagnostics[k++] = feedback[i];
+  for (int i = 0; i < 3; ++i) out.diagnostics[k++] = offset_[i];
+}
+
+ValidationIssues WmmImpedanceController::ValidateChanges(const nlohmann::json& changes,
+                                                         const std::string& pointer) const {
+  ValidationIssues issues;
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
+  return issues;
+}
+
+void WmmImpedanceController::ApplyChanges(const nlohmann::json& changes) {
+  ValidationIssues issues;
+  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
+  ReadTunables();
+}
+
+void RegisterWmmImpedanceController(ControllerRegistry& registry) {
+  ControllerRegistry::Entry entry;
+  entry.name = "dcic";
+  entry.description =
+      "C6 (paper 003 section III): dual closed-loop impedance control of the wmm. Outer loop M_i dx'' + C_i dx' + "
+      "K_i dx = F_d - F_f corrects the end-effector reference (compliant directions), inner loop the sliding-mode "
+      "law (boundary layer by default) on the corrected joint reference, fed by an extended Kalman filter over "
+      "encoders, rates, an end-effector accelerometer and a force sensor, with the estimated force compensated.";
+  entry.schema = WmmImpedanceController::Schema();
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<WmmImpedanceController>(params, context);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace wmrlab

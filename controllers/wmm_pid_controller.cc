@@ -1,0 +1,95 @@
+#include "controllers/wmm_pid_controller.h"
+
+#include <memory>
+
+#include "controllers/wmm_plant_model.h"
+
+namespace wmrlab {
+
+const ParameterSchema& WmmPidController::Schema() {
+  static const ParameterSchema schema{
+      Tunable(AtLeast(Real("kp", 100.0, "N·m/rad", "proportional gain k_p (paper 003: 100)"), 0.0)),
+      Tunable(AtLeast(Real("ki", 20.0, "N·m/(rad·s)", "integral gain k_i (paper 003: 20)"), 0.0)),
+      Tunable(AtLeast(Real("kd", 15.0, "N·m·s/rad", "derivative gain k_d (paper 003: 15)"), 0.0)),
+      Between(Real("joint1_target", 0.0, "rad", "theta_1* that the inverse kinematics holds joint 1 at"), -1.5, 1.5),
+      Boolean("gravity_compensation", false, "add the model's gravity torque G~(q) (the paper's PID has none)"),
+      AtLeast(Real("period", 0.0, "s", "control period; 0 = every integration step"), 0.0),
+  };
+  return schema;
+}
+
+WmmPidController::WmmPidController(const nlohmann::json& params, const ControllerContext& context)
+    : params_(params), model_(RequireWmm(context, "pid")), period_(params.at("period").get<double>()) {
+  step_ = period_ > 0 ? period_ : context.dt;
+  reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(), step_);
+  gravity_compensation_ = params.at("gravity_compensation").get<bool>();
+  ReadTunables();
+}
+
+void WmmPidController::ReadTunables() {
+  kp_ = params_.at("kp").get<double>();
+  ki_ = params_.at("ki").get<double>();
+  kd_ = params_.at("kd").get<double>();
+}
+
+std::vector<std::string> WmmPidController::diagnostic_names() const { return WmmReferenceDiagnosticNames(); }
+
+void WmmPidController::Reset(const Observation& first, const ReferencePoint&) {
+  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
+  ReadJointState(first, q, rate);
+  reference_.Reset(first.pose.z(), q[0], q[1]);
+  integral_.setZero();
+}
+
+void WmmPidController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  Vector4 q, rate;
+  if (!ReadJointState(in.observation, q, rate)) {
+    out.failed = true;
+    out.failure_message = "pid: the observation carries no joint state (plant wmm required)";
+    return;
+  }
+  const JointReference& r = reference_.Update(in.reference);
+  if (!r.valid) {
+    out.failed = true;
+    out.failure_message = "pid: the reference has no end-effector target (use involute-helix)";
+    return;
+  }
+  const Vector4 error = r.q - q, error_rate = r.rate - rate;
+  integral_ += step_ * error;
+  Vector4 torque = kp_ * error + ki_ * integral_ + kd_ * error_rate;
+  if (gravity_compensation_) {
+    WmmTerms terms;
+    model_.Evaluate(in.observation.pose, q[2], q[3], rate, terms);
+    torque += terms.gravity;
+  }
+  out.command = torque;
+  WriteReferenceDiagnostics(r, q, out.diagnostics);
+}
+
+ValidationIssues WmmPidController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
+  ValidationIssues issues;
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
+  return issues;
+}
+
+void WmmPidController::ApplyChanges(const nlohmann::json& changes) {
+  ValidationIssues issues;
+  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
+  ReadTunables();
+}
+
+void RegisterWmmPidController(ControllerRegistry& registry) {
+  ControllerRegistry::Entry entry;
+  entry.name = "pid";
+  entry.description =
+      "C6 (paper 003, section IV baseline): joint-space PID tau = kp e + ki int(e) + kd e' on q = [theta_R, "
+      "theta_L, theta_1, theta_2] of the wmm, q_r from the inverse kinematics of the end-effector reference "
+      "(joint 1 held at joint1_target, joint 2 from the height, the platform carries the horizontal path).";
+  entry.schema = WmmPidController::Schema();
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<WmmPidController>(params, context);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,52 @@
+#pragma once
+// C6 `pid` — joint-space PID for the wheeled mobile manipulator (paper 003, section IV: the
+// baseline with k_p = 100, k_i = 20, k_d = 15; MODELS.md C6).
+//
+//   e = q_r − q,  ė = q̇_r − q̇,   τ = k_p e + k_i ∫e dt + k_d ė  (+ G̃(q) with gravity_compensation)
+// on q = [θ_R, θ_L, θ_1, θ_2], the same gains on every coordinate (the paper gives one set).
+// q_r, q̇_r come from the inverse kinematics of the end-effector reference
+// (controllers/wmm_joint_reference.h). The integral is the rectangle rule at the control step.
+//
+// Inputs: Observation::extra of the wmm (measured q, q̇, noisy when the plant says so), the
+// reference's end-effector extra. Output: τ = [τ_R, τ_L, τ_1, τ_2] (N·m).
+// Parameters: kp [N·m/rad], ki [N·m/(rad·s)], kd [N·m·s/rad] ≥ 0, tunable; joint1_target [rad];
+//   gravity_compensation (false: the paper's plain PID); period [s] (0 = every step).
+// Diagnostics: the joint and platform references and the joint errors
+//   (controllers/wmm_plant_model.h).
+
+#include <string>
+#include <vector>
+
+#include "controllers/registry.h"
+#include "controllers/wmm_joint_reference.h"
+#include "sim/wmm_model.h"
+
+namespace wmrlab {
+
+class WmmPidController final : public Controller {
+ public:
+  WmmPidController(const nlohmann::json& params, const ControllerContext& context);
+  static const ParameterSchema& Schema();
+
+  std::string type() const override { return "pid"; }
+  double period() const override { return period_; }
+  int command_size() const override { return 4; }
+  std::vector<std::string> diagnostic_names() const override;
+  void Reset(const Observation& first, const ReferencePoint& reference) override;
+  void Compute(const ControllerInput& in, ControllerOutput& out) override;
+  nlohmann::json parameters() const override { return params_; }
+  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
+  void ApplyChanges(const nlohmann::json& changes) override;
+
+ private:
+  void ReadTunables();
+  nlohmann::json params_;
+  WmmModel model_;
+  double period_ = 0, step_ = 1e-3;
+  double kp_ = 100, ki_ = 20, kd_ = 15;
+  bool gravity_compensation_ = false;
+  WmmJointReference reference_;
+  Vector4 integral_ = Vector4::Zero();
+};
+
+}  // namespace wmrlab

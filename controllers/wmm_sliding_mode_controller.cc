@@ -1,0 +1,130 @@
+#include "controllers/wmm_sliding_mode_controller.h"
+
+#include <memory>
+
+#include "controllers/wmm_plant_model.h"
+
+namespace wmrlab {
+
+namespace {
+Vector4 Read4(const nlohmann::json& value) {
+  const auto v = ReadRealArray(value);
+  return Vector4(v[0], v[1], v[2], v[3]);
+}
+}  // namespace
+
+Vector4 SlidingModeTorque(const WmmTerms& terms, double model_scale, const SlidingModeGains& gains,
+                          const Vector4& q_target, const Vector4& rate_target, const Vector4& acceleration_target,
+                          const Vector4& q, const Vector4& rate, Vector4& surface) {
+  const Vector4 error = q_target - q, error_rate = rate_target - rate;
+  const Vector4 lambda = gains.lambda2.cwiseQuotient(gains.lambda1);
+  surface = gains.lambda1.cwiseProduct(error_rate) + gains.lambda2.cwiseProduct(error);
+  const Vector4 reference_rate = rate_target + lambda.cwiseProduct(error);
+  const Vector4 reference_acceleration = acceleration_target + lambda.cwiseProduct(error_rate);
+  return model_scale * (terms.mass * reference_acceleration + terms.coriolis * reference_rate + terms.gravity) +
+         gains.gain.cwiseProduct(SwitchingFunction(surface, gains.boundary_layer));
+}
+
+void AddSlidingModeParameters(ParameterSchema& schema, double default_boundary_layer) {
+  schema.Add(Tunable(Positive(RealArray("lambda1", {1.0, 1.0, 1.0, 1.0}, 4, "", "Lambda_1 of s = Lambda_1 e' + Lambda_2 e (eq. 15)"))));
+  schema.Add(Tunable(Positive(RealArray("lambda2", {10.0, 10.0, 10.0, 10.0}, 4, "1/s", "Lambda_2 of the sliding surface (not in the paper)"))));
+  schema.Add(Tunable(AtLeast(RealArray("gain", {150.0, 150.0, 50.0, 50.0}, 4, "N·m",
+                                       "switching gain R of tau_s = R sgn(s) (paper 003: diag(150, 150, 50, 50))"),
+                             0.0)));
+  schema.Add(Tunable(AtLeast(Real("boundary_layer", default_boundary_layer, "rad/s",
+                                  "phi of sat(s/phi) in place of sgn(s); 0 = the sign law"),
+                             0.0)));
+  schema.Add(Between(Real("joint1_target", 0.0, "rad", "theta_1* that the inverse kinematics holds joint 1 at"), -1.5, 1.5));
+  schema.Add(Positive(Real("model_scale", 1.0, "", "the controller's M~, C~, G~ are the plant's times this (1 = exact)")));
+  schema.Add(AtLeast(Real("period", 0.0, "s", "control period; 0 = every integration step"), 0.0));
+}
+
+SlidingModeGains ReadSlidingModeGains(const nlohmann::json& params) {
+  SlidingModeGains gains;
+  gains.lambda1 = Read4(params.at("lambda1"));
+  gains.lambda2 = Read4(params.at("lambda2"));
+  gains.gain = Read4(params.at("gain"));
+  gains.boundary_layer = params.at("boundary_layer").get<double>();
+  return gains;
+}
+
+const ParameterSchema& WmmSlidingModeController::Schema() {
+  static const ParameterSchema schema = [] {
+    ParameterSchema s;
+    AddSlidingModeParameters(s, 0.0);
+    return s;
+  }();
+  return schema;
+}
+
+WmmSlidingModeController::WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context)
+    : params_(params),
+      model_(RequireWmm(context, "smc")),
+      period_(params.at("period").get<double>()),
+      model_scale_(params.at("model_scale").get<double>()),
+      gains_(ReadSlidingModeGains(params)) {
+  reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(),
+                                 period_ > 0 ? period_ : context.dt);
+}
+
+std::vector<std::string> WmmSlidingModeController::diagnostic_names() const {
+  std::vector<std::string> names = WmmReferenceDiagnosticNames();
+  names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2"});
+  return names;
+}
+
+void WmmSlidingModeController::Reset(const Observation& first, const ReferencePoint&) {
+  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
+  ReadJointState(first, q, rate);
+  reference_.Reset(first.pose.z(), q[0], q[1]);
+}
+
+void WmmSlidingModeController::Compute(const ControllerInput& in, ControllerOutput& out) {
+  Vector4 q, rate;
+  if (!ReadJointState(in.observation, q, rate)) {
+    out.failed = true;
+    out.failure_message = "smc: the observation carries no joint state (plant wmm required)";
+    return;
+  }
+  const JointReference& r = reference_.Update(in.reference);
+  if (!r.valid) {
+    out.failed = true;
+    out.failure_message = "smc: the reference has no end-effector target (use involute-helix)";
+    return;
+  }
+  WmmTerms terms;
+  model_.Evaluate(in.observation.pose, q[2], q[3], rate, terms);
+  Vector4 surface;
+  out.command = SlidingModeTorque(terms, model_scale_, gains_, r.q, r.rate, r.acceleration, q, rate, surface);
+  Eigen::Index k = WriteReferenceDiagnostics(r, q, out.diagnostics);
+  for (int i = 0; i < 4; ++i) out.diagnostics[k++] = surface[i];
+}
+
+ValidationIssues WmmSlidingModeController::ValidateChanges(const nlohmann::json& changes,
+                                                           const std::string& pointer) const {
+  ValidationIssues issues;
+  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
+  return issues;
+}
+
+void WmmSlidingModeController::ApplyChanges(const nlohmann::json& changes) {
+  ValidationIssues issues;
+  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
+  gains_ = ReadSlidingModeGains(params_);
+}
+
+void RegisterWmmSlidingModeController(ControllerRegistry& registry) {
+  ControllerRegistry::Entry entry;
+  entry.name = "smc";
+  entry.description =
+      "C6 (paper 003 eqs. 15-17): joint-space sliding mode on the wmm, s = Lambda1 e' + Lambda2 e, tau = M~ q_s'' + "
+      "C~ q_s' + G~ + R sgn(s) (R = diag(150, 150, 50, 50)), or sat(s/phi) with a boundary layer; q_r from the "
+      "inverse kinematics of the end-effector reference.";
+  entry.schema = WmmSlidingModeController::Schema();
+  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+    return std::make_unique<WmmSlidingModeController>(params, context);
+  };
+  registry.Add(std::move(entry));
+}
+
+}  // namespace wmrlab
