@@ -30,7 +30,7 @@ const ParameterSchema& WmmImpedanceController::Schema() {
     s.Add(Positive(Real("rate_std", 0.02, "rad/s", "EKF: noise of the rate sensors")));
     s.Add(Positive(Real("acceleration_std", 0.1, "m/s^2", "EKF: noise of the accelerometer")));
     s.Add(Positive(Real("force_std", 0.2, "N", "EKF: noise of the force sensor")));
-    s.Add(Positive(Real("process_acceleration_std", 20.0, "rad/s^2", "EKF: white joint acceleration the model misses")));
+    s.Add(Positive(Real("process_acceleration_std", 5.0, "rad/s^2", "EKF: white joint acceleration the model misses")));
     s.Add(Positive(Real("process_force_std", 100.0, "N/sqrt(s)", "EKF: random-walk intensity of the external force")));
     return s;
   }();
@@ -70,7 +70,7 @@ std::vector<std::string> WmmImpedanceController::diagnostic_names() const {
   names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2", "est_theta_1", "est_theta_2", "est_theta_r_dot",
                              "est_theta_l_dot", "est_theta_1_dot", "est_theta_2_dot", "est_force_x", "est_force_y",
                              "est_force_z", "feedback_force_x", "feedback_force_y", "feedback_force_z", "impedance_dx",
-                             "impedance_dy", "impedance_dz"});
+                             "impedance_dy", "impedance_dz", "inner_error_x", "inner_error_y", "inner_error_z"});
   return names;
 }
 
@@ -145,6 +145,9 @@ void WmmImpedanceController::Compute(const ControllerInput& in, ControllerOutput
   for (int i = 0; i < 3; ++i) out.diagnostics[k++] = force[i];
   for (int i = 0; i < 3; ++i) out.diagnostics[k++] = feedback[i];
   for (int i = 0; i < 3; ++i) out.diagnostics[k++] = offset_[i];
+  // The inner loop's own error: corrected target x_o = x_d + Δx against the estimated end effector.
+  const Eigen::Vector3d inner_error = r.ee + offset_ - terms.ee_position;
+  for (int i = 0; i < 3; ++i) out.diagnostics[k++] = inner_error[i];
 }
 
 ValidationIssues WmmImpedanceController::ValidateChanges(const nlohmann::json& changes,

@@ -29,7 +29,8 @@
 //   force_std) and process stds (process_acceleration_std, process_force_std).
 // Diagnostics: the reference diagnostics, s (4), the estimates est_theta_1, est_theta_2,
 //   est_theta_r_dot .. est_theta_2_dot, est_force_x/y/z, the feedback force feedback_force_x/y/z
-//   (F_f) and the impedance correction impedance_dx/dy/dz.
+//   (F_f), the impedance correction impedance_dx/dy/dz and the inner loop's end-effector error
+//   inner_error_x/y/z = x_o − x̂ (the paper's e = x_o − x of eq. 15, against the corrected target).
 
 #include <string>
 #include <vector>

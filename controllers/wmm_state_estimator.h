@@ -29,7 +29,7 @@ struct WmmEstimatorNoise {
   double rate_std = 0.02;               // rad/s
   double acceleration_std = 0.1;        // m/s²
   double force_std = 0.2;               // N
-  double process_acceleration_std = 20; // rad/s²
+  double process_acceleration_std = 5;  // rad/s²
   double process_force_std = 100;       // N/√s
 };
 

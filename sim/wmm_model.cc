@@ -129,6 +129,12 @@ Eigen::Vector3d WmmModel::EndEffector(const Eigen::Vector3d& pose, double theta1
           g_.base_height + g_.link1_length + g_.link2_length * std::sin(theta2)};
 }
 
+Eigen::Vector3d WmmModel::EndEffectorVelocity(const Eigen::Vector3d& pose, double theta1, double theta2,
+                                              const Vector4& qdot) const {
+  const Jacobian<double> ee = Link2PointJacobian(g_, pose.z(), theta1, theta2, g_.link2_length);
+  return ee * (ConstraintBasis(pose.z()) * qdot);
+}
+
 namespace {
 
 // M(P) and its partial derivatives ∂M/∂P_k (k = φ, θ_1, θ_2), likewise ∂p_e/∂P.

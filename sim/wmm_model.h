@@ -97,6 +97,8 @@ class WmmModel {
   Matrix74 ConstraintBasis(double phi) const;  // S(φ)
 
   Eigen::Vector3d EndEffector(const Eigen::Vector3d& pose, double theta1, double theta2) const;
+  // ṗ_e = J_e q̇ without the dynamics (cheaper than Evaluate: no derivatives of M).
+  Eigen::Vector3d EndEffectorVelocity(const Eigen::Vector3d& pose, double theta1, double theta2, const Vector4& qdot) const;
   // Platform velocities [v, φ̇] of wheel rates [θ̇_R, θ̇_L].
   Eigen::Vector2d PlatformVelocity(double right_rate, double left_rate) const {
     const double r = g_.wheel_radius, b = g_.half_track;

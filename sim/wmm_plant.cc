@@ -139,10 +139,8 @@ void WmmPlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& no
   }
   // The end effector as the noisy sensors place it.
   const Vector4 q = out.extra.segment<4>(kObservationQ), rates = out.extra.segment<4>(kObservationRates);
-  WmmTerms terms;
-  model_.Evaluate(out.pose, q[2], q[3], rates, terms);
-  out.extra.segment<3>(kObservationEe) = terms.ee_position;
-  out.extra.segment<3>(kObservationEeVelocity) = terms.ee_velocity;
+  out.extra.segment<3>(kObservationEe) = model_.EndEffector(out.pose, q[2], q[3]);
+  out.extra.segment<3>(kObservationEeVelocity) = model_.EndEffectorVelocity(out.pose, q[2], q[3], rates);
 }
 
 bool WmmPlant::WithinBounds(const Eigen::VectorXd& x) const {
@@ -164,9 +162,8 @@ void WmmPlant::Outputs(double, const Eigen::VectorXd& x, const ReferencePoint& r
   const bool has_reference = reference.extra.size() >= kReferenceEeSize;
   const Eigen::Vector3d ee_ref =
       has_reference ? Eigen::Vector3d(reference.extra.segment<3>(kReferenceEe)) : Eigen::Vector3d::Zero();
-  WmmTerms terms;
-  model_.Evaluate(x.segment<3>(kPose), x[kQ + 2], x[kQ + 3], x.segment<4>(kRates), terms);
-  const WmmContact contact = Contact(ee, terms.ee_velocity, Eigen::Vector3d::Zero());
+  const Eigen::Vector3d ee_velocity = model_.EndEffectorVelocity(x.segment<3>(kPose), x[kQ + 2], x[kQ + 3], x.segment<4>(kRates));
+  const WmmContact contact = Contact(ee, ee_velocity, Eigen::Vector3d::Zero());
   std::size_t k = 0;
   for (int i = 0; i < 3; ++i) out[k++] = has_reference ? ee_ref[i] - ee[i] : 0.0;
   for (int i = 0; i < 3; ++i) out[k++] = ee[i];
