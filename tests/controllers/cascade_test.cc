@@ -128,10 +128,10 @@ TEST(Cascade, NestedProblemsPointIntoTheParts) {
   EXPECT_EQ(ResolveProblems(Cascade({{"inner", {{"type", "cascade"}, {"params", json::object()}}}})).Message(),
             "/controller/params/inner/type: must not be cascade (a cascade's outer and inner are plain controllers), "
             "got \"cascade\"");
-  EXPECT_EQ(ResolveProblems({{"type", "cascade"}, {"params", {{"outer", {{"type", "pid"}}}, {"speed", 1}}}}).Message(),
+  EXPECT_EQ(ResolveProblems({{"type", "cascade"}, {"params", {{"outer", {{"type", "no-such-law"}}}, {"speed", 1}}}}).Message(),
             "/controller/params/speed: is not a known parameter (known: outer, inner, outer_period, desired_rate)\n"
             "/controller/params/inner: is required\n"
-            "/controller/params/outer/type: must be one of: " + Controllers().Names() + ", got \"pid\"");
+            "/controller/params/outer/type: must be one of: " + Controllers().Names() + ", got \"no-such-law\"");
 }
 
 TEST(Cascade, ConstructionProblemsOfThePartsAreReportedTogether) {

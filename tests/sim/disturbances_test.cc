@@ -131,7 +131,7 @@ TEST(Disturbances, RoutingProblemsAreNamed) {
             "/disturbances/0/params/channel: must not be given together with weights (weights name every channel), got 1");
   EXPECT_EQ(Problems("gaussian", {{"target", "wheels"}, {"hold", 0}}).Message(),
             "/disturbances/0/params/hold: must be > 0, got 0\n"
-            "/disturbances/0/params/target: must be one of: torque, pose_rate, slip, got \"wheels\"");
+            "/disturbances/0/params/target: must be one of: torque, pose_rate, slip, force, got \"wheels\"");
 }
 
 }  // namespace
