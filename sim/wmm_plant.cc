@@ -150,6 +150,11 @@ bool WmmPlant::WithinBounds(const Eigen::VectorXd& x) const {
   return true;
 }
 
+Eigen::Vector3d WmmPlant::Pose(const Eigen::VectorXd& x) const {
+  const Eigen::Vector3d ee = model_.EndEffector(x.segment<3>(kPose), x[kQ + 2], x[kQ + 3]);
+  return {ee.x(), ee.y(), x[kPose + 2]};
+}
+
 double WmmPlant::KineticEnergy(const Eigen::VectorXd& x) const {
   const Vector4 rates = x.segment<4>(kRates);
   WmmTerms terms;

@@ -29,6 +29,8 @@
 // force_noise_std on F = F_s; p_e and ṗ_e are the forward kinematics of the noisy pose, q and q̇.
 // Noise comes from the scenario's sensor noise stream (seeded by the run's seed).
 //
+// Pose() (the simulator's planar tracking error) is the end effector's horizontal position
+// with the platform heading; the state channels x, y, theta stay the axle midpoint's.
 // Recorded outputs (Plant::Outputs): tracking errors ee_x_e, ee_y_e, ee_z_e (reference − actual
 // end-effector position, world frame, m; paper 003's per-direction errors, with metrics), then
 // ee_x, ee_y, ee_z, ee_x_ref, ee_y_ref, ee_z_ref (m), wall_force (N, the wall's F_x, ≤ 0; its
@@ -92,6 +94,10 @@ class WmmPlant final : public Plant {
                Observation& out) const override;
   bool WithinBounds(const Eigen::VectorXd& x) const override;
   double KineticEnergy(const Eigen::VectorXd& x) const override;
+  // [p_e,x, p_e,y, φ]: the end effector's horizontal position with the platform heading, so the
+  // simulator's x_e, y_e and position_error are the end effector's horizontal tracking error
+  // (in the platform frame) against the involute-helix reference's planar path.
+  Eigen::Vector3d Pose(const Eigen::VectorXd& x) const override;
   const std::vector<std::string>& tracking_error_names() const override;
   const std::vector<std::string>& output_names() const override;
   void Outputs(double t, const Eigen::VectorXd& x, const ReferencePoint& reference, std::span<double> out) const override;

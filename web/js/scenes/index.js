@@ -1,3 +1,4 @@
 // Every scene module registers itself on import (see ../scene_hooks.js); add new ones here.
 import './estimated_pose.js';
 import './look_ahead.js';
+import './wmm.js';
