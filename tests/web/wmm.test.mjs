@@ -43,6 +43,13 @@ test('wmm-helix runs from the form and draws its top view, side view and charts'
   await until('the side view to draw', async () => Number(await side.getAttribute('data-drawn')) > 100);
   assert.ok((await session.inkFraction('#wmm-side-view')) > 0.02, 'the side view is blank');
 
+  // Paper 003's statistics table beside the paper's Table II row for dcic.
+  const table = await page.locator('#wmm-statistics table').textContent();
+  assert.match(table, /e_max/);
+  assert.match(table, /paper \(dcic\)/);
+  assert.match(table, /0\.00250 \/ 0\.00200 \/ 0\.00540/);
+  assert.match(await page.locator('#wmm-l2').textContent(), /τ_R [0-9.e-]+, τ_L [0-9.e-]+, τ_1 [0-9.e-]+, τ_2 [0-9.e-]+/);
+
   // The declared charts, with points in every series (25 s at 50 Hz: 1251 samples).
   for (const [chart, series] of [['#chart-ch-wmm-ee-error', 3], ['#chart-ch-wmm-torques', 4], ['#chart-ch-wmm-force', 4]]) {
     await page.locator(chart).waitFor({ timeout: 10000 });

@@ -1,6 +1,7 @@
 // Paper 003's wheeled mobile manipulator (plant wmm, sim/wmm_plant.h): on the top view the
 // end effector's trail against the helix and the wall; a side view (x–z, looking along +y)
-// with the arm at the current time; charts of the per-direction end-effector errors, the four
+// with the arm at the current time and paper 003's statistics table (eqs. 21-22) next to the
+// paper's Table II; charts of the per-direction end-effector errors, the four
 // torques and the contact force.
 import { registerScene, recordsAll } from '../scene_hooks.js';
 
@@ -174,6 +175,100 @@ class SideView {
   }
 }
 
+// Paper 003's Table II (units not stated in the paper), by controller type.
+const PAPER_TABLE = {
+  pid: { e_max: [0.6118, 7.9654, 2.3811], mean: [-0.0902, 0.9431, 1.1056], s2: [14.4627, 0.1212, 1.992], l2: [6.9568, 1.5738, 1.5738] },
+  smc: { e_max: [0.0817, 0.039, 0.0023], mean: [-0.0114, 0.089, -0.0293], s2: [0.0024, 0.0018, 0.003], l2: [185.09, 171.45, 320.87] },
+  dcic: { e_max: [0.0025, 0.002, 0.0054], mean: [0.002, -0.0011, -0.0019], s2: [0.0014, 0.0005, 0.0021], l2: [0.0395, 0.0051, 0.0045] },
+};
+
+function format(v) {
+  if (!Number.isFinite(v)) return '—';
+  const a = Math.abs(v);
+  return a !== 0 && (a < 1e-3 || a >= 1e4) ? v.toExponential(2) : v.toPrecision(3);
+}
+
+// Paper 003's eqs. 21-22 over the samples shown: per direction e_max, ē = Σe/N, s² = Σe²/N, and
+// L²(τ) = Σ(τ − τ̄)²/N per torque. (The stored run metrics integrate the same at every step.)
+function statistics(d, n) {
+  const out = { e_max: [], mean: [], s2: [], l2: [] };
+  for (const name of ['ee_x_e', 'ee_y_e', 'ee_z_e']) {
+    const v = d[name] || [];
+    let max = 0, sum = 0, sq = 0, count = 0;
+    for (let i = 0; i < Math.min(n, v.length); i++) {
+      if (!Number.isFinite(v[i])) continue;
+      max = Math.max(max, Math.abs(v[i]));
+      sum += v[i];
+      sq += v[i] * v[i];
+      count++;
+    }
+    out.e_max.push(count ? max : NaN);
+    out.mean.push(count ? sum / count : NaN);
+    out.s2.push(count ? sq / count : NaN);
+  }
+  for (const name of ['u0', 'u1', 'u2', 'u3']) {
+    const v = d[name] || [];
+    let sum = 0, sq = 0, count = 0;
+    for (let i = 0; i < Math.min(n, v.length); i++) {
+      if (!Number.isFinite(v[i])) continue;
+      sum += v[i];
+      sq += v[i] * v[i];
+      count++;
+    }
+    out.l2.push(count ? Math.max(0, sq / count - (sum / count) ** 2) : NaN);
+  }
+  return out;
+}
+
+class StatisticsTable {
+  constructor(container, scenario) {
+    this.controller = scenario && scenario.controller && scenario.controller.type;
+    this.node = document.createElement('div');
+    this.node.id = 'wmm-statistics';
+    container.append(this.node);
+    this.shown = -1;
+  }
+
+  update(d, n) {
+    if (n === this.shown || !d.ee_x_e) return;
+    this.shown = n;
+    const ours = statistics(d, n);
+    const paper = PAPER_TABLE[this.controller];
+    const rows = [
+      ['e_max [m]', ours.e_max, paper && paper.e_max],
+      ['ē [m]', ours.mean, paper && paper.mean],
+      ['s_e² [m²]', ours.s2, paper && paper.s2],
+    ];
+    const cell = (tag, text, cls) => {
+      const c = document.createElement(tag);
+      c.textContent = text;
+      if (cls) c.className = cls;
+      return c;
+    };
+    const table = document.createElement('table');
+    table.className = 'metrics';
+    const head = document.createElement('tr');
+    for (const h of ['paper 003 eq. 21-22', 'x', 'y', 'z', paper ? `paper (${this.controller}) x / y / z` : '']) head.append(cell('th', h, 'num'));
+    table.append(head);
+    for (const [label, values, reference] of rows) {
+      const tr = document.createElement('tr');
+      tr.append(cell('td', label));
+      for (const v of values) tr.append(cell('td', format(v), 'num'));
+      tr.append(cell('td', reference ? reference.map(format).join(' / ') : '', 'num muted'));
+      table.append(tr);
+    }
+    const torque = cell('p', `L²(τ) [N²m²]: τ_R ${format(ours.l2[0])}, τ_L ${format(ours.l2[1])}, τ_1 ${format(ours.l2[2])}, τ_2 ${format(ours.l2[3])}` +
+      (paper ? ` · paper (${this.controller}, per direction x / y / z): ${paper.l2.map(format).join(' / ')}` : ''), 'small');
+    torque.id = 'wmm-l2';
+    const note = cell('p', `Over the ${n} samples shown; the stored metrics (run JSON: errors.ee_x_e …, inputs.u0 …) integrate every step. The paper gives no units and an L² per direction, ours is per torque.`, 'muted small');
+    this.node.replaceChildren(table, torque, note);
+  }
+
+  destroy() {
+    this.node.remove();
+  }
+}
+
 function niceStep(raw) {
   const power = 10 ** Math.floor(Math.log10(raw || 1));
   for (const m of [1, 2, 5, 10]) if (m * power >= raw) return m * power;
@@ -182,15 +277,20 @@ function niceStep(raw) {
 
 const panel = {
   view: null,
+  table: null,
   create(container, scenario) {
     this.view = new SideView(container, scenario);
+    this.table = new StatisticsTable(container, scenario);
   },
   update(data, n) {
     if (this.view) this.view.update(data, n);
+    if (this.table) this.table.update(data, n);
   },
   destroy() {
     if (this.view) this.view.destroy();
+    if (this.table) this.table.destroy();
     this.view = null;
+    this.table = null;
   },
 };
 
