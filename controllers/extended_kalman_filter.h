@@ -12,6 +12,9 @@
 // models. All workspaces are sized at construction: no allocation per step. An update whose S
 // is not positive definite (a broken R or a diverged P) is refused and reported (false).
 
+#include <algorithm>
+#include <cmath>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 

@@ -3,6 +3,7 @@
 // resolved parameters (like controllers/plant_models.h for diffdrive), the joint state read from
 // an observation, and the reference diagnostics they all record.
 
+#include <algorithm>
 #include <optional>
 #include <string>
 #include <vector>

@@ -1,5 +1,8 @@
 #include "controllers/wmm_state_estimator.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <Eigen/Cholesky>
 
 #include "sim/wmm_plant.h"
