@@ -181,6 +181,33 @@ TEST(WmmPlant, SensorsReportEndEffectorAndNoisyForce) {
   EXPECT_NEAR(ee.z(), 0.31, 1e-12);
 }
 
+TEST(WmmPlant, ForceDisturbancesRouteToTheEndEffector) {
+  // The paper's disturbance is three sines with target "force"; seeded Gaussian noise is the
+  // gaussian disturbance with the same target.
+  ValidationIssues issues;
+  const json sine = Disturbances().ResolveSpec(
+      {{"type", "sine"}, {"params", {{"target", "force"}, {"channel", 1}, {"amplitude", 4.0}, {"frequency", 0.8 * M_PI}, {"phase", M_PI / 2}}}},
+      "/disturbances/0", issues);
+  const json noise = Disturbances().ResolveSpec(
+      {{"type", "gaussian"}, {"params", {{"target", "force"}, {"weights", {1.0, 1.0, 1.0}}, {"std", 0.5}, {"hold", 0.01}}}},
+      "/disturbances/1", issues);
+  ASSERT_TRUE(issues.empty()) << issues.Message();
+  const auto cosine = Disturbances().Find("sine")->make(sine["params"], 1, 0);
+  const auto gaussian = Disturbances().Find("gaussian")->make(noise["params"], 1, 1);
+  PlantDisturbance d;
+  cosine->AddTo(0.25, d);
+  EXPECT_NEAR(d.force.y(), 4.0 * std::cos(0.8 * M_PI * 0.25), 1e-12);
+  EXPECT_EQ(d.force.x(), 0.0);
+  EXPECT_EQ(d.torque.norm(), 0.0);
+  PlantDisturbance n1, n2;
+  gaussian->AddTo(0.5, n1);
+  gaussian->AddTo(0.5, n2);
+  EXPECT_GT(n1.force.norm(), 0.0);
+  EXPECT_EQ(n1.force, n2.force);  // a pure function of t for the seed
+  d.Clear();
+  EXPECT_EQ(d.force.norm(), 0.0);
+}
+
 TEST(InvoluteHelixReference, StartsAtRestAtItsStartAndIsConsistent) {
   InvoluteHelixParams p;
   const InvoluteHelixReference reference(p);
