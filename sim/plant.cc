@@ -15,7 +15,7 @@ const std::vector<std::string>& Plant::tracking_error_names() const {
   return none;
 }
 
-const std::vector<std::string>& Plant::output_names() const {
+const std::vector<std::string>& Plant::tracking_reference_names() const {
   static const std::vector<std::string> none;
   return none;
 }

@@ -58,16 +58,30 @@ class Plant {
   // finite): the loop then ends the run as diverged.
   virtual bool WithinBounds(const Eigen::VectorXd& x) const;
 
-  // Plant-specific channels beyond the planar pose (e.g. a manipulator's end-effector tracking
-  // error per direction, its position and the contact force). The simulator records them after
-  // x_e, y_e, theta_e, and gives each tracking_error_names() channel the error metrics of
-  // sim/metrics.h under its name, accumulated at every integration step. Defaults: none.
+  // Quantities the plant derives from its state that the single-robot channels do not show (a
+  // group's formation errors and the distance between its robots). The loop records them as
+  // the last channels of a sample and summarises each in the run's metrics under
+  // "outputs" (min, max, mean, rms, final; see sim/metrics.h). Outputs must not allocate.
+  virtual const std::vector<std::string>& output_names() const {
+    static const std::vector<std::string> none;
+    return none;
+  }
+  virtual void Outputs(double t, const Eigen::VectorXd& x, std::span<double> out) const {
+    (void)t;
+    (void)x;
+    (void)out;
+  }
+
+  // Tracking errors the plant defines against the reference beyond the planar pose (e.g. a
+  // manipulator's end-effector error per direction), then reference values it records with them
+  // (e.g. that end effector's reference). The loop records both right after x_e, y_e, theta_e
+  // and gives each tracking error the error metrics of x_e ("errors": e_max, mean, s2, ...),
+  // accumulated at every integration step. Tracking writes the errors, then the reference
+  // values, into `out`; it must not allocate. Defaults: none.
   virtual const std::vector<std::string>& tracking_error_names() const;
-  virtual const std::vector<std::string>& output_names() const;
-  // Writes tracking_error_names().size() errors, then output_names().size() values, into `out`
-  // (sized to hold both) for the true state x at time t against `reference`. Must not allocate.
-  virtual void Outputs(double t, const Eigen::VectorXd& x, const ReferencePoint& reference,
-                       std::span<double> out) const {
+  virtual const std::vector<std::string>& tracking_reference_names() const;
+  virtual void Tracking(double t, const Eigen::VectorXd& x, const ReferencePoint& reference,
+                        std::span<double> out) const {
     (void)t, (void)x, (void)reference, (void)out;
   }
 

@@ -1,5 +1,6 @@
 #include "sim/simulator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -38,12 +39,15 @@ void Simulation::BuildLayout() {
   for (const auto& name : ErrorNames())
     if (name != "position_error") all_names_.push_back(name);
   for (const auto& name : plant_->tracking_error_names()) all_names_.push_back(name);
-  for (const auto& name : plant_->output_names()) all_names_.push_back(name);
-  plant_outputs_.assign(plant_->tracking_error_names().size() + plant_->output_names().size(), 0.0);
+  for (const auto& name : plant_->tracking_reference_names()) all_names_.push_back(name);
+  tracking_.assign(plant_->tracking_error_names().size() + plant_->tracking_reference_names().size(), 0.0);
   step_errors_.assign(kErrorChannels + plant_->tracking_error_names().size(), 0.0);
   for (const auto& name : controller_->diagnostic_names()) all_names_.push_back(name);
   if (controller_->reports_solver())
     for (const char* name : kSolverChannels) all_names_.push_back(name);
+  for (const auto& name : plant_->output_names()) all_names_.push_back(name);
+  outputs_.assign(plant_->output_names().size(), 0.0);
+  metric_outputs_.assign(outputs_.size() + controller_->diagnostic_names().size(), 0.0);
   all_values_.assign(all_names_.size(), 0.0);
 
   layout_.names.clear();
@@ -102,7 +106,7 @@ void Simulation::FillChannels(double t) {
   all_values_[k++] = error.x();
   all_values_[k++] = error.y();
   all_values_[k++] = error.z();
-  for (double value : plant_outputs_) all_values_[k++] = value;  // computed for this step by Run
+  for (double value : tracking_) all_values_[k++] = value;  // computed for this step by Run
   for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i) all_values_[k++] = output_.diagnostics[i];
   if (controller_->reports_solver()) {
     const SolverReport& s = output_.solver;
@@ -113,6 +117,7 @@ void Simulation::FillChannels(double t) {
     all_values_[k++] = s.violation;
     all_values_[k++] = s.failed ? 1.0 : 0.0;
   }
+  for (double value : outputs_) all_values_[k++] = value;
   for (std::size_t i = 0; i < recorded_index_.size(); ++i) recorded_values_[i] = all_values_[recorded_index_[i]];
 }
 
@@ -152,6 +157,11 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
   std::vector<std::string> error_names = ErrorNames();
   for (const auto& name : plant_->tracking_error_names()) error_names.push_back(name);
   MetricsAccumulator metrics(std::move(error_names), plant_->input_names(), config_.settling_bands);
+  {
+    std::vector<std::string> output_names = plant_->output_names();
+    for (const auto& name : controller_->diagnostic_names()) output_names.push_back(name);
+    if (!output_names.empty()) metrics.DeclareOutputs(std::move(output_names));
+  }
 
   for (SampleSink* sink : sinks) sink->OnStart(layout_);
   auto emit_event = [&](RunEvent event) {
@@ -210,11 +220,18 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
     step_errors_[1] = error.y();
     step_errors_[2] = error.z();
     step_errors_[3] = std::hypot(error.x(), error.y());
-    if (!plant_outputs_.empty()) {
-      plant_->Outputs(t, x_, reference_point_, plant_outputs_);
-      for (std::size_t i = kErrorChannels; i < step_errors_.size(); ++i) step_errors_[i] = plant_outputs_[i - kErrorChannels];
+    if (!tracking_.empty()) {
+      plant_->Tracking(t, x_, reference_point_, tracking_);
+      for (std::size_t i = kErrorChannels; i < step_errors_.size(); ++i) step_errors_[i] = tracking_[i - kErrorChannels];
     }
     metrics.AddStep(t, step < total_steps ? dt : 0.0, step_errors_, std::span<const double>(u_.data(), u_.size()));
+    if (!metric_outputs_.empty()) {
+      plant_->Outputs(t, x_, outputs_);
+      std::copy(outputs_.begin(), outputs_.end(), metric_outputs_.begin());
+      for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i)
+        metric_outputs_[outputs_.size() + static_cast<std::size_t>(i)] = output_.diagnostics[i];
+      metrics.AddOutputs(step < total_steps ? dt : 0.0, metric_outputs_);
+    }
 
     if (step % record_every == 0 || step == total_steps) {
       FillChannels(t);

@@ -36,10 +36,14 @@ const std::vector<std::string>& WmmPlant::tracking_error_names() const {
   return names;
 }
 
+const std::vector<std::string>& WmmPlant::tracking_reference_names() const {
+  static const std::vector<std::string> names = {"ee_x_ref", "ee_y_ref", "ee_z_ref"};
+  return names;
+}
+
 const std::vector<std::string>& WmmPlant::output_names() const {
-  static const std::vector<std::string> names = {"ee_x",       "ee_y",        "ee_z",    "ee_x_ref", "ee_y_ref",
-                                                 "ee_z_ref",   "wall_force",  "penetration", "force_x",
-                                                 "force_y",    "force_z"};
+  static const std::vector<std::string> names = {"ee_x",        "ee_y",    "ee_z",    "wall_force",
+                                                 "penetration", "force_x", "force_y", "force_z"};
   return names;
 }
 
@@ -162,17 +166,21 @@ double WmmPlant::KineticEnergy(const Eigen::VectorXd& x) const {
   return 0.5 * rates.dot(terms.mass * rates);
 }
 
-void WmmPlant::Outputs(double, const Eigen::VectorXd& x, const ReferencePoint& reference, std::span<double> out) const {
+void WmmPlant::Tracking(double, const Eigen::VectorXd& x, const ReferencePoint& reference, std::span<double> out) const {
   const Eigen::Vector3d ee = model_.EndEffector(x.segment<3>(kPose), x[kQ + 2], x[kQ + 3]);
   const bool has_reference = reference.extra.size() >= kReferenceEeSize;
   const Eigen::Vector3d ee_ref =
       has_reference ? Eigen::Vector3d(reference.extra.segment<3>(kReferenceEe)) : Eigen::Vector3d::Zero();
+  for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = has_reference ? ee_ref[i] - ee[i] : 0.0;
+  for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(3 + i)] = ee_ref[i];
+}
+
+void WmmPlant::Outputs(double, const Eigen::VectorXd& x, std::span<double> out) const {
+  const Eigen::Vector3d ee = model_.EndEffector(x.segment<3>(kPose), x[kQ + 2], x[kQ + 3]);
   const Eigen::Vector3d ee_velocity = model_.EndEffectorVelocity(x.segment<3>(kPose), x[kQ + 2], x[kQ + 3], x.segment<4>(kRates));
   const WmmContact contact = Contact(ee, ee_velocity, Eigen::Vector3d::Zero());
   std::size_t k = 0;
-  for (int i = 0; i < 3; ++i) out[k++] = has_reference ? ee_ref[i] - ee[i] : 0.0;
   for (int i = 0; i < 3; ++i) out[k++] = ee[i];
-  for (int i = 0; i < 3; ++i) out[k++] = ee_ref[i];
   out[k++] = contact.in_contact ? contact.force.x() - params_.wall_mass * x[kAccelerometer] : 0.0;
   out[k++] = contact.penetration;
   for (int i = 0; i < 3; ++i) out[k++] = x[kForceSensor + i];

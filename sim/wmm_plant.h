@@ -31,11 +31,12 @@
 //
 // Pose() (the simulator's planar tracking error) is the end effector's horizontal position
 // with the platform heading; the state channels x, y, theta stay the axle midpoint's.
-// Recorded outputs (Plant::Outputs): tracking errors ee_x_e, ee_y_e, ee_z_e (reference − actual
-// end-effector position, world frame, m; paper 003's per-direction errors, with metrics), then
-// ee_x, ee_y, ee_z, ee_x_ref, ee_y_ref, ee_z_ref (m), wall_force (N, the wall's F_x, ≤ 0; its
-// inertial part uses the accelerometer state), penetration (m, ≥ 0), force_x, force_y,
-// force_z (the force sensor's state F_s, N). The end-effector reference is the reference's
+// Tracking (Plant::Tracking): errors ee_x_e, ee_y_e, ee_z_e (reference − actual end-effector
+// position, world frame, m; paper 003's per-direction errors, given the error metrics), then the
+// reference ee_x_ref, ee_y_ref, ee_z_ref (m). Outputs (Plant::Outputs, summarised under the run's
+// "outputs" metrics): ee_x, ee_y, ee_z (m), wall_force (N, the wall's F_x, ≤ 0; its inertial
+// part uses the accelerometer state), penetration (m, ≥ 0), force_x, force_y, force_z (the
+// force sensor's state F_s, N). The end-effector reference is the reference's
 // `extra` [p_e,r (3), ṗ_e,r (3), p̈_e,r (3)] (sim/involute_helix_reference.h); without one
 // the errors and references read 0.
 
@@ -99,8 +100,10 @@ class WmmPlant final : public Plant {
   // (in the platform frame) against the involute-helix reference's planar path.
   Eigen::Vector3d Pose(const Eigen::VectorXd& x) const override;
   const std::vector<std::string>& tracking_error_names() const override;
+  const std::vector<std::string>& tracking_reference_names() const override;
+  void Tracking(double t, const Eigen::VectorXd& x, const ReferencePoint& reference, std::span<double> out) const override;
   const std::vector<std::string>& output_names() const override;
-  void Outputs(double t, const Eigen::VectorXd& x, const ReferencePoint& reference, std::span<double> out) const override;
+  void Outputs(double t, const Eigen::VectorXd& x, std::span<double> out) const override;
 
   const WmmModel& model() const { return model_; }
   const WmmParams& params() const { return params_; }

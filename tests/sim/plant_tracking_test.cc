@@ -1,5 +1,6 @@
-// The plant's extra channels (Plant::tracking_error_names, output_names, Outputs): recorded
-// after the pose errors, and the tracking errors get the run's error metrics at every step.
+// The plant's tracking channels (Plant::tracking_error_names, tracking_reference_names,
+// Tracking): recorded after the pose errors; the tracking errors get the run's error metrics,
+// accumulated at every step.
 
 #include <cmath>
 
@@ -11,7 +12,7 @@
 namespace wmrlab {
 namespace {
 
-// ẋ = u along x; reports its distance to the reference's extra[0] as an error and 2x as a value.
+// ẋ = u along x; reports its distance to the reference's extra[0] as a tracking error, and that target.
 class LinePlant final : public Plant {
  public:
   std::string type() const override { return "line"; }
@@ -40,13 +41,13 @@ class LinePlant final : public Plant {
     static const std::vector<std::string> names = {"target_e"};
     return names;
   }
-  const std::vector<std::string>& output_names() const override {
-    static const std::vector<std::string> names = {"twice_x"};
+  const std::vector<std::string>& tracking_reference_names() const override {
+    static const std::vector<std::string> names = {"target"};
     return names;
   }
-  void Outputs(double, const Eigen::VectorXd& x, const ReferencePoint& r, std::span<double> out) const override {
+  void Tracking(double, const Eigen::VectorXd& x, const ReferencePoint& r, std::span<double> out) const override {
     out[0] = r.extra.size() > 0 ? r.extra[0] - x[0] : 0.0;
-    out[1] = 2 * x[0];
+    out[1] = r.extra.size() > 0 ? r.extra[0] : 0.0;
   }
 
  private:
@@ -81,7 +82,7 @@ class ConstantCommand final : public Controller {
   void ApplyChanges(const nlohmann::json&) override {}
 };
 
-TEST(PlantOutputs, AreRecordedAfterThePoseErrorsAndGetErrorMetrics) {
+TEST(PlantTracking, AreRecordedAfterThePoseErrorsAndGetErrorMetrics) {
   SimulationConfig config;
   config.duration = 1.0;
   config.dt = 1e-3;
@@ -92,24 +93,24 @@ TEST(PlantOutputs, AreRecordedAfterThePoseErrorsAndGetErrorMetrics) {
   const int theta_e = simulation.layout().IndexOf("theta_e");
   ASSERT_GE(theta_e, 0);
   EXPECT_EQ(names.at(static_cast<std::size_t>(theta_e) + 1), "target_e");
-  EXPECT_EQ(names.at(static_cast<std::size_t>(theta_e) + 2), "twice_x");
+  EXPECT_EQ(names.at(static_cast<std::size_t>(theta_e) + 2), "target");
   EXPECT_EQ(names.at(static_cast<std::size_t>(theta_e) + 3), "marker");
   SampleRecorder recorder;
   SampleSink* sinks[] = {&recorder};
   const RunOutcome outcome = simulation.Run(sinks);
   ASSERT_EQ(outcome.status, RunStatus::kFinished);
-  // x = 0.5 t: the error 1 − 0.5 t, the value t.
-  const auto error = recorder.Column("target_e"), twice = recorder.Column("twice_x"), t = recorder.Column("t");
+  // x = 0.5 t: the error 1 − 0.5 t against the target 1.
+  const auto error = recorder.Column("target_e"), target = recorder.Column("target"), t = recorder.Column("t");
   for (std::size_t i = 0; i < t.size(); ++i) {
     EXPECT_NEAR(error[i], 1.0 - 0.5 * t[i], 1e-9);
-    EXPECT_NEAR(twice[i], t[i], 1e-9);
+    EXPECT_EQ(target[i], 1.0);
   }
   const auto& metrics = outcome.metrics.at("errors").at("target_e");
   EXPECT_NEAR(metrics.at("e_max").get<double>(), 1.0, 1e-9);
   EXPECT_NEAR(metrics.at("mean").get<double>(), 0.75, 1e-3);        // ∫(1 − t/2) dt over [0, 1]
   EXPECT_NEAR(metrics.at("s2").get<double>(), 7.0 / 12.0, 1e-3);    // ∫(1 − t/2)² dt
   EXPECT_NEAR(metrics.at("final").get<double>(), 0.5, 1e-9);
-  EXPECT_FALSE(outcome.metrics.at("errors").contains("twice_x"));
+  EXPECT_FALSE(outcome.metrics.at("errors").contains("target"));
 }
 
 }  // namespace
