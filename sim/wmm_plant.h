@@ -34,8 +34,8 @@
 // Tracking (Plant::Tracking): errors ee_x_e, ee_y_e, ee_z_e (reference − actual end-effector
 // position, world frame, m; paper 003's per-direction errors, given the error metrics), then the
 // reference ee_x_ref, ee_y_ref, ee_z_ref (m). Outputs (Plant::Outputs, summarised under the run's
-// "outputs" metrics): ee_x, ee_y, ee_z (m), wall_force (N, the wall's F_x, ≤ 0; its inertial
-// part uses the accelerometer state), penetration (m, ≥ 0), force_x, force_y, force_z (the
+// "outputs" metrics): ee_x, ee_y, ee_z (m), wall_force (N, the wall's F_x while in contact: −(K_m δ + B_m ṗ_x)
+// ≤ 0 plus the wall mass's −M_m p̈_x, read from the accelerometer state), penetration (m, ≥ 0), force_x, force_y, force_z (the
 // force sensor's state F_s, N). The end-effector reference is the reference's
 // `extra` [p_e,r (3), ṗ_e,r (3), p̈_e,r (3)] (sim/involute_helix_reference.h); without one
 // the errors and references read 0.
