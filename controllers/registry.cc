@@ -15,6 +15,7 @@ const ControllerRegistry& Controllers() {
     RegisterTwoTimeScaleController(r);
     RegisterBacksteppingObserverController(r);
     RegisterFormationDmpcController(r);
+    RegisterFuzzySlipControllers(r);
     RegisterWmmControllers(r);
     return r;
   }();

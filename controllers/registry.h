@@ -32,6 +32,7 @@ void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry);  //
 void RegisterTwoTimeScaleController(ControllerRegistry& registry);
 void RegisterBacksteppingObserverController(ControllerRegistry& registry);
 void RegisterFormationDmpcController(ControllerRegistry& registry);  // paper 001, plant group
+void RegisterFuzzySlipControllers(ControllerRegistry& registry);  // fuzzy-t1, fuzzy-it2
 void RegisterWmmControllers(ControllerRegistry& registry);  // pid, smc, dcic (paper 003)
 
 }  // namespace wmrlab

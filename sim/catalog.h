@@ -29,6 +29,7 @@ void RegisterVelcmdPlant(PlantRegistry& registry);
 void RegisterGroupPlant(PlantRegistry& registry);  // sim/group_plant.cc
 void RegisterWmmPlant(PlantRegistry& registry);
 void RegisterReferences(ReferenceRegistry& registry);
+void RegisterSequenceReference(ReferenceRegistry& registry);  // sim/sequence_reference.cc
 void RegisterInvoluteHelixReference(ReferenceRegistry& registry);
 void RegisterDisturbances(DisturbanceRegistry& registry);
 

@@ -2,4 +2,5 @@
 import './estimated_pose.js';
 import './look_ahead.js';
 import './group.js';
+import './fuzzy_slip.js';
 import './wmm.js';
