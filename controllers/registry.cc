@@ -16,6 +16,7 @@ const ControllerRegistry& Controllers() {
     RegisterBacksteppingObserverController(r);
     RegisterFormationDmpcController(r);
     RegisterFuzzySlipControllers(r);
+    RegisterWmmControllers(r);
     return r;
   }();
   return registry;

@@ -27,8 +27,10 @@ void RegisterUnicyclePlant(PlantRegistry& registry);
 void RegisterDiffDrivePlant(PlantRegistry& registry);
 void RegisterVelcmdPlant(PlantRegistry& registry);
 void RegisterGroupPlant(PlantRegistry& registry);  // sim/group_plant.cc
+void RegisterWmmPlant(PlantRegistry& registry);
 void RegisterReferences(ReferenceRegistry& registry);
 void RegisterSequenceReference(ReferenceRegistry& registry);  // sim/sequence_reference.cc
+void RegisterInvoluteHelixReference(ReferenceRegistry& registry);
 void RegisterDisturbances(DisturbanceRegistry& registry);
 
 }  // namespace wmrlab

@@ -72,6 +72,19 @@ class Plant {
     (void)out;
   }
 
+  // Tracking errors the plant defines against the reference beyond the planar pose (e.g. a
+  // manipulator's end-effector error per direction), then reference values it records with them
+  // (e.g. that end effector's reference). The loop records both right after x_e, y_e, theta_e
+  // and gives each tracking error the error metrics of x_e ("errors": e_max, mean, s2, ...),
+  // accumulated at every integration step. Tracking writes the errors, then the reference
+  // values, into `out`; it must not allocate. Defaults: none.
+  virtual const std::vector<std::string>& tracking_error_names() const;
+  virtual const std::vector<std::string>& tracking_reference_names() const;
+  virtual void Tracking(double t, const Eigen::VectorXd& x, const ReferencePoint& reference,
+                        std::span<double> out) const {
+    (void)t, (void)x, (void)reference, (void)out;
+  }
+
   // Kinetic energy, where the plant has one (tests and diagnostics); NaN otherwise.
   virtual double KineticEnergy(const Eigen::VectorXd& x) const {
     (void)x;

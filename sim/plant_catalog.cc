@@ -10,6 +10,7 @@ const PlantRegistry& Plants() {
     RegisterDiffDrivePlant(r);
     RegisterVelcmdPlant(r);
     RegisterGroupPlant(r);
+    RegisterWmmPlant(r);
     return r;
   }();
   return registry;

@@ -43,8 +43,9 @@ class Simulation {
   ~Simulation();
 
   // Channel names of the recorded samples: t, the plant state, the inputs u0.., the reference
-  // (x_ref, y_ref, theta_ref, v_ref, omega_ref), the errors (x_e, y_e, theta_e), the
-  // controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
+  // (x_ref, y_ref, theta_ref, v_ref, omega_ref), the errors (x_e, y_e, theta_e), the plant's
+  // tracking errors and reference values (Plant::tracking_error_names, tracking_reference_names),
+  // the controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
   // solver_status, solver_cost, solver_violation, solver_failed, then the plant's outputs
   // (Plant::output_names). Filtered by record_channels.
   const ChannelLayout& layout() const { return layout_; }
@@ -93,6 +94,8 @@ class Simulation {
   std::vector<std::string> all_names_;
   std::vector<double> all_values_;
   std::vector<double> recorded_values_;
+  std::vector<double> tracking_;     // Plant::Tracking of the current step: its errors, then its reference values
+  std::vector<double> step_errors_;  // the pose errors, then the plant's tracking errors, for the metrics
   std::vector<double> outputs_;         // the plant's Outputs() at the current step
   std::vector<double> metric_outputs_;  // outputs_ then the controller's diagnostics, for the metrics
 

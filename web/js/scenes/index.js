@@ -3,3 +3,4 @@ import './estimated_pose.js';
 import './look_ahead.js';
 import './group.js';
 import './fuzzy_slip.js';
+import './wmm.js';
