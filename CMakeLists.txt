@@ -64,15 +64,18 @@ target_link_libraries(wmrlab_controllers PUBLIC wmrlab_sim NLopt::nlopt Threads:
 
 wmrlab_library(wmrlab_server server)
 target_link_libraries(wmrlab_server PUBLIC wmrlab_controllers SQLite::SQLite3 Boost::system Threads::Threads)
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-                WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}" OUTPUT_VARIABLE WMRLAB_GIT_REVISION
-                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT WMRLAB_GIT_REVISION)
-  set(WMRLAB_GIT_REVISION "unknown")
-endif()
+# The git revision goes into a generated header at every build (cmake/write_git_revision.cmake):
+# a compile definition would be frozen at configure time and go stale with the next commit.
+set(WMRLAB_GIT_REVISION_HEADER "${PROJECT_BINARY_DIR}/generated/wmrlab_git_revision.h")
+add_custom_target(wmrlab_git_revision
+  COMMAND "${CMAKE_COMMAND}" -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${WMRLAB_GIT_REVISION_HEADER}
+          -P "${PROJECT_SOURCE_DIR}/cmake/write_git_revision.cmake"
+  BYPRODUCTS "${WMRLAB_GIT_REVISION_HEADER}"
+  VERBATIM)
+add_dependencies(wmrlab_server wmrlab_git_revision)
+target_include_directories(wmrlab_server PRIVATE "${PROJECT_BINARY_DIR}/generated")
 target_compile_definitions(wmrlab_server PUBLIC
   WMRLAB_VERSION="${PROJECT_VERSION}"
-  WMRLAB_GIT_REVISION="${WMRLAB_GIT_REVISION}"
   WMRLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 set(WMRLAB_HAVE_BINARY OFF)

@@ -4,6 +4,9 @@
 # --- build and test ----------------------------------------------------------------------
 FROM debian:12 AS build
 WORKDIR /src
+# .git stays out of the context (.dockerignore), so the revision stored with every run comes in
+# as a build argument: docker build --build-arg WMRLAB_GIT_REVISION=$(git describe --always --dirty) .
+ARG WMRLAB_GIT_REVISION=unknown
 COPY . .
 RUN bash scripts/test < /dev/null
 

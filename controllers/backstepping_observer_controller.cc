@@ -142,7 +142,7 @@ nlohmann::json BacksteppingObserverController::Resolve(const nlohmann::json& par
 
 BacksteppingObserverController::BacksteppingObserverController(const nlohmann::json& params,
                                                                const ControllerContext& context)
-    : params_(params), period_(params.at("period").get<double>()) {
+    : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()) {
   const auto model = DiffDriveModelOf(context.plant);
   if (!model) {
     const nlohmann::json type = context.plant.type();
@@ -281,20 +281,6 @@ void BacksteppingObserverController::Compute(const ControllerInput& in, Controll
     out.diagnostics[k++] = truth[0];
     out.diagnostics[k++] = truth[1];
   }
-}
-
-ValidationIssues BacksteppingObserverController::ValidateChanges(const nlohmann::json& changes,
-                                                                 const std::string& pointer) const {
-  ValidationIssues issues;
-  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void BacksteppingObserverController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterBacksteppingObserverController(ControllerRegistry& registry) {

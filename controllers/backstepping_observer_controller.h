@@ -43,6 +43,7 @@
 
 #include "controllers/disturbance_truth.h"
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 
 namespace wmrlab {
@@ -68,7 +69,7 @@ struct BacksteppingKinematics {
 BacksteppingKinematics EvaluateBacksteppingKinematics(const Eigen::Vector3d& error, const ReferencePoint& reference,
                                                       const BacksteppingKinematicGains& gains);
 
-class BacksteppingObserverController final : public Controller {
+class BacksteppingObserverController final : public SchemaTunedController {
  public:
   BacksteppingObserverController(const nlohmann::json& params, const ControllerContext& context);
 
@@ -83,10 +84,6 @@ class BacksteppingObserverController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
   using Parameters = Eigen::Matrix<double, 5, 1>;  // [m̄, Ī, m_c d, δ_v, δ_ω]
   const Parameters& nominal() const { return nominal_; }
   const Parameters& lower_bounds() const { return lower_; }
@@ -94,9 +91,8 @@ class BacksteppingObserverController final : public Controller {
   const Parameters& adaptation_gain() const { return adaptation_gain_; }
 
  private:
-  void ReadTunables();
+  void ReadTunables() override;
 
-  nlohmann::json params_;
   DiffDriveModel model_;
   Eigen::Matrix2d input_matrix_, input_matrix_inverse_;  // B̄, B̄⁻¹
   double period_ = 0, step_ = 1e-3;

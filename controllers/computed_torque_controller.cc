@@ -18,7 +18,7 @@ const ParameterSchema& ComputedTorqueController::Schema() {
 }
 
 ComputedTorqueController::ComputedTorqueController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params), period_(params.at("period").get<double>()),
+    : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()),
       friction_compensation_(params.at("friction_compensation").get<bool>()) {
   const auto* diffdrive = dynamic_cast<const DiffDrivePlant*>(&context.plant);
@@ -79,20 +79,6 @@ void ComputedTorqueController::Compute(const ControllerInput& in, ControllerOutp
   out.diagnostics[1] = error[1];
   out.diagnostics[2] = integral_[0];
   out.diagnostics[3] = integral_[1];
-}
-
-ValidationIssues ComputedTorqueController::ValidateChanges(const nlohmann::json& changes,
-                                                           const std::string& pointer) const {
-  ValidationIssues issues;
-  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void ComputedTorqueController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterComputedTorqueController(ControllerRegistry& registry) {

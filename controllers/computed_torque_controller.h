@@ -33,11 +33,12 @@
 #include <nlohmann/json.hpp>
 
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 
 namespace wmrlab {
 
-class ComputedTorqueController final : public Controller {
+class ComputedTorqueController final : public SchemaTunedController {
  public:
   // Throws ValidationError when the plant is not a velocity-measuring diffdrive.
   ComputedTorqueController(const nlohmann::json& params, const ControllerContext& context);
@@ -52,14 +53,9 @@ class ComputedTorqueController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
  private:
-  void ReadTunables();
+  void ReadTunables() override;
 
-  nlohmann::json params_;
   DiffDriveModel model_;      // the plant's nominal model
   double period_ = 0.0;
   double step_ = 1e-3;        // integration interval of z: the period, or the run's dt

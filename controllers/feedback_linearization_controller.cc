@@ -140,7 +140,7 @@ nlohmann::json FeedbackLinearizationController::Resolve(Variant variant, const n
 
 FeedbackLinearizationController::FeedbackLinearizationController(Variant variant, const nlohmann::json& params,
                                                                  const ControllerContext& context)
-    : variant_(variant), params_(params), period_(params.at("period").get<double>()) {
+    : SchemaTunedController(Schema(variant), params), variant_(variant), period_(params.at("period").get<double>()) {
   ValidationIssues issues;
   CheckGains(variant, params, "/controller/params", issues);
   const auto model = VelocityLevelModelOf(context.plant);
@@ -286,21 +286,6 @@ void FeedbackLinearizationController::Compute(const ControllerInput& in, Control
   }
   // ∫e over [0, t + period): this tick's error is held for the coming interval.
   if (integrates()) integral_ += step_ * error;
-}
-
-ValidationIssues FeedbackLinearizationController::ValidateChanges(const nlohmann::json& changes,
-                                                                  const std::string& pointer) const {
-  ValidationIssues issues;
-  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
-  // The SPR-constrained gains are not tunable, so no cross-field rule can break here.
-  Schema(variant_).ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void FeedbackLinearizationController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema(variant_).ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 namespace {

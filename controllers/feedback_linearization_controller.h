@@ -60,10 +60,11 @@
 
 #include "controllers/plant_models.h"
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {
 
-class FeedbackLinearizationController final : public Controller {
+class FeedbackLinearizationController final : public SchemaTunedController {
  public:
   enum class Variant { kPlain, kAdaptive, kAdaptiveRobustPid };
 
@@ -87,10 +88,6 @@ class FeedbackLinearizationController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
   const VelocityParameters& estimate() const { return estimate_; }
   const VelocityParameters& nominal() const { return nominal_; }
 
@@ -98,10 +95,9 @@ class FeedbackLinearizationController final : public Controller {
   bool adapts() const { return variant_ != Variant::kPlain; }
   bool integrates() const { return variant_ != Variant::kAdaptive; }
   bool robust() const { return variant_ == Variant::kAdaptiveRobustPid; }
-  void ReadTunables();
+  void ReadTunables() override;
 
   Variant variant_;
-  nlohmann::json params_;
   Eigen::Matrix2d mixing_inverse_;  // Π⁻¹
   double period_ = 0.01;
   double step_ = 0.01;  // integration interval of ∫e and the adaptive laws

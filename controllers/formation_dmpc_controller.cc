@@ -97,7 +97,7 @@ nlohmann::json FormationDmpcController::RobotProblemParameters(const nlohmann::j
 }
 
 FormationDmpcController::FormationDmpcController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params),
+    : SchemaTunedController(Schema(), params),
       delta_(params.at("delta").get<double>()),
       look_ahead_(params.at("look_ahead").get<double>()),
       path_heading_(params.at("slot_heading").get<std::string>() == "path"),
@@ -217,16 +217,8 @@ void FormationDmpcController::Compute(const ControllerInput& in, ControllerOutpu
   report.solve_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
 }
 
-ValidationIssues FormationDmpcController::ValidateChanges(const nlohmann::json& changes,
-                                                          const std::string& pointer) const {
-  ValidationIssues issues;
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void FormationDmpcController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "", issues);
+void FormationDmpcController::ReadTunables() {
+  // The weights live in every robot's tube MPC problem: hand each the tuned ones.
   const nlohmann::json robot = RobotProblemParameters(params_);
   const nlohmann::json tuned = {{"q", robot.at("q")}, {"heading_weight", robot.at("heading_weight")}, {"r", robot.at("r")}};
   for (auto& r : robots_) r.mpc->ApplyChanges(tuned);

@@ -70,12 +70,13 @@
 
 #include "controllers/registry.h"
 #include "controllers/rmpc_controller.h"
+#include "controllers/schema_tuned_controller.h"
 #include "controllers/worker_pool.h"
 #include "sim/group_plant.h"
 
 namespace wmrlab {
 
-class FormationDmpcController final : public Controller {
+class FormationDmpcController final : public SchemaTunedController {
  public:
   FormationDmpcController(const nlohmann::json& params, const ControllerContext& context);
   ~FormationDmpcController() override;
@@ -91,10 +92,6 @@ class FormationDmpcController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
   int robot_count() const { return static_cast<int>(robots_.size()); }
   // The measured error and held reference motion robot k solved from at the last tick.
   const Eigen::Vector3d& last_error(int k) const { return robots_[static_cast<std::size_t>(k)].error; }
@@ -104,6 +101,7 @@ class FormationDmpcController final : public Controller {
   static nlohmann::json RobotProblemParameters(const nlohmann::json& params);
 
  private:
+  void ReadTunables() override;
   struct Robot {
     FormationLink link;
     std::unique_ptr<RmpcController> mpc;
@@ -115,7 +113,6 @@ class FormationDmpcController final : public Controller {
   };
   void Solve(int k);
 
-  nlohmann::json params_;
   double delta_ = 0.1;
   double look_ahead_ = 0.0;
   bool path_heading_ = true;

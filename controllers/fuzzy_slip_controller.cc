@@ -97,7 +97,7 @@ nlohmann::json FuzzySlipController::Resolve(FuzzyKind kind, const nlohmann::json
 }
 
 FuzzySlipController::FuzzySlipController(FuzzyKind kind, const nlohmann::json& params, const ControllerContext& context)
-    : kind_(kind), params_(params), period_(params.at("period").get<double>()),
+    : SchemaTunedController(Schema(kind), params), kind_(kind), period_(params.at("period").get<double>()),
       band_(params.at("lambda_band").get<double>()), model_scale_(params.at("model_scale").get<double>()),
       position_fuzzy_(RuleBaseParams(kind, params), {params.at("position_input_range").get<double>(),
                                                      params.at("position_input_range").get<double>()}),
@@ -291,18 +291,6 @@ void FuzzySlipController::Compute(const ControllerInput& in, ControllerOutput& o
     for (double value : {truth.slip[0], truth.slip[1], truth.slip[2], truth.torque[0], truth.torque[1]})
       out.diagnostics[n++] = value;
   }
-}
-
-ValidationIssues FuzzySlipController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
-  ValidationIssues issues;
-  Schema(kind_).ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void FuzzySlipController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema(kind_).ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterFuzzySlipControllers(ControllerRegistry& registry) {

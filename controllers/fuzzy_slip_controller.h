@@ -70,12 +70,13 @@
 
 #include "controllers/fuzzy_system.h"
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 #include "sim/disturbance.h"
 
 namespace wmrlab {
 
-class FuzzySlipController final : public Controller {
+class FuzzySlipController final : public SchemaTunedController {
  public:
   FuzzySlipController(FuzzyKind kind, const nlohmann::json& params, const ControllerContext& context);
 
@@ -91,16 +92,11 @@ class FuzzySlipController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
  private:
-  void ReadTunables();
+  void ReadTunables() override;
   Eigen::Matrix2d PositionMatrix(double e1, double e2) const;  // h
 
   FuzzyKind kind_;
-  nlohmann::json params_;
   DiffDriveModel model_;  // nominal
   double period_ = 0.0, step_ = 1e-3;
   double lambda_1_ = 1, lambda_2_ = 0.1, band_ = 0.05;

@@ -20,7 +20,7 @@ const ParameterSchema& KanayamaController::Schema() {
 }
 
 KanayamaController::KanayamaController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params), period_(params.at("period").get<double>()) {
+    : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()) {
   // [v, ω] fed to a torque-driven robot as wheel torques would run, and mean nothing.
   if (dynamic_cast<const DiffDrivePlant*>(&context.plant)) {
     const nlohmann::json type = "kanayama";
@@ -56,19 +56,6 @@ void KanayamaController::Compute(const ControllerInput& in, ControllerOutput& ou
   out.diagnostics[0] = error.x();
   out.diagnostics[1] = error.y();
   out.diagnostics[2] = error.z();
-}
-
-ValidationIssues KanayamaController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
-  ValidationIssues issues;
-  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void KanayamaController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterKanayamaController(ControllerRegistry& registry) {

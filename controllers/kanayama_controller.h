@@ -27,10 +27,11 @@
 
 #include "controllers/kanayama_law.h"
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {
 
-class KanayamaController final : public Controller {
+class KanayamaController final : public SchemaTunedController {
  public:
   KanayamaController(const nlohmann::json& params, const ControllerContext& context);
 
@@ -44,14 +45,9 @@ class KanayamaController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
  private:
-  void ReadTunables();
+  void ReadTunables() override;
 
-  nlohmann::json params_;
   double period_ = 0.01;
   KanayamaGains gains_;
   double max_speed_ = 0.0;

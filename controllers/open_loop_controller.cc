@@ -38,7 +38,7 @@ nlohmann::json OpenLoopController::Resolve(const nlohmann::json& params, const s
 }
 
 OpenLoopController::OpenLoopController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params), inputs_(context.plant.input_size()) {
+    : SchemaTunedController(Schema(), params), inputs_(context.plant.input_size()) {
   const auto rows = ReadTable(params.at("commands"));
   ValidationIssues issues;
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -75,15 +75,6 @@ void OpenLoopController::Compute(const ControllerInput& in, ControllerOutput& ou
   out.command = commands_[row];
   out.diagnostics[0] = static_cast<double>(row);
 }
-
-ValidationIssues OpenLoopController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
-  ValidationIssues issues;
-  // Only the immutable schema is read (thread safety); nothing is tunable, so every change is refused.
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void OpenLoopController::ApplyChanges(const nlohmann::json&) {}
 
 void RegisterOpenLoopController(ControllerRegistry& registry) {
   ControllerRegistry::Entry entry;

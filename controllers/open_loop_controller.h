@@ -19,10 +19,11 @@
 #include <nlohmann/json.hpp>
 
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {
 
-class OpenLoopController final : public Controller {
+class OpenLoopController final : public SchemaTunedController {
  public:
   // Throws ValidationError (pointers under /controller/params) when a row's width does not
   // match the plant's inputs.
@@ -40,12 +41,8 @@ class OpenLoopController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
  private:
-  nlohmann::json params_;
+  void ReadTunables() override {}  // nothing is tunable: the schema refuses every change
   int inputs_ = 0;
   std::vector<double> times_;               // t_k
   std::vector<Eigen::VectorXd> commands_;   // row_k[1..]

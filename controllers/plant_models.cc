@@ -8,26 +8,7 @@ namespace wmrlab {
 
 std::optional<DiffDriveModel> DiffDriveModelOf(const Plant& plant) {
   if (plant.type() != "diffdrive") return std::nullopt;
-  const nlohmann::json& p = plant.parameters();
-  DiffDriveModel m;
-  m.m_c = p.at("m_c").get<double>();
-  m.m_w = p.at("m_w").get<double>();
-  m.I_c = p.at("I_c").get<double>();
-  m.I_w = p.at("I_w").get<double>();
-  m.I_m = p.at("I_m").get<double>();
-  m.r = p.at("r").get<double>();
-  m.b = p.at("b").get<double>();
-  m.d = p.at("d").get<double>();
-  const auto viscous = ReadRealArray(p.at("viscous_friction"));
-  const auto coulomb = ReadRealArray(p.at("coulomb_friction"));
-  m.viscous_friction = Eigen::Vector2d(viscous[0], viscous[1]);
-  m.coulomb_friction = Eigen::Vector2d(coulomb[0], coulomb[1]);
-  m.motors = p.at("motors").get<bool>();
-  m.gear_ratio = p.at("gear_ratio").get<double>();
-  m.torque_constant = p.at("torque_constant").get<double>();
-  m.back_emf = p.at("back_emf").get<double>();
-  m.armature_resistance = p.at("armature_resistance").get<double>();
-  return m;
+  return ReadDiffDriveModel(plant.parameters());
 }
 
 VelocityParameters VelocityParametersOf(const DiffDriveModel& model) {

@@ -103,7 +103,7 @@ const ParameterSchema& RmpcController::Schema() {
 }
 
 RmpcController::RmpcController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params),
+    : SchemaTunedController(Schema(), params),
       settings_(SettingsFromParameters(params)),
       problem_(settings_),
       optimizer_(AlgorithmFromName(params.at("algorithm").get<std::string>()),
@@ -257,19 +257,6 @@ void RmpcController::ComputeFromError(const Eigen::Vector3d& e0, const Reference
   out.diagnostics[2] = terminal_measure;
   out.diagnostics[3] = std::max(0.0, terminal_measure - settings_.TerminalBound());
   report.solve_time_us = MicrosecondsSince(start);
-}
-
-ValidationIssues RmpcController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
-  // Reads only the immutable schema (thread-safe); every change is checked on its own.
-  ValidationIssues issues;
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void RmpcController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "", issues);
-  ReadTunables();
 }
 
 void RegisterRmpcController(ControllerRegistry& registry) {

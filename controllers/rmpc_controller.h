@@ -68,13 +68,14 @@
 #include "controllers/gauss_newton_rti.h"
 #include "controllers/kanayama_law.h"
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "controllers/tube_mpc_problem.h"
 
 namespace wmrlab {
 
 enum class RmpcSolver { kNlopt, kGaussNewtonRti };
 
-class RmpcController final : public Controller {
+class RmpcController final : public SchemaTunedController {
  public:
   RmpcController(const nlohmann::json& params, const ControllerContext& context);
 
@@ -96,10 +97,6 @@ class RmpcController final : public Controller {
   void ComputeFromError(const Eigen::Vector3d& e0, const ReferenceMotion& reference, const Eigen::Vector3d& pose,
                         ControllerOutput& out);
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
   // The plan applied at the last tick (z of tube_mpc_problem.h), for tests and benchmarks.
   const std::vector<double>& last_plan() const { return plan_; }
 
@@ -107,11 +104,10 @@ class RmpcController final : public Controller {
   static double ObjectiveCallback(unsigned n, const double* z, double* gradient, void* data);
   static void ConstraintCallback(unsigned m, double* values, unsigned n, const double* z, double* jacobian,
                                  void* data);
-  void ReadTunables();
+  void ReadTunables() override;
   // Runs the chosen solver from `candidate_` (the guess) in place; returns its status code.
   int Solve(SolverReport& report);
 
-  nlohmann::json params_;
   TubeMpcSettings settings_;
   KanayamaGains gains_;
   RmpcSolver solver_ = RmpcSolver::kNlopt;

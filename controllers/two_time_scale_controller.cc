@@ -33,7 +33,7 @@ nlohmann::json TwoTimeScaleController::Resolve(const nlohmann::json& params, con
 }
 
 TwoTimeScaleController::TwoTimeScaleController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params), period_(params.at("period").get<double>()),
+    : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()), epsilon_(params.at("epsilon").get<double>()) {
   const auto model = DiffDriveModelOf(context.plant);
   if (!model) {
@@ -147,19 +147,6 @@ void TwoTimeScaleController::Compute(const ControllerInput& in, ControllerOutput
     out.diagnostics[k++] = truth[0];
     out.diagnostics[k++] = truth[1];
   }
-}
-
-ValidationIssues TwoTimeScaleController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
-  ValidationIssues issues;
-  // Only the immutable schema is read: the loop may be applying changes to params_ meanwhile.
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void TwoTimeScaleController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterTwoTimeScaleController(ControllerRegistry& registry) {

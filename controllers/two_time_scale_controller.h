@@ -56,11 +56,12 @@
 
 #include "controllers/disturbance_truth.h"
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 
 namespace wmrlab {
 
-class TwoTimeScaleController final : public Controller {
+class TwoTimeScaleController final : public SchemaTunedController {
  public:
   TwoTimeScaleController(const nlohmann::json& params, const ControllerContext& context);
 
@@ -75,14 +76,9 @@ class TwoTimeScaleController final : public Controller {
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
 
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
-
  private:
-  void ReadTunables();
+  void ReadTunables() override;
 
-  nlohmann::json params_;
   DiffDriveModel model_;  // the plant's nominal model
   Eigen::Matrix2d input_matrix_inverse_;
   double period_ = 0.0, step_ = 1e-3;

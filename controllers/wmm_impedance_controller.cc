@@ -38,7 +38,7 @@ const ParameterSchema& WmmImpedanceController::Schema() {
 }
 
 WmmImpedanceController::WmmImpedanceController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params),
+    : SchemaTunedController(Schema(), params),
       model_(RequireWmm(context, "dcic")),
       period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()) {
@@ -148,19 +148,6 @@ void WmmImpedanceController::Compute(const ControllerInput& in, ControllerOutput
   // The inner loop's own error: corrected target x_o = x_d + Δx against the estimated end effector.
   const Eigen::Vector3d inner_error = r.ee + offset_ - terms.ee_position;
   for (int i = 0; i < 3; ++i) out.diagnostics[k++] = inner_error[i];
-}
-
-ValidationIssues WmmImpedanceController::ValidateChanges(const nlohmann::json& changes,
-                                                         const std::string& pointer) const {
-  ValidationIssues issues;
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void WmmImpedanceController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterWmmImpedanceController(ControllerRegistry& registry) {

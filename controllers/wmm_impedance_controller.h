@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "controllers/wmm_joint_reference.h"
 #include "controllers/wmm_sliding_mode_controller.h"
 #include "controllers/wmm_state_estimator.h"
@@ -43,7 +44,7 @@
 
 namespace wmrlab {
 
-class WmmImpedanceController final : public Controller {
+class WmmImpedanceController final : public SchemaTunedController {
  public:
   WmmImpedanceController(const nlohmann::json& params, const ControllerContext& context);
   static const ParameterSchema& Schema();
@@ -54,13 +55,9 @@ class WmmImpedanceController final : public Controller {
   std::vector<std::string> diagnostic_names() const override;
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
 
  private:
-  void ReadTunables();
-  nlohmann::json params_;
+  void ReadTunables() override;
   WmmModel model_;
   double period_ = 0, step_ = 1e-3, model_scale_ = 1;
   SlidingModeGains gains_;

@@ -19,7 +19,7 @@ const ParameterSchema& WmmPidController::Schema() {
 }
 
 WmmPidController::WmmPidController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params), model_(RequireWmm(context, "pid")), period_(params.at("period").get<double>()) {
+    : SchemaTunedController(Schema(), params), model_(RequireWmm(context, "pid")), period_(params.at("period").get<double>()) {
   step_ = period_ > 0 ? period_ : context.dt;
   reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(), step_);
   gravity_compensation_ = params.at("gravity_compensation").get<bool>();
@@ -64,18 +64,6 @@ void WmmPidController::Compute(const ControllerInput& in, ControllerOutput& out)
   }
   out.command = torque;
   WriteReferenceDiagnostics(r, q, out.diagnostics);
-}
-
-ValidationIssues WmmPidController::ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const {
-  ValidationIssues issues;
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void WmmPidController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  ReadTunables();
 }
 
 void RegisterWmmPidController(ControllerRegistry& registry) {

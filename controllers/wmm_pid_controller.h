@@ -18,12 +18,13 @@
 #include <vector>
 
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "controllers/wmm_joint_reference.h"
 #include "sim/wmm_model.h"
 
 namespace wmrlab {
 
-class WmmPidController final : public Controller {
+class WmmPidController final : public SchemaTunedController {
  public:
   WmmPidController(const nlohmann::json& params, const ControllerContext& context);
   static const ParameterSchema& Schema();
@@ -34,13 +35,9 @@ class WmmPidController final : public Controller {
   std::vector<std::string> diagnostic_names() const override;
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
 
  private:
-  void ReadTunables();
-  nlohmann::json params_;
+  void ReadTunables() override;
   WmmModel model_;
   double period_ = 0, step_ = 1e-3;
   double kp_ = 100, ki_ = 20, kd_ = 15;

@@ -58,7 +58,7 @@ const ParameterSchema& WmmSlidingModeController::Schema() {
 }
 
 WmmSlidingModeController::WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context)
-    : params_(params),
+    : SchemaTunedController(Schema(), params),
       model_(RequireWmm(context, "smc")),
       period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()),
@@ -100,18 +100,7 @@ void WmmSlidingModeController::Compute(const ControllerInput& in, ControllerOutp
   for (int i = 0; i < 4; ++i) out.diagnostics[k++] = surface[i];
 }
 
-ValidationIssues WmmSlidingModeController::ValidateChanges(const nlohmann::json& changes,
-                                                           const std::string& pointer) const {
-  ValidationIssues issues;
-  Schema().ApplyChanges(nlohmann::json::object(), changes, pointer, issues);
-  return issues;
-}
-
-void WmmSlidingModeController::ApplyChanges(const nlohmann::json& changes) {
-  ValidationIssues issues;
-  params_ = Schema().ApplyChanges(params_, changes, "/params", issues);
-  gains_ = ReadSlidingModeGains(params_);
-}
+void WmmSlidingModeController::ReadTunables() { gains_ = ReadSlidingModeGains(params_); }
 
 void RegisterWmmSlidingModeController(ControllerRegistry& registry) {
   ControllerRegistry::Entry entry;

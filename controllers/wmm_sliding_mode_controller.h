@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "controllers/registry.h"
+#include "controllers/schema_tuned_controller.h"
 #include "controllers/wmm_joint_reference.h"
 #include "sim/wmm_model.h"
 
@@ -46,7 +47,7 @@ Vector4 SlidingModeTorque(const WmmTerms& terms, double model_scale, const Slidi
 void AddSlidingModeParameters(ParameterSchema& schema, double default_boundary_layer);
 SlidingModeGains ReadSlidingModeGains(const nlohmann::json& params);
 
-class WmmSlidingModeController final : public Controller {
+class WmmSlidingModeController final : public SchemaTunedController {
  public:
   WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context);
   static const ParameterSchema& Schema();
@@ -57,12 +58,9 @@ class WmmSlidingModeController final : public Controller {
   std::vector<std::string> diagnostic_names() const override;
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
-  nlohmann::json parameters() const override { return params_; }
-  ValidationIssues ValidateChanges(const nlohmann::json& changes, const std::string& pointer) const override;
-  void ApplyChanges(const nlohmann::json& changes) override;
 
  private:
-  nlohmann::json params_;
+  void ReadTunables() override;
   WmmModel model_;
   double period_ = 0, model_scale_ = 1;
   SlidingModeGains gains_;

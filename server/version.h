@@ -5,7 +5,8 @@
 
 namespace wmrlab {
 
-// "0.1.0+<git short hash>[-dirty]" as of configure time; "0.1.0+unknown" outside a checkout.
+// "0.1.0+<git describe>[-dirty]" of the build, or of $WMRLAB_GIT_REVISION when set (a Docker
+// build has no .git); "0.1.0+unknown" outside a checkout.
 std::string CodeVersion();
 
 }  // namespace wmrlab

@@ -79,23 +79,7 @@ void DiffDrivePlant::SaturateInput(Eigen::VectorXd& u) const {
 
 void DiffDrivePlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
                              Observation& out) const {
-  out.t = t;
-  out.pose = x.head<3>();
-  if (params_.measure_velocity) {
-    out.velocity.resize(2);
-    out.velocity << x[3], x[4];
-  } else {
-    out.velocity.resize(0);
-  }
-  if (noise.active()) {
-    out.pose[0] += noise.position_std * noise.stream.Gaussian(5 * index);
-    out.pose[1] += noise.position_std * noise.stream.Gaussian(5 * index + 1);
-    out.pose[2] += noise.heading_std * noise.stream.Gaussian(5 * index + 2);
-    if (params_.measure_velocity) {
-      out.velocity[0] += noise.velocity_std * noise.stream.Gaussian(5 * index + 3);
-      out.velocity[1] += noise.velocity_std * noise.stream.Gaussian(5 * index + 4);
-    }
-  }
+  ObservePoseAndVelocity(t, x, params_.measure_velocity, noise, index, out);
 }
 
 bool DiffDrivePlant::WithinBounds(const Eigen::VectorXd& x) const {
@@ -106,6 +90,28 @@ bool DiffDrivePlant::WithinBounds(const Eigen::VectorXd& x) const {
 double DiffDrivePlant::KineticEnergy(const Eigen::VectorXd& x) const {
   const Eigen::Vector2d nu(x[3], x[4]);
   return 0.5 * nu.dot(params_.model.Inertia().cwiseProduct(nu));
+}
+
+DiffDriveModel ReadDiffDriveModel(const nlohmann::json& p) {
+  DiffDriveModel m;
+  m.m_c = p.at("m_c").get<double>();
+  m.m_w = p.at("m_w").get<double>();
+  m.I_c = p.at("I_c").get<double>();
+  m.I_w = p.at("I_w").get<double>();
+  m.I_m = p.at("I_m").get<double>();
+  m.r = p.at("r").get<double>();
+  m.b = p.at("b").get<double>();
+  m.d = p.at("d").get<double>();
+  const auto viscous = ReadRealArray(p.at("viscous_friction"));
+  const auto coulomb = ReadRealArray(p.at("coulomb_friction"));
+  m.viscous_friction = {viscous[0], viscous[1]};
+  m.coulomb_friction = {coulomb[0], coulomb[1]};
+  m.motors = p.at("motors").get<bool>();
+  m.gear_ratio = p.at("gear_ratio").get<double>();
+  m.torque_constant = p.at("torque_constant").get<double>();
+  m.back_emf = p.at("back_emf").get<double>();
+  m.armature_resistance = p.at("armature_resistance").get<double>();
+  return m;
 }
 
 void RegisterDiffDrivePlant(PlantRegistry& registry) {
@@ -142,24 +148,7 @@ void RegisterDiffDrivePlant(PlantRegistry& registry) {
   };
   entry.make = [](const nlohmann::json& p) -> std::unique_ptr<Plant> {
     DiffDriveParams params;
-    DiffDriveModel& m = params.model;
-    m.m_c = p.at("m_c").get<double>();
-    m.m_w = p.at("m_w").get<double>();
-    m.I_c = p.at("I_c").get<double>();
-    m.I_w = p.at("I_w").get<double>();
-    m.I_m = p.at("I_m").get<double>();
-    m.r = p.at("r").get<double>();
-    m.b = p.at("b").get<double>();
-    m.d = p.at("d").get<double>();
-    const auto viscous = ReadRealArray(p.at("viscous_friction"));
-    const auto coulomb = ReadRealArray(p.at("coulomb_friction"));
-    m.viscous_friction = {viscous[0], viscous[1]};
-    m.coulomb_friction = {coulomb[0], coulomb[1]};
-    m.motors = p.at("motors").get<bool>();
-    m.gear_ratio = p.at("gear_ratio").get<double>();
-    m.torque_constant = p.at("torque_constant").get<double>();
-    m.back_emf = p.at("back_emf").get<double>();
-    m.armature_resistance = p.at("armature_resistance").get<double>();
+    params.model = ReadDiffDriveModel(p);
     params.torque_limit = p.at("torque_limit").get<double>();
     params.voltage_limit = p.at("voltage_limit").get<double>();
     const auto pose = ReadRealArray(p.at("initial_pose"));

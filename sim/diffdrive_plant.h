@@ -122,4 +122,8 @@ class DiffDrivePlant final : public Plant {
   bool has_friction_ = false;
 };
 
+// The model from the plant's resolved parameters (the schema's names), for the plant and for the
+// controllers' nominal models of it.
+DiffDriveModel ReadDiffDriveModel(const nlohmann::json& params);
+
 }  // namespace wmrlab

@@ -10,6 +10,27 @@ bool StateFiniteAndBounded(const Eigen::VectorXd& x, double position_bound) {
   return x.size() < 2 || (std::fabs(x[0]) < position_bound && std::fabs(x[1]) < position_bound);
 }
 
+void ObservePoseAndVelocity(double t, const Eigen::VectorXd& x, bool measure_velocity, const SensorNoise& noise,
+                            std::uint64_t index, Observation& out) {
+  out.t = t;
+  out.pose = x.head<3>();
+  if (measure_velocity) {
+    out.velocity.resize(2);
+    out.velocity << x[3], x[4];
+  } else {
+    out.velocity.resize(0);
+  }
+  if (noise.active()) {
+    out.pose[0] += noise.position_std * noise.stream.Gaussian(5 * index);
+    out.pose[1] += noise.position_std * noise.stream.Gaussian(5 * index + 1);
+    out.pose[2] += noise.heading_std * noise.stream.Gaussian(5 * index + 2);
+    if (measure_velocity) {
+      out.velocity[0] += noise.velocity_std * noise.stream.Gaussian(5 * index + 3);
+      out.velocity[1] += noise.velocity_std * noise.stream.Gaussian(5 * index + 4);
+    }
+  }
+}
+
 const std::vector<std::string>& Plant::tracking_error_names() const {
   static const std::vector<std::string> none;
   return none;

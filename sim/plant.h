@@ -95,4 +95,10 @@ class Plant {
 // Shared bound check: every element finite and |position| below `position_bound` metres.
 bool StateFiniteAndBounded(const Eigen::VectorXd& x, double position_bound);
 
+// Shared observation of the dynamic robots whose state starts [x, y, θ, v, ω] (diffdrive,
+// velcmd): the pose, and [v, ω] when `measure_velocity`, each with its own Gaussian noise drawn
+// from five counter slots per sample so the stream does not depend on what is measured.
+void ObservePoseAndVelocity(double t, const Eigen::VectorXd& x, bool measure_velocity, const SensorNoise& noise,
+                            std::uint64_t index, Observation& out);
+
 }  // namespace wmrlab

@@ -84,23 +84,7 @@ void VelcmdPlant::SaturateInput(Eigen::VectorXd& u) const {
 
 void VelcmdPlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
                           Observation& out) const {
-  out.t = t;
-  out.pose = x.head<3>();
-  if (params_.measure_velocity) {
-    out.velocity.resize(2);
-    out.velocity << x[3], x[4];
-  } else {
-    out.velocity.resize(0);
-  }
-  if (noise.active()) {
-    out.pose[0] += noise.position_std * noise.stream.Gaussian(5 * index);
-    out.pose[1] += noise.position_std * noise.stream.Gaussian(5 * index + 1);
-    out.pose[2] += noise.heading_std * noise.stream.Gaussian(5 * index + 2);
-    if (params_.measure_velocity) {
-      out.velocity[0] += noise.velocity_std * noise.stream.Gaussian(5 * index + 3);
-      out.velocity[1] += noise.velocity_std * noise.stream.Gaussian(5 * index + 4);
-    }
-  }
+  ObservePoseAndVelocity(t, x, params_.measure_velocity, noise, index, out);
 }
 
 bool VelcmdPlant::WithinBounds(const Eigen::VectorXd& x) const {

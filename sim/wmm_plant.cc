@@ -232,6 +232,30 @@ ParameterSchema WmmSchema() {
 
 }  // namespace
 
+WmmGeometry ReadWmmGeometry(const nlohmann::json& p) {
+  WmmGeometry g;
+  g.platform_mass = p.at("platform_mass").get<double>();
+  g.wheel_mass = p.at("wheel_mass").get<double>();
+  g.link1_mass = p.at("link1_mass").get<double>();
+  g.link2_mass = p.at("link2_mass").get<double>();
+  g.link1_length = p.at("link1_length").get<double>();
+  g.link2_length = p.at("link2_length").get<double>();
+  g.arm_offset = p.at("arm_offset").get<double>();
+  g.half_track = p.at("half_track").get<double>();
+  g.wheel_radius = p.at("wheel_radius").get<double>();
+  g.base_height = p.at("base_height").get<double>();
+  g.platform_inertia = p.at("platform_inertia").get<double>();
+  g.wheel_spin_inertia = p.at("wheel_spin_inertia").get<double>();
+  g.wheel_diameter_inertia = p.at("wheel_diameter_inertia").get<double>();
+  g.link1_inertia = p.at("link1_inertia").get<double>();
+  g.link2_inertia = p.at("link2_inertia").get<double>();
+  g.link2_axial_inertia = p.at("link2_axial_inertia").get<double>();
+  g.gravity = p.at("gravity").get<double>();
+  const auto actuator = ReadRealArray(p.at("actuator_inertia"));
+  for (int i = 0; i < 4; ++i) g.actuator_inertia[i] = actuator[static_cast<std::size_t>(i)];
+  return g;
+}
+
 void RegisterWmmPlant(PlantRegistry& registry) {
   PlantRegistry::Entry entry;
   entry.name = "wmm";
@@ -246,26 +270,7 @@ void RegisterWmmPlant(PlantRegistry& registry) {
   entry.schema = WmmSchema();
   entry.make = [](const nlohmann::json& p) -> std::unique_ptr<Plant> {
     WmmParams params;
-    WmmGeometry& g = params.geometry;
-    g.platform_mass = p.at("platform_mass").get<double>();
-    g.wheel_mass = p.at("wheel_mass").get<double>();
-    g.link1_mass = p.at("link1_mass").get<double>();
-    g.link2_mass = p.at("link2_mass").get<double>();
-    g.link1_length = p.at("link1_length").get<double>();
-    g.link2_length = p.at("link2_length").get<double>();
-    g.arm_offset = p.at("arm_offset").get<double>();
-    g.half_track = p.at("half_track").get<double>();
-    g.wheel_radius = p.at("wheel_radius").get<double>();
-    g.base_height = p.at("base_height").get<double>();
-    g.platform_inertia = p.at("platform_inertia").get<double>();
-    g.wheel_spin_inertia = p.at("wheel_spin_inertia").get<double>();
-    g.wheel_diameter_inertia = p.at("wheel_diameter_inertia").get<double>();
-    g.link1_inertia = p.at("link1_inertia").get<double>();
-    g.link2_inertia = p.at("link2_inertia").get<double>();
-    g.link2_axial_inertia = p.at("link2_axial_inertia").get<double>();
-    g.gravity = p.at("gravity").get<double>();
-    const auto actuator = ReadRealArray(p.at("actuator_inertia"));
-    for (int i = 0; i < 4; ++i) g.actuator_inertia[i] = actuator[static_cast<std::size_t>(i)];
+    params.geometry = ReadWmmGeometry(p);
     auto read4 = [&](const char* name) {
       const auto v = ReadRealArray(p.at(name));
       return Vector4(v[0], v[1], v[2], v[3]);

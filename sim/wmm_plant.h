@@ -120,4 +120,8 @@ class WmmPlant final : public Plant {
   nlohmann::json resolved_params_;
 };
 
+// The geometry and inertias from the plant's resolved parameters (the schema's names), for the
+// plant and for the controllers' models of it.
+WmmGeometry ReadWmmGeometry(const nlohmann::json& params);
+
 }  // namespace wmrlab
