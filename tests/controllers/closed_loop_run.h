@@ -56,6 +56,14 @@ class RecordingSink final : public SampleSink {
   RecordedRun& run_;
 };
 
+// An output sized as the loop sizes it, for tests that call Compute directly.
+inline ControllerOutput SizedOutput(const Controller& controller) {
+  ControllerOutput out;
+  out.command = Eigen::VectorXd::Zero(controller.command_size());
+  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
+  return out;
+}
+
 // Resolves and builds the controller for `plant` (throws ValidationError like a scenario would).
 inline std::unique_ptr<Controller> MakeController(const nlohmann::json& spec, const Plant& plant, double dt = 1e-3,
                                                   std::uint64_t seed = 1) {

@@ -18,17 +18,11 @@ using nlohmann::json;
 using testing::MakeController;
 using testing::MakePlant;
 using testing::RecordedRun;
+using testing::SizedOutput;
 using testing::RunClosedLoop;
 using testing::ChannelFigures;
 using testing::Figures;
 using testing::RunPreset;
-
-ControllerOutput SizedOutput(const Controller& controller) {
-  ControllerOutput out;
-  out.command = Eigen::VectorXd::Zero(controller.command_size());
-  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
-  return out;
-}
 
 std::string ResolveMessage(const json& spec) {
   ValidationIssues issues;

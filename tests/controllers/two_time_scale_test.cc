@@ -19,15 +19,9 @@ using testing::LoadPreset;
 using testing::MakeController;
 using testing::MakePlant;
 using testing::RecordedRun;
+using testing::SizedOutput;
 using testing::RunClosedLoop;
 using testing::RunScenario;
-
-ControllerOutput SizedOutput(const Controller& controller) {
-  ControllerOutput out;
-  out.command = Eigen::VectorXd::Zero(controller.command_size());
-  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
-  return out;
-}
 
 TEST(TwoTimeScale, ComputesTheBacksteppedAccelerationAndInvertsTheDynamics) {
   const auto plant = MakePlant({{"type", "diffdrive"}, {"params", json::object()}});
