@@ -14,7 +14,11 @@ ExtendedKalmanFilter::ExtendedKalmanFilter(int state_size, int measurement_size)
       temp_(state_size, state_size),
       kr_(state_size, measurement_size),
       innovation_(Eigen::VectorXd::Zero(measurement_size)),
-      llt_(measurement_size) {}
+      llt_(measurement_size) {
+  // Eigen's LLT leaves its status member uninitialised until a first compute(), and copying or
+  // moving the filter copies that member (undefined behaviour, UBSan reports it): factor I once.
+  llt_.compute(Eigen::MatrixXd::Identity(measurement_size, measurement_size));
+}
 
 void ExtendedKalmanFilter::Reset(const Eigen::VectorXd& state, const Eigen::MatrixXd& covariance) {
   x_ = state;

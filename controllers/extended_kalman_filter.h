@@ -22,7 +22,7 @@ namespace wmrlab {
 
 class ExtendedKalmanFilter {
  public:
-  ExtendedKalmanFilter() = default;
+  ExtendedKalmanFilter() : ExtendedKalmanFilter(0, 0) {}
   ExtendedKalmanFilter(int state_size, int measurement_size);
 
   int state_size() const { return static_cast<int>(x_.size()); }
