@@ -210,9 +210,21 @@ int main(int argc, char** argv) {
     });
     std::printf("series handler, JSON response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms\n",
                 body_bytes, handler.median_ms, handler.p99_ms);
+    std::size_t binary_bytes = 0;
+    const auto binary = TimeReads(kRepeats, kSeriesSamples, [&] {
+      const wmrlab::Response response = wmrlab::HandleGetSeries(
+          context, wmrlab::RouteRequest{request, "", {{"id", std::to_string(series_run)}}, {{"channels", "x,y"}, {"format", "f64"}}});
+      binary_bytes = response.body().size();
+      return response.result() == wmrlab::http::status::ok ? kSeriesSamples : 0;
+    });
+    std::printf("series handler, f64 response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms "
+                "(JSON / f64 %.2f)\n",
+                binary_bytes, binary.median_ms, binary.p99_ms, handler.median_ms / binary.median_ms);
     out["chunked"] = {{"ingest_samples_per_s", std::round(rate)},
                       {"series_handler_json_ms", {{"median", handler.median_ms}, {"p99", handler.p99_ms}}},
                       {"series_handler_json_bytes", body_bytes},
+                      {"series_handler_f64_ms", {{"median", binary.median_ms}, {"p99", binary.p99_ms}}},
+                      {"series_handler_f64_bytes", binary_bytes},
                       {"series_read_ms", {{"median", read.median_ms}, {"p99", read.p99_ms}}},
                       {"series_read_all_channels_ms", {{"median", all.median_ms}, {"p99", all.p99_ms}}},
                       {"series_read_2000_points_ms", {{"median", reduced.median_ms}, {"p99", reduced.p99_ms}}},

@@ -1,8 +1,10 @@
 #include "server/api_routes.h"
 
+#include <bit>
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <initializer_list>
 #include <limits>
 
@@ -85,6 +87,34 @@ Response CsvResponse(const Series& series) {
   }
   Response response{http::status::ok, 11};
   response.set(http::field::content_type, "text/csv; charset=utf-8");
+  response.body() = std::move(body);
+  response.prepare_payload();
+  return response;
+}
+
+// The columns as raw little-endian IEEE-754 doubles, channel after channel (window rows each),
+// for clients that read numbers, not text (a browser: new Float64Array(await r.arrayBuffer())).
+// Every value comes back bit for bit, NaN and infinities included, and no number is formatted:
+// shortest round-trip text costs about 100 ns a number, which is most of a large JSON response.
+// The layout travels in headers, so the body stays a plain array.
+Response Float64Response(const Series& series) {
+  static_assert(std::endian::native == std::endian::little, "the f64 format is little-endian");
+  const std::size_t rows = series.columns.empty() ? 0 : series.columns.front().size();
+  std::string body;
+  body.resize(rows * series.columns.size() * sizeof(double));
+  char* out = body.data();
+  for (const auto& column : series.columns) {
+    std::memcpy(out, column.data(), column.size() * sizeof(double));
+    out += column.size() * sizeof(double);
+  }
+  std::string channels;
+  for (std::size_t c = 0; c < series.channels.size(); ++c) channels += (c ? "," : "") + series.channels[c];
+  Response response{http::status::ok, 11};
+  response.set(http::field::content_type, "application/octet-stream");
+  response.set("X-Wmrlab-Channels", channels);
+  response.set("X-Wmrlab-Rows", std::to_string(rows));
+  response.set("X-Wmrlab-Total-Samples", std::to_string(series.total_samples));
+  response.set("X-Wmrlab-Downsampled", series.downsampled ? "minmax" : "none");
   response.body() = std::move(body);
   response.prepare_payload();
   return response;
@@ -224,9 +254,9 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
   RequireKnownQuery(request, {"channels", "max_points", "from", "to", "format"});
   const std::int64_t id = RunId(request);
   const std::string format = request.Query("format").value_or("json");
-  if (format != "json" && format != "csv")
-    throw ApiError(http::status::bad_request, "invalid_parameter", "format must be json or csv, got " + Quoted(format),
-                   "format");
+  if (format != "json" && format != "csv" && format != "f64")
+    throw ApiError(http::status::bad_request, "invalid_parameter",
+                   "format must be json, csv or f64, got " + Quoted(format), "format");
   SeriesQuery query;
   if (auto channels = request.Query("channels")) query.channels = SplitList(*channels, "channels");
   if (auto max_points = OptionalInteger(request, "max_points", 2, static_cast<std::int64_t>(kMaxSeriesPoints)))
@@ -247,6 +277,7 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
   }
   if (!series) throw RunNotFound(id);
   if (format == "csv") return CsvResponse(*series);
+  if (format == "f64") return Float64Response(*series);
 
   // Written directly rather than through a json DOM: a 100k-sample series is 100k numbers per
   // channel, and to_chars into one string is several times faster than building nodes.
@@ -331,7 +362,8 @@ const std::vector<RouteSpec>& RouteSpecs() {
       {http::verb::delete_, "/api/runs/{id}", &HandleDeleteRun, true, "delete a run with its samples, metrics and events",
        {}, nullptr, {200, 400, 404, 409}},
       {http::verb::get, "/api/runs/{id}/series", &HandleGetSeries, false,
-       "recorded samples, columnar JSON (min/max-downsampled to max_points) or CSV",
+       "recorded samples, columnar JSON (min/max-downsampled to max_points), CSV, or f64: raw little-endian "
+       "doubles channel after channel, layout in the X-Wmrlab-Channels and X-Wmrlab-Rows headers",
        {"channels", "max_points", "from", "to", "format"}, nullptr, {200, 400, 404}},
       {http::verb::get, "/api/runs/{id}/events", &HandleListEvents, false, "the run's events (parameter changes, ...)",
        {"kind", "limit", "offset"}, nullptr, {200, 400, 404}},

@@ -4,9 +4,11 @@
 #include <sqlite3.h>
 
 #include <chrono>
+#include <cstring>
 #include <functional>
 #include <thread>
 #include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -156,6 +158,20 @@ TEST_F(RunsServerTest, StartedByRestFollowedOnWebSocketFoundInApiAndSqlite) {
   EXPECT_EQ(csv.result_int(), 200);
   EXPECT_EQ(std::count(csv.body().begin(), csv.body().end(), '\n'), 2002);
   EXPECT_EQ(csv.body().rfind("t,x\n", 0), 0u);
+  // The binary form holds the same numbers bit for bit, t first, channel after channel.
+  auto f64 = SendOnce(port(), http::verb::get, "/api/runs/" + std::to_string(id) + "/series?format=f64&channels=x,y");
+  EXPECT_EQ(f64.result_int(), 200);
+  EXPECT_EQ(f64[http::field::content_type], "application/octet-stream");
+  EXPECT_EQ(f64["X-Wmrlab-Channels"], "t,x,y");
+  EXPECT_EQ(f64["X-Wmrlab-Rows"], "2001");
+  ASSERT_EQ(f64.body().size(), 3u * 2001u * sizeof(double));
+  std::vector<double> columns(3 * 2001);
+  std::memcpy(columns.data(), f64.body().data(), f64.body().size());
+  for (std::size_t i = 0; i < 2001; i += 250) {
+    EXPECT_EQ(columns[i], series["values"]["t"][i].get<double>());
+    EXPECT_EQ(columns[2001 + i], series["values"]["x"][i].get<double>());
+    EXPECT_EQ(columns[2 * 2001 + i], series["values"]["y"][i].get<double>());
+  }
 
   // The SQLite file itself, through its own connection.
   sqlite3* db = nullptr;
