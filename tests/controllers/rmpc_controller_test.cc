@@ -270,6 +270,38 @@ TEST(RmpcController, GaussNewtonRealTimeIterationTracksLikeTheFullSolve) {
   EXPECT_LT(std::fabs(r.Value(last, "theta_e")), 0.01);
 }
 
+// Runs SLSQP (to convergence) and the Gauss-Newton iteration (200 steps) side by side from the
+// paper's start, cold-started, for `ticks` MPC periods, the robot driven by SLSQP's command, and
+// hands every tick's two outputs to `check(k, slsqp, gauss_newton)`.
+template <typename Check>
+void CompareConvergedSolvers(const nlohmann::json& common, int ticks, Check&& check) {
+  auto plant = PaperPlant();
+  const ControllerContext context{*plant, 0.01, 1};
+  nlohmann::json nlopt_params = common, gauss_newton_params = common;
+  nlopt_params["warm_start"] = gauss_newton_params["warm_start"] = false;
+  nlopt_params["tolerance"] = gauss_newton_params["tolerance"] = 1e-10;
+  nlopt_params["max_iterations"] = 2000;
+  gauss_newton_params["solver"] = "gauss-newton-rti";
+  gauss_newton_params["rti_iterations"] = 200;
+  RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
+  RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
+  const std::unique_ptr<Reference> reference = PaperReference();
+  Observation observation;
+  observation.pose = kRobotStart;
+  nlopt_controller.Reset(observation, reference->At(0.0));
+  gauss_newton.Reset(observation, reference->At(0.0));
+  ControllerOutput a, b;
+  a.command = b.command = Eigen::VectorXd::Zero(2);
+  a.diagnostics = b.diagnostics = Eigen::VectorXd::Zero(4);
+  for (int k = 0; k <= ticks; ++k) {
+    const ReferencePoint point = reference->At(0.1 * k);
+    nlopt_controller.Compute({observation, point}, a);
+    gauss_newton.Compute({observation, point}, b);
+    check(k, a, b);
+    observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(a.command[0], a.command[1]), 0.1);
+  }
+}
+
 // The Gauss-Newton SQP iterated to convergence and NLopt's SLSQP solved tightly, both from the
 // Kanayama rollout, reach the same optimum of the horizon problem at states along the run.
 // paper-eq9 barely penalises ω once the errors are small (curvature ~ r2 v_r² δ ≈ 5e-6), so
@@ -277,84 +309,41 @@ TEST(RmpcController, GaussNewtonRealTimeIterationTracksLikeTheFullSolve) {
 // Gauss-Newton cost to be no worse and within 0.1 % of SLSQP's everywhere, and the commands to
 // agree while the problem is well conditioned (first 3 s, errors large).
 TEST(RmpcController, ConvergedGaussNewtonAgreesWithNlopt) {
-  auto plant = PaperPlant();
-  const ControllerContext context{*plant, 0.01, 1};
-  const nlohmann::json common = {{"warm_start", false}, {"tolerance", 1e-10}};
-  nlohmann::json nlopt_params = common, gauss_newton_params = common;
-  nlopt_params["max_iterations"] = 2000;
-  gauss_newton_params["solver"] = "gauss-newton-rti";
-  gauss_newton_params["rti_iterations"] = 200;
-  RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
-  RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
-  const std::unique_ptr<Reference> reference_owner = PaperReference();
-  const Reference& reference = *reference_owner;
-
-  Observation observation;
-  observation.pose = kRobotStart;
-  nlopt_controller.Reset(observation, reference.At(0.0));
-  gauss_newton.Reset(observation, reference.At(0.0));
-  ControllerOutput a, b;
-  a.command = b.command = Eigen::VectorXd::Zero(2);
-  a.diagnostics = b.diagnostics = Eigen::VectorXd::Zero(4);
   int compared = 0;
-  for (int k = 0; k <= 60; ++k) {
-    const ReferencePoint point = reference.At(0.1 * k);
-    nlopt_controller.Compute({observation, point}, a);
-    gauss_newton.Compute({observation, point}, b);
-    if (k % 5 == 0) {
-      SCOPED_TRACE("t = " + std::to_string(0.1 * k));
-      ASSERT_FALSE(a.solver.failed);
-      ASSERT_FALSE(b.solver.failed);
-      EXPECT_EQ(b.solver.status, static_cast<int>(GaussNewtonStatus::kConverged));
-      EXPECT_LE(b.solver.cost, a.solver.cost * (1.0 + 1e-9));
-      EXPECT_GE(b.solver.cost, a.solver.cost * (1.0 - 1e-3));
-      if (k <= 30) {
-        EXPECT_NEAR(a.command[0], b.command[0], 2e-3);
-        EXPECT_NEAR(a.command[1], b.command[1], 2e-3);
-      }
-      ++compared;
+  CompareConvergedSolvers(nlohmann::json::object(), 60, [&](int k, const ControllerOutput& a, const ControllerOutput& b) {
+    if (k % 5 != 0) return;
+    SCOPED_TRACE("t = " + std::to_string(0.1 * k));
+    ASSERT_FALSE(a.solver.failed);
+    ASSERT_FALSE(b.solver.failed);
+    EXPECT_EQ(b.solver.status, static_cast<int>(GaussNewtonStatus::kConverged));
+    EXPECT_LE(b.solver.cost, a.solver.cost * (1.0 + 1e-9));
+    EXPECT_GE(b.solver.cost, a.solver.cost * (1.0 - 1e-3));
+    if (k <= 30) {
+      EXPECT_NEAR(a.command[0], b.command[0], 2e-3);
+      EXPECT_NEAR(a.command[1], b.command[1], 2e-3);
     }
-    observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(a.command[0], a.command[1]), 0.1);
-  }
+    ++compared;
+  });
   EXPECT_EQ(compared, 13);
 }
 
 // In the "tracking" reading every input is penalised, the optimum is sharp and the two solvers
 // must agree on the commands themselves.
 TEST(RmpcController, ConvergedGaussNewtonAgreesWithNloptOnTheTrackingReading) {
-  auto plant = PaperPlant();
-  const ControllerContext context{*plant, 0.01, 1};
-  const nlohmann::json common = {{"warm_start", false}, {"tolerance", 1e-10}, {"cost_reading", "tracking"}};
-  nlohmann::json nlopt_params = common, gauss_newton_params = common;
-  nlopt_params["max_iterations"] = 2000;
-  gauss_newton_params["solver"] = "gauss-newton-rti";
-  gauss_newton_params["rti_iterations"] = 200;
-  RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
-  RmpcController gauss_newton(ResolveParams(gauss_newton_params), context);
-  const std::unique_ptr<Reference> reference_owner = PaperReference();
-  const Reference& reference = *reference_owner;
-  Observation observation;
-  observation.pose = kRobotStart;
-  nlopt_controller.Reset(observation, reference.At(0.0));
-  gauss_newton.Reset(observation, reference.At(0.0));
-  ControllerOutput a, b;
-  a.command = b.command = Eigen::VectorXd::Zero(2);
-  a.diagnostics = b.diagnostics = Eigen::VectorXd::Zero(4);
-  for (int k = 0; k <= 100; ++k) {
-    const ReferencePoint point = reference.At(0.1 * k);
-    nlopt_controller.Compute({observation, point}, a);
-    gauss_newton.Compute({observation, point}, b);
-    if (k % 10 == 0) {
-      SCOPED_TRACE("t = " + std::to_string(0.1 * k));
-      ASSERT_FALSE(a.solver.failed);
-      ASSERT_FALSE(b.solver.failed);
-      EXPECT_EQ(b.solver.status, static_cast<int>(GaussNewtonStatus::kConverged));
-      EXPECT_NEAR(a.solver.cost, b.solver.cost, 1e-8 * a.solver.cost);
-      EXPECT_NEAR(a.command[0], b.command[0], 1e-4);
-      EXPECT_NEAR(a.command[1], b.command[1], 1e-4);
-    }
-    observation.pose = UnicycleArcStep(observation.pose, Eigen::Vector2d(a.command[0], a.command[1]), 0.1);
-  }
+  int compared = 0;
+  CompareConvergedSolvers({{"cost_reading", "tracking"}}, 100,
+                          [&](int k, const ControllerOutput& a, const ControllerOutput& b) {
+                            if (k % 10 != 0) return;
+                            SCOPED_TRACE("t = " + std::to_string(0.1 * k));
+                            ASSERT_FALSE(a.solver.failed);
+                            ASSERT_FALSE(b.solver.failed);
+                            EXPECT_EQ(b.solver.status, static_cast<int>(GaussNewtonStatus::kConverged));
+                            EXPECT_NEAR(a.solver.cost, b.solver.cost, 1e-8 * a.solver.cost);
+                            EXPECT_NEAR(a.command[0], b.command[0], 1e-4);
+                            EXPECT_NEAR(a.command[1], b.command[1], 1e-4);
+                            ++compared;
+                          });
+  EXPECT_EQ(compared, 11);
 }
 
 // The findings written into presets/rmpc-kinematic.json's description, kept true by test.
