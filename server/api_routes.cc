@@ -66,11 +66,17 @@ ApiError RunNotFound(std::int64_t id) {
                   "GET /api/runs lists the stored runs");
 }
 
+// "t,x,y": the series' channel names, comma-separated (the CSV header row, the f64 layout header).
+std::string ChannelList(const Series& series) {
+  std::string list;
+  for (std::size_t c = 0; c < series.channels.size(); ++c) list += (c ? "," : "") + series.channels[c];
+  return list;
+}
+
 // One header line of channel names, then one line per sample; shortest round-trip numbers,
 // empty cells for NaN/Inf.
 Response CsvResponse(const Series& series) {
-  std::string body;
-  for (std::size_t c = 0; c < series.channels.size(); ++c) body += (c ? "," : "") + series.channels[c];
+  std::string body = ChannelList(series);
   body += '\n';
   const std::size_t rows = series.columns.empty() ? 0 : series.columns.front().size();
   body.reserve(body.size() + rows * series.channels.size() * 12);
@@ -107,11 +113,9 @@ Response Float64Response(const Series& series) {
     std::memcpy(out, column.data(), column.size() * sizeof(double));
     out += column.size() * sizeof(double);
   }
-  std::string channels;
-  for (std::size_t c = 0; c < series.channels.size(); ++c) channels += (c ? "," : "") + series.channels[c];
   Response response{http::status::ok, 11};
   response.set(http::field::content_type, "application/octet-stream");
-  response.set("X-Wmrlab-Channels", channels);
+  response.set("X-Wmrlab-Channels", ChannelList(series));
   response.set("X-Wmrlab-Rows", std::to_string(rows));
   response.set("X-Wmrlab-Total-Samples", std::to_string(series.total_samples));
   response.set("X-Wmrlab-Downsampled", series.downsampled ? "minmax" : "none");
