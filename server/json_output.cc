@@ -4,18 +4,39 @@
 
 namespace wmrlab {
 
-nlohmann::json NonFiniteAsNull(const nlohmann::json& value) {
+std::string_view NonFiniteText(double value) {
+  if (std::isnan(value)) return "NaN";
+  return value > 0 ? "Infinity" : "-Infinity";
+}
+
+bool HasNonFinite(const nlohmann::json& value) {
   switch (value.type()) {
     case nlohmann::json::value_t::number_float:
-      return std::isfinite(value.get<double>()) ? value : nlohmann::json(nullptr);
+      return !std::isfinite(value.get<double>());
+    case nlohmann::json::value_t::object:
+    case nlohmann::json::value_t::array:
+      for (const auto& item : value)
+        if (HasNonFinite(item)) return true;
+      return false;
+    default:
+      return false;
+  }
+}
+
+nlohmann::json NonFiniteAsText(const nlohmann::json& value) {
+  switch (value.type()) {
+    case nlohmann::json::value_t::number_float: {
+      const double number = value.get<double>();
+      return std::isfinite(number) ? value : nlohmann::json(std::string(NonFiniteText(number)));
+    }
     case nlohmann::json::value_t::object: {
       nlohmann::json out = nlohmann::json::object();
-      for (const auto& [key, item] : value.items()) out[key] = NonFiniteAsNull(item);
+      for (const auto& [key, item] : value.items()) out[key] = NonFiniteAsText(item);
       return out;
     }
     case nlohmann::json::value_t::array: {
       nlohmann::json out = nlohmann::json::array();
-      for (const auto& item : value) out.push_back(NonFiniteAsNull(item));
+      for (const auto& item : value) out.push_back(NonFiniteAsText(item));
       return out;
     }
     default:
@@ -24,7 +45,10 @@ nlohmann::json NonFiniteAsNull(const nlohmann::json& value) {
 }
 
 std::string DumpJson(const nlohmann::json& value, int indent) {
-  return NonFiniteAsNull(value).dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+  constexpr auto kReplace = nlohmann::json::error_handler_t::replace;
+  // The copy is made only when there is something to replace (large documents rarely have).
+  if (!HasNonFinite(value)) return value.dump(indent, ' ', false, kReplace);
+  return NonFiniteAsText(value).dump(indent, ' ', false, kReplace);
 }
 
 }  // namespace wmrlab

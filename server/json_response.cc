@@ -3,6 +3,8 @@
 #include <charconv>
 #include <cmath>
 
+#include "server/json_output.h"
+
 namespace wmrlab {
 namespace {
 
@@ -73,7 +75,7 @@ ApiError::ApiError(http::status status, std::string code, std::string message, s
       field_(std::move(field)),
       hint_(std::move(hint)) {}
 
-std::string SafeDump(const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); }
+std::string SafeDump(const json& value) { return DumpJson(value); }
 
 void AppendJsonNumbers(std::string& out, std::span<const double> values) {
   out.reserve(out.size() + values.size() * 12 + 2);
@@ -83,7 +85,9 @@ void AppendJsonNumbers(std::string& out, std::span<const double> values) {
     if (i) out += ',';
     const double v = values[i];
     if (!std::isfinite(v)) {
-      out += "null";
+      out += '"';
+      out += NonFiniteText(v);
+      out += '"';
       continue;
     }
     // Shortest representation that reads back to the same double (what JSON.parse needs).

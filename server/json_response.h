@@ -1,7 +1,7 @@
 #pragma once
 // JSON in and out of the HTTP API, made safe in one place:
 // - every JSON response is dumped with invalid UTF-8 replaced (U+FFFD), never thrown on; NaN and
-//   ±Inf are written as null (nlohmann's serializer does so; number arrays written here too);
+//   ±Inf are written as the strings "NaN", "Infinity", "-Infinity" (server/json_output.h);
 // - errors always have the shape {"error": {"code", "message", "field", "hint"}} (field and hint
 //   null when they do not apply; "issues" added when a body had several problems);
 // - request bodies are parsed with a nesting-depth cap (kMaxJsonDepth), checked by a SAX pass
@@ -39,10 +39,11 @@ class ApiError : public std::runtime_error {
   std::string code_, field_, hint_;
 };
 
-// dump() with invalid UTF-8 replaced; non-finite numbers become null.
+// dump() with invalid UTF-8 replaced; non-finite numbers become "NaN" / "Infinity" / "-Infinity".
 std::string SafeDump(const nlohmann::json& value);
 
-// Appends [v0,v1,...] with the shortest round-trip representation of each double, null for NaN/Inf.
+// Appends [v0,v1,...] with the shortest round-trip representation of each double, "NaN" /
+// "Infinity" / "-Infinity" (strings) for the non-finite ones.
 void AppendJsonNumbers(std::string& out, std::span<const double> values);
 
 Response JsonResponse(http::status status, const nlohmann::json& body);

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/json_output.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -147,7 +148,7 @@ void JsonSampleWriter::OnFinish(const RunOutcome& outcome) {
       if (r) Write(",", 1);
       const double value = columns_[c][r];
       if (std::isfinite(value)) Write(number, FormatShortest(value, number));
-      else Write("null", 4);
+      else Write(JsonString(std::string(NonFiniteText(value))));
     }
     Write("]", 1);
   }

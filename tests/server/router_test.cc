@@ -228,15 +228,24 @@ TEST(RouterTest, UpgradeChecksTokenOriginAndRoute) {
   EXPECT_EQ(decision.refusal->result(), http::status::not_found);
 }
 
-TEST(JsonResponseTest, InvalidUtf8IsReplacedAndNonFiniteIsNull) {
+TEST(JsonResponseTest, InvalidUtf8IsReplacedAndNonFiniteIsNamedNeverNull) {
   const Response response = JsonResponse(
       http::status::ok, {{"name", std::string("a\xff\xfe" "b")}, {"nan", std::nan("")},
-                         {"inf", std::numeric_limits<double>::infinity()}});
+                         {"inf", std::numeric_limits<double>::infinity()},
+                         {"values", {1.5, -std::numeric_limits<double>::infinity()}}});
   const json body = Body(response);
   EXPECT_EQ(body["name"], "a\xef\xbf\xbd\xef\xbf\xbd" "b");
-  EXPECT_TRUE(body["nan"].is_null());
-  EXPECT_TRUE(body["inf"].is_null());
-  EXPECT_EQ(response.body().find("NaN"), std::string::npos);
+  EXPECT_EQ(body["nan"], "NaN");
+  EXPECT_EQ(body["inf"], "Infinity");
+  EXPECT_EQ(body["values"], json::parse(R"([1.5, "-Infinity"])"));
+  EXPECT_EQ(response.body().find("null"), std::string::npos);
+}
+
+TEST(JsonResponseTest, NumberArraysNameNonFiniteValues) {
+  std::string text;
+  const double values[] = {0.25, std::nan(""), std::numeric_limits<double>::infinity()};
+  AppendJsonNumbers(text, values);
+  EXPECT_EQ(text, R"([0.25,"NaN","Infinity"])");
 }
 
 TEST(JsonResponseTest, NumberArraysRoundTripAndWriteNullForNonFinite) {
