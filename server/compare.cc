@@ -6,6 +6,8 @@
 #include <map>
 #include <set>
 
+#include "server/csv_cell.h"
+
 namespace wmrlab {
 namespace {
 
@@ -30,11 +32,7 @@ std::string Number(double value) {
 std::string CsvCell(const json& value) {
   if (value.is_null()) return "";
   if (value.is_number()) return Number(value.get<double>());
-  std::string text = value.is_string() ? value.get<std::string>() : value.dump();
-  if (text.find_first_of(",\"\n") == std::string::npos) return text;
-  std::string quoted = "\"";
-  for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
+  return CsvTextCell(value.is_string() ? value.get<std::string>() : value.dump());
 }
 
 std::string LatexEscape(const std::string& text) {

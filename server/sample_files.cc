@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/csv_cell.h"
 #include "server/json_output.h"
 #include "sim/json_file.h"
 
@@ -68,17 +69,6 @@ void SampleFileWriter::Close() {
 
 namespace {
 
-// A CSV field: quoted only when it holds a separator, a quote or a line break (RFC 4180).
-std::string CsvField(const std::string& text) {
-  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
-  std::string quoted = "\"";
-  for (char c : text) {
-    if (c == '"') quoted += '"';
-    quoted += c;
-  }
-  return quoted + '"';
-}
-
 std::string JsonString(const std::string& text) {
   return nlohmann::json(text).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
@@ -91,7 +81,7 @@ void CsvSampleWriter::OnStart(const ChannelLayout& layout) {
   std::string header = prepend_time_ ? "t" : "";
   for (const auto& name : layout.names) {
     if (!header.empty()) header += ',';
-    header += CsvField(name);
+    header += CsvTextCell(name);
   }
   header += '\n';
   Write(header);
