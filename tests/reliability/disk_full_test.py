@@ -45,13 +45,19 @@ def main():
 def run_disk_full(results, mount_point):
     server = harness.Server(["--workers", "1"], data_dir=mount_point)
     try:
+        # A small run first (the reproduction: with it, the big run claimed `finished`
+        # with every sample; without it, the big run stayed `running` forever).
+        reply = server.submit(harness.preset_body(duration=0.5))
+        results.check("a small run is accepted", reply.status == 201, f"{reply.status} {reply.code}")
+        if reply.status == 201:
+            server.wait_run(reply.json["id"], timeout=30)
         # 3000 s at a 10 ms control period: 300,001 samples, far more than 2 MiB holds.
         reply = server.submit(harness.preset_body(duration=3000, dt=0.01))
         results.check("the big run is accepted", reply.status == 201, f"{reply.status} {reply.code}")
         if reply.status != 201:
             return
         big = reply.json["id"]
-        run = server.wait_run(big, timeout=120)
+        run = server.wait_run(big, timeout=60)
         status = run and run["status"]
         stored = stored_samples(server.db_path, big)
         reported = run and run["sample_count"]
@@ -95,7 +101,9 @@ def run_disk_full(results, mount_point):
         results.check("the storage_full run can be deleted", reply.status == 200, f"{reply.status} {reply.code}")
         integrity = harness.sqlite_query(server.db_path, "PRAGMA integrity_check")
         results.check("integrity_check ok", integrity == ["ok"], repr(integrity[:3]))
-        results.check("server alive throughout", server.alive())
+        results.check("server alive throughout", server.alive(), f"exit code {server.proc.poll()}")
+        if not server.alive():
+            print("\n".join(server.output()[-5:]))
     finally:
         server.close()
 

@@ -115,7 +115,8 @@ class Server:
         found.wait(self.start_timeout)
         if self.port is None:
             self.proc.kill()
-            raise RuntimeError("wmrlab serve did not start: " + " | ".join(self.output()[-10:]))
+            self.proc.wait(10)
+            raise RuntimeError("wmrlab serve did not start: " + " | ".join(self.output()[:3]))
         return self
 
     def output(self):
@@ -232,6 +233,7 @@ class Reply:
         self.body = body
         self._json = None
         self._parsed = False
+        self.failure = None
 
     @property
     def json(self):
@@ -256,12 +258,22 @@ class Reply:
         return self.error.get("code")
 
     def __repr__(self):
-        return f"<{self.status} {self.body[:200]!r}>"
+        return f"<{self.status} {self.failure or self.body[:200]!r}>"
 
 
 def request(port, method, path, body=None, headers=None, timeout=30, content_type="application/json"):
     """One HTTP/1.1 request on its own connection. `headers` may set Host (then it is sent as
-    given). A dict/list body is sent as JSON; bytes and str as they are."""
+    given). A dict/list body is sent as JSON; bytes and str as they are. A request that gets
+    no answer (reset, closed, timed out) returns a Reply with status None."""
+    try:
+        return _request(port, method, path, body, headers, timeout, content_type)
+    except (OSError, http.client.HTTPException) as e:
+        reply = Reply(None, {}, b"")
+        reply.failure = f"{e.__class__.__name__}: {e}"
+        return reply
+
+
+def _request(port, method, path, body, headers, timeout, content_type):
     headers = dict(headers or {})
     conn = http.client.HTTPConnection(LOOPBACK, port, timeout=timeout)
     try:

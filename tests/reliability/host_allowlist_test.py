@@ -56,10 +56,13 @@ def main():
                 results.check(f"{label} with Host evil.example ({'with' if 'Origin' in headers else 'no'} Origin)"
                               " -> 421 misdirected_host, field Host", ok,
                               f"{reply.status} {reply.code} field={reply.error.get('field')!r}")
-        status, _ = upgrade(port, f"evil.example:{port}", f"http://evil.example:{port}", f"/ws/runs/{run_id}")
-        results.check("WebSocket upgrade with Host evil.example -> 421", status == 421, f"got {status}")
         results.check("the run survived the DELETE attempts", server.run(run_id) is not None)
         results.figure(f"{refused} of {2 * len(probes)} rebinding requests refused with 421")
+        if server.run(run_id) is None:  # deleted by the attack (today's code): a new one for the checks below
+            run_id = server.submit(harness.preset_body(duration=0.2)).json["id"]
+            server.wait_run(run_id)
+        status, _ = upgrade(port, f"evil.example:{port}", f"http://evil.example:{port}", f"/ws/runs/{run_id}")
+        results.check("WebSocket upgrade with Host evil.example -> 421", status == 421, f"got {status}")
 
         for host in (f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}", f"lab.example:{port}",
                      f"lab-env.example:{port}"):

@@ -55,11 +55,8 @@ def main():
         ]
         for label, route, body in attacks:
             started = time.monotonic()
-            try:
-                reply = server.post(route, body, timeout=60)
-                status, field = reply.status, reply.error.get("field")
-            except OSError as e:
-                status, field = f"no answer ({e.__class__.__name__})", None
+            reply = server.post(route, body, timeout=60)
+            status, field = reply.status or f"no answer ({reply.failure})", reply.error.get("field")
             elapsed = time.monotonic() - started
             peak_mb = server.peak_rss_kb() / 1024 if server.alive() else float("nan")
             results.figure(f"{label}: {status} in {elapsed * 1000:.0f} ms, peak RSS {peak_mb:.0f} MB, "
