@@ -133,7 +133,8 @@ def error_fields(results, server):
         ok = reply.status is not None and 400 <= reply.status < 500 and (
             expected(field) if callable(expected) else field == expected)
         consistent += ok
-        results.check(f"{label}: error.field {('a pointer' if expected is pointer else repr(expected))}", ok,
+        wanted = "a pointer" if expected is pointer else "as the rule says" if callable(expected) else repr(expected)
+        results.check(f"{label}: error.field {wanted}", ok,
                       f"{reply.status} {reply.code} field={field!r}")
     raw = harness.raw_exchange(server.port, b"GARBAGE\r\n\r\n")
     status, _, body = harness.parse_raw_response(raw)
