@@ -17,6 +17,7 @@ option(WMRLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitiz
 option(WMRLAB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WMRLAB_BUILD_BENCH "Build the benchmark programs in bench/" ON)
 option(WMRLAB_WEB_TEST "Register the dashboard's browser test (tests/web); scripts/test turns it on" OFF)
+option(WMRLAB_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only; see scripts/fuzz)" OFF)
 option(WMRLAB_REQUIRE_WEB_TEST "Fail the configure step when the browser test cannot be registered" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -42,7 +43,12 @@ if(WMRLAB_WERROR)
 endif()
 
 add_library(wmrlab_sanitizers INTERFACE)
-if(WMRLAB_SANITIZE)
+if(WMRLAB_FUZZ)
+  # Every library of a fuzz build is instrumented for coverage (the fuzz targets add the driver).
+  target_compile_options(wmrlab_sanitizers INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(wmrlab_sanitizers INTERFACE -fsanitize=address,undefined)
+elseif(WMRLAB_SANITIZE)
   target_compile_options(wmrlab_sanitizers INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                          -fno-sanitize-recover=undefined)
   target_link_options(wmrlab_sanitizers INTERFACE -fsanitize=address,undefined)
@@ -119,6 +125,44 @@ if(WMRLAB_BUILD_BENCH)
       target_link_libraries(${bench_name} PRIVATE PkgConfig::IPOPT)
       target_compile_definitions(${bench_name} PRIVATE WMRLAB_HAVE_IPOPT=1)
     endif()
+  endforeach()
+endif()
+
+# The reliability suite (tests/reliability/*_test.py, one CTest test each, sharing
+# tests/reliability/harness.py): real `wmrlab serve` processes attacked from the outside on
+# loopback. Debian's Python is named by its path: a pyenv python3 first on PATH lacks
+# python3-websocket. scripts/setup installs it with curl, sqlite3 and zzuf.
+file(GLOB WMRLAB_RELIABILITY_TESTS CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/reliability/*_test.py")
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_RELIABILITY_TESTS)
+  set(WMRLAB_SYSTEM_PYTHON /usr/bin/python3)
+  if(EXISTS "${WMRLAB_SYSTEM_PYTHON}")
+    foreach(reliability_test IN LISTS WMRLAB_RELIABILITY_TESTS)
+      get_filename_component(reliability_name "${reliability_test}" NAME_WE)
+      string(REGEX REPLACE "_test$" "" reliability_name "${reliability_name}")
+      add_test(NAME reliability_${reliability_name} COMMAND "${WMRLAB_SYSTEM_PYTHON}" -u "${reliability_test}"
+               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+      set_tests_properties(reliability_${reliability_name} PROPERTIES TIMEOUT 300 LABELS reliability
+        ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1")
+    endforeach()
+  else()
+    message(STATUS "reliability tests not registered: they need /usr/bin/python3 (scripts/setup)")
+  endif()
+endif()
+
+# libFuzzer targets (tests/fuzz/*_fuzz.cc), built only with -DWMRLAB_FUZZ=ON and clang, in a
+# build directory of their own (scripts/fuzz makes build-fuzz). They link the project's
+# libraries compiled with -fsanitize=fuzzer-no-link,address,undefined.
+if(WMRLAB_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "WMRLAB_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")
+  endif()
+  file(GLOB fuzz_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/fuzz/*_fuzz.cc")
+  foreach(src ${fuzz_sources})
+    get_filename_component(fuzz_name "${src}" NAME_WE)
+    add_executable(${fuzz_name} "${src}")
+    target_link_libraries(${fuzz_name} PRIVATE wmrlab_server wmrlab_warnings)
+    target_compile_options(${fuzz_name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${fuzz_name} PRIVATE -fsanitize=fuzzer)
   endforeach()
 endif()
 

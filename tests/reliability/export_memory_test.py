@@ -86,10 +86,12 @@ def main():
         done.set()
         sampler.join(5)
         peak_mb = peak[0] / 1024
+        probes = len(latencies)
+        latencies = harness.corrected_latencies(latencies, 0.05)  # a stall counts for every probe it delayed
         p50, p99, worst = (harness.percentile(latencies, q) for q in (0.5, 0.99, 1.0))
         results.figure(f"two exports + one CSV at once: peak RSS {peak_mb:.0f} MB (before {rss_before:.0f} MB, "
                        f"VmHWM {server.peak_rss_kb() / 1024:.0f} MB); health p50 {p50 * 1000:.0f} ms, "
-                       f"p99 {p99 * 1000:.0f} ms, max {worst * 1000:.0f} ms over {len(latencies)} probes; " +
+                       f"p99 {p99 * 1000:.0f} ms, max {worst * 1000:.0f} ms over {probes} probes; " +
                        "; ".join(f"{path.split('/')[-1]}: {o.get('status')} {o.get('bytes', 0) / 1e6:.0f} MB in "
                                  f"{o.get('seconds', 0):.1f} s" for path, o in zip(paths, outcomes)))
         for path, outcome in zip(paths, outcomes):

@@ -451,3 +451,15 @@ def start_server(results, args=(), new_options=(), server_class=None, **kw):
             raise
         results.check("serve accepts " + " ".join(new_options), False, str(e)[:160])
         return server_class(list(args), **kw)
+
+
+def corrected_latencies(latencies, interval):
+    """Latencies as probes sent every `interval` s would have seen them, whatever the stalls:
+    one probe that took L stands for the probes due during it too, which would have waited
+    L - k * interval (the correction for coordinated omission)."""
+    corrected = []
+    for latency in latencies:
+        corrected.append(latency)
+        missed = int(latency / interval)
+        corrected.extend(latency - k * interval for k in range(1, min(missed, 100000) + 1))
+    return corrected

@@ -61,12 +61,14 @@ def main():
         stop.set()
         for thread in threads:
             thread.join(10)
+        probes = len(latencies)
+        latencies = harness.corrected_latencies(latencies, 0.05)  # a stall counts for every probe it delayed
         p50, p99, worst = (harness.percentile(latencies, q) for q in (0.5, 0.99, 1.0))
         results.figure(f"{len(threads)} slow connections: health p50 {p50 * 1000:.1f} ms, p99 {p99 * 1000:.1f} ms, "
-                       f"max {worst * 1000:.1f} ms over {len(latencies)} probes, {failed} failed; "
+                       f"max {worst * 1000:.1f} ms over {probes} probes, {failed} failed; "
                        f"slow clients cut by the server {stats['cut']}, held to the end {stats['survived']}, "
                        f"connect failures {stats['connect_failures']}")
-        results.check("every health probe answered", failed == 0, f"{failed} of {len(latencies)} failed")
+        results.check("every health probe answered", failed == 0, f"{failed} of {probes} failed")
         results.check(f"health p99 under {P99_BOUND:.0f} s", p99 < P99_BOUND, f"{p99 * 1000:.1f} ms")
         results.check("server alive", server.alive())
     results.finish()
