@@ -16,7 +16,6 @@ import websocket
 import harness
 
 NOFILE = 256
-HEALTH = b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"
 
 
 def connect_from(port, source, timeout=3):
@@ -34,7 +33,7 @@ def ask_health(port, source, timeout=3):
     except OSError as e:
         return None, f"connect: {e.__class__.__name__}"
     try:
-        sock.sendall(HEALTH)
+        sock.sendall(f"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n".encode())
         data = b""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and len(data) < 65536:
@@ -152,4 +151,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    harness.run(main)

@@ -109,4 +109,4 @@ def run_disk_full(results, mount_point):
 
 
 if __name__ == "__main__":
-    main()
+    harness.run(main)

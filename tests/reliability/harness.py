@@ -38,7 +38,10 @@ def binary():
 class Results:
     """Counts checks; prints each failure at once and the closing line at the end."""
 
+    current = None  # the Results of this test file, for run() below
+
     def __init__(self, name):
+        Results.current = self
         self.name = name
         self.passed = 0
         self.failed = 0
@@ -463,3 +466,19 @@ def corrected_latencies(latencies, interval):
         missed = int(latency / interval)
         corrected.extend(latency - k * interval for k in range(1, min(missed, 100000) + 1))
     return corrected
+
+
+def run(main):
+    """Runs a test file's main(); an exception out of it is one more failure, and the closing
+    line is printed all the same."""
+    import traceback
+
+    try:
+        main()
+    except SystemExit:
+        raise
+    except BaseException:  # noqa: BLE001 - reported, then the test fails
+        traceback.print_exc()
+        results = Results.current or Results("unknown")
+        results.check("the test ran to its end without an exception", False)
+        results.finish()

@@ -102,4 +102,4 @@ def _stored_count(server, run_id):
 
 
 if __name__ == "__main__":
-    main()
+    harness.run(main)

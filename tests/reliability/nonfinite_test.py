@@ -102,4 +102,4 @@ def _strict_json(text):
 
 
 if __name__ == "__main__":
-    main()
+    harness.run(main)

@@ -25,7 +25,7 @@ def slow_client(port, source, stats, stop, silent):
     except OSError:
         stats["connect_failures"] += 1
         return
-    request = b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n" + b"X-Slow: " + b"a" * 4000
+    request = b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:" + str(port).encode() + b"\r\n" + b"X-Slow: " + b"a" * 4000
     try:
         for i in range(len(request)):
             if stop.is_set():
@@ -75,4 +75,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    harness.run(main)
