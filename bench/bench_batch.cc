@@ -102,7 +102,10 @@ int main(int argc, char** argv) {
   {
     Store store((dir / "wmrlab.db").string());
     StoreWriter writer(store);
-    RunManager runs(store, writer, RunManagerOptions{workers});
+    RunManagerOptions run_options;
+    run_options.workers = workers;
+    run_options.keep_worker_for_interactive = false;  // the sweep alone: every worker is its
+    RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));
 

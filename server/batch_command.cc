@@ -96,7 +96,10 @@ int BatchCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
     Store store(database);
     StoreWriter writer(store);
-    RunManager runs(store, writer, RunManagerOptions{workers});
+    RunManagerOptions run_options;
+    run_options.workers = workers;
+    run_options.keep_worker_for_interactive = false;  // only the batch runs here
+    RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));

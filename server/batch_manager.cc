@@ -1,5 +1,6 @@
 #include "server/batch_manager.h"
 
+#include <algorithm>
 #include <chrono>
 
 namespace wmrlab {
@@ -36,7 +37,11 @@ BatchManager::Started BatchManager::Start(const json& document) {
   issues.ThrowIfAny();
   batch->base = std::move(base->scenario);
   batch->preset = base->preset;
-  batch->max_parallel = static_cast<std::size_t>(spec.max_parallel > 0 ? spec.max_parallel : std::max(1, runs_.workers()));
+  // More members in flight than workers would only lengthen the research queue: they cannot
+  // run at once, and a second batch would wait behind all of them.
+  const int workers = std::max(1, runs_.workers());
+  batch->max_parallel = static_cast<std::size_t>(spec.max_parallel > 0 ? std::min(spec.max_parallel, workers) : workers);
+  batch->slot = runs_.AdmitResearch("batch");  // QueueFullError: nothing stored
   json plan = json::array();
   for (const BatchMember& member : batch->members) plan.push_back(member.ToJson());
   batch->id = research_.CreateBatch(spec.name, document, plan);
@@ -129,6 +134,7 @@ void BatchManager::Fill(ActiveBatch& batch) {
     }
     RunManager::SubmitOptions options;
     options.preset = batch.preset;
+    options.origin = RunOrigin::kResearch;
     std::int64_t run_id = 0;
     try {
       const json scenario = MemberScenario(batch.base, batch.members[index], index);
@@ -169,6 +175,7 @@ void BatchManager::FinishIfDone(ActiveBatch& batch) {
     }
   }
   research_.EndBatch(batch.id, status, message);
+  batch.slot.Release();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     active_.erase(batch.id);

@@ -1,7 +1,9 @@
 #pragma once
-// Drives batches (POST /api/batches, `wmrlab batch`): validates every member up front, then
-// keeps at most max_parallel of its members submitted to the RunManager at once (the rest wait
-// here, not in the run queue, so interactive runs are never stuck behind a 1000-run sweep), and
+// Drives batches (POST /api/batches, `wmrlab batch`): validates every member up front, takes
+// one of the RunManager's research slots (at most 16 batches and tunings are active at once;
+// beyond, QueueFullError), then keeps at most max_parallel of its members, and never more than
+// the server's workers, submitted to the RunManager at once as research runs (the rest wait
+// here; those submitted wait in the research queue, which interactive runs overtake), and
 // records the batch's end. Every member is an ordinary stored run; the store is the truth for
 // progress (BatchJson reads it), this class only decides what to submit next.
 //
@@ -66,6 +68,7 @@ class BatchManager {
     std::size_t max_parallel = 1;
     bool cancelled = false;
     std::size_t failed_submissions = 0;
+    RunManager::ResearchSlot slot;  // held while the batch is active
   };
 
   void DriverLoop();

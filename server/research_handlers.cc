@@ -13,6 +13,7 @@
 #include "server/compare.h"
 #include "server/golden_check.h"
 #include "server/json_response.h"
+#include "server/queue_refusal.h"
 #include "server/research_store.h"
 #include "server/tuning_manager.h"
 #include "sim/json_file.h"
@@ -329,6 +330,8 @@ Response HandleRerun(const ApiContext& context, const RouteRequest& request) {
                         {{"id", submitted.id}, {"status", submitted.status}, {"source", id}, {"events_replayed", replayed}});
   } catch (const ValidationError& e) {
     return ScenarioErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
   }
 }
 
@@ -416,6 +419,8 @@ Response HandleCreateBatch(const ApiContext& context, const RouteRequest& reques
     return JsonResponse(http::status::created, {{"id", started.id}, {"status", "running"}, {"total", started.total}});
   } catch (const ValidationError& e) {
     return ValidationErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
   }
 }
 
@@ -462,6 +467,8 @@ Response HandleCreateTuning(const ApiContext& context, const RouteRequest& reque
     return JsonResponse(http::status::created, {{"id", id}, {"status", "running"}});
   } catch (const ValidationError& e) {
     return ValidationErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
   }
 }
 
@@ -508,6 +515,8 @@ Response HandleApplyTuning(const ApiContext& context, const RouteRequest& reques
     return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}, {"tuning", id}});
   } catch (const ValidationError& e) {
     return ScenarioErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include "server/api_routes.h"
 #include "server/json_response.h"
+#include "server/queue_refusal.h"
 #include "server/research_store.h"
 #include "sim/json_file.h"
 
@@ -125,6 +126,8 @@ Response HandleCreateRun(const ApiContext& context, const RouteRequest& request)
     return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}});
   } catch (const ValidationError& e) {
     return ScenarioErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
   }
 }
 

@@ -1,5 +1,8 @@
 #include "server/run_manager.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <exception>
 
 #include "controllers/simulation_builder.h"
@@ -59,7 +62,8 @@ class RunSinks : public SampleSink {
 
 }  // namespace
 
-RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions options) : store_(store), writer_(writer) {
+RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions options)
+    : store_(store), writer_(writer), options_(options) {
   int workers = options.workers;
   if (workers <= 0) workers = static_cast<int>(std::thread::hardware_concurrency());
   if (workers <= 0) workers = 1;
@@ -91,16 +95,79 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, Su
   const nlohmann::json manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
   run->scheduled_changes = std::move(options.scheduled_changes);
 
+  run->origin = options.origin;
+
   std::lock_guard<std::mutex> lock(mutex_);
   if (shutting_down_) throw std::runtime_error("the server is stopping");
+  const bool interactive = run->origin == RunOrigin::kInteractive;
+  // Checked before the run is recorded: a refused run leaves nothing in the store.
+  if (interactive && interactive_queue_.size() >= options_.max_queued_runs)
+    throw QueueFullError("the run queue is full: " + std::to_string(interactive_queue_.size()) +
+                             " runs are waiting for a worker (the cap, --max-queued-runs, is " +
+                             std::to_string(options_.max_queued_runs) + ")",
+                         RetryAfterLocked(interactive_queue_.size(), threads_.size()));
   run->id = store_.CreateRun(record, manifest);
   run->scenario = std::move(scenario);
   run->broadcaster = std::make_shared<RunBroadcaster>(run->id);
-  const bool free_worker = idle_workers_ > static_cast<int>(queue_.size());
-  queue_.push_back(run);
+  // A worker takes the run at once when one is idle and nothing queued comes before it.
+  const std::size_t idle = static_cast<std::size_t>(idle_workers_);
+  const bool free_worker =
+      interactive ? idle > interactive_queue_.size()
+                  : idle > interactive_queue_.size() + research_queue_.size() &&
+                        running_research_ + research_queue_.size() < ResearchWorkerLimit();
+  (interactive ? interactive_queue_ : research_queue_).push_back(run);
   active_[run->id] = run;
-  wake_.notify_one();
+  // Every idle worker rechecks: one woken for a research run it may not take must not swallow
+  // the wake-up another worker needed.
+  wake_.notify_all();
   return {run->id, free_worker ? "running" : "queued"};
+}
+
+std::size_t RunManager::ResearchWorkerLimit() const {
+  // With one worker research runs may use it (an interactive run is still next in line).
+  if (!options_.keep_worker_for_interactive) return std::max<std::size_t>(threads_.size(), 1);
+  return threads_.size() >= 2 ? threads_.size() - 1 : 1;
+}
+
+std::shared_ptr<RunManager::ActiveRun> RunManager::TakeNextLocked() {
+  std::shared_ptr<ActiveRun> run;
+  if (!interactive_queue_.empty()) {
+    run = interactive_queue_.front();
+    interactive_queue_.pop_front();
+  } else if (!research_queue_.empty() && running_research_ < ResearchWorkerLimit()) {
+    run = research_queue_.front();
+    research_queue_.pop_front();
+    ++running_research_;
+  }
+  return run;
+}
+
+int RunManager::RetryAfterLocked(std::size_t waiting, std::size_t parallel) const {
+  // Without a finished run to go by, guess a second per run ahead.
+  const double per_run = mean_run_seconds_ > 0 ? mean_run_seconds_ : 1.0;
+  const double seconds = per_run * static_cast<double>(waiting + 1) / static_cast<double>(std::max<std::size_t>(parallel, 1));
+  return static_cast<int>(std::clamp(std::ceil(seconds), 1.0, 3600.0));
+}
+
+void RunManager::ResearchSlot::Release() {
+  if (!owner_) return;
+  {
+    std::lock_guard<std::mutex> lock(owner_->mutex_);
+    --owner_->active_research_;
+  }
+  owner_ = nullptr;
+}
+
+RunManager::ResearchSlot RunManager::AdmitResearch(const std::string& what) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (shutting_down_) throw std::runtime_error("the server is stopping");
+  if (active_research_ >= options_.max_active_research)
+    throw QueueFullError("no room for another " + what + ": " + std::to_string(active_research_) +
+                             " batches and tunings are active (the cap is " +
+                             std::to_string(options_.max_active_research) + ")",
+                         RetryAfterLocked(research_queue_.size() + running_research_, ResearchWorkerLimit()));
+  ++active_research_;
+  return ResearchSlot(this);
 }
 
 void RunManager::WorkerLoop() {
@@ -109,13 +176,13 @@ void RunManager::WorkerLoop() {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       ++idle_workers_;
-      wake_.wait(lock, [this] { return shutting_down_ || !queue_.empty(); });
+      wake_.wait(lock, [&] { return shutting_down_ || (run = TakeNextLocked()) != nullptr; });
       --idle_workers_;
-      if (shutting_down_) return;  // Shutdown records the queued runs
-      run = queue_.front();
-      queue_.pop_front();
+      if (shutting_down_) return;  // nothing was taken then; Shutdown records the queued runs
     }
+    const auto started = std::chrono::steady_clock::now();
     Execute(run);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     {
       std::lock_guard<std::mutex> run_lock(run->mutex);
       run->simulation = nullptr;
@@ -127,6 +194,12 @@ void RunManager::WorkerLoop() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       active_.erase(run->id);
+      if (run->origin == RunOrigin::kResearch) {
+        --running_research_;
+        wake_.notify_all();  // a worker held back by the research limit may take the next member
+      }
+      // For Retry-After only: a rough mean that follows the recent runs.
+      mean_run_seconds_ = mean_run_seconds_ > 0 ? 0.8 * mean_run_seconds_ + 0.2 * seconds : seconds;
     }
     NotifyFinished(run->id, run->final_status);
   }
@@ -231,7 +304,10 @@ void RunManager::Shutdown() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (shutting_down_ && threads_.empty()) return;
     shutting_down_ = true;
-    never_started.swap(queue_);
+    // In the order they would have started.
+    never_started.swap(interactive_queue_);
+    never_started.insert(never_started.end(), research_queue_.begin(), research_queue_.end());
+    research_queue_.clear();
     for (const auto& [id, run] : active_) running.push_back(run);
     wake_.notify_all();
   }

@@ -1,11 +1,19 @@
 #pragma once
 // Runs scenarios submitted to the server. Submit validates at once (every problem reported
 // then, never later), records the run as queued in the store and queues it; `workers` threads
-// (default: as many as cores) each take the oldest queued run, build its Simulation and run it
+// (default: as many as cores) each take the next queued run, build its Simulation and run it
 // with two sinks: the store's StoreSink (samples, events, metrics, status go to the one
 // StoreWriter thread) and the run's RunBroadcaster (frames to its WebSocket viewers). The
 // worker threads touch neither SQLite nor sockets; the I/O threads call Submit, Stop,
 // ChangeParameters and Broadcaster, none of which waits for a simulation.
+//
+// Two queues, so that a sweep never delays the person at the dashboard: interactive runs
+// (POST /api/runs, rerun, apply) and research runs (members of batches and trials of tunings).
+// A free worker always takes an interactive run first; with two or more workers, research runs
+// occupy at most workers - 1 of them, so one is always free for an interactive run. At most
+// max_queued_runs interactive runs wait (beyond: QueueFullError, HTTP 429); research runs are
+// bounded by their drivers instead (AdmitResearch caps the active batches and tunings, and each
+// keeps only a few members submitted at once).
 //
 // Shutdown stops every running run within one integration step and records it, with every
 // run still queued, as `interrupted`.
@@ -18,8 +26,10 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -36,7 +46,29 @@ namespace wmrlab {
 
 struct RunManagerOptions {
   int workers = 0;  // 0: std::thread::hardware_concurrency() (at least 1)
+  // Interactive runs waiting for a worker (those running do not count); beyond: QueueFullError.
+  std::size_t max_queued_runs = 1000;
+  // Batches and tunings active at once (AdmitResearch).
+  std::size_t max_active_research = 16;
+  // With two or more workers, research runs leave one free for interactive runs. Off for
+  // `wmrlab batch`, where there are no interactive runs to keep it for.
+  bool keep_worker_for_interactive = true;
 };
+
+// Submit or AdmitResearch refused because the queue is full: the API answers 429
+// too_many_queued with Retry-After (server/queue_refusal.h).
+class QueueFullError : public std::runtime_error {
+ public:
+  QueueFullError(std::string message, int retry_after_seconds)
+      : std::runtime_error(std::move(message)), retry_after_seconds_(retry_after_seconds) {}
+  int retry_after_seconds() const { return retry_after_seconds_; }
+
+ private:
+  int retry_after_seconds_;
+};
+
+// Whose run it is: decides the queue it waits in (see the header comment).
+enum class RunOrigin { kInteractive, kResearch };
 
 class RunManager {
  public:
@@ -58,8 +90,33 @@ class RunManager {
     // ScheduleParameterChanges); their issues are reported under /changes/<i>.
     std::vector<Simulation::TimedChange> scheduled_changes;
     std::optional<std::int64_t> replayed_from;  // recorded in the manifest
+    RunOrigin origin = RunOrigin::kInteractive;
   };
+  // Also throws QueueFullError for an interactive run when max_queued_runs are waiting.
   Submitted Submit(const nlohmann::json& scenario, SubmitOptions options);
+
+  // One of the max_active_research places for a batch or a tuning, given back when the
+  // ResearchSlot is released or destroyed. Throws QueueFullError when none is free.
+  class ResearchSlot {
+   public:
+    ResearchSlot() = default;
+    ~ResearchSlot() { Release(); }
+    ResearchSlot(ResearchSlot&& other) noexcept : owner_(std::exchange(other.owner_, nullptr)) {}
+    ResearchSlot& operator=(ResearchSlot&& other) noexcept {
+      if (this != &other) {
+        Release();
+        owner_ = std::exchange(other.owner_, nullptr);
+      }
+      return *this;
+    }
+    void Release();
+
+   private:
+    friend class RunManager;
+    explicit ResearchSlot(RunManager* owner) : owner_(owner) {}
+    RunManager* owner_ = nullptr;
+  };
+  ResearchSlot AdmitResearch(const std::string& what);
 
   // Called on a worker thread once a run has ended and its outcome is in the store (and for
   // each queued run Shutdown records as interrupted). One listener (the batch and tuning
@@ -100,9 +157,15 @@ class RunManager {
     bool stop_requested = false;
     bool ended = false;  // Run returned; the worker waits for the store before forgetting it
     std::string final_status;  // as recorded (set by the sinks' OnFinish)
+    RunOrigin origin = RunOrigin::kInteractive;
   };
 
   void WorkerLoop();
+  // mutex_ held: the next run a free worker may take (interactive first), null when none.
+  std::shared_ptr<ActiveRun> TakeNextLocked();
+  std::size_t ResearchWorkerLimit() const;
+  // mutex_ held: seconds until a place is likely free, from the mean wall time of recent runs.
+  int RetryAfterLocked(std::size_t waiting, std::size_t parallel) const;
   void Execute(const std::shared_ptr<ActiveRun>& run);
   std::shared_ptr<ActiveRun> Find(std::int64_t id) const;
 
@@ -110,7 +173,12 @@ class RunManager {
   StoreWriter& writer_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<std::shared_ptr<ActiveRun>> queue_;
+  RunManagerOptions options_;
+  std::deque<std::shared_ptr<ActiveRun>> interactive_queue_;
+  std::deque<std::shared_ptr<ActiveRun>> research_queue_;
+  std::size_t running_research_ = 0;
+  std::size_t active_research_ = 0;  // ResearchSlots held
+  double mean_run_seconds_ = 0;      // moving mean of recent runs' wall time (0: none ended yet)
   std::map<std::int64_t, std::shared_ptr<ActiveRun>> active_;
   int idle_workers_ = 0;
   bool shutting_down_ = false;

@@ -27,7 +27,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: wmrlab serve [--host 127.0.0.1] [--port 8080] [--data-dir ./data] [--web DIR] [--threads N]\n"
-    "                    [--workers N] [--db FILE]\n"
+    "                    [--workers N] [--db FILE] [--max-queued-runs N]\n"
     "  --host IP        address to listen on (default 127.0.0.1; others need WMRLAB_TOKEN); alias --address\n"
     "  --port N         TCP port, 0 for any free one (default 8080)\n"
     "  --data-dir DIR   where the run store <DIR>/wmrlab.db lives, created if missing (default ./data)\n"
@@ -35,6 +35,8 @@ constexpr const char* kUsage =
     "  --web DIR        dashboard files (default the source tree's web/)\n"
     "  --threads N      I/O threads (default 2)\n"
     "  --workers N      simulations run at once, the rest queue (default: one per core)\n"
+    "  --max-queued-runs N  interactive runs that may wait for a worker; beyond, 429 too_many_queued\n"
+    "                   (default 1000; env WMRLAB_MAX_QUEUED_RUNS)\n"
     "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (defaults for the options above);\n"
     "             WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
 
@@ -65,6 +67,8 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
   if (auto port = environment("WMRLAB_PORT"))
     options.http.port = static_cast<unsigned short>(ParseNumber("WMRLAB_PORT", *port, 0, 65535));
   if (auto dir = environment("WMRLAB_DATA_DIR")) options.data_dir = *dir;
+  if (auto queued = environment("WMRLAB_MAX_QUEUED_RUNS"))
+    options.max_queued_runs = static_cast<std::size_t>(ParseNumber("WMRLAB_MAX_QUEUED_RUNS", *queued, 1, 1000000));
   std::optional<std::string> database;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string option = args[i];
@@ -87,6 +91,8 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
     else if (option == "--port") options.http.port = static_cast<unsigned short>(ParseNumber(option, take_value(), 0, 65535));
     else if (option == "--web") options.web_root = take_value();
     else if (option == "--threads") options.http.threads = static_cast<int>(ParseNumber(option, take_value(), 1, 64));
+    else if (option == "--max-queued-runs")
+      options.max_queued_runs = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
   if (options.data_dir.empty()) throw std::invalid_argument("--data-dir must not be empty");
@@ -118,7 +124,10 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
       out << "wmrlab serve: marked " << store.recovered_interrupted()
           << " run(s) left running by the previous server as interrupted\n";
     StoreWriter writer(store);
-    RunManager runs(store, writer, RunManagerOptions{options.workers});
+    RunManagerOptions run_options;
+    run_options.workers = options.workers;
+    run_options.max_queued_runs = options.max_queued_runs;
+    RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));

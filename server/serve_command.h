@@ -28,6 +28,7 @@ struct ServeOptions {
   std::string data_dir = "data";
   std::string database = "data/wmrlab.db";  // <data_dir>/wmrlab.db unless --db
   int workers = 0;                          // 0: one per core
+  std::size_t max_queued_runs = 1000;       // interactive runs waiting for a worker (beyond: 429)
   std::string web_root = std::string(WMRLAB_SOURCE_DIR) + "/web";
   HttpServerOptions http;
 };

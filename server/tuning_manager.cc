@@ -1,5 +1,6 @@
 #include "server/tuning_manager.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -200,9 +201,10 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
   return spec;
 }
 
-TuningManager::TuningManager(ResearchStore& research, RunManager& runs, PresetLoader presets)
+TuningManager::TuningManager(ResearchStore& research, RunManager& runs, PresetLoader presets, int drivers)
     : research_(research), runs_(runs), presets_(std::move(presets)) {
   runs_.AddFinishedListener([this](std::int64_t id, const std::string& status) { OnRunFinished(id, status); });
+  for (int i = 0; i < std::max(1, drivers); ++i) drivers_.emplace_back([this] { DriverLoop(); });
 }
 
 TuningManager::~TuningManager() { Shutdown(); }
@@ -223,22 +225,36 @@ std::int64_t TuningManager::Start(const json& document) {
                  {"preset", spec.preset ? json(*spec.preset) : json(nullptr)}};
   auto tuning = std::make_shared<Active>();
   tuning->spec = std::move(spec);
+  tuning->slot = runs_.AdmitResearch("tuning");  // QueueFullError: nothing stored
   tuning->id = research_.CreateTuning(tuning->spec.name, stored);
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (stopping_) throw std::runtime_error("the server is stopping");
-  active_[tuning->id] = tuning;
-  tuning->thread = std::thread([this, tuning] {
-    Optimise(*tuning);
-    {
-      std::lock_guard<std::mutex> done(mutex_);
-      if (!stopping_) {
-        tuning->thread.detach();  // nobody joins a tuning that ended by itself
-        active_.erase(tuning->id);
-      }
-      changed_.notify_all();
-    }
-  });
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) throw std::runtime_error("the server is stopping");
+    active_[tuning->id] = tuning;
+    waiting_.push_back(tuning);
+  }
+  changed_.notify_all();
   return tuning->id;
+}
+
+void TuningManager::DriverLoop() {
+  for (;;) {
+    std::shared_ptr<Active> tuning;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return stopping_ || !waiting_.empty(); });
+      if (stopping_) return;  // Shutdown records the waiting tunings
+      tuning = waiting_.front();
+      waiting_.pop_front();
+    }
+    Optimise(*tuning);
+    tuning->slot.Release();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!stopping_) active_.erase(tuning->id);
+    }
+    changed_.notify_all();
+  }
 }
 
 std::optional<TuningManager::TrialResult> TuningManager::Evaluate(Active& tuning, const json& scenario_with_gains) {
@@ -251,6 +267,7 @@ std::optional<TuningManager::TrialResult> TuningManager::Evaluate(Active& tuning
     scenario["seed"] = seed;
     RunManager::SubmitOptions options;
     options.preset = spec.preset;
+    options.origin = RunOrigin::kResearch;
     std::lock_guard<std::mutex> lock(mutex_);  // watched before it can end
     const std::int64_t id = runs_.Submit(scenario, std::move(options)).id;
     finished_[id] = "";
@@ -387,10 +404,27 @@ void TuningManager::Optimise(Active& tuning) {
 }
 
 bool TuningManager::Cancel(std::int64_t id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = active_.find(id);
-  if (it == active_.end()) return false;
-  it->second->cancelled = true;
+  std::shared_ptr<Active> never_started;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = active_.find(id);
+    if (it == active_.end()) return false;
+    it->second->cancelled = true;
+    // Still waiting for a driver: it ends now rather than when a driver comes free.
+    if (auto waiting = std::find(waiting_.begin(), waiting_.end(), it->second); waiting != waiting_.end()) {
+      never_started = it->second;
+      waiting_.erase(waiting);
+      active_.erase(it);
+    }
+  }
+  if (never_started) {
+    try {
+      research_.EndTuning(id, "cancelled", "cancelled after 0 trials (before its first trial)");
+    } catch (const std::exception&) {
+      // the store is closing; its next open marks the tuning interrupted
+    }
+    never_started->slot.Release();
+  }
   changed_.notify_all();
   return true;
 }
@@ -416,17 +450,27 @@ std::optional<json> TuningManager::BestScenario(std::int64_t id) {
 }
 
 void TuningManager::Shutdown() {
-  std::vector<std::shared_ptr<Active>> running;
+  std::deque<std::shared_ptr<Active>> never_started;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = true;
-    for (const auto& [id, tuning] : active_) running.push_back(tuning);
+    never_started.swap(waiting_);
   }
   changed_.notify_all();
-  for (const auto& tuning : running)
-    if (tuning->thread.joinable()) tuning->thread.join();
+  // The optimising tunings see stopping_, stop their trial's runs and record themselves.
+  for (auto& driver : drivers_)
+    if (driver.joinable()) driver.join();
+  drivers_.clear();
+  for (const auto& tuning : never_started) {
+    try {
+      research_.EndTuning(tuning->id, "interrupted", "the server stopped before the tuning's first trial");
+    } catch (const std::exception&) {
+      // the store is closing; its next open marks the tuning interrupted
+    }
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   active_.clear();
+  changed_.notify_all();
 }
 
 json TuningJson(const TuningRecord& tuning, bool trials) {

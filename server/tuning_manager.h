@@ -7,13 +7,18 @@
 // twice is answered from memory. Deterministic for a given spec: the simulations are, the local
 // algorithms are, and NLopt's random numbers (CRS) are seeded with the spec's seed.
 //
-// Each tuning runs on its own thread (NLopt's loop blocks while a trial's runs execute on the
-// RunManager's workers; the seeds of one trial run in parallel). Cancel stops the trial's runs
-// and ends the optimisation with the best found so far.
+// NLopt's loop blocks while a trial's runs execute on the RunManager's workers (as research
+// runs; the seeds of one trial run in parallel), so a tuning needs a thread while it optimises:
+// a fixed set of driver threads (kTuningDrivers) takes the tunings in the order they were
+// started, and the others wait (stored as running, with no trial yet). The thread count never
+// grows with the number of tunings; each active tuning, waiting or not, holds one of the
+// RunManager's research slots (QueueFullError beyond). Cancel stops the trial's runs and ends the
+// optimisation with the best found so far; a tuning still waiting ends at once.
 
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -64,14 +69,17 @@ TuningSpec ParseTuningSpec(const nlohmann::json& document, const PresetLoader& p
 // The NLopt algorithm names accepted in "algorithm".
 const std::vector<std::string>& TuningAlgorithms();
 
+// Tunings that optimise at once (the driver threads).
+inline constexpr int kTuningDrivers = 2;
+
 class TuningManager {
  public:
-  TuningManager(ResearchStore& research, RunManager& runs, PresetLoader presets);
+  TuningManager(ResearchStore& research, RunManager& runs, PresetLoader presets, int drivers = kTuningDrivers);
   ~TuningManager();  // Shutdown()
   TuningManager(const TuningManager&) = delete;
   TuningManager& operator=(const TuningManager&) = delete;
 
-  // Throws ValidationError.
+  // Throws ValidationError, or QueueFullError when no research slot is free.
   std::int64_t Start(const nlohmann::json& document);
   bool Cancel(std::int64_t id);
   bool IsActive(std::int64_t id) const;
@@ -85,8 +93,9 @@ class TuningManager {
     std::int64_t id = 0;
     TuningSpec spec;
     std::atomic<bool> cancelled{false};
-    std::thread thread;
+    RunManager::ResearchSlot slot;
   };
+  void DriverLoop();
   void Optimise(Active& tuning);
   // Runs every seed of one trial and waits for them; the objective, or nullopt if cancelled.
   struct TrialResult {
@@ -104,7 +113,9 @@ class TuningManager {
   mutable std::condition_variable changed_;
   std::map<std::int64_t, std::shared_ptr<Active>> active_;
   std::map<std::int64_t, std::string> finished_;  // watched run id -> status ("" = still running)
+  std::deque<std::shared_ptr<Active>> waiting_;    // started, not yet taken by a driver
   bool stopping_ = false;
+  std::vector<std::thread> drivers_;
 };
 
 // GET /api/tunings/{id}: the record with each trial's best_so_far, the best trial, the initial

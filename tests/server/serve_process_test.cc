@@ -178,5 +178,21 @@ TEST(ServeOptions, DocumentedOptionsAndEnvironment) {
   EXPECT_THROW(ParseServeOptions(bad), std::invalid_argument);
 }
 
+TEST(ServeOptions, MaxQueuedRunsFromTheCommandLineOrTheEnvironment) {
+  const std::vector<std::string> none;
+  EXPECT_EQ(ParseServeOptions(none).max_queued_runs, 1000u);
+  setenv("WMRLAB_MAX_QUEUED_RUNS", "40", 1);
+  EXPECT_EQ(ParseServeOptions(none).max_queued_runs, 40u);
+  const std::vector<std::string> args = {"--max-queued-runs", "7"};
+  EXPECT_EQ(ParseServeOptions(args).max_queued_runs, 7u);  // the command line wins
+  setenv("WMRLAB_MAX_QUEUED_RUNS", "lots", 1);
+  EXPECT_THROW(ParseServeOptions(none), std::invalid_argument);
+  unsetenv("WMRLAB_MAX_QUEUED_RUNS");
+  for (const char* bad : {"0", "-1", "1000001", "x"}) {
+    const std::vector<std::string> refused = {"--max-queued-runs", bad};
+    EXPECT_THROW(ParseServeOptions(refused), std::invalid_argument) << bad;
+  }
+}
+
 }  // namespace
 }  // namespace wmrlab
