@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
     StoreWriter writer(store);
     RunManagerOptions run_options;
     run_options.workers = workers;
-    run_options.keep_worker_for_interactive = false;  // the sweep alone: every worker is its
+    run_options.keep_worker_for_interactive = false;  // only the sweep runs here
     RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));
