@@ -67,7 +67,11 @@ RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions opti
   int workers = options.workers;
   if (workers <= 0) workers = static_cast<int>(std::thread::hardware_concurrency());
   if (workers <= 0) workers = 1;
-  for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { WorkerLoop(); });
+  research_workers_ = static_cast<std::size_t>(workers);
+  // One thread more than the workers asked for, which only interactive runs may take: a batch
+  // keeps every worker it was promised and a run started by hand still starts at once.
+  const int threads = workers + (options.keep_worker_for_interactive ? 1 : 0);
+  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { WorkerLoop(); });
 }
 
 RunManager::~RunManager() { Shutdown(); }
@@ -123,11 +127,7 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, Su
   return {run->id, free_worker ? "running" : "queued"};
 }
 
-std::size_t RunManager::ResearchWorkerLimit() const {
-  // With one worker research runs may use it (an interactive run is still next in line).
-  if (!options_.keep_worker_for_interactive) return std::max<std::size_t>(threads_.size(), 1);
-  return threads_.size() >= 2 ? threads_.size() - 1 : 1;
-}
+std::size_t RunManager::ResearchWorkerLimit() const { return research_workers_; }
 
 std::shared_ptr<RunManager::ActiveRun> RunManager::TakeNextLocked() {
   std::shared_ptr<ActiveRun> run;

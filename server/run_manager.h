@@ -9,8 +9,8 @@
 //
 // Two queues, so that a sweep never delays the person at the dashboard: interactive runs
 // (POST /api/runs, rerun, apply) and research runs (members of batches and trials of tunings).
-// A free worker always takes an interactive run first; with two or more workers, research runs
-// occupy at most workers - 1 of them, so one is always free for an interactive run. At most
+// A free worker always takes an interactive run first; research runs use at most `workers`
+// threads, and one more thread is kept for interactive runs, so one is always free. At most
 // max_queued_runs interactive runs wait (beyond: QueueFullError, HTTP 429); research runs are
 // bounded by their drivers instead (AdmitResearch caps the active batches and tunings, and each
 // keeps only a few members submitted at once).
@@ -50,8 +50,9 @@ struct RunManagerOptions {
   std::size_t max_queued_runs = 1000;
   // Batches and tunings active at once (AdmitResearch).
   std::size_t max_active_research = 16;
-  // With two or more workers, research runs leave one free for interactive runs. Off for
-  // `wmrlab batch`, where there are no interactive runs to keep it for.
+  // One worker thread beyond `workers` that only interactive runs take, so that research runs
+  // use all `workers` and an interactive run never waits behind them. Off for `wmrlab batch`,
+  // where there are no interactive runs to keep it for.
   bool keep_worker_for_interactive = true;
 };
 
@@ -140,7 +141,8 @@ class RunManager {
   std::shared_ptr<RunBroadcaster> Broadcaster(std::int64_t id) const;
   bool IsActive(std::int64_t id) const;
   std::size_t active_count() const;
-  int workers() const { return static_cast<int>(threads_.size()); }
+  // The workers research runs may use (the thread kept for interactive runs not counted).
+  int workers() const { return static_cast<int>(research_workers_); }
 
   // Idempotent: refuses new runs, stops the running ones, marks them and the queued ones
   // interrupted, joins the workers.
@@ -164,6 +166,7 @@ class RunManager {
   // mutex_ held: the next run a free worker may take (interactive first), null when none.
   std::shared_ptr<ActiveRun> TakeNextLocked();
   std::size_t ResearchWorkerLimit() const;
+  std::size_t research_workers_ = 1;
   // mutex_ held: seconds until a place is likely free, from the mean wall time of recent runs.
   int RetryAfterLocked(std::size_t waiting, std::size_t parallel) const;
   void Execute(const std::shared_ptr<ActiveRun>& run);

@@ -218,16 +218,16 @@ TEST_F(QueueLimitsTest, AnInteractiveRunStartsAheadOfTwoHundredQueuedBatchMember
   std::printf("interactive run: answered %s, then %s; batch members running %d, queued %d\n",
               run.body["status"].get<std::string>().c_str(), status.c_str(), progress["running"].get<int>(),
               progress["queued"].get<int>());
-  // One of the two workers is kept for interactive runs: the run takes it at once.
+  // The batch has both workers; the thread kept for interactive runs takes the run at once.
   EXPECT_EQ(run.body["status"], "running");
   EXPECT_EQ(status, "running");
-  EXPECT_EQ(progress["running"], 1);
-  EXPECT_EQ(progress["queued"], 199);
+  EXPECT_EQ(progress["running"], 2);
+  EXPECT_EQ(progress["queued"], 198);
   EXPECT_EQ(Send(http::verb::post, "/api/batches/" + std::to_string(batch_id) + "/cancel").status, 202);
   EXPECT_EQ(Send(http::verb::post, "/api/runs/" + std::to_string(run_id) + "/stop").status, 202);
 }
 
-TEST_F(QueueLimitsTest, WithOneWorkerAnInteractiveRunIsNextInLine) {
+TEST_F(QueueLimitsTest, WithOneWorkerAnInteractiveRunStillStartsAtOnce) {
   StartServer(1);
   const Answer batch = Send(http::verb::post, "/api/batches",
                             {{"base", {{"preset", "kanayama-circle"}, {"overrides", kLongOverrides}}},
@@ -238,20 +238,13 @@ TEST_F(QueueLimitsTest, WithOneWorkerAnInteractiveRunIsNextInLine) {
   ASSERT_TRUE(WaitForARunningMember(batch_id));
   const Answer run = PostLongRun();
   ASSERT_EQ(run.status, 201) << run.text;
-  EXPECT_EQ(run.body["status"], "queued");  // the only worker is busy
+  EXPECT_EQ(run.body["status"], "running");  // the thread kept for interactive runs
   const std::int64_t run_id = run.body["id"].get<std::int64_t>();
-  const json members = Get("/api/batches/" + std::to_string(batch_id))["members"];
-  for (const json& member : members) {
-    if (member["status"] != "running") continue;
-    const std::string stop = "/api/runs/" + std::to_string(member["run_id"].get<std::int64_t>()) + "/stop";
-    EXPECT_EQ(Send(http::verb::post, stop).status, 202);
-  }
-  const std::string status = WaitUntilStarted(run_id);
   const json progress = BatchProgress(batch_id);
-  std::printf("one worker: the interactive run is %s; batch members running %d, queued %d\n", status.c_str(),
-              progress["running"].get<int>(), progress["queued"].get<int>());
-  EXPECT_EQ(status, "running");
-  EXPECT_EQ(progress["running"], 0);
+  std::printf("one worker: the interactive run is %s; batch members running %d, queued %d\n",
+              run.body["status"].get<std::string>().c_str(), progress["running"].get<int>(),
+              progress["queued"].get<int>());
+  EXPECT_EQ(progress["running"], 1);
   EXPECT_EQ(progress["queued"], 2);
   EXPECT_EQ(Send(http::verb::post, "/api/batches/" + std::to_string(batch_id) + "/cancel").status, 202);
   EXPECT_EQ(Send(http::verb::post, "/api/runs/" + std::to_string(run_id) + "/stop").status, 202);
