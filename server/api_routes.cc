@@ -193,7 +193,12 @@ json RunToJson(const RunRecord& run, bool detail) {
 Response HandleHealth(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
   json body = {{"status", "ok"}, {"version", context.version}};
-  if (context.store) body["store"] = {{"path", context.store->path()}};
+  if (context.store)
+    body["store"] = {{"path", context.store->path()},
+                     // "ok", "storage_full" (cannot write) or "over_size_cap": write routes answer 507 unless "ok"
+                     {"state", context.store->write_state()},
+                     {"size_bytes", context.store->last_size()},
+                     {"max_bytes", context.store->max_bytes()}};
   if (context.writer) {
     const StoreWriterStats stats = context.writer->stats();
     body["store"]["writer"] = {{"samples_written", stats.samples_written},
@@ -201,6 +206,7 @@ Response HandleHealth(const ApiContext& context, const RouteRequest& request) {
                                {"events_dropped", stats.events_dropped},
                                {"transactions", stats.transactions},
                                {"failed_transactions", stats.failed_transactions},
+                               {"records_pending", stats.records_pending},
                                {"last_error", stats.last_error}};
   }
   return JsonResponse(http::status::ok, body);

@@ -28,7 +28,8 @@ BatchManager::Started BatchManager::Start(const json& document) {
   for (std::size_t i = 0; i < batch->members.size() && issues.size() < kMaxReported; ++i) {
     try {
       const json scenario = MemberScenario(base->scenario, batch->members[i], i);
-      CanonicalScenario(scenario, "/members/" + std::to_string(i), issues);
+      if (auto canonical = CanonicalScenario(scenario, "/members/" + std::to_string(i), issues))
+        runs_.CheckBudget(*canonical, "/members/" + std::to_string(i));  // 400 over_budget per member
     } catch (const ValidationError& e) {
       for (const auto& issue : e.issues()) issues.AddRendered(issue.pointer, issue.rule, issue.got);
     }

@@ -15,6 +15,7 @@
 #include "server/json_response.h"
 #include "server/research_store.h"
 #include "server/tuning_manager.h"
+#include "server/writable_store.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -225,6 +226,7 @@ Response HandleGetGolden(const ApiContext& context, const RouteRequest& request)
 
 Response HandleSetGolden(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::string preset = request.Param("name");
   if (!IsValidPresetName(preset))
     throw ApiError(http::status::bad_request, "invalid_parameter", "invalid preset name " + Quoted(preset), "name");
@@ -301,6 +303,7 @@ Response HandleCheckRun(const ApiContext& context, const RouteRequest& request) 
 
 Response HandleRerun(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = ParseRunId(request.Param("id"));
   const json body = OptionalObjectBody(request);
   bool replay = true;
@@ -343,6 +346,7 @@ Response HandleManifest(const ApiContext& context, const RouteRequest& request) 
 
 Response HandlePromote(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = ParseRunId(request.Param("id"));
   const json body = RequiredObjectBody(request);
   for (const auto& [key, value] : body.items())
@@ -409,6 +413,7 @@ Response HandleExportRun(const ApiContext& context, const RouteRequest& request)
 
 Response HandleCreateBatch(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   if (!context.batches) throw ApiError(http::status::service_unavailable, "no_batches", "this server runs no batches");
   const json body = RequiredObjectBody(request);
   try {
@@ -455,6 +460,7 @@ Response HandleCancelBatch(const ApiContext& context, const RouteRequest& reques
 
 Response HandleCreateTuning(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   if (!context.tunings) throw ApiError(http::status::service_unavailable, "no_tunings", "this server runs no tunings");
   const json body = RequiredObjectBody(request);
   try {
@@ -494,6 +500,7 @@ Response HandleCancelTuning(const ApiContext& context, const RouteRequest& reque
 
 Response HandleApplyTuning(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = PositiveId(request.Param("id"), "id");
   if (!context.tunings) throw ApiError(http::status::service_unavailable, "no_tunings", "this server runs no tunings");
   auto tuning = RequireResearch(context).GetTuning(id);

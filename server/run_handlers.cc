@@ -7,6 +7,7 @@
 #include "server/api_routes.h"
 #include "server/json_response.h"
 #include "server/research_store.h"
+#include "server/writable_store.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -110,6 +111,7 @@ Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
 
 Response HandleCreateRun(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   RunManager& runs = RequireRuns(context);
   const json body = RequireObjectBody(request);
   std::optional<std::string> preset;
@@ -141,6 +143,7 @@ Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
 
 Response HandleChangeParams(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = ParseRunId(request.Param("id"));
   const json body = RequireObjectBody(request);
   for (const auto& [key, value] : body.items())

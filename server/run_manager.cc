@@ -1,26 +1,39 @@
 #include "server/run_manager.h"
 
 #include <exception>
+#include <sstream>
 
 #include "controllers/simulation_builder.h"
+#include "server/json_response.h"
 #include "server/manifest.h"
+#include "server/run_budget.h"
 #include "server/version.h"
 #include "sim/simulator.h"
 
 namespace wmrlab {
 namespace {
 
+// What a run stopped by the server (not by a user) ends as: the status and message the
+// watchdog set, read under the run's mutex.
+struct ServerStop {
+  std::mutex& mutex;
+  const std::optional<RunStatus>& status;
+  const std::string& message;
+};
+
 // Forwards to the store and the broadcaster; when the server is going down, a run ended by
-// that stop is recorded as interrupted rather than stopped (nobody asked for it).
+// that stop is recorded as interrupted rather than stopped (nobody asked for it), and a run the
+// server stopped for a budget as what that budget says (timeout, storage_full).
 class RunSinks : public SampleSink {
  public:
   RunSinks(StoreSink& store, RunBroadcaster& broadcaster, const bool& shutting_down, std::mutex& shutdown_mutex,
-           std::string& final_status)
+           std::string& final_status, ServerStop server_stop)
       : store_(store),
         broadcaster_(broadcaster),
         shutting_down_(shutting_down),
         shutdown_mutex_(shutdown_mutex),
-        final_status_(final_status) {}
+        final_status_(final_status),
+        server_stop_(server_stop) {}
   void OnStart(const ChannelLayout& layout) override {
     store_.OnStart(layout);
     broadcaster_.OnStart(layout);
@@ -43,6 +56,12 @@ class RunSinks : public SampleSink {
     if (interrupted && outcome.status == RunStatus::kStopped) {
       recorded.status = RunStatus::kInterrupted;
       recorded.message = "the server stopped during the run";
+    } else if (outcome.status == RunStatus::kStopped) {
+      std::lock_guard<std::mutex> lock(server_stop_.mutex);
+      if (server_stop_.status) {
+        recorded.status = *server_stop_.status;
+        recorded.message = server_stop_.message;
+      }
     }
     final_status_ = ToString(recorded.status);
     store_.OnFinish(recorded);
@@ -55,15 +74,72 @@ class RunSinks : public SampleSink {
   const bool& shutting_down_;
   std::mutex& shutdown_mutex_;
   std::string& final_status_;
+  ServerStop server_stop_;
 };
 
 }  // namespace
 
-RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions options) : store_(store), writer_(writer) {
+RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions options)
+    : store_(store), writer_(writer), options_(options) {
   int workers = options.workers;
   if (workers <= 0) workers = static_cast<int>(std::thread::hardware_concurrency());
   if (workers <= 0) workers = 1;
   for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { WorkerLoop(); });
+  watchdog_ = std::thread([this] { WatchdogLoop(); });
+}
+
+void RunManager::CheckBudget(const nlohmann::json& scenario, const std::string& at) const {
+  CheckSampleBudget(scenario, options_.max_samples_per_run, at);
+}
+
+void RunManager::CheckBudget(const Scenario& scenario) const {
+  CheckSampleBudget(scenario, options_.max_samples_per_run);
+  // Batches and tunings submit here too, without passing the HTTP guard (server/writable_store.h).
+  if (auto refusal = store_.WriteRefusal())
+    throw ApiError(http::status::insufficient_storage, "storage_full", *refusal, "", "GET /api/health shows the store's state");
+}
+
+void RunManager::StopFor(ActiveRun& run, RunStatus status, const std::string& message) {
+  std::lock_guard<std::mutex> lock(run.mutex);
+  if (run.ended || run.stop_requested || !run.simulation) return;
+  run.stop_requested = true;
+  run.stop_status = status;
+  run.stop_message = message;
+  run.simulation->RequestStop();
+}
+
+void RunManager::WatchdogLoop() {
+  std::unique_lock<std::mutex> lock(watchdog_mutex_);
+  while (!watchdog_wake_.wait_for(lock, kWatchdogPeriod, [this] { return watchdog_stopping_; })) {
+    lock.unlock();
+    // Probing here (at most every kProbeInterval) lets a full store recover with no request.
+    const std::optional<std::string> refusal = store_.WriteRefusal();
+    std::vector<std::shared_ptr<ActiveRun>> running;
+    {
+      std::lock_guard<std::mutex> runs_lock(mutex_);
+      for (const auto& [id, run] : active_) running.push_back(run);
+    }
+    const auto now = std::chrono::steady_clock::now();
+    const double limit = options_.run_time_limit_seconds;
+    for (const auto& run : running) {
+      bool started = false;
+      std::chrono::steady_clock::time_point started_at;
+      {
+        std::lock_guard<std::mutex> run_lock(run->mutex);
+        started = run->simulation != nullptr;
+        started_at = run->started_at;
+      }
+      if (!started) continue;
+      if (refusal) {
+        StopFor(*run, RunStatus::kStorageFull, "stopped: " + *refusal);
+      } else if (limit > 0 && std::chrono::duration<double>(now - started_at).count() >= limit) {
+        std::ostringstream text;
+        text << "stopped after the wall-clock limit of " << limit << " s per run (--run-time-limit)";
+        StopFor(*run, RunStatus::kTimeout, text.str());
+      }
+    }
+    lock.lock();
+  }
 }
 
 RunManager::~RunManager() { Shutdown(); }
@@ -76,6 +152,7 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, st
 
 RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, SubmitOptions options) {
   Scenario scenario = ParseScenario(scenario_json);  // throws ValidationError with every issue
+  CheckBudget(scenario);  // 400 over_budget, 507 storage_full
   if (!options.scheduled_changes.empty()) {
     // Validated against the built controller now, so a bad replay is a 400, not a failed run.
     std::unique_ptr<Simulation> probe = BuildSimulation(scenario);
@@ -148,7 +225,17 @@ void RunManager::NotifyFinished(std::int64_t id, const std::string& status) {
 
 void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   StoreSink store_sink(writer_, run->id);
-  RunSinks sinks(store_sink, *run->broadcaster, shutting_down_, mutex_, run->final_status);
+  RunSinks sinks(store_sink, *run->broadcaster, shutting_down_, mutex_, run->final_status,
+                 ServerStop{run->mutex, run->stop_status, run->stop_message});
+  if (auto refusal = store_.WriteRefusal(/*probe=*/false)) {
+    // Queued before the store refused writes: it would only lose its samples.
+    RunOutcome outcome;
+    outcome.status = RunStatus::kStorageFull;
+    outcome.message = "not started: " + *refusal;
+    sinks.OnStart(ChannelLayout{});
+    sinks.OnFinish(outcome);
+    return;
+  }
   std::unique_ptr<Simulation> simulation;
   try {
     simulation = BuildSimulation(run->scenario);
@@ -165,6 +252,7 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->simulation = simulation.get();
+    run->started_at = std::chrono::steady_clock::now();
     if (run->stop_requested) simulation->RequestStop();
   }
   SampleSink* const sink_list[] = {&sinks};
@@ -232,6 +320,11 @@ void RunManager::Shutdown() {
     if (shutting_down_ && threads_.empty()) return;
     shutting_down_ = true;
     never_started.swap(queue_);
+    {
+      std::lock_guard<std::mutex> watchdog_lock(watchdog_mutex_);
+      watchdog_stopping_ = true;
+    }
+    watchdog_wake_.notify_all();
     for (const auto& [id, run] : active_) running.push_back(run);
     wake_.notify_all();
   }
@@ -243,6 +336,7 @@ void RunManager::Shutdown() {
   for (auto& thread : threads_)
     if (thread.joinable()) thread.join();
   threads_.clear();
+  if (watchdog_.joinable()) watchdog_.join();
   for (const auto& run : never_started) {
     RunOutcome outcome;
     outcome.status = RunStatus::kInterrupted;

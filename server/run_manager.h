@@ -9,7 +9,16 @@
 //
 // Shutdown stops every running run within one integration step and records it, with every
 // run still queued, as `interrupted`.
+//
+// Budgets: Submit refuses (400 over_budget) a scenario that would record more than
+// max_samples_per_run samples (server/run_budget.h). A watchdog thread, waking every
+// kWatchdogPeriod, ends a run that has run longer than run_time_limit wall seconds as
+// `timeout`, and every running run as `storage_full` while the store refuses writes (a full
+// disk, or at its size cap: Store::WriteRefusal, which the watchdog also probes, so that the
+// store recovers without waiting for a request). A queued run that starts while the store
+// refuses writes ends `storage_full` at once.
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -36,7 +45,11 @@ namespace wmrlab {
 
 struct RunManagerOptions {
   int workers = 0;  // 0: std::thread::hardware_concurrency() (at least 1)
+  std::uint64_t max_samples_per_run = 20'000'000;  // 0 = no limit (--max-samples-per-run)
+  double run_time_limit_seconds = 3600;            // wall-clock s per run; 0 = none (--run-time-limit)
 };
+
+inline constexpr std::chrono::milliseconds kWatchdogPeriod{200};
 
 class RunManager {
  public:
@@ -60,6 +73,12 @@ class RunManager {
     std::optional<std::int64_t> replayed_from;  // recorded in the manifest
   };
   Submitted Submit(const nlohmann::json& scenario, SubmitOptions options);
+
+  // Throws ApiError 400 over_budget when the scenario would record more samples than allowed;
+  // `at` prefixes the field (a batch member's "/members/3"). A scenario that is not valid is
+  // left to its validation.
+  void CheckBudget(const nlohmann::json& scenario, const std::string& at = "") const;
+  void CheckBudget(const Scenario& scenario) const;
 
   // Called on a worker thread once a run has ended and its outcome is in the store (and for
   // each queued run Shutdown records as interrupted). One listener (the batch and tuning
@@ -100,10 +119,17 @@ class RunManager {
     bool stop_requested = false;
     bool ended = false;  // Run returned; the worker waits for the store before forgetting it
     std::string final_status;  // as recorded (set by the sinks' OnFinish)
+    // Set when the server (not a user) stopped the run: what it ends as instead of `stopped`.
+    std::optional<RunStatus> stop_status;
+    std::string stop_message;
+    std::chrono::steady_clock::time_point started_at{};  // when its simulation began
   };
 
   void WorkerLoop();
   void Execute(const std::shared_ptr<ActiveRun>& run);
+  void WatchdogLoop();
+  // Stops a running run on the server's behalf; it ends as `status` unless already stopping.
+  static void StopFor(ActiveRun& run, RunStatus status, const std::string& message);
   std::shared_ptr<ActiveRun> Find(std::int64_t id) const;
 
   Store& store_;
@@ -115,6 +141,11 @@ class RunManager {
   int idle_workers_ = 0;
   bool shutting_down_ = false;
   std::vector<std::thread> threads_;
+  RunManagerOptions options_;
+  std::mutex watchdog_mutex_;
+  std::condition_variable watchdog_wake_;
+  bool watchdog_stopping_ = false;
+  std::thread watchdog_;
   std::mutex listeners_mutex_;
   std::vector<FinishedListener> listeners_;
   void NotifyFinished(std::int64_t id, const std::string& status);

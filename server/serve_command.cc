@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -35,8 +36,17 @@ constexpr const char* kUsage =
     "  --web DIR        dashboard files (default the source tree's web/)\n"
     "  --threads N      I/O threads (default 2)\n"
     "  --workers N      simulations run at once, the rest queue (default: one per core)\n"
+    "  --max-samples-per-run N  refuse (400 over_budget) a run that would record more samples\n"
+    "                   (default 20000000; 0 = no limit); env WMRLAB_MAX_SAMPLES_PER_RUN\n"
+    "  --max-store-bytes N  at or above this store size new runs get 507 storage_full and running\n"
+    "                   ones end storage_full (default 8589934592 = 8 GiB; 0 = no cap); env WMRLAB_MAX_STORE_BYTES\n"
+    "  --run-time-limit S  wall-clock seconds a run may take before it ends as timeout\n"
+    "                   (default 3600; 0 = none); env WMRLAB_RUN_TIME_LIMIT\n"
     "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (defaults for the options above);\n"
     "             WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
+
+// The largest figure a budget option takes (about 9.2e18; the budgets are 64-bit).
+constexpr long long kMaxBudgetOption = std::numeric_limits<long long>::max();
 
 long long ParseNumber(const std::string& option, const std::string& text, long long minimum, long long maximum) {
   long long value = 0;
@@ -65,6 +75,12 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
   if (auto port = environment("WMRLAB_PORT"))
     options.http.port = static_cast<unsigned short>(ParseNumber("WMRLAB_PORT", *port, 0, 65535));
   if (auto dir = environment("WMRLAB_DATA_DIR")) options.data_dir = *dir;
+  if (auto value = environment("WMRLAB_MAX_SAMPLES_PER_RUN"))
+    options.max_samples_per_run = static_cast<std::uint64_t>(ParseNumber("WMRLAB_MAX_SAMPLES_PER_RUN", *value, 0, kMaxBudgetOption));
+  if (auto value = environment("WMRLAB_MAX_STORE_BYTES"))
+    options.max_store_bytes = ParseNumber("WMRLAB_MAX_STORE_BYTES", *value, 0, kMaxBudgetOption);
+  if (auto value = environment("WMRLAB_RUN_TIME_LIMIT"))
+    options.run_time_limit_seconds = static_cast<double>(ParseNumber("WMRLAB_RUN_TIME_LIMIT", *value, 0, kMaxBudgetOption));
   std::optional<std::string> database;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string option = args[i];
@@ -87,6 +103,11 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
     else if (option == "--port") options.http.port = static_cast<unsigned short>(ParseNumber(option, take_value(), 0, 65535));
     else if (option == "--web") options.web_root = take_value();
     else if (option == "--threads") options.http.threads = static_cast<int>(ParseNumber(option, take_value(), 1, 64));
+    else if (option == "--max-samples-per-run")
+      options.max_samples_per_run = static_cast<std::uint64_t>(ParseNumber(option, take_value(), 0, kMaxBudgetOption));
+    else if (option == "--max-store-bytes") options.max_store_bytes = ParseNumber(option, take_value(), 0, kMaxBudgetOption);
+    else if (option == "--run-time-limit")
+      options.run_time_limit_seconds = static_cast<double>(ParseNumber(option, take_value(), 0, kMaxBudgetOption));
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
   if (options.data_dir.empty()) throw std::invalid_argument("--data-dir must not be empty");
@@ -114,11 +135,16 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     const std::filesystem::path database(options.database);
     if (database.has_parent_path()) std::filesystem::create_directories(database.parent_path());
     Store store(options.database);
+    store.SetMaxBytes(options.max_store_bytes);
     if (store.recovered_interrupted() > 0)
       out << "wmrlab serve: marked " << store.recovered_interrupted()
           << " run(s) left running by the previous server as interrupted\n";
     StoreWriter writer(store);
-    RunManager runs(store, writer, RunManagerOptions{options.workers});
+    RunManagerOptions run_options;
+    run_options.workers = options.workers;
+    run_options.max_samples_per_run = options.max_samples_per_run;
+    run_options.run_time_limit_seconds = options.run_time_limit_seconds;
+    RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));

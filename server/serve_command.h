@@ -2,6 +2,8 @@
 // `wmrlab serve [--host 127.0.0.1] [--port 8080] [--data-dir ./data] [--web DIR] [--threads N]
 //               [--workers N] [--db FILE]`
 // Environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (the command line wins over them).
+// Budgets: --max-samples-per-run N, --max-store-bytes N, --run-time-limit S (env
+// WMRLAB_MAX_SAMPLES_PER_RUN, WMRLAB_MAX_STORE_BYTES, WMRLAB_RUN_TIME_LIMIT).
 // The store is <data-dir>/wmrlab.db unless --db names another file; --address is an alias of
 // --host.
 //
@@ -16,6 +18,7 @@
 // Exit status: 0 after a signal-initiated stop, 1 when the store or server cannot start, 2 bad
 // usage.
 
+#include <cstdint>
 #include <iosfwd>
 #include <span>
 #include <string>
@@ -28,6 +31,10 @@ struct ServeOptions {
   std::string data_dir = "data";
   std::string database = "data/wmrlab.db";  // <data_dir>/wmrlab.db unless --db
   int workers = 0;                          // 0: one per core
+  // Budgets (server/run_budget.h, server/store.h, server/run_manager.h); 0 = none.
+  std::uint64_t max_samples_per_run = 20'000'000;
+  std::int64_t max_store_bytes = std::int64_t{8} << 30;
+  double run_time_limit_seconds = 3600;
   std::string web_root = std::string(WMRLAB_SOURCE_DIR) + "/web";
   HttpServerOptions http;
 };

@@ -4,8 +4,11 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <functional>
+#include <system_error>
 
 #include <sqlite3.h>
 
@@ -238,14 +241,21 @@ std::string ContainsPattern(const std::string& text) {
 }  // namespace
 
 const std::vector<std::string>& KnownRunStatuses() {
-  static const std::vector<std::string> statuses = {"queued",   "running",           "finished",   "stopped",
-                                                    "diverged", "controller_failed", "interrupted"};
+  static const std::vector<std::string> statuses = {"queued",      "running",      "finished", "stopped", "diverged",
+                                                    "controller_failed", "interrupted", "storage_full", "timeout"};
   return statuses;
 }
 
 bool IsKnownRunStatus(std::string_view status) {
   const auto& known = KnownRunStatuses();
   return std::find(known.begin(), known.end(), status) != known.end();
+}
+
+bool IsStorageFullError(const std::exception& error) {
+  const auto* sqlite = dynamic_cast<const SqliteError*>(&error);
+  if (!sqlite) return false;
+  const int code = sqlite->code();
+  return code == SQLITE_FULL || code == SQLITE_IOERR || code == SQLITE_CANTOPEN;
 }
 
 std::int64_t UnixMillisNow() {
@@ -282,6 +292,7 @@ Store::Store(const std::string& path) : path_(path) {
     throw StoreError("store " + path + ": could not enable WAL journal mode (got \"" + mode +
                      "\"); is the file on a network filesystem?");
   ConfigureConnection(*writer_);
+  writer_->QueryInteger("PRAGMA journal_size_limit = " + std::to_string(kWalSizeLimitBytes));
   Migrate(*writer_);
   recovered_interrupted_ = MarkInterrupted();
 }
@@ -334,7 +345,18 @@ int Store::MarkInterrupted() {
   return changed;
 }
 
+template <typename Operation>
+auto Store::Guarded(Operation&& write) -> decltype(write()) {
+  try {
+    return write();
+  } catch (const std::exception& e) {
+    if (IsStorageFullError(e)) MarkCannotWrite(e.what());
+    throw;
+  }
+}
+
 std::int64_t Store::CreateRun(const NewRun& run, const json& manifest) {
+  return Guarded([&] {
   std::lock_guard lock(write_mutex_);
   WriteTransaction transaction(*writer_);
   Statement insert(*writer_, R"sql(
@@ -352,6 +374,7 @@ std::int64_t Store::CreateRun(const NewRun& run, const json& manifest) {
   const std::int64_t id = writer_->LastInsertRowId();
   transaction.Commit();
   return id;
+  });
 }
 
 std::unique_ptr<StoreWriteTransaction> Store::BeginWrite() {
@@ -359,7 +382,7 @@ std::unique_ptr<StoreWriteTransaction> Store::BeginWrite() {
 }
 
 StoreWriteTransaction::StoreWriteTransaction(Store& store)
-    : lock_(store.write_mutex_), db_(*store.writer_), transaction_(db_) {}
+    : store_(store), lock_(store.write_mutex_), db_(*store.writer_), transaction_(db_) {}
 
 // Statements are finalized before the transaction member ends it (members die in reverse order).
 StoreWriteTransaction::~StoreWriteTransaction() = default;
@@ -437,7 +460,12 @@ void StoreWriteTransaction::Commit() {
   put_chunk_.reset();
   add_event_.reset();
   set_count_.reset();
-  transaction_.Commit();
+  try {
+    transaction_.Commit();
+  } catch (const std::exception& e) {
+    if (IsStorageFullError(e)) store_.MarkCannotWrite(e.what());
+    throw;
+  }
 }
 
 RunPage Store::ListRuns(const RunQuery& query) {
@@ -611,6 +639,7 @@ std::vector<EventRecord> Store::ListEvents(std::int64_t run_id, std::optional<st
 }
 
 Store::DeleteResult Store::DeleteRun(std::int64_t id) {
+  const DeleteResult result = Guarded([&] {
   std::lock_guard lock(write_mutex_);
   WriteTransaction transaction(*writer_);
   Statement status(*writer_, "SELECT status FROM runs WHERE id = ?1");
@@ -623,13 +652,127 @@ Store::DeleteResult Store::DeleteRun(std::int64_t id) {
   remove.Bind(1, id).Run();
   transaction.Commit();
   return DeleteResult::kDeleted;
+  });
+  // A delete is how space comes back: look again at once rather than at the next commit.
+  if (result == DeleteResult::kDeleted && (over_cap_.load() || cannot_write_.load())) {
+    try {
+      // The WAL holds a copy of what changed; folded into the file and truncated, its space
+      // returns to the file system too. May report busy (a reader still needs it): then the
+      // next checkpoint does it.
+      std::lock_guard lock(write_mutex_);
+      writer_->QueryInteger("PRAGMA wal_checkpoint(TRUNCATE)");
+    } catch (const std::exception&) {
+    }
+    MeasureSize();
+    ProbeWritable();
+  }
+  return result;
 }
 
 void Store::Write(const std::function<void(Database&)>& work) {
-  std::lock_guard lock(write_mutex_);
-  WriteTransaction transaction(*writer_);
-  work(*writer_);
-  transaction.Commit();
+  Guarded([&] {
+    std::lock_guard lock(write_mutex_);
+    WriteTransaction transaction(*writer_);
+    work(*writer_);
+    transaction.Commit();
+  });
+}
+
+void Store::SetMaxBytes(std::int64_t max_bytes) {
+  max_bytes_.store(std::max<std::int64_t>(max_bytes, 0));
+  MeasureSize();
+}
+
+std::int64_t Store::MeasureSize() {
+  std::int64_t size = 0;
+  try {
+    std::lock_guard lock(write_mutex_);
+    const std::int64_t pages = writer_->QueryInteger("PRAGMA page_count");
+    const std::int64_t free_pages = writer_->QueryInteger("PRAGMA freelist_count");
+    size = std::max<std::int64_t>(pages - free_pages, 0) * writer_->QueryInteger("PRAGMA page_size");
+  } catch (const std::exception&) {
+    return last_size_.load();  // keep the last figure; a failing disk is reported by the writes
+  }
+  std::error_code ec;
+  const auto wal = std::filesystem::file_size(path_ + "-wal", ec);
+  if (!ec) size += static_cast<std::int64_t>(wal);
+  last_size_.store(size);
+  const std::int64_t cap = max_bytes_.load();
+  over_cap_.store(cap > 0 && size >= cap);
+  return size;
+}
+
+void Store::MarkCannotWrite(const std::string& reason) {
+  std::lock_guard lock(state_mutex_);
+  if (!cannot_write_.load()) std::fprintf(stderr, "wmrlab store: cannot write, refusing new work: %s\n", reason.c_str());
+  cannot_write_reason_ = reason;
+  cannot_write_.store(true);
+  last_probe_ = std::chrono::steady_clock::now();
+}
+
+std::string Store::write_state() const {
+  if (cannot_write_.load()) return "storage_full";
+  if (over_cap_.load()) return "over_size_cap";
+  return "ok";
+}
+
+std::optional<std::string> Store::WriteRefusal(bool probe) {
+  if (probe && (cannot_write_.load() || over_cap_.load())) {
+    bool due = false;
+    {
+      std::lock_guard lock(state_mutex_);
+      const auto now = std::chrono::steady_clock::now();
+      due = now - last_probe_ >= kProbeInterval;
+      if (due) last_probe_ = now;
+    }
+    if (due) {
+      if (over_cap_.load()) MeasureSize();
+      if (cannot_write_.load()) ProbeNow();
+    }
+  }
+  if (cannot_write_.load()) {
+    std::lock_guard lock(state_mutex_);
+    return "the store cannot write (" + cannot_write_reason_ + "); free space on its file system (" + path_ +
+           ") or delete runs";
+  }
+  if (over_cap_.load())
+    return "the store holds " + std::to_string(last_size_.load()) + " bytes, at or above its cap of " +
+           std::to_string(max_bytes_.load()) + " bytes (--max-store-bytes); delete runs to make room";
+  return std::nullopt;
+}
+
+bool Store::ProbeWritable() {
+  if (!cannot_write_.load()) return true;
+  {
+    std::lock_guard lock(state_mutex_);
+    last_probe_ = std::chrono::steady_clock::now();
+  }
+  return ProbeNow();
+}
+
+bool Store::ProbeNow() {
+  std::error_code ec;
+  const std::filesystem::path directory = std::filesystem::absolute(path_, ec).parent_path();
+  const auto space = std::filesystem::space(directory, ec);
+  if (ec || space.available < static_cast<std::uintmax_t>(kProbeFreeBytes)) return false;
+  try {
+    std::lock_guard lock(write_mutex_);
+    WriteTransaction transaction(*writer_);
+    // Rewriting the header's user_version dirties one page: the smallest write that must reach
+    // the WAL, so a commit proves the file system takes writes again.
+    const std::int64_t version = writer_->QueryInteger("PRAGMA user_version");
+    writer_->Execute("PRAGMA user_version = " + std::to_string(version));
+    transaction.Commit();
+  } catch (const std::exception&) {
+    return false;
+  }
+  {
+    std::lock_guard lock(state_mutex_);
+    cannot_write_reason_.clear();
+    cannot_write_.store(false);
+  }
+  std::fprintf(stderr, "wmrlab store: writable again\n");
+  return true;
 }
 
 void Store::Read(const std::function<void(Database&)>& work) {

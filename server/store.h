@@ -21,10 +21,22 @@
 // per-row costs vanish), and a series read touches only the channels asked for. The price, that
 // the newest partial chunk is rewritten on each commit until full, is small (see StoreWriter).
 //
+// A full disk: every write that fails with SQLITE_FULL, SQLITE_IOERR or SQLITE_CANTOPEN (SQLite
+// maps ENOSPC to SQLITE_FULL; IOERR and CANTOPEN are what a full disk gives when the WAL or its
+// index cannot grow) puts the store in a "cannot write" state, reported by WriteRefusal(); the
+// HTTP write routes answer 507 then (server/writable_store.h). SQLite rolls such a transaction
+// back (or we do), so what was committed before stays readable. The state ends when a probe
+// succeeds: enough free space on the file system (kProbeFreeBytes) and a one-page write
+// transaction that commits, tried at most every kProbeInterval. A size cap (SetMaxBytes) works
+// the same way: at or above it, new work is refused and running runs are ended; deleting runs
+// frees pages (SizeBytes counts the pages in use, not the free list) and lifts it.
+//
 // Thread safety: one write connection behind a mutex (the StoreWriter thread and the HTTP
 // handlers that create or delete runs share it); reads use a small pool of read connections,
 // so HTTP reads proceed while the writer commits.
 
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -62,6 +74,17 @@ class UnknownChannelError : public StoreError {
 inline constexpr std::size_t kSamplesPerChunk = 1000;
 inline constexpr int kStoreSchemaVersion = 2;
 inline constexpr int kStoreBusyTimeoutMs = 5000;
+inline constexpr std::int64_t kDefaultMaxStoreBytes = std::int64_t{8} << 30;  // 8 GiB
+// Free space a full file system must show again before the store probes it as writable: room
+// for the final records of the runs it ended and a first chunk of a new one.
+inline constexpr std::int64_t kProbeFreeBytes = std::int64_t{1} << 20;
+inline constexpr std::chrono::milliseconds kProbeInterval{1000};
+// The WAL file is truncated to this after a checkpoint, so the space it held returns to the
+// file system (and counts against the size cap no longer than it must).
+inline constexpr std::int64_t kWalSizeLimitBytes = std::int64_t{16} << 20;
+
+// True for the SQLite errors a full (or failing) disk gives.
+bool IsStorageFullError(const std::exception& error);
 
 // Run status as stored: the two lifecycle states before a RunStatus exists, then the RunStatus
 // names (sim/run_status.h).
@@ -168,11 +191,13 @@ class StoreWriteTransaction {
   void Finish(std::int64_t run_id, std::string_view status, std::string_view message, double end_time,
               std::optional<std::int64_t> steps, std::optional<double> wall_seconds, const nlohmann::json& metrics,
               std::int64_t ended_at_ms);
+  // A storage-full failure marks the store (Store::MarkCannotWrite) before it is rethrown.
   void Commit();
 
  private:
   friend class Store;
   explicit StoreWriteTransaction(Store& store);
+  Store& store_;
   Statement& Cached(std::optional<Statement>& slot, std::string_view sql);
 
   std::unique_lock<std::mutex> lock_;
@@ -216,6 +241,27 @@ class Store {
   // Runs `work` on a read connection inside one read snapshot.
   void Read(const std::function<void(Database&)>& work);
 
+  // --- the write state (see the header comment) ---
+  // 0 = no cap.
+  void SetMaxBytes(std::int64_t max_bytes);
+  std::int64_t max_bytes() const { return max_bytes_.load(); }
+  // Pages in use ((page_count - freelist_count) * page_size) plus the WAL file; measured now on
+  // the write connection, and the size cap state updated.
+  std::int64_t MeasureSize();
+  // The last size measured (cheap: for /api/health).
+  std::int64_t last_size() const { return last_size_.load(); }
+  // A write failed with a storage-full error: refuse new work until a probe succeeds.
+  void MarkCannotWrite(const std::string& reason);
+  // Why new work is refused now (cannot write, or at the size cap), or nullopt when it is not.
+  // With `probe`, a refused store is probed first (at most every kProbeInterval).
+  std::optional<std::string> WriteRefusal(bool probe = true);
+  // True while a write failed for lack of space and no probe has succeeded since.
+  bool cannot_write() const { return cannot_write_.load(); }
+  // "ok", "storage_full" (cannot write) or "over_size_cap".
+  std::string write_state() const;
+  // Probes a store that cannot write now (ignoring kProbeInterval); true when it can again.
+  bool ProbeWritable();
+
   // "ok", or SQLite's list of problems (PRAGMA integrity_check and foreign_key_check).
   std::string IntegrityCheck();
   int schema_version();
@@ -226,8 +272,19 @@ class Store {
   ReadLease AcquireReader();
   void ConfigureConnection(Database& db);
   int MarkInterrupted();
+  // Runs `write` (a write on the write connection); a storage-full error marks the store.
+  template <typename Operation>
+  auto Guarded(Operation&& write) -> decltype(write());
+  bool ProbeNow();
 
   std::string path_;
+  std::atomic<std::int64_t> max_bytes_{0};
+  std::atomic<std::int64_t> last_size_{0};
+  std::atomic<bool> cannot_write_{false};
+  std::atomic<bool> over_cap_{false};
+  mutable std::mutex state_mutex_;  // guards the two below
+  std::string cannot_write_reason_;
+  std::chrono::steady_clock::time_point last_probe_{};
   std::mutex write_mutex_;
   std::unique_ptr<Database> writer_;
   std::mutex readers_mutex_;

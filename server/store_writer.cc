@@ -112,6 +112,12 @@ void StoreWriter::Loop() {
     wake_.wait_until(lock, last_commit + options_.flush_interval,
                      [this] { return stopping_ || urgent_ || queued_values_ >= options_.batch_values; });
     if (queue_.empty()) {
+      const bool retry_due = !pending_.empty() && (stopping_ || std::chrono::steady_clock::now() - last_retry_ >= kProbeInterval);
+      if (retry_due) {
+        lock.unlock();
+        RetryPending();  // on stopping: a last try; what still cannot be written is left to recovery
+        lock.lock();
+      }
       if (stopping_) return;
       last_commit = std::chrono::steady_clock::now();
       continue;
@@ -138,12 +144,61 @@ void StoreWriter::Loop() {
   }
 }
 
+void StoreWriter::CountLost(const Message& message) {
+  std::lock_guard lock(mutex_);
+  if (const auto* samples = std::get_if<Samples>(&message)) {
+    stats_.samples_dropped += samples->batch.count();
+    lost_[samples->run_id] += static_cast<std::int64_t>(samples->batch.count());
+  } else if (const auto* event = std::get_if<Event>(&message)) {
+    ++stats_.events_dropped;
+    lost_[event->run_id] += 0;
+  }
+}
+
 void StoreWriter::WriteBatch(std::deque<Message>& messages) {
+  // Starts and finishes stay; samples and events of a batch that cannot be written are lost.
+  auto keep_records = [this](std::deque<Message>& batch) {
+    for (auto& message : batch) {
+      if (std::holds_alternative<Start>(message) || std::holds_alternative<Finish>(message)) pending_.push_back(std::move(message));
+      else if (!std::holds_alternative<FlushMarker>(message)) CountLost(message);
+    }
+  };
+  if (store_.cannot_write()) {
+    // No point offering samples to a full disk every flush interval: drop them (the runs are
+    // being stopped, server/run_manager.cc) and keep the records for the next retry.
+    keep_records(messages);
+    if (std::chrono::steady_clock::now() - last_retry_ >= kProbeInterval) RetryPending();
+  } else {
+    std::deque<Message*> items;
+    for (auto& message : pending_) items.push_back(&message);  // older than anything in `messages`
+    for (auto& message : messages)
+      if (!std::holds_alternative<FlushMarker>(message)) items.push_back(&message);
+    std::string error;
+    bool storage_full = false;
+    if (TryTransaction(items, error, storage_full)) {
+      pending_.clear();
+    } else {
+      std::fprintf(stderr, "wmrlab store writer: transaction failed, its samples are lost: %s\n", error.c_str());
+      if (storage_full) store_.MarkCannotWrite(error);
+      keep_records(messages);
+      RetryPending();  // at once: a start or a finish often fits where a batch of samples did not
+    }
+  }
+  {
+    std::lock_guard lock(mutex_);
+    stats_.records_pending = pending_.size();
+  }
+  for (auto& message : messages)
+    if (auto* marker = std::get_if<FlushMarker>(&message)) marker->done->set_value();
+}
+
+bool StoreWriter::TryTransaction(std::deque<Message*>& messages, std::string& error, bool& storage_full) {
+  // What the last commit holds, to go back to when this transaction rolls back.
+  std::map<std::int64_t, RunState> committed = runs_;
   batch_appended_ = 0;
-  std::string error;
   try {
     auto tx = store_.BeginWrite();
-    for (auto& message : messages) Apply(*tx, message);
+    for (Message* message : messages) Apply(*tx, *message);
     for (auto& [run_id, run] : runs_) {
       if (!run.dirty) continue;
       WriteCurrentChunk(*tx, run_id, run);
@@ -152,21 +207,48 @@ void StoreWriter::WriteBatch(std::deque<Message>& messages) {
     }
     tx->Commit();
   } catch (const std::exception& e) {
+    runs_ = std::move(committed);
     error = e.what();
-    std::fprintf(stderr, "wmrlab store writer: transaction failed, its batch is lost: %s\n", e.what());
-  }
-  {
+    storage_full = IsStorageFullError(e);
     std::lock_guard lock(mutex_);
-    if (error.empty()) {
-      ++stats_.transactions;
-      stats_.samples_written += batch_appended_;
-    } else {
-      ++stats_.failed_transactions;
-      stats_.last_error = error;
-    }
+    ++stats_.failed_transactions;
+    stats_.last_error = error;
+    return false;
   }
-  for (auto& message : messages)
-    if (auto* marker = std::get_if<FlushMarker>(&message)) marker->done->set_value();
+  for (Message* message : messages)
+    if (const auto* finish = std::get_if<Finish>(message)) lost_.erase(finish->run_id);
+  store_.MeasureSize();  // the size cap is judged on every commit
+  std::lock_guard lock(mutex_);
+  ++stats_.transactions;
+  stats_.samples_written += batch_appended_;
+  return true;
+}
+
+void StoreWriter::RetryPending() {
+  last_retry_ = std::chrono::steady_clock::now();
+  if (pending_.empty()) return;
+  std::deque<Message*> all;
+  for (auto& message : pending_) all.push_back(&message);
+  std::string error;
+  bool storage_full = false;
+  if (TryTransaction(all, error, storage_full)) {
+    pending_.clear();
+  } else if (!storage_full) {
+    // Not the disk: find the record at fault by trying each alone, and drop what fails.
+    std::deque<Message> kept;
+    for (auto& message : pending_) {
+      std::deque<Message*> one{&message};
+      bool full = false;
+      if (TryTransaction(one, error, full)) continue;
+      if (full) kept.push_back(std::move(message));
+      else std::fprintf(stderr, "wmrlab store writer: dropping a run record that cannot be written: %s\n", error.c_str());
+    }
+    pending_.swap(kept);
+  } else {
+    store_.MarkCannotWrite(error);
+  }
+  std::lock_guard lock(mutex_);
+  stats_.records_pending = pending_.size();
 }
 
 void StoreWriter::Apply(StoreWriteTransaction& tx, Message& message) {
@@ -180,24 +262,35 @@ void StoreWriter::Apply(StoreWriteTransaction& tx, Message& message) {
   } else if (auto* samples = std::get_if<Samples>(&message)) {
     auto it = runs_.find(samples->run_id);
     if (it == runs_.end() || samples->batch.width != it->second.width) {
-      // Samples without a start (or of another layout) have nowhere to go.
+      // Samples without a start (or of another layout) have nowhere to go; a start still
+      // waiting for a full store to write is why, usually.
       std::lock_guard lock(mutex_);
       stats_.samples_dropped += samples->batch.count();
+      lost_[samples->run_id] += static_cast<std::int64_t>(samples->batch.count());
       return;
     }
     AppendSamples(tx, samples->run_id, it->second, samples->batch);
   } else if (auto* event = std::get_if<Event>(&message)) {
     tx.AddEvent(event->run_id, event->event.t, event->event.kind, event->event.data);
   } else if (auto* finish = std::get_if<Finish>(&message)) {
-    const RunOutcome& outcome = finish->outcome;
+    RunOutcome outcome = finish->outcome;
     auto it = runs_.find(finish->run_id);
+    std::int64_t stored = 0;
     if (it != runs_.end()) {
       RunState& run = it->second;
       WriteCurrentChunk(tx, finish->run_id, run);
       // Samples the loop recorded after the last batch that reached us were dropped too.
       if (outcome.samples > run.next_seq) run.dropped += static_cast<std::int64_t>(outcome.samples - run.next_seq);
       tx.SetSampleCount(finish->run_id, run.stored, run.dropped);
+      stored = run.stored;
       runs_.erase(it);
+    }
+    if (lost_.count(finish->run_id)) {
+      // Whatever ended it, its record must not look complete: some of it never reached the disk.
+      outcome.status = RunStatus::kStorageFull;
+      outcome.message = "the store could not write all of this run (" +
+                        (outcome.message.empty() ? std::string("the disk is full") : outcome.message) + "): " +
+                        std::to_string(stored) + " of " + std::to_string(outcome.samples) + " samples stored";
     }
     const std::optional<double> wall =
         std::isfinite(outcome.wall_seconds) ? std::optional<double>(outcome.wall_seconds) : std::nullopt;

@@ -13,7 +13,15 @@
 // Bound: at most `capacity_values` sample values (and events, counted as 64 values each) wait in
 // the queue. When full, a sample batch or event is dropped and counted (the simulation keeps its
 // pace; the run's record says how many samples it lost). Starts and finishes are never dropped.
-// A failed transaction is rolled back and counted in stats() with its message; the writer goes on.
+//
+// A failed transaction is rolled back and counted in stats() with its message; the writer goes
+// on. Each run's counters (stored, dropped, its partial chunk) are restored to what the last
+// commit holds, so a record never counts samples that were not committed: the samples of the
+// failed batch count as dropped, and the runs that lost them end `storage_full`. The starts and
+// finishes of the failed batch are retried at once in a transaction of their own; when the
+// store cannot write (a full disk, Store::WriteRefusal), they wait in order and are retried at
+// most every kProbeInterval until they commit (or the writer stops: the next server marks such
+// runs interrupted), while samples and events are dropped (counted) without trying.
 
 #include <atomic>
 #include <chrono>
@@ -45,6 +53,7 @@ struct StoreWriterStats {
   std::uint64_t events_dropped = 0;
   std::uint64_t transactions = 0;
   std::uint64_t failed_transactions = 0;
+  std::uint64_t records_pending = 0;  // starts and finishes waiting for the store to write again
   std::string last_error;
 };
 
@@ -121,6 +130,15 @@ class StoreWriter {
   void Enqueue(Message message, std::size_t weight, bool urgent);
   void Loop();
   void WriteBatch(std::deque<Message>& messages);
+  // One transaction over `messages`; on failure the runs' state is restored and false returned
+  // with the error (and whether it was a storage-full one).
+  bool TryTransaction(std::deque<Message*>& messages, std::string& error, bool& storage_full);
+  // Retries the waiting starts and finishes; single messages that fail for another reason than a
+  // full store are dropped, so one bad record cannot block the rest.
+  void RetryPending();
+  // A sample batch or event that will not be written: counted, and the run marked as having lost
+  // samples to the store.
+  void CountLost(const Message& message);
   void Apply(StoreWriteTransaction& tx, Message& message);
   void AppendSamples(StoreWriteTransaction& tx, std::int64_t run_id, RunState& run, const SampleBatch& batch);
   void WriteCurrentChunk(StoreWriteTransaction& tx, std::int64_t run_id, RunState& run);
@@ -140,6 +158,9 @@ class StoreWriter {
 
   std::map<std::int64_t, RunState> runs_;  // writer thread only
   std::uint64_t batch_appended_ = 0;       // writer thread only: samples added in this batch
+  std::deque<Message> pending_;            // writer thread only: starts and finishes to retry
+  std::map<std::int64_t, std::int64_t> lost_;  // writer thread only: run -> samples lost to the store
+  std::chrono::steady_clock::time_point last_retry_{};  // writer thread only
   std::thread thread_;
 };
 

@@ -219,6 +219,7 @@ void TuningManager::OnRunFinished(std::int64_t id, const std::string& status) {
 
 std::int64_t TuningManager::Start(const json& document) {
   TuningSpec spec = ParseTuningSpec(document, presets_);
+  runs_.CheckBudget(spec.base_scenario, document["base"].contains("scenario") ? "/base/scenario" : "/base");  // 400 over_budget
   json stored = {{"request", document}, {"base_scenario", spec.base_scenario},
                  {"preset", spec.preset ? json(*spec.preset) : json(nullptr)}};
   auto tuning = std::make_shared<Active>();

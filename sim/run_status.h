@@ -11,6 +11,9 @@ enum class RunStatus {
   kDiverged,          // state non-finite or out of the plant's bounds
   kControllerFailed,  // the controller reported it cannot go on
   kInterrupted,       // the server went down while it ran (set by the server, never the loop)
+  kStorageFull,       // the store could not write its samples (disk full, or the store at its size
+                      // cap): it was stopped; its record counts only the samples stored (server)
+  kTimeout,           // ran longer than the server's wall-clock limit per run (server)
 };
 
 inline const char* ToString(RunStatus status) {
@@ -20,6 +23,8 @@ inline const char* ToString(RunStatus status) {
     case RunStatus::kDiverged: return "diverged";
     case RunStatus::kControllerFailed: return "controller_failed";
     case RunStatus::kInterrupted: return "interrupted";
+    case RunStatus::kStorageFull: return "storage_full";
+    case RunStatus::kTimeout: return "timeout";
   }
   return "unknown";
 }

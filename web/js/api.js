@@ -104,7 +104,7 @@ export const api = {
 };
 
 // Terminal statuses (sim/run_status.h and the store): such a run no longer changes.
-export const TERMINAL_STATUSES = new Set(['finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'failed']);
+export const TERMINAL_STATUSES = new Set(['finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'storage_full', 'timeout', 'failed']);
 
 export function isTerminal(status) {
   return TERMINAL_STATUSES.has(status);
