@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <system_error>
 
@@ -238,6 +239,33 @@ std::string ContainsPattern(const std::string& text) {
   return pattern + "%";
 }
 
+// Room kept beside the store for a full disk: a file of kReserveBytes, deleted when a write
+// fails for lack of space, so that the final records of the runs it ends, deletes and the
+// probe's commit can still be written; made again once the store can write.
+constexpr std::uintmax_t kReserveBytes = std::uintmax_t{1} << 20;
+
+std::string ReservePath(const std::string& store_path) { return store_path + "-reserve"; }
+
+void KeepReserve(const std::string& store_path) {
+  const std::string path = ReservePath(store_path);
+  std::error_code ec;
+  if (std::filesystem::file_size(path, ec) == kReserveBytes && !ec) return;
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    const std::string block(std::size_t{64} << 10, '\0');  // written, not sparse: the blocks are really held
+    for (std::uintmax_t written = 0; out && written < kReserveBytes; written += block.size())
+      out.write(block.data(), static_cast<std::streamsize>(block.size()));
+    out.flush();
+    if (out) return;
+  }
+  std::filesystem::remove(path, ec);  // a partial reserve holds space nobody counts on
+}
+
+void ReleaseReserve(const std::string& store_path) {
+  std::error_code ec;
+  std::filesystem::remove(ReservePath(store_path), ec);
+}
+
 }  // namespace
 
 const std::vector<std::string>& KnownRunStatuses() {
@@ -295,6 +323,7 @@ Store::Store(const std::string& path) : path_(path) {
   writer_->QueryInteger("PRAGMA journal_size_limit = " + std::to_string(kWalSizeLimitBytes));
   Migrate(*writer_);
   recovered_interrupted_ = MarkInterrupted();
+  KeepReserve(path_);
 }
 
 Store::~Store() = default;
@@ -704,7 +733,10 @@ std::int64_t Store::MeasureSize() {
 
 void Store::MarkCannotWrite(const std::string& reason) {
   std::lock_guard lock(state_mutex_);
-  if (!cannot_write_.load()) std::fprintf(stderr, "wmrlab store: cannot write, refusing new work: %s\n", reason.c_str());
+  if (!cannot_write_.load()) {
+    std::fprintf(stderr, "wmrlab store: cannot write, refusing new work: %s\n", reason.c_str());
+    ReleaseReserve(path_);  // room for the final records, deletes and the probe
+  }
   cannot_write_reason_ = reason;
   cannot_write_.store(true);
   last_probe_ = std::chrono::steady_clock::now();
@@ -754,9 +786,14 @@ bool Store::ProbeNow() {
   std::error_code ec;
   const std::filesystem::path directory = std::filesystem::absolute(path_, ec).parent_path();
   const auto space = std::filesystem::space(directory, ec);
-  if (ec || space.available < static_cast<std::uintmax_t>(kProbeFreeBytes)) return false;
+  if (ec) return false;
   try {
     std::lock_guard lock(write_mutex_);
+    // Room = the file system's free space plus the store's own free pages (a delete frees
+    // pages inside the file, which new samples reuse), beyond the reserve it must take back.
+    const auto free_pages = static_cast<std::uintmax_t>(
+        writer_->QueryInteger("PRAGMA freelist_count") * writer_->QueryInteger("PRAGMA page_size"));
+    if (space.available + free_pages < static_cast<std::uintmax_t>(kProbeFreeBytes) + kReserveBytes) return false;
     WriteTransaction transaction(*writer_);
     // Rewriting the header's user_version dirties one page: the smallest write that must reach
     // the WAL, so a commit proves the file system takes writes again.
@@ -766,6 +803,7 @@ bool Store::ProbeNow() {
   } catch (const std::exception&) {
     return false;
   }
+  KeepReserve(path_);
   {
     std::lock_guard lock(state_mutex_);
     cannot_write_reason_.clear();

@@ -25,11 +25,15 @@
 // maps ENOSPC to SQLITE_FULL; IOERR and CANTOPEN are what a full disk gives when the WAL or its
 // index cannot grow) puts the store in a "cannot write" state, reported by WriteRefusal(); the
 // HTTP write routes answer 507 then (server/writable_store.h). SQLite rolls such a transaction
-// back (or we do), so what was committed before stays readable. The state ends when a probe
-// succeeds: enough free space on the file system (kProbeFreeBytes) and a one-page write
-// transaction that commits, tried at most every kProbeInterval. A size cap (SetMaxBytes) works
-// the same way: at or above it, new work is refused and running runs are ended; deleting runs
-// frees pages (SizeBytes counts the pages in use, not the free list) and lifts it.
+// back (or we do), so what was committed before stays readable. Beside the file the store keeps
+// a reserve, <file>-reserve of 1 MiB, deleted the moment it cannot write: that room lets the
+// final records of the runs it ends, deletes and the probe still commit on a full disk. The
+// state ends when a probe succeeds: the file system's free space plus the store's free pages at
+// least kProbeFreeBytes beyond the reserve (which is then made again), and a one-page write
+// transaction that commits; tried at most every kProbeInterval (by the HTTP guard, the store
+// writer and the run manager's watchdog). A size cap (SetMaxBytes) works the same way: at or
+// above it, new work is refused, running runs are ended and their further samples not written;
+// deleting runs frees pages (MeasureSize counts the pages in use, not the free list) and lifts it.
 //
 // Thread safety: one write connection behind a mutex (the StoreWriter thread and the HTTP
 // handlers that create or delete runs share it); reads use a small pool of read connections,

@@ -112,6 +112,11 @@ void StoreWriter::Loop() {
     wake_.wait_until(lock, last_commit + options_.flush_interval,
                      [this] { return stopping_ || urgent_ || queued_values_ >= options_.batch_values; });
     if (queue_.empty()) {
+      if (store_.cannot_write()) {
+        lock.unlock();
+        store_.WriteRefusal();  // probes (at most every kProbeInterval), so the store recovers by itself
+        lock.lock();
+      }
       const bool retry_due = !pending_.empty() && (stopping_ || std::chrono::steady_clock::now() - last_retry_ >= kProbeInterval);
       if (retry_due) {
         lock.unlock();
@@ -163,16 +168,23 @@ void StoreWriter::WriteBatch(std::deque<Message>& messages) {
       else if (!std::holds_alternative<FlushMarker>(message)) CountLost(message);
     }
   };
+  if (store_.cannot_write()) store_.WriteRefusal();  // a probe, at most every kProbeInterval
   if (store_.cannot_write()) {
     // No point offering samples to a full disk every flush interval: drop them (the runs are
     // being stopped, server/run_manager.cc) and keep the records for the next retry.
     keep_records(messages);
     if (std::chrono::steady_clock::now() - last_retry_ >= kProbeInterval) RetryPending();
   } else {
+    // At the size cap the runs are being stopped; what they still record is not written, so the
+    // store overshoots its cap by one batch at most, not by the whole queue.
+    const bool at_cap = store_.write_state() == "over_size_cap";
     std::deque<Message*> items;
     for (auto& message : pending_) items.push_back(&message);  // older than anything in `messages`
-    for (auto& message : messages)
-      if (!std::holds_alternative<FlushMarker>(message)) items.push_back(&message);
+    for (auto& message : messages) {
+      if (std::holds_alternative<FlushMarker>(message)) continue;
+      if (at_cap && (std::holds_alternative<Samples>(message) || std::holds_alternative<Event>(message))) CountLost(message);
+      else items.push_back(&message);
+    }
     std::string error;
     bool storage_full = false;
     if (TryTransaction(items, error, storage_full)) {
@@ -180,7 +192,11 @@ void StoreWriter::WriteBatch(std::deque<Message>& messages) {
     } else {
       std::fprintf(stderr, "wmrlab store writer: transaction failed, its samples are lost: %s\n", error.c_str());
       if (storage_full) store_.MarkCannotWrite(error);
-      keep_records(messages);
+      for (Message* item : items)
+        if (std::holds_alternative<Samples>(*item) || std::holds_alternative<Event>(*item)) CountLost(*item);
+      for (auto& message : messages)
+        if (std::holds_alternative<Start>(message) || std::holds_alternative<Finish>(message))
+          pending_.push_back(std::move(message));
       RetryPending();  // at once: a start or a finish often fits where a batch of samples did not
     }
   }

@@ -21,7 +21,9 @@
 // finishes of the failed batch are retried at once in a transaction of their own; when the
 // store cannot write (a full disk, Store::WriteRefusal), they wait in order and are retried at
 // most every kProbeInterval until they commit (or the writer stops: the next server marks such
-// runs interrupted), while samples and events are dropped (counted) without trying.
+// runs interrupted), while samples and events are dropped (counted) without trying. At the
+// store's size cap, samples and events are dropped the same way (the runs are being stopped)
+// and the records written as usual.
 
 #include <atomic>
 #include <chrono>

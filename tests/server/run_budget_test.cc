@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -15,6 +16,7 @@
 #include "server/json_response.h"
 #include "server/run_budget.h"
 #include "server/run_manager.h"
+#include "server/serve_command.h"
 #include "server/store.h"
 #include "server/store_writer.h"
 #include "sim/presets.h"
@@ -48,7 +50,7 @@ TEST(RunBudgetTest, RecordedSamplesIsWhatTheLoopRecords) {
       {{"/duration", 1.05}, {"/record/rate", 7}},                       // a rate that does not divide
       {{"/duration", 0.2}, {"/controller/params/period", 0}},           // every step
       {{"/duration", 0.2}, {"/controller/params/period", 0.0033}},      // a period rounded to 3 steps
-      {{"/duration", 0.3}, {"/dt", 0.002}, {"/record/rate", 1000}},     // a rate above 1/dt
+      {{"/duration", 0.3}, {"/dt", 0.002}, {"/record/rate", 300}},      // 1.67 steps per sample, rounded
   };
   for (const json& overrides : cases) {
     const json scenario = Kanayama(overrides);
@@ -59,6 +61,26 @@ TEST(RunBudgetTest, RecordedSamplesIsWhatTheLoopRecords) {
   EXPECT_EQ(GroupedNumber(200000001), "200,000,001");
   EXPECT_EQ(GroupedNumber(999), "999");
   EXPECT_EQ(GroupedNumber(1000), "1,000");
+}
+
+TEST(RunBudgetTest, ServeOptionsSetTheBudgetsFromTheCommandLineOverTheEnvironment) {
+  const ServeOptions defaults = ParseServeOptions({});
+  EXPECT_EQ(defaults.max_samples_per_run, 20000000u);
+  EXPECT_EQ(defaults.max_store_bytes, std::int64_t{8589934592});
+  EXPECT_EQ(defaults.run_time_limit_seconds, 3600);
+  ::setenv("WMRLAB_MAX_SAMPLES_PER_RUN", "7", 1);
+  ::setenv("WMRLAB_MAX_STORE_BYTES", "0", 1);
+  ::setenv("WMRLAB_RUN_TIME_LIMIT", "9", 1);
+  const std::vector<std::string> args = {"--max-samples-per-run", "5", "--run-time-limit=2"};
+  const ServeOptions options = ParseServeOptions(args);
+  ::unsetenv("WMRLAB_MAX_SAMPLES_PER_RUN");
+  ::unsetenv("WMRLAB_MAX_STORE_BYTES");
+  ::unsetenv("WMRLAB_RUN_TIME_LIMIT");
+  EXPECT_EQ(options.max_samples_per_run, 5u);
+  EXPECT_EQ(options.max_store_bytes, 0);
+  EXPECT_EQ(options.run_time_limit_seconds, 2);
+  const std::vector<std::string> negative = {"--max-store-bytes", "-1"};
+  EXPECT_THROW(ParseServeOptions(negative), std::invalid_argument);
 }
 
 class RunBudgetServerTest : public ::testing::Test {
@@ -168,15 +190,15 @@ TEST_F(RunBudgetServerTest, TheStoreSizeCapRefusesNewRunsAndEndsTheRunThatCrosse
   const std::int64_t empty = store_->MeasureSize();
   store_->SetMaxBytes(empty + (std::int64_t{2} << 20));
   auto created = Post({{"preset", "kanayama-circle"},
-                       {"overrides", {{"/duration", 200}, {"/controller/params/period", 0}}}});  // 200,001 samples
+                       {"overrides", {{"/duration", 2000}, {"/controller/params/period", 0}}}});  // 2,000,001 samples
   ASSERT_EQ(created.result_int(), 201) << created.body();
   const std::int64_t id = json::parse(created.body())["id"];
   const RunRecord run = WaitEnded(id);
-  std::printf("size cap %lld bytes: status %s, sample_count %lld of 200001, stored %lld, store %lld bytes\n",
+  std::printf("size cap %lld bytes: status %s, sample_count %lld of 2000001, stored %lld, store %lld bytes\n",
               static_cast<long long>(store_->max_bytes()), run.status.c_str(), static_cast<long long>(run.sample_count),
               static_cast<long long>(StoredSamples(id)), static_cast<long long>(store_->last_size()));
   EXPECT_EQ(run.status, "storage_full") << run.message;
-  EXPECT_LT(run.sample_count, 200001);
+  EXPECT_LT(run.sample_count, 2000001);
   EXPECT_EQ(run.sample_count, StoredSamples(id));
 
   auto refused = Post({{"preset", "kanayama-circle"}, {"overrides", {{"/duration", 0.5}}}});

@@ -64,6 +64,8 @@ std::string RunStatusOf(Store& store, std::int64_t id) {
   return run ? run->status : "missing";
 }
 
+bool IsActive(const std::string& status) { return status == "queued" || status == "running"; }
+
 // The writer's counters advance only with a commit: a transaction that fails on a full store
 // leaves the run's record at what was committed, and the run's record says it lost samples.
 TEST(StorageFullTest, RecordCountsOnlyCommittedSamplesWhenATransactionFailsFull) {
@@ -93,7 +95,7 @@ TEST(StorageFullTest, RecordCountsOnlyCommittedSamplesWhenATransactionFailsFull)
 
   // The finish record may wait for the store's next retry (at most every kProbeInterval).
   const auto deadline = Clock::now() + std::chrono::seconds(20);
-  while (RunStatusOf(store, id) == "running" && Clock::now() < deadline)
+  while (IsActive(RunStatusOf(store, id)) && Clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   const RunRecord run = *store.GetRun(id);
   const std::int64_t stored = StoredSamples(store, id);
@@ -106,8 +108,10 @@ TEST(StorageFullTest, RecordCountsOnlyCommittedSamplesWhenATransactionFailsFull)
   EXPECT_EQ(run.status, "storage_full") << run.message;
   EXPECT_EQ(store.IntegrityCheck(), "ok");
 
-  // Room again: a new run is written whole.
+  // Room again: once the store's probe has seen it, a new run is written whole.
   store.Write([](Database& db) { db.QueryInteger("PRAGMA max_page_count = 1073741823"); });
+  for (int i = 0; i < 200 && store.WriteRefusal(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_FALSE(store.WriteRefusal().has_value());
   const std::int64_t next = store.CreateRun({"after", std::nullopt, "kanayama", json::object(), "test"});
   writer.RunStarted(next, ChannelLayout{{"t", "a", "b", "c"}});
   writer.PushSamples(next, Batch(0, 3000, kWidth));
@@ -116,7 +120,7 @@ TEST(StorageFullTest, RecordCountsOnlyCommittedSamplesWhenATransactionFailsFull)
   done.samples = 3000;
   writer.RunFinished(next, done);
   const auto later = Clock::now() + std::chrono::seconds(20);
-  while (RunStatusOf(store, next) == "running" && Clock::now() < later) {
+  while (IsActive(RunStatusOf(store, next)) && Clock::now() < later) {
     writer.Flush();
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
@@ -216,16 +220,16 @@ TEST(StorageFullTest, FullDiskEndsTheRunStorageFullRefusesWritesKeepsReadsAndRec
   std::printf("POST /api/runs on the full disk: %d %s\n", refused.result_int(), refused.body().c_str());
   EXPECT_EQ(refused.result_int(), 507);
   const json refusal = json::parse(refused.body(), nullptr, false);
-  EXPECT_EQ(refusal["error"]["code"], "storage_full");
+  EXPECT_EQ(refusal.value(json::json_pointer("/error/code"), std::string()), "storage_full");
   EXPECT_EQ(get("/api/health")["store"]["state"], "storage_full");
   EXPECT_TRUE(get("/api/runs").contains("runs"));
   auto series = SendOnce(port, http::verb::get, "/api/runs/" + std::to_string(id) + "/series?channels=x&max_points=100");
   EXPECT_EQ(series.result_int(), 200) << series.body();
 
-  // Space back (and the run deleted, which a full disk must allow): new runs are accepted.
-  std::filesystem::remove(filler);
+  // Deleting the run works on the full disk; with space back, new runs are accepted again.
   auto deleted = SendOnce(port, http::verb::delete_, "/api/runs/" + std::to_string(id));
   EXPECT_EQ(deleted.result_int(), 200) << deleted.body();
+  std::filesystem::remove(filler);
   int accepted_status = 0;
   for (int i = 0; i < 100 && accepted_status != 201; ++i) {
     accepted_status = SendOnce(port, http::verb::post, "/api/runs", small.dump()).result_int();
