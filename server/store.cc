@@ -242,7 +242,7 @@ std::string ContainsPattern(const std::string& text) {
 // Room kept beside the store for a full disk: a file of kReserveBytes, deleted when a write
 // fails for lack of space, so that the final records of the runs it ends, deletes and the
 // probe's commit can still be written; made again once the store can write.
-constexpr std::uintmax_t kReserveBytes = std::uintmax_t{1} << 20;
+constexpr std::uintmax_t kReserveBytes = std::uintmax_t{512} << 10;
 
 std::string ReservePath(const std::string& store_path) { return store_path + "-reserve"; }
 

@@ -26,7 +26,7 @@
 // index cannot grow) puts the store in a "cannot write" state, reported by WriteRefusal(); the
 // HTTP write routes answer 507 then (server/writable_store.h). SQLite rolls such a transaction
 // back (or we do), so what was committed before stays readable. Beside the file the store keeps
-// a reserve, <file>-reserve of 1 MiB, deleted the moment it cannot write: that room lets the
+// a reserve, <file>-reserve of 512 KiB, deleted the moment it cannot write: that room lets the
 // final records of the runs it ends, deletes and the probe still commit on a full disk. The
 // state ends when a probe succeeds: the file system's free space plus the store's free pages at
 // least kProbeFreeBytes beyond the reserve (which is then made again), and a one-page write
