@@ -16,6 +16,7 @@
 #include "server/queue_refusal.h"
 #include "server/research_store.h"
 #include "server/tuning_manager.h"
+#include "server/writable_store.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -226,6 +227,7 @@ Response HandleGetGolden(const ApiContext& context, const RouteRequest& request)
 
 Response HandleSetGolden(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::string preset = request.Param("name");
   if (!IsValidPresetName(preset))
     throw ApiError(http::status::bad_request, "invalid_parameter", "invalid preset name " + Quoted(preset), "name");
@@ -302,6 +304,7 @@ Response HandleCheckRun(const ApiContext& context, const RouteRequest& request) 
 
 Response HandleRerun(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = ParseRunId(request.Param("id"));
   const json body = OptionalObjectBody(request);
   bool replay = true;
@@ -346,6 +349,7 @@ Response HandleManifest(const ApiContext& context, const RouteRequest& request) 
 
 Response HandlePromote(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = ParseRunId(request.Param("id"));
   const json body = RequiredObjectBody(request);
   for (const auto& [key, value] : body.items())
@@ -412,6 +416,7 @@ Response HandleExportRun(const ApiContext& context, const RouteRequest& request)
 
 Response HandleCreateBatch(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   if (!context.batches) throw ApiError(http::status::service_unavailable, "no_batches", "this server runs no batches");
   const json body = RequiredObjectBody(request);
   try {
@@ -460,6 +465,7 @@ Response HandleCancelBatch(const ApiContext& context, const RouteRequest& reques
 
 Response HandleCreateTuning(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   if (!context.tunings) throw ApiError(http::status::service_unavailable, "no_tunings", "this server runs no tunings");
   const json body = RequiredObjectBody(request);
   try {
@@ -501,6 +507,7 @@ Response HandleCancelTuning(const ApiContext& context, const RouteRequest& reque
 
 Response HandleApplyTuning(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
+  RequireWritableStore(context);
   const std::int64_t id = PositiveId(request.Param("id"), "id");
   if (!context.tunings) throw ApiError(http::status::service_unavailable, "no_tunings", "this server runs no tunings");
   auto tuning = RequireResearch(context).GetTuning(id);

@@ -156,10 +156,10 @@ TEST(SampleFiles, ReportsAWriteFailure) {
   EXPECT_THAT(writer.error(), HasSubstr("/dev/full: write failed"));
 }
 
-TEST(JsonOutput, NonFiniteNumbersBecomeNullAndBadUtf8IsReplaced) {
+TEST(JsonOutput, NonFiniteNumbersAreNamedAndBadUtf8IsReplaced) {
   const json value = {{"a", kNan}, {"b", {1.0, -kInf, 2}}, {"c", "ok \xFF"}, {"d", {{"e", kInf}}}};
   const std::string text = DumpJson(value);
-  EXPECT_EQ(text, "{\"a\":null,\"b\":[1.0,null,2],\"c\":\"ok \xEF\xBF\xBD\",\"d\":{\"e\":null}}");
+  EXPECT_EQ(text, "{\"a\":\"NaN\",\"b\":[1.0,\"-Infinity\",2],\"c\":\"ok \xEF\xBF\xBD\",\"d\":{\"e\":\"Infinity\"}}");
   json parsed;
   EXPECT_NO_THROW(parsed = json::parse(text));
 }
