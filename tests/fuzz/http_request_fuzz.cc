@@ -120,6 +120,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     offset += used;
   }
   if (!parser.is_done()) {
+    if (!parser.got_some()) return 0;  // put_eof asserts that some bytes came first
     parser.put_eof(ec);
     if (ec || !parser.is_done()) return 0;
   }
