@@ -89,7 +89,12 @@ class Server:
         self.proc = None
         self.port = None
         self.start_timeout = start_timeout
-        self.start()
+        try:
+            self.start()
+        except RuntimeError:
+            if self.own_dir:
+                shutil.rmtree(self.data_dir, ignore_errors=True)
+            raise
 
     def _preexec(self):
         os.setsid()
