@@ -1,6 +1,7 @@
 #include "server/batch_plan.h"
 
 #include "server/json_fields.h"
+#include "server/scenario_overrides.h"
 
 #include <algorithm>
 #include <cmath>
@@ -18,8 +19,14 @@ void Issue(ValidationIssues& issues, const std::string& pointer, const std::stri
 
 void Missing(ValidationIssues& issues, const std::string& pointer, const std::string& rule) { issues.Add(pointer, rule); }
 
-bool IsPointer(const json& value) {
-  return value.is_string() && !value.get<std::string>().empty() && value.get<std::string>().front() == '/';
+// A well-formed pointer of bounded length (server/scenario_overrides.h); whether it leads
+// anywhere is checked against the base scenario by MemberScenario.
+bool IsPointer(const json& value, std::string& rule) {
+  if (!value.is_string()) {
+    rule = "must be a JSON pointer such as /controller/params/k1";
+    return false;
+  }
+  return SplitPointer(value.get<std::string>(), rule).has_value();
 }
 
 std::optional<double> Finite(const json& object, const char* key, const std::string& at, ValidationIssues& issues) {
@@ -50,9 +57,9 @@ BatchParameter ParseParameter(const json& item, const std::string& at, bool need
     return parameter;
   }
   RequireKnownFields(item, at, {"pointer", "values", "min", "max", "steps", "scale", "integer"}, issues);
+  std::string rule;
   if (!item.contains("pointer")) Missing(issues, at + "/pointer", "is required (a JSON pointer into the scenario)");
-  else if (!IsPointer(item["pointer"]))
-    Issue(issues, at + "/pointer", "must be a JSON pointer such as /controller/params/k1", item["pointer"]);
+  else if (!IsPointer(item["pointer"], rule)) Issue(issues, at + "/pointer", rule, item["pointer"]);
   else parameter.pointer = item["pointer"].get<std::string>();
   if (item.contains("integer")) {
     if (!item["integer"].is_boolean()) Issue(issues, at + "/integer", "must be true or false", item["integer"]);
@@ -154,11 +161,8 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
   }
   RequireKnownFields(document, "",
                    {"name", "base", "mode", "parameters", "samples", "seed", "points", "seeds", "max_parallel"}, issues);
-  if (document.contains("name")) {
-    if (!document["name"].is_string() || document["name"].get<std::string>().size() > 200)
-      Issue(issues, "/name", "must be a string of at most 200 characters", document["name"]);
-    else spec.name = document["name"].get<std::string>();
-  }
+  if (document.contains("name") && CheckName(document["name"], "/name", 200, issues))
+    spec.name = document["name"].get<std::string>();
   if (!document.contains("base")) Missing(issues, "/base", "is required: {\"preset\": name} or {\"scenario\": {...}}");
   else if (!document["base"].is_object()) Issue(issues, "/base", "must be an object", document["base"]);
   else spec.base = document["base"];
@@ -173,6 +177,9 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
   if (document.contains("parameters")) {
     const json& parameters = document["parameters"];
     if (!parameters.is_array()) Issue(issues, "/parameters", "must be an array", parameters);
+    else if (parameters.size() > kMaxBatchParameters)
+      Issue(issues, "/parameters", "must name at most " + std::to_string(kMaxBatchParameters) + " parameters",
+            json(parameters.size()));
     else
       for (std::size_t i = 0; i < parameters.size(); ++i)
         spec.parameters.push_back(ParseParameter(parameters[i], "/parameters/" + std::to_string(i), sampled, issues));
@@ -190,10 +197,14 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
           Issue(issues, at, "must be an object of JSON pointer -> value", point);
           continue;
         }
-        for (const auto& [pointer, value] : point.items())
-          if (!IsPointer(json(pointer)))
-            Issue(issues, at + "/" + PointerToken(pointer), "keys must be JSON pointers such as /controller/params/k1",
-                  json(pointer));
+        if (point.size() > kMaxBatchParameters) {
+          Issue(issues, at, "must set at most " + std::to_string(kMaxBatchParameters) + " pointers", json(point.size()));
+          continue;
+        }
+        for (const auto& [pointer, value] : point.items()) {
+          std::string rule;
+          if (!IsPointer(json(pointer), rule)) Issue(issues, at + "/" + PointerToken(pointer), rule, json(pointer));
+        }
         spec.points.push_back(point);
       }
   } else {
@@ -249,6 +260,15 @@ BatchSpec ParseBatchSpec(const json& document, ValidationIssues& issues) {
     if (members > static_cast<double>(kMaxBatchMembers))
       Issue(issues, spec.seeds.empty() ? "/parameters" : "/seeds",
             "the batch must have at most " + std::to_string(kMaxBatchMembers) + " members", json(members));
+    // Each member holds a value per pointer: bound their product too (10 000 LHS samples of 30
+    // parameters would otherwise be 300 000 values held and stored for one request).
+    std::size_t pointers = spec.parameters.size();
+    for (const json& point : spec.points) pointers = std::max(pointers, point.size());
+    const double values = members * static_cast<double>(pointers);
+    if (members <= static_cast<double>(kMaxBatchMembers) && values > static_cast<double>(kMaxBatchValues))
+      Issue(issues, spec.mode == "list" ? "/points" : "/parameters",
+            "the batch must set at most " + std::to_string(kMaxBatchValues) + " values in all (members x parameters)",
+            json(values));
   }
   return spec;
 }
@@ -301,21 +321,15 @@ json MemberScenario(const json& base, const BatchMember& member, std::size_t ind
   json scenario = base;
   const std::string at = "/members/" + std::to_string(index);
   for (const auto& [pointer, value] : member.values.items()) {
-    json::json_pointer target;
-    bool exists = false;
-    try {
-      target = json::json_pointer(pointer);
-      exists = scenario.contains(target);
-    } catch (const json::exception&) {
-      exists = false;
-    }
-    // Only existing fields: the canonical base has every key, so a miss is a typo.
-    if (!exists) {
+    // Only existing fields: the canonical base has every key, so a miss is a typo (and nothing
+    // is created or resized: server/scenario_overrides.h).
+    std::string rule;
+    if (!FindAtPointer(scenario, pointer, rule)) {
       const json got(pointer);
-      throw ValidationError(at + pointer, "must name a field of the base scenario (as GET /api/presets/{name} shows it)",
-                            &got);
+      throw ValidationError(at + pointer, "must name a field of the base scenario (as GET /api/presets/{name} shows it): " +
+                            rule, &got);
     }
-    scenario[target] = value;
+    ApplyPointerOverride(scenario, pointer, value);
   }
   if (member.seed) scenario["seed"] = *member.seed;
   return scenario;

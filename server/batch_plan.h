@@ -24,6 +24,10 @@
 namespace wmrlab {
 
 inline constexpr std::size_t kMaxBatchMembers = 10000;
+// Pointers one member may set (parameters of a grid/random/lhs, keys of a list point).
+inline constexpr std::size_t kMaxBatchParameters = 32;
+// Values of all members together (members x pointers): what one request makes the server hold.
+inline constexpr std::size_t kMaxBatchValues = 100000;
 
 struct BatchParameter {
   std::string pointer;               // into the scenario, e.g. /controller/params/k1

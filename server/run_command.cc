@@ -11,6 +11,7 @@
 #include "server/json_output.h"
 #include "server/preset_directory.h"
 #include "server/sample_files.h"
+#include "server/scenario_overrides.h"
 #include "sim/json_file.h"
 #include "sim/presets.h"
 #include "sim/simulator.h"
@@ -95,41 +96,6 @@ void PrintHelp(std::ostream& out) {
       << "2 bad input or usage (the problems are listed on stderr, one per line).\n";
 }
 
-// Splits a JSON Pointer into its unescaped reference tokens; throws InputError when malformed.
-std::vector<std::string> PointerTokens(const std::string& pointer) {
-  if (pointer.empty() || pointer[0] != '/') throw InputError("'" + pointer + "' is not a JSON Pointer (starts with /)");
-  std::vector<std::string> tokens(1);
-  for (std::size_t i = 1; i < pointer.size(); ++i) {
-    const char c = pointer[i];
-    if (c == '/') {
-      tokens.emplace_back();
-    } else if (c == '~') {
-      const char next = i + 1 < pointer.size() ? pointer[i + 1] : '\0';
-      if (next != '0' && next != '1') throw InputError("'" + pointer + "': '~' must be followed by 0 or 1");
-      tokens.back() += next == '0' ? '~' : '/';
-      ++i;
-    } else {
-      tokens.back() += c;
-    }
-  }
-  return tokens;
-}
-
-// Reads an array index token: decimal digits, no leading zero; "-" means one past the end.
-bool ArrayIndex(const std::string& token, std::size_t size, std::size_t& index) {
-  if (token == "-") {
-    index = size;
-    return true;
-  }
-  if (token.empty() || token.size() > 9 || (token.size() > 1 && token[0] == '0')) return false;
-  index = 0;
-  for (char c : token) {
-    if (c < '0' || c > '9') return false;
-    index = index * 10 + static_cast<std::size_t>(c - '0');
-  }
-  return true;
-}
-
 std::atomic<Simulation*> g_running_simulation{nullptr};
 
 extern "C" void StopRunningSimulation(int) {
@@ -195,36 +161,11 @@ void ApplyOverride(json& scenario, const std::string& assignment) {
   } catch (const json::parse_error&) {
     value = text;  // a bare word: --set /plant/type=diffdrive
   }
-  std::vector<std::string> tokens;
-  try {
-    tokens = PointerTokens(pointer);
-  } catch (const InputError& error) {
-    throw InputError(where + error.what());
-  }
-  json* node = &scenario;
-  std::string walked;
-  for (std::size_t i = 0; i < tokens.size(); ++i) {
-    const std::string& token = tokens[i];
-    const bool last = i + 1 == tokens.size();
-    const std::string parent = walked.empty() ? "the scenario" : walked;
-    walked += '/';
-    walked += PointerToken(token);
-    if (node->is_null()) *node = json::object();  // create missing objects along the way
-    if (node->is_object()) {
-      node = &(*node)[token];
-    } else if (node->is_array()) {
-      std::size_t index = 0;
-      if (!ArrayIndex(token, node->size(), index) || index > node->size() || (index == node->size() && !last))
-        throw InputError(where + parent + " is an array of " + std::to_string(node->size()) +
-                         " elements; '" + token + "' is not an index into it" +
-                         (last ? " (0.." + std::to_string(node->size()) + ", or - to append)" : ""));
-      if (index == node->size()) node->push_back(nullptr);
-      node = &(*node)[index];
-    } else {
-      throw InputError(where + parent + " is a " + std::string(node->type_name()) + ", not an object or array");
-    }
-  }
-  *node = std::move(value);
+  // The same rules as the API's overrides (server/scenario_overrides.h): a typo in a parent is
+  // reported rather than silently creating an object the scenario then rejects as unknown.
+  std::string rule;
+  if (!SplitPointer(pointer, rule)) throw InputError(where + "'" + pointer + "' " + rule);
+  if (auto refused = ApplyPointerOverride(scenario, pointer, std::move(value))) throw InputError(where + *refused);
 }
 
 json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome) {

@@ -7,6 +7,7 @@
 #include "server/api_routes.h"
 #include "server/json_response.h"
 #include "server/research_store.h"
+#include "server/scenario_overrides.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -73,17 +74,15 @@ json ScenarioFromPreset(const ApiContext& context, const json& body) {
   if (!overrides.is_object())
     throw ApiError(http::status::bad_request, "invalid_type", "overrides must be an object of JSON pointer -> value",
                    "/overrides", "e.g. {\"/controller/params/k1\": 2}");
-  for (const auto& [pointer, value] : overrides.items()) {
-    const std::string field = "/overrides/" + EscapePointerToken(pointer);
-    if (pointer.empty() || pointer.front() != '/')
-      throw ApiError(http::status::bad_request, "invalid_pointer", "override key " + SafeDump(json(pointer)) +
-                     " is not a JSON pointer", field, "keys look like /controller/params/k1");
-    try {
-      scenario[json::json_pointer(pointer)] = value;
-    } catch (const json::exception& e) {
-      throw ApiError(http::status::bad_request, "invalid_pointer", "cannot set " + SafeDump(json(pointer)) + ": " + e.what(),
-                     field, "the pointer must lead through objects of the preset");
-    }
+  // The pointers are applied under server/scenario_overrides.h's rules: nothing is created along
+  // the way and no array grows by more than the one element a pointer appends.
+  ValidationIssues issues;
+  if (!ApplyOverrides(scenario, overrides, "/overrides", issues)) {
+    std::string message;
+    for (const ValidationIssue& issue : issues.issues()) message += (message.empty() ? "" : "; ") + issue.Message();
+    throw ApiError(http::status::bad_request, "invalid_pointer", message, issues.issues().front().pointer,
+                   "an override replaces a value of the preset (GET /api/presets/{name}), adds a key to one of its "
+                   "objects, or appends to one of its arrays at its size or -");
   }
   return scenario;
 }

@@ -2,6 +2,7 @@
 
 #include "controllers/simulation_builder.h"
 #include "server/research_store.h"
+#include "server/scenario_overrides.h"
 #include "sim/presets.h"
 #include "sim/scenario.h"
 
@@ -73,19 +74,7 @@ std::optional<ResolvedBase> ResolveBase(const json& base, const std::string& at,
       issues.Add(at + "/overrides", "must be an object of JSON pointer -> value", &overrides);
       return std::nullopt;
     }
-    for (const auto& [pointer, value] : overrides.items()) {
-      const std::string field = at + "/overrides/" + PointerToken(pointer);
-      const json key(pointer);
-      if (pointer.empty() || pointer.front() != '/') {
-        issues.Add(field, "keys must be JSON pointers such as /controller/params/k1", &key);
-        continue;
-      }
-      try {
-        scenario[json::json_pointer(pointer)] = value;
-      } catch (const json::exception&) {
-        issues.Add(field, "must lead through objects of the preset", &key);
-      }
-    }
+    ApplyOverrides(scenario, overrides, at + "/overrides", issues);  // server/scenario_overrides.h's rules
   }
   if (issues.size() != before) return std::nullopt;
   auto canonical = CanonicalScenario(scenario, at, issues);

@@ -6,6 +6,7 @@
 #include <nlopt.hpp>
 
 #include "server/json_fields.h"
+#include "server/scenario_overrides.h"
 
 namespace wmrlab {
 namespace {
@@ -47,7 +48,9 @@ const std::vector<std::string>& TuningAlgorithms() {
 
 json ScenarioWithGains(const json& base, const json& gains) {
   json scenario = base;
-  for (const auto& [pointer, value] : gains.items()) scenario[json::json_pointer(pointer)] = value;
+  // The pointers were checked at submit to name numbers of the base (ParseTuningSpec); a pointer
+  // that does not apply is skipped rather than allowed to create or resize anything.
+  for (const auto& [pointer, value] : gains.items()) ApplyPointerOverride(scenario, pointer, value);
   return scenario;
 }
 
@@ -56,10 +59,8 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
   TuningSpec spec;
   if (!document.is_object()) throw ValidationError("", "a tuning must be a JSON object", &document);
   RequireKnownFields(document, "", {"name", "base", "gains", "objective", "algorithm", "budget", "seed", "penalty"}, issues);
-  if (document.contains("name")) {
-    if (!document["name"].is_string()) issues.Add("/name", "must be a string", &document["name"]);
-    else spec.name = document["name"].get<std::string>();
-  }
+  if (document.contains("name") && CheckName(document["name"], "/name", 200, issues))
+    spec.name = document["name"].get<std::string>();
   std::optional<ResolvedBase> base;
   if (!document.contains("base")) issues.Add("/base", "is required: {\"preset\": name} or {\"scenario\": {...}}");
   else base = ResolveBase(document["base"], "/base", presets, issues);
@@ -98,25 +99,22 @@ TuningSpec ParseTuningSpec(const json& document, const PresetLoader& presets) {
       if (issues.size() != before || !base) continue;
       gain.min = *min;
       gain.max = *max;
-      json target;
-      try {
-        const json::json_pointer pointer(gain.pointer);
-        if (base->scenario.contains(pointer)) target = base->scenario[pointer];
-      } catch (const json::exception&) {
-      }
-      if (!target.is_number()) {
-        issues.Add(at + "/pointer", "must name a number of the base scenario", &item["pointer"]);
+      std::string rule;
+      const json* target = FindAtPointer(base->scenario, gain.pointer, rule);
+      if (!target || !target->is_number()) {
+        issues.Add(at + "/pointer", "must name a number of the base scenario" + (target ? std::string() : ": " + rule),
+                   &item["pointer"]);
         continue;
       }
-      gain.integer = target.is_number_integer();
-      gain.initial = initial.value_or(target.get<double>());
+      gain.integer = target->is_number_integer();
+      gain.initial = initial.value_or(target->get<double>());
       if (gain.initial < gain.min || gain.initial > gain.max)
         issues.Add(at + (initial ? "/initial" : "/pointer"),
                    "the initial value " + RenderValue(json(gain.initial)) + " must lie in [min, max]", &item["pointer"]);
       // The declared schema decides what a gain may be: the range's ends must both validate.
       for (const char* end : {"min", "max"}) {
         json scenario = base->scenario;
-        scenario[json::json_pointer(gain.pointer)] = GainValue(gain, end == std::string("min") ? gain.min : gain.max);
+        ApplyPointerOverride(scenario, gain.pointer, GainValue(gain, end == std::string("min") ? gain.min : gain.max));
         ValidationIssues range;
         CanonicalScenario(scenario, "", range);
         for (const auto& issue : range.issues())
