@@ -19,6 +19,8 @@ BatchManager::Started BatchManager::Start(const json& document) {
   issues.ThrowIfAny();
   auto base = ResolveBase(spec.base, "/base", presets_, issues);
   issues.ThrowIfAny();
+  CheckPointersInBase(spec, base->scenario, issues);  // named at their place in the document
+  issues.ThrowIfAny();
   auto batch = std::make_shared<ActiveBatch>();
   batch->members = ExpandBatch(spec);
   // Every member validated now: a typo in a pointer or a gain outside its range is a 400 before

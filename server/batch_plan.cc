@@ -317,6 +317,20 @@ std::vector<BatchMember> ExpandBatch(const BatchSpec& spec) {
   return members;
 }
 
+void CheckPointersInBase(const BatchSpec& spec, const json& base, ValidationIssues& issues) {
+  const auto check = [&](const std::string& pointer, const std::string& at) {
+    std::string rule;
+    if (FindAtPointer(base, pointer, rule)) return;
+    const json got(pointer);
+    issues.Add(at, "must name a field of the base scenario (as GET /api/presets/{name} shows it): " + rule, &got);
+  };
+  for (std::size_t i = 0; i < spec.parameters.size(); ++i)
+    check(spec.parameters[i].pointer, "/parameters/" + std::to_string(i) + "/pointer");
+  for (std::size_t i = 0; i < spec.points.size(); ++i)
+    for (const auto& [pointer, value] : spec.points[i].items())
+      check(pointer, "/points/" + std::to_string(i) + "/" + PointerToken(pointer));
+}
+
 json MemberScenario(const json& base, const BatchMember& member, std::size_t index) {
   json scenario = base;
   const std::string at = "/members/" + std::to_string(index);

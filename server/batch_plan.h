@@ -63,6 +63,10 @@ BatchSpec ParseBatchSpec(const nlohmann::json& document, ValidationIssues& issue
 // The members in order (the index is the member's index). The spec must have parsed cleanly.
 std::vector<BatchMember> ExpandBatch(const BatchSpec& spec);
 
+// Records an issue at the batch document's pointer (/parameters/0/pointer, /points/3/~1x) for
+// every pointer of the spec that names no value of `base` (a canonical scenario).
+void CheckPointersInBase(const BatchSpec& spec, const nlohmann::json& base, ValidationIssues& issues);
+
 // `base` (a canonical scenario) with the member's values and seed set. Throws
 // ValidationError naming /members/<index>/<pointer> when a pointer leads nowhere in the base.
 nlohmann::json MemberScenario(const nlohmann::json& base, const BatchMember& member, std::size_t index);

@@ -6,6 +6,8 @@
 #include <map>
 #include <set>
 
+#include "server/json_output.h"
+
 namespace wmrlab {
 namespace {
 
@@ -20,6 +22,15 @@ bool IsParameterPointer(const std::string& pointer) {
 }
 
 bool IsNumber(const json& value) { return value.is_number() && std::isfinite(value.get<double>()); }
+
+// A metric's cell: the finite number, "NaN" / "Infinity" / "-Infinity" for a value that is not
+// finite (stored as such, server/json_output.h), null only when the run has no such metric.
+json MetricCell(const json& value) {
+  const std::optional<double> number = StoredNumber(value);
+  if (!number) return nullptr;
+  if (std::isfinite(*number)) return value;
+  return std::string(NonFiniteText(*number));
+}
 
 std::string Number(double value) {
   char text[32];
@@ -120,7 +131,7 @@ json CompareRuns(const std::vector<RunRecord>& runs, const std::vector<std::stri
     for (const auto& [pointer, value] : flat_scenarios.back().items()) scenario_pointers.insert(pointer);
     flat_metrics.push_back(run.metrics.is_object() ? run.metrics.flatten() : json::object());
     for (const auto& [pointer, value] : flat_metrics.back().items())
-      if (value.is_number() || value.is_null()) metric_pointers.insert(pointer);
+      if (StoredNumber(value) || value.is_null()) metric_pointers.insert(pointer);
     std::set<std::string> channels(run.channels.begin(), run.channels.end());
     if (!common) common = channels;
     else {
@@ -155,7 +166,7 @@ json CompareRuns(const std::vector<RunRecord>& runs, const std::vector<std::stri
     bool differ = false;
     for (std::size_t i = 0; i < flat_metrics.size(); ++i) {
       const json value = flat_metrics[i].contains(pointer) ? flat_metrics[i][pointer] : json(nullptr);
-      values.push_back(IsNumber(value) ? value : json(nullptr));
+      values.push_back(MetricCell(value));
       differ = differ || values.back() != values.front();
       if (IsNumber(value) && (!best || value.get<double>() < values[*best].get<double>())) best = i;
     }
@@ -218,7 +229,7 @@ std::string ComparisonLatex(const json& comparison) {
     for (const json* metric : metrics) {
       const json& value = (*metric)["values"][i];
       if (!value.is_number()) {
-        text += " & --";
+        text += value.is_string() ? " & " + LatexEscape(value.get<std::string>()) : std::string(" & --");  // NaN, Infinity
         continue;
       }
       const bool best = (*metric)["best"].is_number() && (*metric)["best"].get<std::size_t>() == i;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <set>
 
+#include "server/json_output.h"
+
 namespace wmrlab {
 namespace {
 
@@ -73,8 +75,10 @@ json CheckChannel(const std::string& name, const Tolerance& tolerance, const Ser
   auto violate = [&](double t, double value, double base, double allowed, const char* reason) {
     if (!report["first_violation"].is_null()) return;
     report["pass"] = false;
-    report["first_violation"] = {{"reason", reason}, {"t", t}, {"value", std::isfinite(value) ? json(value) : json(nullptr)},
-                                 {"baseline", std::isfinite(base) ? json(base) : json(nullptr)}, {"allowed", allowed}};
+    // A non-finite sample is written as "NaN" / "Infinity" / "-Infinity" (server/json_output.h).
+    const auto number = [](double x) { return std::isfinite(x) ? json(x) : json(std::string(NonFiniteText(x))); };
+    report["first_violation"] = {{"reason", reason}, {"t", t}, {"value", number(value)}, {"baseline", number(base)},
+                                 {"allowed", allowed}};
   };
   for (std::size_t i = 0; i < rt.size(); ++i) {
     const double t = rt[i], value = rv[i];
@@ -182,7 +186,7 @@ json CheckRun(const CheckSpec& spec, const RunRecord& run, const Series& run_ser
   for (const auto& [pointer, tolerance] : spec.metrics) pointers.push_back(pointer);
   if (!spec.only_listed)
     for (const auto& [pointer, value] : base_metrics.items())
-      if ((value.is_number() || value.is_null()) && !IsWallClockMetric(pointer) && !spec.metrics.count(pointer))
+      if ((StoredNumber(value) || value.is_null()) && !IsWallClockMetric(pointer) && !spec.metrics.count(pointer))
         pointers.push_back(pointer);
   for (const std::string& pointer : pointers) {
     const auto listed = spec.metrics.find(pointer);
@@ -191,11 +195,16 @@ json CheckRun(const CheckSpec& spec, const RunRecord& run, const Series& run_ser
     const json base = base_metrics.contains(pointer) ? base_metrics[pointer] : json(nullptr);
     bool pass = false;
     double allowed = tolerance.abs;
-    if (value.is_number() && base.is_number()) {
-      allowed = tolerance.abs + tolerance.rel * std::abs(base.get<double>());
-      pass = std::abs(value.get<double>() - base.get<double>()) <= allowed;
+    // Stored metrics hold a non-finite value as "NaN" / "Infinity" / "-Infinity" (older stores:
+    // null); two non-finite values agree when they are the same kind.
+    const std::optional<double> v = StoredNumber(value), b = StoredNumber(base);
+    if (v && b && std::isfinite(*v) && std::isfinite(*b)) {
+      allowed = tolerance.abs + tolerance.rel * std::abs(*b);
+      pass = std::abs(*v - *b) <= allowed;
+    } else if (v && b) {
+      pass = !std::isfinite(*v) && !std::isfinite(*b) && (std::isnan(*v) ? std::isnan(*b) : *v == *b);
     } else {
-      pass = value.is_null() && base.is_null();  // both not finite / absent
+      pass = !v && !b && value.is_null() && base.is_null();  // both absent (or null in an older store)
     }
     if (!pass) failed_metrics.push_back(pointer);
     metrics.push_back({{"pointer", pointer}, {"pass", pass}, {"value", value}, {"baseline", base}, {"allowed", allowed}});

@@ -8,6 +8,7 @@
 
 #include "server/beast.h"
 
+#include "server/http_error_fields.h"
 #include "server/json_response.h"
 #include "server/session_registry.h"
 #include "server/websocket_session.h"
@@ -70,18 +71,19 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
     if (ec == http::error::body_limit) {
       linger_ = true;
       return Send(ErrorResponse(http::status::payload_too_large, "body_too_large",
-                                "the request body exceeds " + std::to_string(shared_->options.body_limit) + " bytes", "body"),
+                                "the request body exceeds " + std::to_string(shared_->options.body_limit) + " bytes", ""),
                   /*close=*/true);
     }
     if (ec == http::error::header_limit) {
       linger_ = true;
       return Send(ErrorResponse(http::status::request_header_fields_too_large, "headers_too_large",
-                                "the request headers are too large"),
+                                "the request headers are too large", "headers"),
                   true);
     }
     if (ec && ec != http::error::partial_message && IsHttpParseError(ec)) {
       linger_ = true;
-      return Send(ErrorResponse(http::status::bad_request, "bad_request", "malformed HTTP request: " + ec.message()),
+      return Send(ErrorResponse(http::status::bad_request, "bad_request", "malformed HTTP request: " + ec.message(),
+                                MalformedRequestField(ec)),
                   true);
     }
     if (ec) return Close();

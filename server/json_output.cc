@@ -44,6 +44,16 @@ nlohmann::json NonFiniteAsText(const nlohmann::json& value) {
   }
 }
 
+std::optional<double> StoredNumber(const nlohmann::json& value) {
+  if (value.is_number()) return value.get<double>();
+  if (!value.is_string()) return std::nullopt;
+  const auto& text = value.get_ref<const std::string&>();
+  if (text == "NaN") return std::nan("");
+  if (text == "Infinity") return HUGE_VAL;
+  if (text == "-Infinity") return -HUGE_VAL;
+  return std::nullopt;
+}
+
 std::string DumpJson(const nlohmann::json& value, int indent) {
   constexpr auto kReplace = nlohmann::json::error_handler_t::replace;
   // The copy is made only when there is something to replace (large documents rarely have).

@@ -7,6 +7,7 @@
 // "absent". JavaScript's Number("NaN") / Number("Infinity") and Python's float("NaN") read them
 // back; docs/research-api.md lists the fields that may carry them.
 
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -23,6 +24,11 @@ bool HasNonFinite(const nlohmann::json& value);
 
 // A copy of `value` with every non-finite number replaced by its NonFiniteText string.
 nlohmann::json NonFiniteAsText(const nlohmann::json& value);
+
+// The number a value written by this program stands for: a JSON number, or one of the strings
+// "NaN", "Infinity", "-Infinity" read back as the non-finite double; nullopt for anything else
+// (absent, null, other strings). For readers of stored metrics (compare, golden checks).
+std::optional<double> StoredNumber(const nlohmann::json& value);
 
 // NonFiniteAsText, then dump with invalid UTF-8 replaced by U+FFFD (indent < 0: one line).
 std::string DumpJson(const nlohmann::json& value, int indent = -1);

@@ -68,12 +68,14 @@ void SetCommonHeaders(Response& response, std::string_view content_type) {
 
 }  // namespace
 
-ApiError::ApiError(http::status status, std::string code, std::string message, std::string field, std::string hint)
+ApiError::ApiError(http::status status, std::string code, std::string message, std::optional<std::string> field,
+                   std::string hint)
     : std::runtime_error(std::move(message)),
       status_(status),
       code_(std::move(code)),
-      field_(std::move(field)),
-      hint_(std::move(hint)) {}
+      field_(field.value_or(std::string())),
+      hint_(std::move(hint)),
+      has_field_(field.has_value()) {}
 
 std::string SafeDump(const json& value) { return DumpJson(value); }
 
@@ -107,17 +109,18 @@ Response JsonTextResponse(http::status status, std::string body) {
 
 Response JsonResponse(http::status status, const json& body) { return JsonTextResponse(status, SafeDump(body)); }
 
-Response ErrorResponse(http::status status, std::string_view code, std::string_view message, std::string_view field,
-                       std::string_view hint) {
+Response ErrorResponse(http::status status, std::string_view code, std::string_view message,
+                       std::optional<std::string_view> field, std::string_view hint) {
   return JsonResponse(status, json{{"error",
                                     {{"code", std::string(code)},
                                      {"message", std::string(message)},
-                                     {"field", NullIfEmpty(field)},
+                                     {"field", field ? json(std::string(*field)) : json(nullptr)},
                                      {"hint", NullIfEmpty(hint)}}}});
 }
 
 Response ErrorResponse(const ApiError& error) {
-  return ErrorResponse(error.status(), error.code(), error.what(), error.field(), error.hint());
+  return ErrorResponse(error.status(), error.code(), error.what(),
+                       error.has_field() ? std::optional<std::string_view>(error.field()) : std::nullopt, error.hint());
 }
 
 Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues) {
@@ -127,7 +130,7 @@ Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues) {
   const ValidationIssue first = issues.empty() ? ValidationIssue{} : issues.front();
   json error = {{"code", "invalid"},
                 {"message", issues.empty() ? std::string("invalid request") : first.Message()},
-                {"field", NullIfEmpty(first.pointer)},
+                {"field", issues.empty() ? json(nullptr) : json(first.pointer)},
                 {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
                                            : json(nullptr)},
                 {"issues", std::move(listed)}};
@@ -136,18 +139,18 @@ Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues) {
 
 json ParseJsonBody(std::string_view body, std::size_t max_depth) {
   if (body.empty())
-    throw ApiError(http::status::bad_request, "invalid_json", "the request body is empty", "body",
+    throw ApiError(http::status::bad_request, "invalid_json", "the request body is empty", "",
                    "send a JSON document with Content-Type: application/json");
   DepthLimitedSax sax(max_depth);
   const bool ok = json::sax_parse(body.begin(), body.end(), &sax);
   if (sax.too_deep())
     throw ApiError(http::status::bad_request, "too_deep",
-                   "the request body nests deeper than " + std::to_string(max_depth) + " levels", "body",
+                   "the request body nests deeper than " + std::to_string(max_depth) + " levels", "",
                    "flatten the document");
   if (!ok) {
     const std::string detail = sax.syntax_error().empty() ? std::string("malformed JSON") : sax.syntax_error();
     throw ApiError(http::status::bad_request, "invalid_json",
-                   "the request body is not valid JSON (at byte " + std::to_string(sax.position()) + "): " + detail, "body");
+                   "the request body is not valid JSON (at byte " + std::to_string(sax.position()) + "): " + detail, "");
   }
   // Depth is bounded now, so building the DOM (and later copying or dumping it) is safe.
   return json::parse(body.begin(), body.end());

@@ -71,7 +71,7 @@ json OptionalObjectBody(const RouteRequest& request) {
   json body = ParseJsonBody(request.http.body());
   if (!body.is_object())
     throw ApiError(http::status::bad_request, "invalid_body",
-                   "the body must be a JSON object, got " + std::string(body.type_name()), "body", "send {...}");
+                   "the body must be a JSON object, got " + std::string(body.type_name()), "", "send {...}");
   return body;
 }
 
@@ -79,7 +79,7 @@ json RequiredObjectBody(const RouteRequest& request) {
   json body = ParseJsonBody(request.http.body());
   if (!body.is_object())
     throw ApiError(http::status::bad_request, "invalid_body",
-                   "the body must be a JSON object, got " + std::string(body.type_name()), "body", "send {...}");
+                   "the body must be a JSON object, got " + std::string(body.type_name()), "", "send {...}");
   return body;
 }
 
@@ -98,8 +98,17 @@ RunRecord RequireRun(Store& store, std::int64_t id) {
   return std::move(*run);
 }
 
-// The runs a compare or bands request names: ?ids=, ?batch=, ?tuning= or a filter.
-std::vector<std::int64_t> SelectedRunIds(const ApiContext& context, const RouteRequest& request) {
+// The runs a compare or bands request names (?ids=, ?batch=, ?tuning= or a filter), one page of
+// at most kMaxCompareRuns: a batch may have kMaxBatchMembers (server/batch_plan.h) members, and
+// one response holds every run's record, so larger selections are paged with offset and limit.
+struct RunSelection {
+  std::vector<std::int64_t> ids;  // this page, oldest first
+  std::string field;              // the query parameter that named the runs
+  std::int64_t offset = 0, limit = 0, total = 0;
+  json Page() const { return {{"offset", offset}, {"limit", limit}, {"total", total}, {"returned", ids.size()}}; }
+};
+
+RunSelection SelectRuns(const ApiContext& context, const RouteRequest& request) {
   const bool by_ids = request.Query("ids").has_value();
   const bool by_batch = request.Query("batch").has_value();
   const bool by_tuning = request.Query("tuning").has_value();
@@ -110,59 +119,99 @@ std::vector<std::int64_t> SelectedRunIds(const ApiContext& context, const RouteR
     throw ApiError(http::status::bad_request, ways == 0 ? "missing_parameter" : "invalid_parameter",
                    "name the runs by exactly one of ids, batch, tuning or a filter (preset, status, controller, name)",
                    "ids", "e.g. ?ids=1,2,3 or ?batch=7");
-  std::vector<std::int64_t> ids;
+  RunSelection selection;
+  selection.field = by_ids ? "ids" : by_batch ? "batch" : by_tuning ? "tuning" : "";
+  for (const char* filter : {"preset", "status", "controller", "name"})
+    if (selection.field.empty() && request.Query(filter)) selection.field = filter;
   if (by_ids) {
-    for (const std::string& item : SplitList(*request.Query("ids"), "ids")) {
+    for (const char* paging : {"offset", "limit"})
+      if (request.Query(paging))
+        throw ApiError(http::status::bad_request, "invalid_parameter",
+                       std::string(paging) + " pages a batch, tuning or filter selection, not an explicit ids list", paging);
+    const std::vector<std::string> items = SplitList(*request.Query("ids"), "ids");
+    if (items.size() > kMaxCompareRuns)
+      throw ApiError(http::status::bad_request, "too_many_runs",
+                     "ids lists " + std::to_string(items.size()) + " runs; at most " + std::to_string(kMaxCompareRuns) +
+                         " can be compared in one request",
+                     "ids", "compare a batch with ?batch=ID&offset=N&limit=" + std::to_string(kMaxCompareRuns));
+    for (const std::string& item : items) {
       try {
-        ids.push_back(PositiveId(item, "ids"));
+        selection.ids.push_back(PositiveId(item, "ids"));
       } catch (const ApiError&) {
         throw ApiError(http::status::bad_request, "invalid_parameter",
                        "ids must be run ids separated by commas, got " + Quoted(*request.Query("ids")), "ids",
                        "e.g. ?ids=1,2");
       }
     }
-  } else if (by_batch) {
-    const std::int64_t batch_id = PositiveId(*request.Query("batch"), "batch");
-    auto batch = RequireResearch(context).GetBatch(batch_id, false);
-    if (!batch) throw ApiError(http::status::not_found, "batch_not_found", "no batch " + std::to_string(batch_id), "batch");
-    for (const auto& member : batch->members)
-      if (member.run_id) ids.push_back(*member.run_id);
-  } else if (by_tuning) {
-    const std::int64_t tuning_id = PositiveId(*request.Query("tuning"), "tuning");
-    auto tuning = RequireResearch(context).GetTuning(tuning_id);
-    if (!tuning)
-      throw ApiError(http::status::not_found, "tuning_not_found", "no tuning " + std::to_string(tuning_id), "tuning");
-    for (const auto& trial : tuning->trials) ids.insert(ids.end(), trial.run_ids.begin(), trial.run_ids.end());
+    selection.limit = selection.total = static_cast<std::int64_t>(selection.ids.size());
   } else {
-    RunQuery query;
-    query.limit = QueryInteger(request, "limit", 50, 1, static_cast<int>(kMaxCompareRuns));
-    if (auto status = request.Query("status")) query.statuses = SplitList(*status, "status");
-    query.controller = request.Query("controller");
-    query.preset = request.Query("preset");
-    query.name_contains = request.Query("name");
-    for (const auto& run : RequireStore(context).ListRuns(query).runs) ids.push_back(run.id);
-    std::reverse(ids.begin(), ids.end());  // oldest first, like ids= lists usually are
+    const int max = static_cast<int>(kMaxCompareRuns);
+    selection.limit = QueryInteger(request, "limit", by_filter ? 50 : max, 1, max);
+    selection.offset = QueryInteger(request, "offset", 0, 0, std::numeric_limits<int>::max());
+    std::vector<std::int64_t> all;  // batch and tuning: at most kMaxBatchMembers ids, small
+    if (by_batch) {
+      const std::int64_t batch_id = PositiveId(*request.Query("batch"), "batch");
+      auto batch = RequireResearch(context).GetBatch(batch_id, false);
+      if (!batch) throw ApiError(http::status::not_found, "batch_not_found", "no batch " + std::to_string(batch_id), "batch");
+      for (const auto& member : batch->members)
+        if (member.run_id) all.push_back(*member.run_id);
+    } else if (by_tuning) {
+      const std::int64_t tuning_id = PositiveId(*request.Query("tuning"), "tuning");
+      auto tuning = RequireResearch(context).GetTuning(tuning_id);
+      if (!tuning)
+        throw ApiError(http::status::not_found, "tuning_not_found", "no tuning " + std::to_string(tuning_id), "tuning");
+      for (const auto& trial : tuning->trials) all.insert(all.end(), trial.run_ids.begin(), trial.run_ids.end());
+    } else {
+      RunQuery query;
+      query.limit = static_cast<int>(selection.limit);
+      query.offset = static_cast<int>(selection.offset);
+      if (auto status = request.Query("status")) query.statuses = SplitList(*status, "status");
+      query.controller = request.Query("controller");
+      query.preset = request.Query("preset");
+      query.name_contains = request.Query("name");
+      const RunPage page = RequireStore(context).ListRuns(query);
+      for (const auto& run : page.runs) selection.ids.push_back(run.id);
+      std::reverse(selection.ids.begin(), selection.ids.end());  // oldest first, like ids= lists usually are
+      selection.total = page.total;
+    }
+    if (by_batch || by_tuning) {
+      selection.total = static_cast<std::int64_t>(all.size());
+      const auto from = std::min<std::size_t>(all.size(), static_cast<std::size_t>(selection.offset));
+      const auto to = std::min<std::size_t>(all.size(), from + static_cast<std::size_t>(selection.limit));
+      selection.ids.assign(all.begin() + static_cast<std::ptrdiff_t>(from), all.begin() + static_cast<std::ptrdiff_t>(to));
+    }
   }
-  if (ids.empty())
-    throw ApiError(http::status::bad_request, "no_runs", "the selection names no runs", by_ids ? "ids" : "batch");
-  if (ids.size() > kMaxCompareRuns)
-    throw ApiError(http::status::bad_request, "invalid_parameter",
-                   "at most " + std::to_string(kMaxCompareRuns) + " runs can be compared, got " + std::to_string(ids.size()),
-                   "ids");
-  return ids;
+  if (selection.ids.empty())
+    throw ApiError(http::status::bad_request, "no_runs",
+                   selection.total > 0 ? "offset " + std::to_string(selection.offset) + " is past the selection's " +
+                                             std::to_string(selection.total) + " runs"
+                                       : std::string("the selection names no runs"),
+                   selection.total > 0 ? "offset" : selection.field);
+  return selection;
+}
+
+// A run of the selection; a missing one is the fault of the parameter that named it.
+RunRecord RequireSelectedRun(Store& store, std::int64_t id, const RunSelection& selection) {
+  auto run = store.GetRun(id);
+  if (!run)
+    throw ApiError(http::status::not_found, "run_not_found", "no run " + std::to_string(id) + " (named by " +
+                   selection.field + ")", selection.field);
+  return std::move(*run);
 }
 
 }  // namespace
 
 Response HandleCompare(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "metrics", "format"});
+  RequireKnownQuery(request,
+                    {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "offset", "metrics", "format"});
   const std::string format = request.Query("format").value_or("json");
   if (format != "json" && format != "csv" && format != "latex")
     throw ApiError(http::status::bad_request, "invalid_parameter", "format must be json, csv or latex, got " + Quoted(format),
                    "format");
   Store& store = RequireStore(context);
+  const RunSelection selection = SelectRuns(context, request);
   std::vector<RunRecord> runs;
-  for (std::int64_t id : SelectedRunIds(context, request)) runs.push_back(RequireRun(store, id));
+  for (std::int64_t id : selection.ids) runs.push_back(RequireSelectedRun(store, id, selection));
   std::vector<std::string> metrics;
   if (auto list = request.Query("metrics")) metrics = SplitList(*list, "metrics");
   json comparison = CompareRuns(runs, metrics);
@@ -178,31 +227,38 @@ Response HandleCompare(const ApiContext& context, const RouteRequest& request) {
       comparison["baseline"] = {{"preset", golden->preset}, {"run_id", golden->run_id}};
       for (json& run : comparison["runs"]) run["golden"] = run["id"] == golden->run_id;
     }
+  comparison["page"] = selection.Page();
   if (format == "csv") return TextResponse(ComparisonCsv(comparison), "text/csv; charset=utf-8", "comparison.csv");
   if (format == "latex") return TextResponse(ComparisonLatex(comparison), "application/x-tex; charset=utf-8", "comparison.tex");
   return JsonResponse(http::status::ok, comparison);
 }
 
 Response HandleCompareBands(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "channel", "points"});
+  RequireKnownQuery(request,
+                    {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "offset", "channel", "points"});
   const auto channel = request.Query("channel");
   if (!channel) throw ApiError(http::status::bad_request, "missing_parameter", "channel is required", "channel", "e.g. x_e");
   const int points = QueryInteger(request, "points", 200, 2, 5000);
   Store& store = RequireStore(context);
   std::vector<Series> series;
-  for (std::int64_t id : SelectedRunIds(context, request)) {
+  const RunSelection selection = SelectRuns(context, request);
+  for (std::int64_t id : selection.ids) {
     SeriesQuery query;
     query.channels = {*channel};
     try {
       auto one = store.GetSeries(id, query);
-      if (!one) throw RunNotFoundError(id);
+      if (!one)
+        throw ApiError(http::status::not_found, "run_not_found", "no run " + std::to_string(id) + " (named by " +
+                       selection.field + ")", selection.field);
       series.push_back(std::move(*one));
     } catch (const UnknownChannelError&) {
       throw ApiError(http::status::bad_request, "unknown_channel",
                      "run " + std::to_string(id) + " has no channel " + Quoted(*channel), "channel");
     }
   }
-  return JsonResponse(http::status::ok, ChannelBands(series, *channel, points));
+  json bands = ChannelBands(series, *channel, points);
+  bands["page"] = selection.Page();
+  return JsonResponse(http::status::ok, bands);
 }
 
 Response HandleListGolden(const ApiContext& context, const RouteRequest& request) {
@@ -281,7 +337,8 @@ Response HandleCheckRun(const ApiContext& context, const RouteRequest& request) 
     throw ApiError(http::status::not_found, "run_not_found", "no baseline run " + std::to_string(baseline_id), "/baseline");
   for (const RunRecord* record : {&run, static_cast<const RunRecord*>(&*baseline)})
     if (record->status == "queued" || record->status == "running")
-      throw ApiError(http::status::conflict, "run_active", "run " + std::to_string(record->id) + " has not ended", "id",
+      throw ApiError(http::status::conflict, "run_active", "run " + std::to_string(record->id) + " has not ended",
+                     record == &run ? "id" : "/baseline",
                      "check a run once it has ended");
   SeriesQuery query;
   query.channels = CheckedChannels(spec, run, *baseline);

@@ -186,9 +186,9 @@ Response Router::Dispatch(const Request& request) const {
     if (route.mutating) {
       if (!IsSameOrigin(request))
         return ErrorResponse(http::status::forbidden, "cross_origin",
-                             "requests that change state must come from the dashboard's own origin");
+                             "requests that change state must come from the dashboard's own origin", "Origin");
       if (!HasToken(request, target->query))
-        return ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token", "",
+        return ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token", "Authorization",
                              "send Authorization: Bearer <token>");
     }
     RouteRequest route_request{request, target->path, std::move(*params), target->query};
@@ -216,12 +216,12 @@ Response Router::Dispatch(const Request& request) const {
     for (const auto& route : websocket_routes_)
       if (MatchPattern(route.pattern, target->path))
         return ErrorResponse(http::status::upgrade_required, "upgrade_required",
-                             "this path is a WebSocket endpoint", "path", "connect with a WebSocket client");
+                             "this path is a WebSocket endpoint", "Upgrade", "connect with a WebSocket client");
   }
   if (target->path == "/api" || StartsWith(target->path, "/api/") || StartsWith(target->path, "/ws/"))
-    return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
+    return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "target");
   if (method == http::verb::get && options_.static_files) return options_.static_files->Serve(target->path);
-  return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
+  return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "target");
 }
 
 Router::UpgradeDecision Router::Upgrade(const Request& request) const {
@@ -237,7 +237,7 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
     if (!params) continue;
     if (!IsSameOrigin(request)) {
       decision.refusal = ErrorResponse(http::status::forbidden, "cross_origin",
-                                       "WebSocket connections must come from the dashboard's own origin");
+                                       "WebSocket connections must come from the dashboard's own origin", "Origin");
     } else if (!HasToken(request, target->query)) {
       decision.refusal = ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token",
                                        "token", "pass ?token=<token> or Authorization: Bearer <token>");
@@ -261,7 +261,7 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
     if (decision.refusal) decision.refusal = FinishResponse(std::move(*decision.refusal), false);
     return decision;
   }
-  decision.refusal = ErrorResponse(http::status::not_found, "not_found", "no WebSocket endpoint at " + target->path, "path");
+  decision.refusal = ErrorResponse(http::status::not_found, "not_found", "no WebSocket endpoint at " + target->path, "target");
   return decision;
 }
 

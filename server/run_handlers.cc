@@ -39,7 +39,7 @@ json RequireObjectBody(const RouteRequest& request) {
   json body = ParseJsonBody(request.http.body());
   if (!body.is_object())
     throw ApiError(http::status::bad_request, "invalid_body", "the body must be a JSON object, got " +
-                   std::string(body.type_name()), "body", "send {...}");
+                   std::string(body.type_name()), "", "send {...}");
   return body;
 }
 
@@ -100,7 +100,7 @@ Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
   const std::string field = issues.empty() ? std::string() : issues.front().pointer;
   json error = {{"code", "invalid_scenario"},
                 {"message", message.empty() ? std::string("invalid scenario") : message},
-                {"field", field.empty() ? json(nullptr) : json(field)},
+                {"field", issues.empty() ? json(nullptr) : json(field)},  // "" is the whole body
                 {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
                                            : json("GET /api/catalog lists every parameter with its range")},
                 {"issues", std::move(listed)}};

@@ -38,7 +38,7 @@ std::optional<std::string> SessionQuery(const WebSocketSession& session, const s
 std::string ErrorFrame(const json& request_id, const ApiError& error, const json& issues = nullptr) {
   json body = {{"code", error.code()},
                {"message", error.what()},
-               {"field", error.field().empty() ? json(nullptr) : json(error.field())},
+               {"field", !error.has_field() ? json(nullptr) : json(error.field())},
                {"hint", error.hint().empty() ? json(nullptr) : json(error.hint())}};
   if (!issues.is_null()) body["issues"] = issues;
   return SafeDump(json{{"type", "error"}, {"request_id", request_id}, {"error", std::move(body)}});
@@ -89,7 +89,7 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
   try {
     const json message = ParseJsonBody(text);
     if (!message.is_object())
-      throw ApiError(http::status::bad_request, "invalid_message", "a message must be a JSON object", "message",
+      throw ApiError(http::status::bad_request, "invalid_message", "a message must be a JSON object", "",
                      "{\"type\": \"set_params\", ...} or {\"type\": \"set_rate\", ...}");
     if (message.contains("request_id")) {
       request_id = message["request_id"];
@@ -106,7 +106,7 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
       for (const auto& [key, value] : message.items()) {
         bool ok = false;
         for (const char* k : keys) ok = ok || key == k;
-        if (!ok) throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)), "/" + key);
+        if (!ok) throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)), "/" + PointerToken(key));
       }
     };
     if (type == "set_rate") {

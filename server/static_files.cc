@@ -15,7 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 
 Response NotFound() {
-  return ErrorResponse(http::status::not_found, "not_found", "no such file", "", "");
+  return ErrorResponse(http::status::not_found, "not_found", "no such file", "target");
 }
 
 // True when every '/'-separated segment after the leading '/' is a plain file or directory

@@ -9,6 +9,8 @@
 
 #include <sqlite3.h>
 
+#include "server/json_output.h"
+
 namespace wmrlab {
 
 // Sample blobs are the in-memory bytes of the doubles; the store file is then only portable
@@ -20,8 +22,10 @@ namespace {
 using json = nlohmann::json;
 
 std::string DumpForStorage(const json& value) {
-  // Invalid UTF-8 (user strings) is replaced, never thrown on; NaN/Inf dump as null.
-  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+  // Invalid UTF-8 (user strings) is replaced, never thrown on; NaN and ±Inf (a diverged run's
+  // metrics) are stored as the strings "NaN" / "Infinity" / "-Infinity" that the API hands out,
+  // so what is read back still says which value was not finite (null would read as "absent").
+  return DumpJson(value);
 }
 
 json ParseStored(const std::optional<std::string>& text) {

@@ -6,8 +6,10 @@
 namespace wmrlab {
 
 namespace {
-// JSON never carries NaN/Inf: a value that is not finite is reported as null.
-nlohmann::json Finite(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
+// A metric of a diverged run may be NaN or ±Inf: it stays that number here, and every writer of
+// JSON text (server/json_output.h) turns it into the string "NaN" / "Infinity" / "-Infinity",
+// so that a reader can tell "not finite" from "absent" (null would say neither).
+nlohmann::json MetricValue(double value) { return nlohmann::json(value); }
 
 double Percentile(std::vector<double> values, double fraction) {
   if (values.empty()) return 0.0;
@@ -107,18 +109,18 @@ nlohmann::json MetricsAccumulator::Finish() const {
     const double mean = T > 0 ? c.sum / T : 0.0;
     const double mean_square = T > 0 ? c.sum_sq / T : 0.0;
     errors[c.name] = {
-        {"e_max", Finite(c.max_abs)},
-        {"mean", Finite(mean)},
-        {"s2", Finite(mean_square)},
-        {"rms", Finite(std::sqrt(mean_square))},
-        {"iae", Finite(c.iae)},
-        {"ise", Finite(c.sum_sq)},
-        {"itae", Finite(c.itae)},
-        {"final", Finite(c.last)},
-        {"settling_band", Finite(c.band)},
+        {"e_max", MetricValue(c.max_abs)},
+        {"mean", MetricValue(mean)},
+        {"s2", MetricValue(mean_square)},
+        {"rms", MetricValue(std::sqrt(mean_square))},
+        {"iae", MetricValue(c.iae)},
+        {"ise", MetricValue(c.sum_sq)},
+        {"itae", MetricValue(c.itae)},
+        {"final", MetricValue(c.last)},
+        {"settling_band", MetricValue(c.band)},
         // Time after which |e| stayed inside the band; null when it was outside at the end.
         {"settling_time", std::fabs(c.last) > c.band ? nlohmann::json(nullptr)
-                                                      : Finite(c.ever_outside ? c.last_outside : 0.0)},
+                                                      : MetricValue(c.ever_outside ? c.last_outside : 0.0)},
     };
   }
   nlohmann::json inputs = nlohmann::json::object();
@@ -129,21 +131,21 @@ nlohmann::json MetricsAccumulator::Finish() const {
     const double variance = T > 0 ? std::max(0.0, c.sum_sq / T - mean * mean) : 0.0;
     effort += c.sum_sq;
     chattering += variance;
-    inputs[c.name] = {{"mean", Finite(mean)}, {"peak", Finite(c.peak)}, {"effort", Finite(c.sum_sq)},
-                      {"chattering_l2", Finite(variance)}};
+    inputs[c.name] = {{"mean", MetricValue(mean)}, {"peak", MetricValue(c.peak)}, {"effort", MetricValue(c.sum_sq)},
+                      {"chattering_l2", MetricValue(variance)}};
   }
-  nlohmann::json out = {{"duration", Finite(T)},
+  nlohmann::json out = {{"duration", MetricValue(T)},
                         {"errors", std::move(errors)},
                         {"inputs", std::move(inputs)},
-                        {"effort", Finite(effort)},
-                        {"chattering_l2", Finite(chattering)}};
+                        {"effort", MetricValue(effort)},
+                        {"chattering_l2", MetricValue(chattering)}};
   if (!outputs_.empty()) {
     nlohmann::json outputs = nlohmann::json::object();
     for (const auto& c : outputs_) {
       const double mean = c.time > 0 ? c.sum / c.time : c.last;
       const double mean_square = c.time > 0 ? c.sum_sq / c.time : c.last * c.last;
-      outputs[c.name] = {{"min", Finite(c.min)}, {"max", Finite(c.max)}, {"mean", Finite(mean)},
-                         {"rms", Finite(std::sqrt(mean_square))}, {"final", Finite(c.last)}};
+      outputs[c.name] = {{"min", MetricValue(c.min)}, {"max", MetricValue(c.max)}, {"mean", MetricValue(mean)},
+                         {"rms", MetricValue(std::sqrt(mean_square))}, {"final", MetricValue(c.last)}};
     }
     out["outputs"] = std::move(outputs);
   }
@@ -152,11 +154,11 @@ nlohmann::json MetricsAccumulator::Finish() const {
                      {"failures", solver_failures_},
                      {"fallbacks", fallbacks_},
                      {"constraint_violations", violations_},
-                     {"max_violation", Finite(max_violation_)},
-                     {"mean_iterations", Finite(total_iterations_ / solves_)},
-                     {"solve_us_median", Finite(Percentile(solve_times_us_, 0.5))},
-                     {"solve_us_p99", Finite(Percentile(solve_times_us_, 0.99))},
-                     {"solve_us_max", Finite(Percentile(solve_times_us_, 1.0))}};
+                     {"max_violation", MetricValue(max_violation_)},
+                     {"mean_iterations", MetricValue(total_iterations_ / solves_)},
+                     {"solve_us_median", MetricValue(Percentile(solve_times_us_, 0.5))},
+                     {"solve_us_p99", MetricValue(Percentile(solve_times_us_, 0.99))},
+                     {"solve_us_max", MetricValue(Percentile(solve_times_us_, 1.0))}};
   }
   return out;
 }

@@ -383,7 +383,7 @@ TEST_F(ResearchApiTest, BadBatchesAndTuningsNameEveryField) {
   EXPECT_EQ(batch.status, 400);
   std::set<std::string> pointers;
   for (const json& issue : batch.body["error"]["issues"]) pointers.insert(issue["field"]);
-  EXPECT_TRUE(pointers.count("/members/0/controller/params/k9")) << batch.text;
+  EXPECT_TRUE(pointers.count("/parameters/0/pointer")) << batch.text;  // named where the document says it
   EXPECT_EQ(Send(http::verb::post, "/api/batches", {{"base", {{"preset", "nope"}}}, {"seeds", {1}}}).body["error"]["field"],
             "/base/preset");
   const Answer tuning = Send(http::verb::post, "/api/tunings",
@@ -438,6 +438,126 @@ TEST_F(ResearchApiTest, TuningKanayamaImprovesTheObjectiveDeterministically) {
   const json run = WaitRun(applied.body["id"]);
   EXPECT_EQ(run["scenario"]["controller"]["params"]["k1"], one["best"]["gains"]["/controller/params/k1"]);
   EXPECT_EQ(Get("/api/compare?tuning=" + std::to_string(first.body["id"].get<int>()))["runs"].size(), one["trials"].size());
+}
+
+// A batch may have up to kMaxBatchMembers members; its compare is paged (offset, limit <= 500)
+// rather than refused with field "ids" (defect 10).
+TEST_F(ResearchApiTest, CompareOfABatchOverFiveHundredMembersIsPaged) {
+  const Answer started = Send(http::verb::post, "/api/batches",
+                              {{"base", {{"preset", "kanayama-circle"}, {"overrides", {{"/duration", 0.01}}}}},
+                               {"seeds", {{"first", 1}, {"count", 501}}}});
+  ASSERT_EQ(started.status, 201) << started.text;
+  const std::string batch = std::to_string(started.body["id"].get<std::int64_t>());
+  const json ended = WaitBatch(started.body["id"]);
+  ASSERT_EQ(ended["status"], "finished");
+
+  const Answer first = Send(http::verb::get, "/api/compare?batch=" + batch + "&metrics=/errors/position_error/rms");
+  std::printf("[compare] batch of 501: status %d, page %s\n", first.status,
+              first.body.is_object() && first.body.contains("page") ? first.body["page"].dump().c_str() : first.text.substr(0, 200).c_str());
+  ASSERT_EQ(first.status, 200) << first.text.substr(0, 300);
+  EXPECT_EQ(first.body["runs"].size(), 500u);
+  EXPECT_EQ(first.body["page"], json({{"offset", 0}, {"limit", 500}, {"total", 501}, {"returned", 500}}));
+  const Answer rest = Send(http::verb::get, "/api/compare?batch=" + batch + "&offset=500&format=json");
+  ASSERT_EQ(rest.status, 200) << rest.text.substr(0, 300);
+  EXPECT_EQ(rest.body["runs"].size(), 1u);
+  EXPECT_EQ(rest.body["page"]["returned"], 1);
+  // The two pages together are the batch's runs, each once.
+  std::set<std::int64_t> ids;
+  for (const json& id : first.body["ids"]) ids.insert(id.get<std::int64_t>());
+  ids.insert(rest.body["ids"][0].get<std::int64_t>());
+  EXPECT_EQ(ids.size(), 501u);
+  EXPECT_EQ(Send(http::verb::get, "/api/compare?batch=" + batch + "&limit=20&offset=10").body["runs"].size(), 20u);
+  EXPECT_EQ(Send(http::verb::get, "/api/compare/bands?batch=" + batch + "&channel=x_e&points=5").body["page"]["total"], 501);
+
+  // Out of bounds: each names its query parameter.
+  EXPECT_EQ(Send(http::verb::get, "/api/compare?batch=" + batch + "&limit=501").body["error"]["field"], "limit");
+  EXPECT_EQ(Send(http::verb::get, "/api/compare?batch=" + batch + "&offset=-1").body["error"]["field"], "offset");
+  EXPECT_EQ(Send(http::verb::get, "/api/compare?batch=" + batch + "&offset=501").body["error"]["field"], "offset");
+  std::string many;
+  for (int i = 1; i <= 501; ++i) many += (many.empty() ? "" : ",") + std::to_string(i);
+  const Answer explicit_list = Send(http::verb::get, "/api/compare?ids=" + many);
+  EXPECT_EQ(explicit_list.status, 400);
+  EXPECT_EQ(explicit_list.body["error"]["field"], "ids");
+  EXPECT_NE(explicit_list.body["error"]["message"].get<std::string>().find("at most 500"), std::string::npos);
+  EXPECT_EQ(Send(http::verb::get, "/api/compare?ids=1,2&offset=1").body["error"]["field"], "offset");
+}
+
+// True when `value` holds null anywhere (what a number field must never be).
+bool HasNull(const json& value, std::string& where, const std::string& at = "") {
+  if (value.is_null()) {
+    where = at;
+    return true;
+  }
+  if (value.is_object())
+    for (const auto& [key, item] : value.items())
+      if (HasNull(item, where, at + "/" + key)) return true;
+  if (value.is_array())
+    for (std::size_t i = 0; i < value.size(); ++i)
+      if (HasNull(value[i], where, at + "/" + std::to_string(i))) return true;
+  return false;
+}
+
+// Counts the strings "NaN", "Infinity", "-Infinity" in `value`.
+int NonFiniteStrings(const json& value) {
+  if (value.is_string()) return value == "NaN" || value == "Infinity" || value == "-Infinity";
+  int n = 0;
+  if (value.is_structured())
+    for (const json& item : value) n += NonFiniteStrings(item);
+  return n;
+}
+
+// Defect 9: a diverged run's non-finite metrics and samples are the strings "NaN" / "Infinity" /
+// "-Infinity" in every read (the run, compare, export, the series, the WebSocket history), never
+// a bare null where a number is promised; and a golden check of the run against itself passes.
+TEST_F(ResearchApiTest, ADivergedRunReadsBackNonFiniteNumbersAsStringsNeverNull) {
+  const std::int64_t id = StartRun({{"/duration", 1}, {"/controller/params/k1", 1e200}, {"/record/rate", 0}});
+  const json run = WaitRun(id);
+  ASSERT_EQ(run["status"], "diverged") << run.dump().substr(0, 300);
+  std::string where;
+  json metrics = run["metrics"];
+  // settling_time is documented as null for "never settled" (docs/research-api.md); every other
+  // metric is a number or one of the three strings.
+  for (const char* error : {"position_error", "x_e", "y_e", "theta_e"})
+    if (metrics["errors"].contains(error)) metrics["errors"][error].erase("settling_time");
+  EXPECT_FALSE(HasNull(metrics, where)) << "metrics" << where << " is null: " << run["metrics"].dump();
+  const int in_metrics = NonFiniteStrings(run["metrics"]);
+  std::printf("[non-finite] run %lld: %d non-finite metrics as strings\n", static_cast<long long>(id), in_metrics);
+  EXPECT_GT(in_metrics, 0) << run["metrics"].dump();
+
+  const json series = Series(id);
+  EXPECT_FALSE(HasNull(series, where)) << "series" << where;
+  EXPECT_GT(NonFiniteStrings(series), 0) << series.dump().substr(0, 400);
+
+  const Answer exported = Send(http::verb::get, "/api/runs/" + std::to_string(id) + "/export");
+  ASSERT_EQ(exported.status, 200) << exported.text.substr(0, 300);
+  EXPECT_EQ(NonFiniteStrings(exported.body["run"]["metrics"]), in_metrics);
+  EXPECT_FALSE(HasNull(exported.body["series"], where)) << "export series" << where;
+
+  const std::int64_t fine = StartRun({{"/duration", 1}});
+  WaitRun(fine);
+  const json compare = Get("/api/compare?ids=" + std::to_string(fine) + "," + std::to_string(id));
+  bool compared = false;
+  for (const json& metric : compare["metrics"])
+    if (metric["pointer"] == "/effort") {
+      compared = true;
+      EXPECT_TRUE(metric["values"][0].is_number());
+      EXPECT_TRUE(metric["values"][1].is_string()) << metric.dump();  // "NaN" or "Infinity", not null
+      EXPECT_EQ(metric["best"], 0);
+    }
+  EXPECT_TRUE(compared) << compare["metrics"].dump().substr(0, 400);
+
+  const Answer check = Send(http::verb::post, "/api/runs/" + std::to_string(id) + "/check",
+                            {{"baseline", id}, {"only_listed", true}, {"metrics", {{"/effort", json::object()}}}});
+  ASSERT_EQ(check.status, 200) << check.text.substr(0, 300);
+  EXPECT_TRUE(check.body["failed_metrics"].empty()) << check.body["failed_metrics"].dump();
+
+  testing::WebSocketTestClient ws(server_->port(), "/ws/runs/" + std::to_string(id));
+  boost::beast::error_code ec;
+  const json hello = json::parse(ws.Read(ec), nullptr, false);
+  ASSERT_FALSE(ec) << ec.message();
+  ASSERT_EQ(hello["type"], "hello");
+  EXPECT_FALSE(HasNull(hello["history"]["values"], where)) << "history" << where;
+  EXPECT_GT(NonFiniteStrings(hello["history"]["values"]), 0);
 }
 
 TEST_F(ResearchApiTest, OpenApiListsEveryResearchRoute) {

@@ -334,6 +334,20 @@ std::string StoredDigest(Store& store, std::int64_t skip_id) {
   return digest;
 }
 
+// error.field's form (server/json_response.h, docs/research-api.md "Errors"): a JSON Pointer
+// ("" or "/...") only for a request that has a body to point into; otherwise a query parameter
+// of the target, a path parameter, a header's name, "method" or "target".
+bool FieldFollowsTheHouseRule(const std::string& field, http::verb method, const std::string& target) {
+  if (field.empty() || field.front() == '/')
+    return method == http::verb::post || method == http::verb::patch || method == http::verb::put;
+  for (const char* name : {"method", "target", "id", "name", "Host", "Origin", "Content-Type", "Authorization", "Upgrade"})
+    if (field == name) return true;
+  const auto query = target.find('?');
+  if (query == std::string::npos) return false;
+  const std::string parameters = "&" + target.substr(query + 1);
+  return parameters.find("&" + field + "=") != std::string::npos;
+}
+
 struct BadRequest {
   http::verb method;
   std::string target;
@@ -363,25 +377,25 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
   using V = http::verb;
   const std::vector<BadRequest> cases = {
       // bad JSON
-      {V::post, "/api/runs", "", 400, "body"},
-      {V::post, "/api/runs", "{", 400, "body"},
-      {V::post, "/api/runs", "{\"a\":}", 400, "body"},
-      {V::post, "/api/runs", "nul", 400, "body"},
-      {V::post, "/api/runs", "[1,2", 400, "body"},
-      {V::post, "/api/runs", "\xff\xfe", 400, "body"},
-      {V::post, "/api/runs", "{'a':1}", 400, "body"},
-      {V::post, "/api/runs", "{\"plant\":1,}", 400, "body"},
-      {V::patch, "/api/runs/" + l + "/params", "{\"params\":", 400, "body"},
-      {V::post, "/api/runs/" + l + "/stop", "not json", 400, "body"},
+      {V::post, "/api/runs", "", 400, ""},
+      {V::post, "/api/runs", "{", 400, ""},
+      {V::post, "/api/runs", "{\"a\":}", 400, ""},
+      {V::post, "/api/runs", "nul", 400, ""},
+      {V::post, "/api/runs", "[1,2", 400, ""},
+      {V::post, "/api/runs", "\xff\xfe", 400, ""},
+      {V::post, "/api/runs", "{'a':1}", 400, ""},
+      {V::post, "/api/runs", "{\"plant\":1,}", 400, ""},
+      {V::patch, "/api/runs/" + l + "/params", "{\"params\":", 400, ""},
+      {V::post, "/api/runs/" + l + "/stop", "not json", 400, ""},
       // too deep, too big
-      {V::post, "/api/runs", deep_array, 400, "body"},
-      {V::post, "/api/runs", deep_object, 400, "body"},
-      {V::patch, "/api/runs/" + l + "/params", deep_object, 400, "body"},
-      {V::post, "/api/runs", huge, 413, "body"},
-      {V::patch, "/api/runs/" + l + "/params", huge, 413, "body"},
+      {V::post, "/api/runs", deep_array, 400, ""},
+      {V::post, "/api/runs", deep_object, 400, ""},
+      {V::patch, "/api/runs/" + l + "/params", deep_object, 400, ""},
+      {V::post, "/api/runs", huge, 413, ""},
+      {V::patch, "/api/runs/" + l + "/params", huge, 413, ""},
       // wrong types
-      {V::post, "/api/runs", "[]", 400, "body"},
-      {V::post, "/api/runs", "3", 400, "body"},
+      {V::post, "/api/runs", "[]", 400, ""},
+      {V::post, "/api/runs", "3", 400, ""},
       {V::post, "/api/runs", "{\"preset\":3}", 400, "/preset"},
       {V::post, "/api/runs", "{\"preset\":\"kanayama-circle\",\"overrides\":[]}", 400, "/overrides"},
       {V::post, "/api/runs", preset({{"duration", 1}}), 400, "/overrides/duration"},
@@ -394,7 +408,7 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
       {V::post, "/api/runs", preset({{"/disturbances", json::object()}}), 400, "/disturbances"},
       {V::post, "/api/runs", preset({{"/name/x", 1}}), 400, "/overrides/~1name~1x"},
       {V::patch, "/api/runs/" + l + "/params", "{\"params\":[]}", 400, "/params"},
-      {V::patch, "/api/runs/" + l + "/params", "[]", 400, "body"},
+      {V::patch, "/api/runs/" + l + "/params", "[]", 400, ""},
       {V::patch, "/api/runs/" + l + "/params", "{\"params\":{\"k1\":\"x\"}}", 400, "/params/k1"},
       // unknown fields
       {V::post, "/api/runs", "{\"preset\":\"kanayama-circle\",\"extra\":1}", 400, "/extra"},
@@ -435,17 +449,33 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
       {V::delete_, "/api/runs/999999", "", 404, "id"},
       {V::get, "/api/runs/999999/series", "", 404, "id"},
       {V::get, "/api/runs/999999/events", "", 404, "id"},
-      {V::get, "/api/compare?ids=" + d + ",999999", "", 404, "id"},
+      {V::get, "/api/compare?ids=" + d + ",999999", "", 404, "ids"},
       {V::get, "/api/compare?ids=a,b", "", 400, "ids"},
       {V::get, "/api/compare", "", 400, "ids"},
-      {V::get, "/api/nope", "", 404, "path"},
+      {V::get, "/api/nope", "", 404, "target"},
+      // overrides that would create or resize (defect 1): the override's own field
+      {V::post, "/api/runs", preset({{"/disturbances/100000000", 1}}), 400, "/overrides/~1disturbances~1100000000"},
+      {V::post, "/api/runs", preset({{"/disturbances/01", 1}}), 400, "/overrides/~1disturbances~101"},
+      {V::post, "/api/runs", preset({{"/plant/extra/k", 1}}), 400, "/overrides/~1plant~1extra~1k"},
+      {V::post, "/api/runs", preset({{"/controller/params/k1/x", 1}}), 400, "/overrides/~1controller~1params~1k1~1x"},
+      {V::post, "/api/runs", preset({{"/a~2", 1}}), 400, "/overrides/~1a~02"},
+      {V::post, "/api/runs", preset({{"", 1}}), 400, "/overrides/"},
+      // query parameters of other routes
+      {V::get, "/api/runs?offset=-1", "", 400, "offset"},
+      {V::get, "/api/runs/" + d + "/series?from=2&to=1", "", 400, "from"},
+      {V::get, "/api/runs/" + d + "/events?limit=x", "", 400, "limit"},
+      {V::get, "/api/compare?ids=" + d + "&format=xml", "", 400, "format"},
+      {V::get, "/api/compare?ids=" + d + "&limit=5", "", 400, "limit"},
+      // the request line
+      {V::get, "/api/runs/%zz", "", 400, "target"},
+      {V::get, "/nope/file.txt", "", 404, "target"},
       // bad methods and states
       {V::put, "/api/runs", "{}", 405, "method"},
       {V::delete_, "/api/presets", "", 405, "method"},
       {V::post, "/api/runs/" + d, "{}", 405, "method"},
       {V::get, "/api/runs/" + d + "/stop", "", 405, "method"},
       {V::patch, "/api/compare", "{}", 405, "method"},
-      {V::get, "/ws/runs/" + d, "", 426, "path"},
+      {V::get, "/ws/runs/" + d, "", 426, "Upgrade"},
       {V::patch, "/api/runs/" + d + "/params", "{\"params\":{\"k1\":1}}", 409, "id"},
       {V::post, "/api/runs/" + d + "/stop", "", 409, "id"},
       {V::delete_, "/api/runs/" + l, "", 409, "id"},
@@ -462,14 +492,15 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
     const json& error = body["error"];
     EXPECT_TRUE(error["code"].is_string() && error["message"].is_string() && error.contains("hint")) << label;
     EXPECT_EQ(error["field"], bad.field) << label << " -> " << response.body().substr(0, 300);
+    EXPECT_TRUE(FieldFollowsTheHouseRule(bad.field, bad.method, bad.target)) << label << ": field " << bad.field;
     ++checked;
   }
 
   // Bad WebSocket messages: an error frame naming the field each, the connection stays open.
   WebSocketTestClient ws(port(), "/ws/runs/" + l);
   const std::vector<std::pair<std::string, std::string>> messages = {
-      {"not json", "body"},
-      {"[1]", "message"},
+      {"not json", ""},
+      {"[1]", ""},
       {"{\"type\":3}", "/type"},
       {"{\"type\":\"dance\"}", "/type"},
       {"{\"type\":\"set_rate\"}", "/rate"},
@@ -479,7 +510,7 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
       {"{\"type\":\"set_params\",\"params\":{\"k1\":-3}}", "/params/k1"},
       {"{\"type\":\"set_params\",\"params\":{\"k1\":1},\"extra\":1}", "/extra"},
       {"{\"type\":\"set_params\",\"request_id\":[1],\"params\":{\"k1\":1}}", "/request_id"},
-      {deep_object, "body"},
+      {deep_object, ""},
   };
   for (const auto& [message, field] : messages) ws.Write(message);
   std::size_t answered = 0;
@@ -495,7 +526,7 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
   // Refused upgrades answer with the error too.
   for (const auto& [target, status, field] : std::vector<std::tuple<std::string, int, std::string>>{
            {"/ws/runs/999999", 404, "id"}, {"/ws/runs/abc", 400, "id"}, {"/ws/runs/" + d + "?rate=0", 400, "rate"},
-           {"/ws/runs/" + d + "?bogus=1", 400, "bogus"}, {"/ws/nope", 404, "path"}}) {
+           {"/ws/runs/" + d + "?bogus=1", 400, "bogus"}, {"/ws/nope", 404, "target"}}) {
     testing::net::io_context context;
     testing::beast::tcp_stream stream(context);
     stream.expires_after(std::chrono::seconds(10));

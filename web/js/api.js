@@ -2,6 +2,8 @@
 // JSON body or rejects with an ApiError that keeps the server's code, message, field, hint and,
 // for an invalid scenario, the list of issues, so the page can point at the offending input.
 
+import { plottable } from './format.js';
+
 export class ApiError extends Error {
   constructor({ status = 0, code = 'network', message = 'request failed', field = '', hint = '', issues = [] } = {}) {
     super(message);
@@ -62,6 +64,12 @@ async function request(method, path, body) {
   return parsed;
 }
 
+function plottableSeries(series) {
+  if (series && series.values && typeof series.values === 'object')
+    for (const name of Object.keys(series.values)) series.values[name] = plottable(series.values[name]);
+  return series;
+}
+
 function query(params) {
   const search = new URLSearchParams();
   for (const [key, value] of Object.entries(params)) {
@@ -78,8 +86,9 @@ export const api = {
   preset: (name) => request('GET', `/api/presets/${encodeURIComponent(name)}`),
   listRuns: (params = {}) => request('GET', `/api/runs${query(params)}`),
   run: (id) => request('GET', `/api/runs/${id}`),
+  // Every column comes back plottable: "NaN" / "Infinity" samples of a diverged run are gaps.
   series: (id, channels, maxPoints) =>
-    request('GET', `/api/runs/${id}/series${query({ channels: channels && channels.join(','), max_points: maxPoints })}`),
+    request('GET', `/api/runs/${id}/series${query({ channels: channels && channels.join(','), max_points: maxPoints })}`).then(plottableSeries),
   events: (id, params = {}) => request('GET', `/api/runs/${id}/events${query(params)}`),
   startRun: (scenario) => request('POST', '/api/runs', scenario),
   stopRun: (id) => request('POST', `/api/runs/${id}/stop`, {}),

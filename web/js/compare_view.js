@@ -121,7 +121,7 @@ export class CompareView {
     const columns = KEY_METRICS.filter((m) => runs.some((run) => typeof metricAt(run.detail.metrics, m.path) === 'number'));
     const best = new Map();
     for (const m of columns) {
-      const values = runs.map((run) => metricAt(run.detail.metrics, m.path)).filter((v) => typeof v === 'number');
+      const values = runs.map((run) => metricAt(run.detail.metrics, m.path)).filter((v) => Number.isFinite(v)); // NaN is never best
       if (values.length > 1) best.set(m.id, Math.min(...values.map(Math.abs)));
     }
     const table = element('table', { class: 'metrics' });
@@ -137,7 +137,7 @@ export class CompareView {
     for (const run of runs) {
       const cells = columns.map((m) => {
         const v = metricAt(run.detail.metrics, m.path);
-        const isBest = typeof v === 'number' && best.has(m.id) && Math.abs(v) === best.get(m.id);
+        const isBest = Number.isFinite(v) && best.has(m.id) && Math.abs(v) === best.get(m.id);
         return element('td', { class: `num${isBest ? ' best' : ''}`, title: isBest ? 'best in this column' : '', text: typeof v === 'number' ? formatNumber(v, 3) : '—' });
       });
       body.append(

@@ -23,14 +23,36 @@ export function formatSeconds(seconds) {
   return `${seconds.toFixed(seconds < 10 ? 2 : 1)} s`;
 }
 
-// Reads metrics.errors.position_error.rms and similar paths without throwing.
+// The server writes a number that is not finite (a diverged run's metric or sample) as the
+// string "NaN", "Infinity" or "-Infinity" (docs/research-api.md, "Non-finite numbers"): this
+// reads such a value back as the number, any other number as itself, anything else as null.
+const NON_FINITE = { NaN: NaN, Infinity: Infinity, '-Infinity': -Infinity };
+export function numberOf(value) {
+  if (typeof value === 'number') return value;
+  if (typeof value === 'string' && Object.prototype.hasOwnProperty.call(NON_FINITE, value)) return NON_FINITE[value];
+  return null;
+}
+
+// A column ready to plot: finite numbers kept, everything else (non-finite, absent) a gap (null).
+export function plottable(column) {
+  if (!Array.isArray(column)) return [];
+  return column.map((v) => {
+    const n = numberOf(v);
+    return n !== null && Number.isFinite(n) ? n : null;
+  });
+}
+
+// Reads metrics.errors.position_error.rms and similar paths without throwing: a number (NaN or
+// ±Infinity for a metric that diverged), null when stored as null, undefined when absent.
 export function metricAt(metrics, path) {
   let node = metrics;
   for (const key of path) {
     if (!node || typeof node !== 'object') return undefined;
     node = node[key];
   }
-  return typeof node === 'number' && Number.isFinite(node) ? node : node === null ? null : undefined;
+  if (node === null) return null;
+  const n = numberOf(node);
+  return n === null ? undefined : n;
 }
 
 // The headline metrics of a run: name, path into the metrics JSON, unit, and which way is better.

@@ -8,7 +8,7 @@
 import { TopView } from './canvas_view.js';
 import { TimeChart } from './charts.js';
 import { element } from './param_form.js';
-import { formatNumber, formatSeconds } from './format.js';
+import { formatNumber, formatSeconds, plottable } from './format.js';
 import { chartId, groupChannels, SHOWN_ELSEWHERE } from './channel_groups.js';
 import { scenesFor } from './scene_hooks.js';
 import './scenes/index.js';
@@ -207,7 +207,7 @@ export class RunView {
 
   // Fills from {name: [values]} (hello history or the series endpoint).
   loadColumns(values) {
-    const get = (name) => (Array.isArray(values[name]) ? values[name] : []);
+    const get = (name) => (Array.isArray(values[name]) ? plottable(values[name]) : []); // "NaN" strings become gaps
     const t = get('t');
     const n = t.length;
     for (const name of new Set([...KEPT, ...this.channels])) {
