@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <csignal>
 #include <fstream>
 #include <string>
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "server/http_types.h"
 #include "tests/server/loopback_clients.h"
@@ -86,6 +88,16 @@ TEST(PointerAttack, HugeArrayIndicesInOverridesAnswer400WithoutAllocating) {
     _exit(127);
   }
   ASSERT_GT(server, 0);
+  // A failed request throws out of the test: the server must not outlive it.
+  struct KillOnExit {
+    pid_t pid;
+    bool reaped = false;
+    ~KillOnExit() {
+      if (reaped) return;
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+  } guard{server};
   ASSERT_TRUE(WaitHealthy(port));
   const long baseline_kib = PeakResidentKib(server);
 
@@ -141,6 +153,7 @@ TEST(PointerAttack, HugeArrayIndicesInOverridesAnswer400WithoutAllocating) {
   ASSERT_EQ(kill(server, SIGTERM), 0);
   int status = 0;
   ASSERT_EQ(waitpid(server, &status, 0), server);
+  guard.reaped = true;
   EXPECT_TRUE(WIFEXITED(status)) << "the server did not exit by itself: it died of signal " << WTERMSIG(status);
 }
 

@@ -302,7 +302,7 @@ TEST_F(RunCommandTest, ASetOverrideIsValidatedLikeTheFile) {
   EXPECT_THAT(result.err, HasSubstr("/dt: must be in [1e-05, 0.1] s, got 1"));
   const Result malformed = Run({"run", "quick-circle", "--set", "dt=1"});
   EXPECT_EQ(malformed.exit_code, 2);
-  EXPECT_THAT(malformed.err, HasSubstr("is not a JSON Pointer"));
+  EXPECT_THAT(malformed.err, HasSubstr("must be a JSON pointer starting with /"));
 }
 
 TEST_F(RunCommandTest, NotJsonReportsLineAndColumn) {
@@ -346,11 +346,13 @@ TEST_F(RunCommandTest, ABuildTimeProblemIsAValidationMessage) {
 
 // --- --set in-process ------------------------------------------------------------------------
 
-TEST(ApplyOverride, SetsCreatesAndAppends) {
-  json scenario = {{"controller", {{"type", "kanayama"}}}, {"disturbances", json::array()}};
+TEST(ApplyOverride, SetsAddsAKeyAndAppends) {
+  json scenario = {{"controller", {{"type", "kanayama"}, {"params", json::object()}}},
+                   {"disturbances", json::array()},
+                   {"record", json::object()}};
   ApplyOverride(scenario, "/controller/params/k1=2");
   ApplyOverride(scenario, "/controller/type=rmpc");  // a bare word is a string
-  ApplyOverride(scenario, "/disturbances/-={\"type\": \"sine\"}");
+  ApplyOverride(scenario, "/disturbances/-={\"type\": \"sine\", \"params\": {}}");
   ApplyOverride(scenario, "/disturbances/0/params/amplitude=0.5");
   ApplyOverride(scenario, "/record/channels=[\"x\",\"y\"]");
   ApplyOverride(scenario, "/a~1b=true");
@@ -374,14 +376,25 @@ TEST(ApplyOverride, RefusesWhatCannotBeSet) {
     return std::string("(no error)");
   };
   EXPECT_EQ(message("duration"), "--set duration: expected /pointer=value, e.g. --set /controller/params/k1=2");
-  EXPECT_EQ(message("duration=3"), "--set duration=3: 'duration' is not a JSON Pointer (starts with /)");
-  EXPECT_EQ(message("/duration/x=3"), "--set /duration/x=3: /duration is a number, not an object or array");
+  EXPECT_EQ(message("duration=3"),
+            "--set duration=3: 'duration' must be a JSON pointer starting with /, such as /controller/params/k1");
+  EXPECT_EQ(message("/duration/x=3"),
+            "--set /duration/x=3: /duration is a number, not an object or array, so the pointer cannot lead through it");
   EXPECT_EQ(message("/disturbances/5=1"),
-            "--set /disturbances/5=1: /disturbances is an array of 1 elements; '5' is not an index into it "
-            "(0..1, or - to append)");
+            "--set /disturbances/5=1: /disturbances is an array of 1 elements: an override replaces an element at 0..0 "
+            "or appends one at 1 or -, not at \"5\"");
+  EXPECT_EQ(message("/disturbances/100000000=1"),
+            "--set /disturbances/100000000=1: /disturbances is an array of 1 elements: an override replaces an element "
+            "at 0..0 or appends one at 1 or -, not at \"100000000\"");
   EXPECT_EQ(message("/disturbances/x/type=1"),
-            "--set /disturbances/x/type=1: /disturbances is an array of 1 elements; 'x' is not an index into it");
-  EXPECT_EQ(message("/a~2=1"), "--set /a~2=1: '/a~2': '~' must be followed by 0 or 1");
+            "--set /disturbances/x/type=1: /disturbances is an array of 1 elements and \"x\" is not an index into it "
+            "(an index is 0, or digits without a leading zero)");
+  EXPECT_EQ(message("/controller/params/k1=2"),  // parents are not created: a typo is reported
+            "--set /controller/params/k1=2: the scenario has no key \"controller\" (an override adds a key only at the "
+            "end of its pointer)");
+  EXPECT_EQ(message("/a~2=1"),
+            "--set /a~2=1: '/a~2' must be a well-formed JSON pointer: '~' must be followed by 0 (for ~) or 1 (for /)");
+  EXPECT_EQ(scenario["disturbances"].size(), 1u);
   EXPECT_EQ(scenario["duration"], 5);  // untouched by the refusals
 }
 

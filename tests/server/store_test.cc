@@ -392,7 +392,7 @@ TEST(StoreTest, NonFiniteValuesAndInvalidUtf8AreStoredSafely) {
   auto stored = store.GetRun(id);
   EXPECT_EQ(stored->status, "diverged");
   EXPECT_FALSE(stored->end_time);
-  EXPECT_TRUE(stored->metrics["rms"].is_null());
+  EXPECT_EQ(stored->metrics["rms"], "NaN");  // stored as the API writes it, not as null (docs/research-api.md)
   EXPECT_TRUE(std::isnan(store.GetSeries(id, {})->columns[1][0]));
   EXPECT_EQ(stored->scenario["name"], "\xef\xbf\xbd(");  // U+FFFD replacement
 }
