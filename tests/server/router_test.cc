@@ -248,7 +248,7 @@ TEST(JsonResponseTest, NumberArraysNameNonFiniteValues) {
   EXPECT_EQ(text, R"([0.25,"NaN","Infinity"])");
 }
 
-TEST(JsonResponseTest, NumberArraysRoundTripAndWriteNullForNonFinite) {
+TEST(JsonResponseTest, NumberArraysRoundTripAndWriteNonFiniteAsStrings) {
   const std::vector<double> values = {0.1, -2.5e-300, 1.0 / 3.0, std::nan(""), -std::numeric_limits<double>::infinity(), 3};
   std::string text;
   AppendJsonNumbers(text, values);
@@ -257,8 +257,8 @@ TEST(JsonResponseTest, NumberArraysRoundTripAndWriteNullForNonFinite) {
   EXPECT_EQ(parsed[0].get<double>(), 0.1);
   EXPECT_EQ(parsed[1].get<double>(), -2.5e-300);
   EXPECT_EQ(parsed[2].get<double>(), 1.0 / 3.0);  // shortest round-trip representation
-  EXPECT_TRUE(parsed[3].is_null());
-  EXPECT_TRUE(parsed[4].is_null());
+  EXPECT_EQ(parsed[3], "NaN");  // never null (docs/research-api.md, "Non-finite numbers")
+  EXPECT_EQ(parsed[4], "-Infinity");
   EXPECT_EQ(parsed[5].get<double>(), 3.0);
 }
 

@@ -156,10 +156,16 @@ TEST(SampleFiles, ReportsAWriteFailure) {
   EXPECT_THAT(writer.error(), HasSubstr("/dev/full: write failed"));
 }
 
-TEST(JsonOutput, NonFiniteNumbersBecomeNullAndBadUtf8IsReplaced) {
+TEST(JsonOutput, NonFiniteNumbersBecomeStringsAndBadUtf8IsReplaced) {
   const json value = {{"a", kNan}, {"b", {1.0, -kInf, 2}}, {"c", "ok \xFF"}, {"d", {{"e", kInf}}}};
   const std::string text = DumpJson(value);
-  EXPECT_EQ(text, "{\"a\":null,\"b\":[1.0,null,2],\"c\":\"ok \xEF\xBF\xBD\",\"d\":{\"e\":null}}");
+  EXPECT_EQ(text,
+            "{\"a\":\"NaN\",\"b\":[1.0,\"-Infinity\",2],\"c\":\"ok \xEF\xBF\xBD\",\"d\":{\"e\":\"Infinity\"}}");
+  EXPECT_EQ(StoredNumber(json("-Infinity")), -kInf);
+  EXPECT_TRUE(std::isnan(*StoredNumber(json("NaN"))));
+  EXPECT_EQ(StoredNumber(json(2.5)), 2.5);
+  EXPECT_EQ(StoredNumber(json("nan")), std::nullopt);
+  EXPECT_EQ(StoredNumber(json(nullptr)), std::nullopt);
   json parsed;
   EXPECT_NO_THROW(parsed = json::parse(text));
 }
