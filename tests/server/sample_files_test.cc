@@ -109,7 +109,7 @@ TEST(SampleFiles, CsvQuotesOddChannelNamesAndAddsTimeWhenMissing) {
   EXPECT_EQ(ReadText(path), "t,\"a,b\",\"say \"\"hi\"\"\"\n0.5,4,5\n");
 }
 
-TEST(SampleFiles, JsonIsColumnarWithNullForNonFinite) {
+TEST(SampleFiles, JsonIsColumnarWithStringsForNonFinite) {
   TempDir dir;
   const auto path = dir / "run.JSON";  // the extension is matched case-insensitively
   auto writer = MakeSampleFileWriter(path);
@@ -119,7 +119,7 @@ TEST(SampleFiles, JsonIsColumnarWithNullForNonFinite) {
   EXPECT_EQ(document["channels"], json({"t", "x", "theta"}));
   EXPECT_EQ(document["data"]["t"], json({0, 0.01, 0.02}));
   EXPECT_EQ(document["data"]["x"], json({1.5, 2.5, 3.5}));
-  EXPECT_EQ(document["data"]["theta"], json({nullptr, nullptr, 0.25}));
+  EXPECT_EQ(document["data"]["theta"], json({"NaN", "Infinity", 0.25}));  // never null
   EXPECT_EQ(document.size(), 2u);
 }
 
