@@ -24,6 +24,10 @@
 namespace wmrlab {
 
 inline constexpr std::size_t kMaxBatchMembers = 10000;
+// Pointers one member may set (parameters of a grid/random/lhs, keys of a list point).
+inline constexpr std::size_t kMaxBatchParameters = 32;
+// Values of all members together (members x pointers): what one request makes the server hold.
+inline constexpr std::size_t kMaxBatchValues = 100000;
 
 struct BatchParameter {
   std::string pointer;               // into the scenario, e.g. /controller/params/k1
@@ -58,6 +62,10 @@ BatchSpec ParseBatchSpec(const nlohmann::json& document, ValidationIssues& issue
 
 // The members in order (the index is the member's index). The spec must have parsed cleanly.
 std::vector<BatchMember> ExpandBatch(const BatchSpec& spec);
+
+// Records an issue at the batch document's pointer (/parameters/0/pointer, /points/3/~1x) for
+// every pointer of the spec that names no value of `base` (a canonical scenario).
+void CheckPointersInBase(const BatchSpec& spec, const nlohmann::json& base, ValidationIssues& issues);
 
 // `base` (a canonical scenario) with the member's values and seed set. Throws
 // ValidationError naming /members/<index>/<pointer> when a pointer leads nowhere in the base.

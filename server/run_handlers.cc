@@ -9,6 +9,7 @@
 #include "server/queue_refusal.h"
 #include "server/research_store.h"
 #include "server/writable_store.h"
+#include "server/scenario_overrides.h"
 #include "sim/json_file.h"
 
 namespace wmrlab {
@@ -40,7 +41,7 @@ json RequireObjectBody(const RouteRequest& request) {
   json body = ParseJsonBody(request.http.body());
   if (!body.is_object())
     throw ApiError(http::status::bad_request, "invalid_body", "the body must be a JSON object, got " +
-                   std::string(body.type_name()), "body", "send {...}");
+                   std::string(body.type_name()), "", "send {...}");
   return body;
 }
 
@@ -75,17 +76,15 @@ json ScenarioFromPreset(const ApiContext& context, const json& body) {
   if (!overrides.is_object())
     throw ApiError(http::status::bad_request, "invalid_type", "overrides must be an object of JSON pointer -> value",
                    "/overrides", "e.g. {\"/controller/params/k1\": 2}");
-  for (const auto& [pointer, value] : overrides.items()) {
-    const std::string field = "/overrides/" + EscapePointerToken(pointer);
-    if (pointer.empty() || pointer.front() != '/')
-      throw ApiError(http::status::bad_request, "invalid_pointer", "override key " + SafeDump(json(pointer)) +
-                     " is not a JSON pointer", field, "keys look like /controller/params/k1");
-    try {
-      scenario[json::json_pointer(pointer)] = value;
-    } catch (const json::exception& e) {
-      throw ApiError(http::status::bad_request, "invalid_pointer", "cannot set " + SafeDump(json(pointer)) + ": " + e.what(),
-                     field, "the pointer must lead through objects of the preset");
-    }
+  // The pointers are applied under server/scenario_overrides.h's rules: nothing is created along
+  // the way and no array grows by more than the one element a pointer appends.
+  ValidationIssues issues;
+  if (!ApplyOverrides(scenario, overrides, "/overrides", issues)) {
+    std::string message;
+    for (const ValidationIssue& issue : issues.issues()) message += (message.empty() ? "" : "; ") + issue.Message();
+    throw ApiError(http::status::bad_request, "invalid_pointer", message, issues.issues().front().pointer,
+                   "an override replaces a value of the preset (GET /api/presets/{name}), adds a key to one of its "
+                   "objects, or appends to one of its arrays at its size or -");
   }
   return scenario;
 }
@@ -103,7 +102,7 @@ Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
   const std::string field = issues.empty() ? std::string() : issues.front().pointer;
   json error = {{"code", "invalid_scenario"},
                 {"message", message.empty() ? std::string("invalid scenario") : message},
-                {"field", field.empty() ? json(nullptr) : json(field)},
+                {"field", issues.empty() ? json(nullptr) : json(field)},  // "" is the whole body
                 {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
                                            : json("GET /api/catalog lists every parameter with its range")},
                 {"issues", std::move(listed)}};

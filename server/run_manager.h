@@ -211,7 +211,6 @@ class RunManager {
   int idle_workers_ = 0;
   bool shutting_down_ = false;
   std::vector<std::thread> threads_;
-  RunManagerOptions options_;
   std::mutex watchdog_mutex_;
   std::condition_variable watchdog_wake_;
   bool watchdog_stopping_ = false;

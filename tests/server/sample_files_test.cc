@@ -109,7 +109,7 @@ TEST(SampleFiles, CsvQuotesOddChannelNamesAndAddsTimeWhenMissing) {
   EXPECT_EQ(ReadText(path), "t,\"a,b\",\"say \"\"hi\"\"\"\n0.5,4,5\n");
 }
 
-TEST(SampleFiles, JsonIsColumnarAndNamesNonFinite) {
+TEST(SampleFiles, JsonIsColumnarWithStringsForNonFinite) {
   TempDir dir;
   const auto path = dir / "run.JSON";  // the extension is matched case-insensitively
   auto writer = MakeSampleFileWriter(path);
@@ -119,7 +119,7 @@ TEST(SampleFiles, JsonIsColumnarAndNamesNonFinite) {
   EXPECT_EQ(document["channels"], json({"t", "x", "theta"}));
   EXPECT_EQ(document["data"]["t"], json({0, 0.01, 0.02}));
   EXPECT_EQ(document["data"]["x"], json({1.5, 2.5, 3.5}));
-  EXPECT_EQ(document["data"]["theta"], json({"NaN", "Infinity", 0.25}));
+  EXPECT_EQ(document["data"]["theta"], json({"NaN", "Infinity", 0.25}));  // never null
   EXPECT_EQ(document.size(), 2u);
 }
 
@@ -156,10 +156,16 @@ TEST(SampleFiles, ReportsAWriteFailure) {
   EXPECT_THAT(writer.error(), HasSubstr("/dev/full: write failed"));
 }
 
-TEST(JsonOutput, NonFiniteNumbersAreNamedAndBadUtf8IsReplaced) {
+TEST(JsonOutput, NonFiniteNumbersBecomeStringsAndBadUtf8IsReplaced) {
   const json value = {{"a", kNan}, {"b", {1.0, -kInf, 2}}, {"c", "ok \xFF"}, {"d", {{"e", kInf}}}};
   const std::string text = DumpJson(value);
-  EXPECT_EQ(text, "{\"a\":\"NaN\",\"b\":[1.0,\"-Infinity\",2],\"c\":\"ok \xEF\xBF\xBD\",\"d\":{\"e\":\"Infinity\"}}");
+  EXPECT_EQ(text,
+            "{\"a\":\"NaN\",\"b\":[1.0,\"-Infinity\",2],\"c\":\"ok \xEF\xBF\xBD\",\"d\":{\"e\":\"Infinity\"}}");
+  EXPECT_EQ(StoredNumber(json("-Infinity")), -kInf);
+  EXPECT_TRUE(std::isnan(*StoredNumber(json("NaN"))));
+  EXPECT_EQ(StoredNumber(json(2.5)), 2.5);
+  EXPECT_EQ(StoredNumber(json("nan")), std::nullopt);
+  EXPECT_EQ(StoredNumber(json(nullptr)), std::nullopt);
   json parsed;
   EXPECT_NO_THROW(parsed = json::parse(text));
 }
