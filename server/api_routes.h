@@ -23,6 +23,7 @@
 // Query parameters are checked strictly: an unknown one is a 400 naming it (a typo such as
 // ?limt=5 is reported, not silently ignored).
 
+#include <chrono>
 #include <functional>
 #include <initializer_list>
 #include <string_view>
@@ -55,6 +56,10 @@ struct ApiContext {
   ResearchStore* research = nullptr;             // golden runs, batches, tunings, promoted presets
   BatchManager* batches = nullptr;               // required by POST /api/batches
   TuningManager* tunings = nullptr;              // required by POST /api/tunings
+  // /ws/runs/{id}: live viewers of one run beyond this are refused (503 too_many_viewers), and
+  // a viewer connection with no message either way for this long is closed.
+  std::size_t max_viewers_per_run = 16;
+  std::chrono::seconds viewer_idle_timeout{300};
 };
 
 inline constexpr int kMaxRunsPageSize = 500;

@@ -68,10 +68,10 @@ void RunBroadcaster::OnSample(const Sample& sample) {
     std::lock_guard<std::mutex> lock(mutex_);
     AppendHistory(sample);
   }
+  last_sample_t_.store(sample.t, std::memory_order_relaxed);
   if (viewer_count_.load(std::memory_order_relaxed) == 0) return;
   const Clock::time_point now = Clock::now();
-  if (now < next_publish_) return;
-  next_publish_ = now + Clock::duration(fastest_period_ns_.load(std::memory_order_relaxed));
+  if (now.time_since_epoch().count() < next_publish_.load(std::memory_order_relaxed)) return;
 
   // Serialised once for every viewer; see the header for the open "dropped" ending.
   scratch_.assign("{\"type\":\"sample\",\"seq\":");
@@ -96,12 +96,11 @@ void RunBroadcaster::OnSample(const Sample& sample) {
   std::lock_guard<std::mutex> lock(mutex_);
   ++stats_.frames_serialised;
   for (Viewer& viewer : viewers_) {
-    if (now < viewer.next_due) continue;
-    viewer.next_due += viewer.period;
-    if (viewer.next_due < now) viewer.next_due = now + viewer.period / 2;
+    if (!viewer.schedule.Due(now)) continue;
     viewer.handle.send(frame);
     ++stats_.frames_sent;
   }
+  RecomputeNextPublish();
 }
 
 void RunBroadcaster::SendToAll(const Frame& frame) {
@@ -148,48 +147,65 @@ json RunBroadcaster::HistoryJson() const {
   return {{"downsampled", history_stride_ > 1}, {"stride", history_stride_}, {"values", std::move(values)}};
 }
 
-void RunBroadcaster::Join(ViewerHandle handle, double rate_hz, const json& run) {
+bool RunBroadcaster::Join(ViewerHandle handle, double rate_hz, const json& run, std::size_t max_viewers) {
   std::unique_lock<std::mutex> lock(mutex_);
-  Viewer viewer{std::move(handle), PeriodOf(rate_hz), Clock::now(), run, false};
+  if (!finished_ && viewers_.size() >= max_viewers) return false;
+  Viewer viewer{std::move(handle), PublishSchedule(PeriodOf(rate_hz), Clock::now()), run, false};
   if (started_ || finished_) Greet(viewer);
   if (finished_) {
     viewer.handle.send(final_frame_);
     lock.unlock();
     viewer.handle.close();
-    return;
+    return true;
   }
   viewers_.push_back(std::move(viewer));
   viewer_count_.store(viewers_.size(), std::memory_order_relaxed);
-  RecomputeFastestPeriod();
+  RecomputeNextPublish();
+  return true;
 }
 
 void RunBroadcaster::Leave(const void* key) {
   std::lock_guard<std::mutex> lock(mutex_);
   std::erase_if(viewers_, [key](const Viewer& viewer) { return viewer.handle.key == key; });
   viewer_count_.store(viewers_.size(), std::memory_order_relaxed);
-  RecomputeFastestPeriod();
+  RecomputeNextPublish();
 }
 
 bool RunBroadcaster::SetRate(const void* key, double rate_hz) {
   std::lock_guard<std::mutex> lock(mutex_);
   for (Viewer& viewer : viewers_) {
     if (viewer.handle.key != key) continue;
-    viewer.period = PeriodOf(rate_hz);
-    viewer.next_due = Clock::now();
-    RecomputeFastestPeriod();
+    viewer.schedule.Restart(PeriodOf(rate_hz), Clock::now());
+    RecomputeNextPublish();
     return true;
   }
   return false;
 }
 
-void RunBroadcaster::RecomputeFastestPeriod() {
-  Clock::duration fastest = PeriodOf(kDefaultViewerRate);
-  for (std::size_t i = 0; i < viewers_.size(); ++i)
-    fastest = i == 0 ? viewers_[i].period : std::min(fastest, viewers_[i].period);
-  // Publish a little faster than the fastest viewer so that sample arrival jitter does not
-  // make it miss every other due time.
-  fastest_period_ns_.store(std::chrono::duration_cast<std::chrono::nanoseconds>(fastest).count() * 9 / 10,
-                           std::memory_order_relaxed);
+bool RunBroadcaster::ServerStopping(const void* key) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = std::find_if(viewers_.begin(), viewers_.end(), [key](const Viewer& viewer) { return viewer.handle.key == key; });
+  if (it == viewers_.end()) return false;
+  const double reached = last_sample_t_.load(std::memory_order_relaxed);
+  Greet(*it);
+  it->handle.send(std::make_shared<const std::string>(
+      SafeDump(json{{"type", "status"},
+                    {"status", ToString(RunStatus::kInterrupted)},
+                    {"message", "the server is stopping; the run is recorded as interrupted (its metrics are in the "
+                                "stored run)"},
+                    {"end_time", std::isnan(reached) ? json(nullptr) : json(reached)},
+                    {"metrics", json::object()}})));
+  ++stats_.frames_sent;
+  viewers_.erase(it);
+  viewer_count_.store(viewers_.size(), std::memory_order_relaxed);
+  RecomputeNextPublish();
+  return true;
+}
+
+void RunBroadcaster::RecomputeNextPublish() {
+  Clock::time_point earliest = Clock::time_point::max();
+  for (const Viewer& viewer : viewers_) earliest = std::min(earliest, viewer.schedule.earliest());
+  next_publish_.store(earliest.time_since_epoch().count(), std::memory_order_relaxed);
 }
 
 bool RunBroadcaster::finished() const {

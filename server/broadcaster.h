@@ -17,11 +17,15 @@
 // no sample falls between the hello and the first live frame. The buffer is reserved at start:
 // the per-sample path appends into preallocated memory. A viewer joining a run that has not
 // started yet gets its hello when the run starts (the channels are known only then).
+//
+// When the server stops while the run is live, each viewer gets a status frame saying
+// `interrupted` (what the run is then recorded as) before its connection closes.
 
 #include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -29,6 +33,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/frame_queue.h"
+#include "server/publish_schedule.h"
 #include "sim/sink.h"
 
 namespace wmrlab {
@@ -65,11 +70,18 @@ class RunBroadcaster : public SampleSink {
   void OnFinish(const RunOutcome& outcome) override;
 
   // I/O threads. `run` is the run as GET /api/runs/{id} shows it, placed in the hello frame.
-  // A viewer joining after the finish gets hello, the status frame, and is closed.
-  void Join(ViewerHandle viewer, double rate_hz, const nlohmann::json& run);
+  // A viewer joining after the finish gets hello, the status frame, and is closed. False (and
+  // nothing sent) when `max_viewers` viewers are joined already.
+  bool Join(ViewerHandle viewer, double rate_hz, const nlohmann::json& run,
+            std::size_t max_viewers = static_cast<std::size_t>(-1));
   void Leave(const void* key);
   // False when the viewer is not (or no longer) joined.
   bool SetRate(const void* key, double rate_hz);
+  // The server is stopping: the viewer gets the final status frame `interrupted` (with the
+  // time reached; the metrics come with the stored run) and leaves. False when not joined.
+  bool ServerStopping(const void* key);
+  // Joined viewers (lock-free; for refusing an upgrade before it happens).
+  std::size_t viewer_count() const { return viewer_count_.load(std::memory_order_relaxed); }
 
   bool finished() const;
   BroadcasterStats stats() const;
@@ -78,14 +90,13 @@ class RunBroadcaster : public SampleSink {
  private:
   struct Viewer {
     ViewerHandle handle;
-    Clock::duration period;
-    Clock::time_point next_due;
+    PublishSchedule schedule;
     nlohmann::json run;    // for the hello frame, until it is sent
     bool greeted = false;  // hello sent (held back until the channels are known)
   };
   void Greet(Viewer& viewer);  // under mutex_
 
-  void RecomputeFastestPeriod();  // under mutex_
+  void RecomputeNextPublish();  // under mutex_
   void SendToAll(const Frame& frame);  // under mutex_
   void AppendHistory(const Sample& sample);  // under mutex_
   nlohmann::json HistoryJson() const;  // under mutex_
@@ -94,8 +105,10 @@ class RunBroadcaster : public SampleSink {
   mutable std::mutex mutex_;
   std::vector<Viewer> viewers_;
   std::atomic<std::size_t> viewer_count_{0};
-  std::atomic<std::int64_t> fastest_period_ns_{0};
-  Clock::time_point next_publish_{};
+  // The earliest time any viewer's frame may be due (Clock ticks): the simulation thread skips
+  // serialising before it without taking the lock.
+  std::atomic<Clock::rep> next_publish_{0};
+  std::atomic<double> last_sample_t_{std::numeric_limits<double>::quiet_NaN()};  // NaN: no sample yet
 
   ChannelLayout layout_;
   std::vector<double> history_;  // row-major, width = layout_.names.size()

@@ -262,6 +262,7 @@ void HttpServer::Start() {
   impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
   if (ec) fail("cannot listen on");
   port_ = impl_->acceptor.local_endpoint().port();
+  impl_->shared->router->Bind(options_.address, port_);  // Host and Origin are checked against it
 
   if (options_.handle_signals) {
     impl_->signals.emplace(impl_->strand, SIGINT, SIGTERM);

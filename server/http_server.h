@@ -5,7 +5,8 @@
 // same connection to a WebSocketSession. Handlers run on the I/O threads (`threads` of them).
 //
 // Exposure: binds 127.0.0.1 by default. A non-loopback address is refused unless a token is
-// set; with a token, mutating routes and WebSocket upgrades require it (see Router).
+// set; with a token, every route but /api/health and the static page requires it, and Host
+// and Origin must name this server (see Router, which learns the bound port from Start()).
 //
 // Stop (also on SIGINT/SIGTERM when `handle_signals`): the acceptor closes, every HTTP session
 // closes after the response it is writing, every WebSocket gets a "going away" close; after

@@ -1,6 +1,7 @@
 #include "server/router.h"
 
 #include <algorithm>
+#include <cctype>
 #include <exception>
 
 #include "server/json_response.h"
@@ -42,16 +43,36 @@ std::optional<std::string> Decode(std::string_view text, bool plus_is_space) {
   return out;
 }
 
-bool ConstantTimeEquals(std::string_view a, std::string_view b) {
-  // Length is not secret; the content comparison does not stop at the first difference.
-  if (a.size() != b.size()) return false;
-  unsigned char difference = 0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    difference |= static_cast<unsigned char>(static_cast<unsigned char>(a[i]) ^ static_cast<unsigned char>(b[i]));
-  return difference == 0;
+bool StartsWith(std::string_view text, std::string_view prefix) { return text.substr(0, prefix.size()) == prefix; }
+
+std::string_view Trim(std::string_view text) {
+  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
+  while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) text.remove_suffix(1);
+  return text;
 }
 
-bool StartsWith(std::string_view text, std::string_view prefix) { return text.substr(0, prefix.size()) == prefix; }
+// A header value as a JSON string for a message, cut short: headers may be 16 KiB long.
+std::string Quoted(std::string_view value) {
+  constexpr std::size_t kShown = 100;
+  return SafeDump(nlohmann::json(std::string(value.substr(0, kShown)) + (value.size() > kShown ? "..." : "")));
+}
+
+bool IsApiPath(std::string_view path) {
+  return path == "/api" || StartsWith(path, "/api/") || StartsWith(path, "/ws/");
+}
+
+// What anyone may read without the token: the health probe and the dashboard's own files
+// (which hold no data; the page asks for the token).
+bool IsOpenWithoutToken(http::verb method, std::string_view path) {
+  if (method != http::verb::get) return false;
+  return path == "/api/health" || !IsApiPath(path);
+}
+
+Response TokenRefusal(std::string_view field, std::string_view message, std::string_view hint) {
+  Response response = ErrorResponse(http::status::unauthorized, "unauthorized", message, field, hint);
+  response.set(http::field::www_authenticate, "Bearer");
+  return response;
+}
 
 Response FinishResponse(Response response, bool head) {
   if (!HeadersAreSafe(response))
@@ -131,32 +152,63 @@ std::optional<std::map<std::string, std::string>> MatchPattern(std::string_view 
   }
 }
 
-bool IsSameOrigin(const Request& request) {
-  auto origin = request.find(http::field::origin);
-  if (origin == request.end()) return true;  // not a browser cross-origin request
-  std::string_view value = ToStd(origin->value());
-  const std::size_t scheme = value.find("://");
-  if (scheme == value.npos) return false;  // includes "null" (sandboxed or file: pages)
-  value.remove_prefix(scheme + 3);
-  value = value.substr(0, value.find('/'));
-  auto host = request.find(http::field::host);
-  return host != request.end() && value == ToStd(host->value());
+bool TokenMatches(std::string_view presented, std::string_view expected) {
+  if (expected.empty()) return false;
+  // Every byte of the presented token is compared (with the expected one, repeated), and the
+  // lengths are folded in: the time depends on the presented length only.
+  std::size_t difference = presented.size() ^ expected.size();
+  for (std::size_t i = 0; i < presented.size(); ++i)
+    difference |= static_cast<unsigned char>(presented[i]) ^ static_cast<unsigned char>(expected[i % expected.size()]);
+  return difference == 0;
+}
+
+bool IsJsonContentType(std::string_view content_type) {
+  const std::string_view media_type = Trim(content_type.substr(0, content_type.find(';')));
+  constexpr std::string_view kJson = "application/json";
+  if (media_type.size() != kJson.size()) return false;
+  for (std::size_t i = 0; i < kJson.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(media_type[i])) != kJson[i]) return false;
+  return true;
 }
 
 Router::Router(std::vector<Route> routes, std::vector<WebSocketRoute> websocket_routes, RouterOptions options)
-    : routes_(std::move(routes)), websocket_routes_(std::move(websocket_routes)), options_(std::move(options)) {}
+    : routes_(std::move(routes)),
+      websocket_routes_(std::move(websocket_routes)),
+      options_(std::move(options)),
+      hosts_(options_.allowed_hosts) {}
 
-bool Router::HasToken(const Request& request, const std::map<std::string, std::string>& query) const {
-  if (options_.token.empty()) return true;
-  auto authorization = request.find(http::field::authorization);
-  if (authorization != request.end()) {
-    const std::string_view value = ToStd(authorization->value());
-    constexpr std::string_view kBearer = "Bearer ";
-    if (StartsWith(value, kBearer) && ConstantTimeEquals(value.substr(kBearer.size()), options_.token)) return true;
+void Router::Bind(std::string_view address, unsigned short port) const {
+  std::lock_guard<std::mutex> lock(hosts_mutex_);
+  hosts_.Bind(address, port);
+}
+
+std::optional<Response> Router::CheckHostAndOrigin(const Request& request) const {
+  std::lock_guard<std::mutex> lock(hosts_mutex_);
+  auto host = request.find(http::field::host);
+  if (host == request.end() || !hosts_.AllowsHost(ToStd(host->value()))) {
+    const std::string what =
+        host == request.end() ? "the request has no Host header" : "Host " + Quoted(ToStd(host->value())) + " is not a name";
+    return ErrorResponse(http::status::misdirected_request, "misdirected_host",
+                         what + " this server answers to (allowed: " + hosts_.Describe() + ")", "Host",
+                         "to reach this server under another name, start it with --allowed-host NAME (or "
+                         "WMRLAB_ALLOWED_HOSTS=NAME,...)");
   }
-  // Browsers cannot set headers on a WebSocket handshake; they pass ?token=.
-  auto it = query.find("token");
-  return it != query.end() && ConstantTimeEquals(it->second, options_.token);
+  auto origin = request.find(http::field::origin);
+  if (origin != request.end() && !hosts_.AllowsOrigin(ToStd(origin->value())))
+    return ErrorResponse(http::status::forbidden, "cross_origin",
+                         "Origin " + Quoted(ToStd(origin->value())) +
+                             " is not this server's own: requests from other web pages are refused (allowed: http:// + " +
+                             hosts_.Describe() + ")",
+                         "Origin", "open the dashboard from one of the allowed addresses");
+  return std::nullopt;
+}
+
+bool Router::HasBearerToken(const Request& request) const {
+  auto authorization = request.find(http::field::authorization);
+  if (authorization == request.end()) return false;
+  const std::string_view value = ToStd(authorization->value());
+  constexpr std::string_view kBearer = "Bearer ";
+  return StartsWith(value, kBearer) && TokenMatches(value.substr(kBearer.size()), options_.token);
 }
 
 Response Router::Handle(const Request& request) const {
@@ -169,11 +221,22 @@ Response Router::Handle(const Request& request) const {
 }
 
 Response Router::Dispatch(const Request& request) const {
+  if (auto refusal = CheckHostAndOrigin(request)) return std::move(*refusal);
   auto target = ParseTarget(ToStd(request.target()));
   if (!target)
     return ErrorResponse(http::status::bad_request, "bad_target", "the request target is not a valid path", "target",
                          "use an absolute path with valid percent-escapes (no encoded '/' or NUL)");
   const http::verb method = request.method() == http::verb::head ? http::verb::get : request.method();
+
+  if (!options_.token.empty() && !IsOpenWithoutToken(method, target->path)) {
+    if (target->query.count("token"))
+      return TokenRefusal("token", "?token= is accepted only on the WebSocket upgrade: in a REST URL it ends up in logs "
+                                   "and Referer headers",
+                          "send Authorization: Bearer <token> instead");
+    if (!HasBearerToken(request))
+      return TokenRefusal("Authorization", "this server requires a token on every route but /api/health",
+                          "send Authorization: Bearer <token>");
+  }
 
   std::vector<std::string> allowed;
   for (const Route& route : routes_) {
@@ -183,13 +246,15 @@ Response Router::Dispatch(const Request& request) const {
       allowed.emplace_back(ToStd(http::to_string(route.method)));
       continue;
     }
-    if (route.mutating) {
-      if (!IsSameOrigin(request))
-        return ErrorResponse(http::status::forbidden, "cross_origin",
-                             "requests that change state must come from the dashboard's own origin");
-      if (!HasToken(request, target->query))
-        return ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token", "",
-                             "send Authorization: Bearer <token>");
+    if (!request.body().empty() || request.chunked()) {
+      auto content_type = request.find(http::field::content_type);
+      if (content_type == request.end() || !IsJsonContentType(ToStd(content_type->value())))
+        return ErrorResponse(http::status::unsupported_media_type, "unsupported_media_type",
+                             content_type == request.end()
+                                 ? "a request body must be JSON, and this one has no Content-Type"
+                                 : "a request body must be JSON, and this one's Content-Type is " +
+                                       Quoted(ToStd(content_type->value())),
+                             "Content-Type", "send Content-Type: application/json");
     }
     RouteRequest route_request{request, target->path, std::move(*params), target->query};
     try {
@@ -218,7 +283,7 @@ Response Router::Dispatch(const Request& request) const {
         return ErrorResponse(http::status::upgrade_required, "upgrade_required",
                              "this path is a WebSocket endpoint", "path", "connect with a WebSocket client");
   }
-  if (target->path == "/api" || StartsWith(target->path, "/api/") || StartsWith(target->path, "/ws/"))
+  if (IsApiPath(target->path))
     return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
   if (method == http::verb::get && options_.static_files) return options_.static_files->Serve(target->path);
   return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
@@ -226,6 +291,10 @@ Response Router::Dispatch(const Request& request) const {
 
 Router::UpgradeDecision Router::Upgrade(const Request& request) const {
   UpgradeDecision decision;
+  if (auto refusal = CheckHostAndOrigin(request)) {
+    decision.refusal = FinishResponse(std::move(*refusal), false);
+    return decision;
+  }
   auto target = ParseTarget(ToStd(request.target()));
   if (!target) {
     decision.refusal = ErrorResponse(http::status::bad_request, "bad_target", "the request target is not a valid path",
@@ -235,12 +304,13 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
   for (const WebSocketRoute& route : websocket_routes_) {
     auto params = MatchPattern(route.pattern, target->path);
     if (!params) continue;
-    if (!IsSameOrigin(request)) {
-      decision.refusal = ErrorResponse(http::status::forbidden, "cross_origin",
-                                       "WebSocket connections must come from the dashboard's own origin");
-    } else if (!HasToken(request, target->query)) {
-      decision.refusal = ErrorResponse(http::status::unauthorized, "unauthorized", "this server requires a token",
-                                       "token", "pass ?token=<token> or Authorization: Bearer <token>");
+    // Browsers cannot set headers on a WebSocket handshake: here (only) ?token= is accepted.
+    auto query_token = target->query.find("token");
+    const bool has_token = options_.token.empty() || HasBearerToken(request) ||
+                           (query_token != target->query.end() && TokenMatches(query_token->second, options_.token));
+    if (!has_token) {
+      decision.refusal = TokenRefusal("Authorization", "this server requires a token",
+                                      "pass ?token=<token> or Authorization: Bearer <token>");
     } else {
       RouteRequest route_request{request, target->path, *params, target->query};
       try {

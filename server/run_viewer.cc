@@ -6,6 +6,12 @@
 // kHistoryRows points per channel, then the status frame. Client messages: set_params (live
 // tuning, answered by ack or error) and set_rate; anything else gets an error frame naming the
 // field, and the connection stays open.
+//
+// Limits: a live run takes at most context.max_viewers_per_run viewers (the upgrade beyond is
+// answered 503 too_many_viewers; one that slips past the check between two upgrades gets an
+// error frame and a close). A viewer connection with no message either way for
+// context.viewer_idle_timeout is closed. When the server stops, a live run's viewer gets the
+// status frame `interrupted` before the close.
 
 #include <cmath>
 
@@ -44,6 +50,13 @@ std::string ErrorFrame(const json& request_id, const ApiError& error, const json
   return SafeDump(json{{"type", "error"}, {"request_id", request_id}, {"error", std::move(body)}});
 }
 
+ApiError TooManyViewersError(const ApiContext& context, std::int64_t id) {
+  return ApiError(http::status::service_unavailable, "too_many_viewers",
+                  "run " + std::to_string(id) + " already has " + std::to_string(context.max_viewers_per_run) +
+                      " viewers, the most one run takes (--max-viewers-per-run)",
+                  "id", "close another viewer of this run, or try again later");
+}
+
 void SendStoredRun(const ApiContext& context, const std::shared_ptr<WebSocketSession>& session, std::int64_t id) {
   auto run = context.store->GetRun(id);
   if (!run) {
@@ -80,7 +93,12 @@ void OnOpen(const ApiContext& context, const std::shared_ptr<WebSocketSession>& 
                       [weak] {
                         if (auto viewer = weak.lock()) viewer->CloseWhenSent();
                       }};
-  broadcaster->Join(std::move(handle), rate, run ? RunToJson(*run, true) : json{{"id", id}});
+  if (!broadcaster->Join(std::move(handle), rate, run ? RunToJson(*run, true) : json{{"id", id}},
+                         context.max_viewers_per_run)) {
+    session->Send(ErrorFrame(nullptr, TooManyViewersError(context, id)));
+    session->CloseWhenSent();
+    return;
+  }
   session->route_state = broadcaster;
 }
 
@@ -165,6 +183,9 @@ std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext>
     ParseRate(request.Query("rate"));
     if (!context->store) throw ApiError(http::status::service_unavailable, "no_store", "this server runs without a store");
     if (!context->store->GetRun(id)) throw RunNotFoundError(id);
+    if (auto broadcaster = context->runs ? context->runs->Broadcaster(id) : nullptr;
+        broadcaster && broadcaster->viewer_count() >= context->max_viewers_per_run)
+      throw TooManyViewersError(*context, id);
     return std::nullopt;
   };
   route.on_open = [context](const std::shared_ptr<WebSocketSession>& session) { OnOpen(*context, session); };
@@ -176,6 +197,11 @@ std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext>
       broadcaster->Leave(session.get());
     session->route_state.reset();
   };
+  route.on_server_stop = [](const std::shared_ptr<WebSocketSession>& session) {
+    if (auto broadcaster = std::static_pointer_cast<RunBroadcaster>(session->route_state))
+      broadcaster->ServerStopping(session.get());
+  };
+  route.idle_timeout = context->viewer_idle_timeout;
   return {route};
 }
 

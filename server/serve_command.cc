@@ -4,6 +4,7 @@
 #include "server/research_store.h"
 #include "server/tuning_manager.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +15,7 @@
 
 #include "server/api_routes.h"
 #include "server/catalog_json.h"
+#include "server/host_allowlist.h"
 #include "server/preset_directory.h"
 #include "server/run_manager.h"
 #include "server/router.h"
@@ -35,8 +37,13 @@ constexpr const char* kUsage =
     "  --web DIR        dashboard files (default the source tree's web/)\n"
     "  --threads N      I/O threads (default 2)\n"
     "  --workers N      simulations run at once, the rest queue (default: one per core)\n"
-    "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (defaults for the options above);\n"
-    "             WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
+    "  --allowed-host NAME  another name[:port] the server answers to (repeatable; without a port: the\n"
+    "                   bound one); others get 421 misdirected_host. Always: 127.0.0.1, localhost, [::1]\n"
+    "  --max-viewers-per-run N  live viewers of one run (default 16; beyond: 503 too_many_viewers)\n"
+    "  --viewer-idle-timeout S  close a viewer with no message either way for S seconds (default 300; 0: never)\n"
+    "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR, WMRLAB_ALLOWED_HOSTS (comma-separated),\n"
+    "             WMRLAB_MAX_VIEWERS_PER_RUN, WMRLAB_VIEWER_IDLE_TIMEOUT (defaults for the options above);\n"
+    "             WMRLAB_TOKEN  token required on every route but /api/health and the dashboard's files\n";
 
 long long ParseNumber(const std::string& option, const std::string& text, long long minimum, long long maximum) {
   long long value = 0;
@@ -46,6 +53,21 @@ long long ParseNumber(const std::string& option, const std::string& text, long l
     throw std::invalid_argument(option + " must be an integer from " + std::to_string(minimum) + " to " +
                                 std::to_string(maximum) + ", got '" + text + "'");
   return value;
+}
+
+// "a.example, b.example:8080" -> {"a.example", "b.example:8080"}; empty items are skipped.
+std::vector<std::string> SplitNames(const std::string& text) {
+  std::vector<std::string> names;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    std::string name = text.substr(start, comma - start);
+    name.erase(0, name.find_first_not_of(" \t"));
+    name.erase(name.find_last_not_of(" \t") + 1);
+    if (!name.empty()) names.push_back(std::move(name));
+    start = comma + 1;
+  }
+  return names;
 }
 
 }  // namespace
@@ -65,6 +87,12 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
   if (auto port = environment("WMRLAB_PORT"))
     options.http.port = static_cast<unsigned short>(ParseNumber("WMRLAB_PORT", *port, 0, 65535));
   if (auto dir = environment("WMRLAB_DATA_DIR")) options.data_dir = *dir;
+  if (auto hosts = environment("WMRLAB_ALLOWED_HOSTS")) options.allowed_hosts = SplitNames(*hosts);
+  if (auto viewers = environment("WMRLAB_MAX_VIEWERS_PER_RUN"))
+    options.max_viewers_per_run = static_cast<std::size_t>(ParseNumber("WMRLAB_MAX_VIEWERS_PER_RUN", *viewers, 1, 100000));
+  if (auto idle = environment("WMRLAB_VIEWER_IDLE_TIMEOUT"))
+    options.viewer_idle_timeout = std::chrono::seconds(ParseNumber("WMRLAB_VIEWER_IDLE_TIMEOUT", *idle, 0, 604800));
+  bool allowed_hosts_given = false;  // the command line's names replace the environment's
   std::optional<std::string> database;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string option = args[i];
@@ -87,8 +115,18 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
     else if (option == "--port") options.http.port = static_cast<unsigned short>(ParseNumber(option, take_value(), 0, 65535));
     else if (option == "--web") options.web_root = take_value();
     else if (option == "--threads") options.http.threads = static_cast<int>(ParseNumber(option, take_value(), 1, 64));
+    else if (option == "--allowed-host") {
+      if (!allowed_hosts_given) options.allowed_hosts.clear();
+      allowed_hosts_given = true;
+      options.allowed_hosts.push_back(take_value());
+    }
+    else if (option == "--max-viewers-per-run")
+      options.max_viewers_per_run = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 100000));
+    else if (option == "--viewer-idle-timeout")
+      options.viewer_idle_timeout = std::chrono::seconds(ParseNumber(option, take_value(), 0, 604800));
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
+  HostAllowlist{options.allowed_hosts};  // throws std::invalid_argument naming a bad --allowed-host
   if (options.data_dir.empty()) throw std::invalid_argument("--data-dir must not be empty");
   if (database && database->empty()) throw std::invalid_argument("--db must not be empty");
   options.database = database ? *database : (std::filesystem::path(options.data_dir) / "wmrlab.db").string();
@@ -134,9 +172,12 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     context->research = &research;
     context->batches = &batches;
     context->tunings = &tunings;
+    context->max_viewers_per_run = options.max_viewers_per_run;
+    context->viewer_idle_timeout = options.viewer_idle_timeout;
 
     RouterOptions router_options;
     router_options.token = options.http.token;
+    router_options.allowed_hosts = options.allowed_hosts;
     std::error_code ec;
     if (std::filesystem::is_directory(options.web_root, ec)) {
       router_options.static_files = std::make_shared<StaticFiles>(options.web_root);

@@ -9,16 +9,19 @@
 // starts the one store writer thread, the simulation workers (server/run_manager.h) and the HTTP +
 // WebSocket server, and serves until SIGINT or SIGTERM, then stops gracefully: connections
 // closed, running and queued runs recorded as interrupted, queued samples written.
-// The token (required to listen on a non-loopback address; then needed by mutating routes and
-// WebSocket upgrades) comes from the WMRLAB_TOKEN environment variable, never the command line,
-// where other users could read it in the process list.
+// The token (required to listen on a non-loopback address; then needed on every route but
+// /api/health and the dashboard's files) comes from the WMRLAB_TOKEN environment variable, never
+// the command line, where other users could read it in the process list. The server answers
+// only to 127.0.0.1, localhost, [::1], its bound address and --allowed-host names (421 else).
 //
 // Exit status: 0 after a signal-initiated stop, 1 when the store or server cannot start, 2 bad
 // usage.
 
+#include <chrono>
 #include <iosfwd>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "server/http_server.h"
 
@@ -30,6 +33,11 @@ struct ServeOptions {
   int workers = 0;                          // 0: one per core
   std::string web_root = std::string(WMRLAB_SOURCE_DIR) + "/web";
   HttpServerOptions http;
+  // Transport: names the server answers to beside the loopback ones (--allowed-host,
+  // WMRLAB_ALLOWED_HOSTS), live viewers per run, idle viewer timeout (0: none).
+  std::vector<std::string> allowed_hosts;
+  std::size_t max_viewers_per_run = 16;
+  std::chrono::seconds viewer_idle_timeout{300};
 };
 
 // `args` are the words after "serve". Shaped like the other entries of main.cc's subcommand

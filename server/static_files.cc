@@ -74,6 +74,11 @@ Response StaticFiles::Serve(std::string_view path) const {
   // The dashboard changes between builds; revalidate instead of caching stale modules.
   response.set(http::field::cache_control, "no-cache");
   response.set("X-Content-Type-Options", "nosniff");
+  // The dashboard drives the server: no other page may frame it (clickjacking), and the
+  // address it was opened with (which may carry ?token=) is not passed on as a Referer.
+  response.set("X-Frame-Options", "DENY");
+  response.set("Content-Security-Policy", "frame-ancestors 'none'");
+  response.set("Referrer-Policy", "no-referrer");
   response.body() = std::move(body);
   response.prepare_payload();
   return response;

@@ -5,7 +5,9 @@
 // symlink (std::filesystem::canonical) and must still lie inside the canonical root, so a
 // symlink pointing out of web/ is not followed out. Directories serve their index.html. Content
 // types come from a fixed table by extension (unknown: application/octet-stream), with
-// X-Content-Type-Options: nosniff so a browser never guesses.
+// X-Content-Type-Options: nosniff so a browser never guesses. Every file is sent with
+// X-Frame-Options: DENY, Content-Security-Policy: frame-ancestors 'none' (no framing) and
+// Referrer-Policy: no-referrer (the page's address may hold ?token=).
 
 #include <cstdint>
 #include <filesystem>

@@ -23,7 +23,8 @@ WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<c
       path_params_(std::move(path_params)),
       registry_(std::move(registry)),
       read_limit_(read_limit),
-      queue_(queue_frames) {}
+      queue_(queue_frames),
+      idle_timer_(ws_.get_executor()) {}
 
 WebSocketSession::~WebSocketSession() { Unregister(); }
 
@@ -40,7 +41,12 @@ void WebSocketSession::Start(Request request) {
   // The HTTP session's read deadline no longer applies; the websocket timeouts take over
   // (handshake, idle pings, close).
   beast::get_lowest_layer(ws_).expires_never();
-  ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+  auto timeouts = websocket::stream_base::timeout::suggested(beast::role_type::server);
+  // Pings at half the idle timeout: a browser answers them, a dead peer does not and is closed
+  // at the idle timeout (without pings, a viewer that only listens would be cut off too).
+  timeouts.keep_alive_pings = true;
+  if (route_.idle_timeout.count() > 0) timeouts.idle_timeout = route_.idle_timeout;
+  ws_.set_option(timeouts);
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& response) { response.set(http::field::server, "wmrlab"); }));
   ws_.read_message_max(read_limit_);
@@ -52,6 +58,8 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
   if (ec) return Finished();
   open_ = true;
   if (closing_) return DoClose();
+  last_activity_ = std::chrono::steady_clock::now();
+  if (route_.idle_timeout.count() > 0) ArmIdleTimer();
   if (!queue_.empty() && !queue_.in_flight()) DoWrite();
   try {
     if (route_.on_open) route_.on_open(shared_from_this());
@@ -71,6 +79,7 @@ void WebSocketSession::DoRead() {
 void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
   // Closed by the peer or by us, a timeout, or a message over read_limit: the session ends.
   if (ec) return Finished();
+  last_activity_ = std::chrono::steady_clock::now();
   const std::string text = beast::buffers_to_string(read_buffer_.data());
   read_buffer_.consume(read_buffer_.size());
   if (ws_.got_text() && route_.on_message && !closing_) {
@@ -113,18 +122,32 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
   queue_.EndWrite();
   if (ec) return;  // the read side reports the broken connection and ends the session
   frames_sent_.fetch_add(1, std::memory_order_relaxed);
+  last_activity_ = std::chrono::steady_clock::now();
   if (closing_) return DoClose();
   if (!queue_.empty()) return DoWrite();
-  if (close_when_sent_) BeginClose(websocket::close_code::normal);
+  if (close_when_sent_) BeginClose(close_when_sent_code_);
+}
+
+void WebSocketSession::ArmIdleTimer() {
+  idle_timer_.expires_at(last_activity_ + route_.idle_timeout);
+  idle_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || self->closing_ || self->finished_) return;
+    // Traffic since the timer was set moved the deadline: wait for the new one.
+    if (std::chrono::steady_clock::now() < self->last_activity_ + self->route_.idle_timeout) return self->ArmIdleTimer();
+    self->BeginClose(websocket::close_code::going_away);
+  });
+}
+
+void WebSocketSession::CloseWhenSentOnStrand(websocket::close_code code) {
+  if (close_when_sent_) return;  // the first reason stands
+  if (queue_.empty() && !queue_.in_flight() && open_) return BeginClose(code);
+  close_when_sent_ = true;
+  close_when_sent_code_ = code;
 }
 
 void WebSocketSession::CloseWhenSent() {
-  net::post(ws_.get_executor(), [self = shared_from_this()] {
-    if (self->queue_.empty() && !self->queue_.in_flight() && self->open_)
-      self->BeginClose(websocket::close_code::normal);
-    else
-      self->close_when_sent_ = true;
-  });
+  net::post(ws_.get_executor(),
+            [self = shared_from_this()] { self->CloseWhenSentOnStrand(websocket::close_code::normal); });
 }
 
 void WebSocketSession::Close() {
@@ -133,8 +156,20 @@ void WebSocketSession::Close() {
 }
 
 void WebSocketSession::Shutdown() {
-  net::post(ws_.get_executor(),
-            [self = shared_from_this()] { self->BeginClose(websocket::close_code::going_away); });
+  net::post(ws_.get_executor(), [self = shared_from_this()] {
+    if (self->open_ && !self->closing_ && self->route_.on_server_stop) {
+      try {
+        self->route_.on_server_stop(self);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "wmrlab websocket: on_server_stop failed: %s\n", e.what());
+      }
+      // Its frames may be posted (Send) rather than queued yet: close once they are written.
+      net::post(self->ws_.get_executor(),
+                [self] { self->CloseWhenSentOnStrand(websocket::close_code::going_away); });
+      return;
+    }
+    self->BeginClose(websocket::close_code::going_away);
+  });
 }
 
 void WebSocketSession::BeginClose(websocket::close_code code) {
@@ -164,6 +199,7 @@ void WebSocketSession::Finished() {
   finished_ = true;
   open_ = false;
   queue_.Clear();
+  idle_timer_.cancel();
   beast::error_code ignored;
   beast::get_lowest_layer(ws_).socket().close(ignored);
   if (route_.on_close) {

@@ -3,8 +3,11 @@
 // the connection's strand; Send and Close may be called from any thread (they post). Outgoing
 // frames wait in a BoundedFrameQueue (a slow viewer loses its oldest frames, counted in
 // frames_dropped()); incoming text messages go to the route's on_message. Timeouts are Beast's
-// suggested server settings (idle ping, handshake and close timeouts); incoming messages are
-// capped at `read_limit` bytes. A frame whose text ends with ':' is an open JSON object (a
+// suggested server settings (handshake and close timeouts) with keep-alive pings, so a dead peer
+// is found within the idle timeout; a route with an idle_timeout also closes a connection on
+// which no message went either way for that long (a forgotten tab on a queued run). Incoming
+// messages are capped at `read_limit` bytes. When the server stops, the route's on_server_stop
+// may queue last frames, and the "going away" close follows them. A frame whose text ends with ':' is an open JSON object (a
 // broadcaster's sample frame ending in `"dropped":`): the session appends its own count of
 // dropped frames and the closing brace as it writes it.
 //
@@ -14,6 +17,7 @@
 // on_close is the moment to forget it.
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -43,7 +47,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void Send(std::string text) { Send(std::make_shared<const std::string>(std::move(text))); }
   // Thread-safe: closes with a normal-closure frame after the frame in flight.
   void Close();
-  void Shutdown() override;  // closes with "going away"
+  void Shutdown() override;  // on_server_stop, then closes with "going away" after its frames
   // Thread-safe: closes normally once every frame queued before the call has been written.
   void CloseWhenSent();
 
@@ -65,6 +69,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void DoClose();
   void Finished();
   void Unregister();
+  void ArmIdleTimer();
+  void CloseWhenSentOnStrand(boost::beast::websocket::close_code code);
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   std::shared_ptr<const Router> router_;  // keeps `route_` alive
@@ -81,6 +87,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   bool close_sent_ = false;
   bool finished_ = false;
   bool close_when_sent_ = false;
+  boost::beast::websocket::close_code close_when_sent_code_ = boost::beast::websocket::close_code::normal;
+  boost::asio::steady_timer idle_timer_;
+  std::chrono::steady_clock::time_point last_activity_;  // a message written or read
   std::string dropped_suffix_;  // of the open frame in flight
   boost::beast::websocket::close_code close_code_ = boost::beast::websocket::close_code::normal;
   std::atomic<std::uint64_t> frames_sent_{0};

@@ -3,7 +3,7 @@
 // catalog, the open run and its socket. The address keeps #run=ID or #compare=ID,ID so a view
 // can be reloaded or shared.
 
-import { api, ApiError, isTerminal } from './js/api.js';
+import { api, ApiError, isTerminal, withTokenDownload } from './js/api.js';
 import { RunSocket } from './js/ws_client.js';
 import { ScenarioForm, element } from './js/param_form.js';
 import { RunView } from './js/run_view.js';
@@ -140,8 +140,8 @@ function setRunHeader(run, extra = '') {
   if (run.message && isTerminal(run.status)) meta.push(element('span', { class: 'muted small', text: ` · ${run.message}` }));
   if (extra) meta.push(element('span', { class: 'muted small', text: ` · ${extra}` }));
   if (isTerminal(run.status)) {
-    meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}/series?format=csv`, download: `wmrlab-run-${run.id}.csv`, title: 'every recorded channel as CSV', text: 'CSV' }));
-    meta.push(element('a', { class: 'small export', href: `/api/runs/${run.id}/export`, download: `wmrlab-run-${run.id}.json`, title: 'the run, its manifest, events and every sample as one JSON document', text: 'JSON' }));
+    meta.push(withTokenDownload(element('a', { class: 'small export', href: `/api/runs/${run.id}/series?format=csv`, download: `wmrlab-run-${run.id}.csv`, title: 'every recorded channel as CSV', text: 'CSV' })));
+    meta.push(withTokenDownload(element('a', { class: 'small export', href: `/api/runs/${run.id}/export`, download: `wmrlab-run-${run.id}.json`, title: 'the run, its manifest, events and every sample as one JSON document', text: 'JSON' })));
     meta.push(...researchButtons(run));
   }
   $('run-meta').replaceChildren(...meta);

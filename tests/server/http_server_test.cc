@@ -39,7 +39,7 @@ using Clock = std::chrono::steady_clock;
 
 class HttpClient {
  public:
-  explicit HttpClient(unsigned short port) : stream_(context_) {
+  explicit HttpClient(unsigned short port) : stream_(context_), port_(port) {
     stream_.expires_after(std::chrono::seconds(10));
     stream_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   }
@@ -47,8 +47,9 @@ class HttpClient {
   http::response<http::string_body> Send(http::verb method, const std::string& target, std::string body = {},
                                          const std::string& token = {}) {
     Request request{method, target, 11};
-    request.set(http::field::host, "127.0.0.1");
+    request.set(http::field::host, "127.0.0.1:" + std::to_string(port_));  // a name the server answers to
     if (!token.empty()) request.set(http::field::authorization, "Bearer " + token);
+    if (!body.empty()) request.set(http::field::content_type, "application/json");
     if (!body.empty() || method == http::verb::post) {
       request.body() = std::move(body);
       request.prepare_payload();
@@ -84,6 +85,7 @@ class HttpClient {
   net::io_context context_;
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
+  unsigned short port_;
 };
 
 http::response<http::string_body> Get(unsigned short port, const std::string& target) {

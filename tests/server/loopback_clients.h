@@ -16,13 +16,13 @@ using tcp = net::ip::tcp;
 
 class HttpTestClient {
  public:
-  explicit HttpTestClient(unsigned short port) : stream_(context_) {
+  explicit HttpTestClient(unsigned short port) : stream_(context_), port_(port) {
     stream_.expires_after(std::chrono::seconds(10));
     stream_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   }
   http::response<http::string_body> Send(http::verb method, const std::string& target, std::string body = {}) {
     Request request{method, target, 11};
-    request.set(http::field::host, "127.0.0.1");
+    request.set(http::field::host, "127.0.0.1:" + std::to_string(port_));  // a name the server answers to
     if (!body.empty() || method == http::verb::post || method == http::verb::patch) {
       request.set(http::field::content_type, "application/json");
       request.body() = std::move(body);
@@ -40,6 +40,7 @@ class HttpTestClient {
   net::io_context context_;
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
+  unsigned short port_;
 };
 
 inline http::response<http::string_body> SendOnce(unsigned short port, http::verb method, const std::string& target,

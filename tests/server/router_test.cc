@@ -149,11 +149,19 @@ TEST(RouterTest, HandlerExceptionsBecomeErrorResponses) {
   EXPECT_EQ(error["message"], "boom");
 }
 
-TEST(RouterTest, TokenGuardsMutatingRoutesOnly) {
+TEST(RouterTest, TokenGuardsEveryRouteButHealth) {
   Router router = MakeRouter({{http::verb::get, "/api/things/{id}", Echo, false},
-                              {http::verb::delete_, "/api/things/{id}", Echo, true}},
+                              {http::verb::delete_, "/api/things/{id}", Echo, true},
+                              {http::verb::get, "/api/health", Echo, false}},
                              "s3cret");
-  EXPECT_EQ(router.Handle(MakeRequest(http::verb::get, "/api/things/1")).result(), http::status::ok);
+  EXPECT_EQ(router.Handle(MakeRequest(http::verb::get, "/api/health")).result(), http::status::ok);
+  ExpectError(router.Handle(MakeRequest(http::verb::get, "/api/things/1")), http::status::unauthorized,
+              "unauthorized");
+  Request read = MakeRequest(http::verb::get, "/api/things/1");
+  read.set(http::field::authorization, "Bearer s3cret");
+  EXPECT_EQ(router.Handle(read).result(), http::status::ok);
+  read.target("/api/things/1?token=s3cret");  // REST takes the header only
+  EXPECT_EQ(ExpectError(router.Handle(read), http::status::unauthorized, "unauthorized")["field"], "token");
   ExpectError(router.Handle(MakeRequest(http::verb::delete_, "/api/things/1")), http::status::unauthorized,
               "unauthorized");
   Request wrong = MakeRequest(http::verb::delete_, "/api/things/1");
@@ -169,6 +177,11 @@ TEST(RouterTest, CrossOriginMutationsAreRefused) {
   Request foreign = MakeRequest(http::verb::delete_, "/api/things/1");
   foreign.set(http::field::origin, "http://evil.example");
   ExpectError(router.Handle(foreign), http::status::forbidden, "cross_origin");
+  // Origin equal to Host proves nothing (the attacker sets both): Host must be one of ours.
+  Request rebound = MakeRequest(http::verb::delete_, "/api/things/1");
+  rebound.set(http::field::host, "evil.example:8080");
+  rebound.set(http::field::origin, "http://evil.example:8080");
+  EXPECT_EQ(ExpectError(router.Handle(rebound), http::status::misdirected_request, "misdirected_host")["field"], "Host");
   Request same = MakeRequest(http::verb::delete_, "/api/things/1");
   same.set(http::field::origin, "http://127.0.0.1:8080");
   EXPECT_EQ(router.Handle(same).result(), http::status::ok);

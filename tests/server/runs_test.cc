@@ -501,7 +501,7 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
     stream.expires_after(std::chrono::seconds(10));
     stream.connect(testing::tcp::endpoint(testing::net::ip::make_address("127.0.0.1"), port()));
     Request upgrade{http::verb::get, target, 11};
-    upgrade.set(http::field::host, "127.0.0.1");
+    upgrade.set(http::field::host, "127.0.0.1:" + std::to_string(port()));
     upgrade.set(http::field::connection, "Upgrade");
     upgrade.set(http::field::upgrade, "websocket");
     upgrade.set(http::field::sec_websocket_key, "dGhlIHNhbXBsZSBub25jZQ==");

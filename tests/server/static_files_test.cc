@@ -84,6 +84,7 @@ TEST_F(StaticFilesTest, RouterServesStaticFilesOutsideApiOnly) {
   options.static_files = std::shared_ptr<const StaticFiles>(std::move(files_));
   Router router({}, {}, options);
   Request request{http::verb::get, "/js/app.mjs", 11};
+  request.set(http::field::host, "localhost:8080");
   EXPECT_EQ(router.Handle(request).body(), "export const x = 1;");
   // An encoded traversal decodes to "/../secret.txt" and is refused like the plain one.
   request.target("/%2e%2e/secret.txt");

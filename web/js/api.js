@@ -20,12 +20,44 @@ export class ApiError extends Error {
   }
 }
 
-// The mutating routes accept a token (Authorization: Bearer) when the server was started with
-// WMRLAB_TOKEN; the page takes it from ?token= in its own address.
+// A server started with WMRLAB_TOKEN wants it on every call but /api/health: as
+// `Authorization: Bearer` on REST (it refuses ?token= there, which would end up in logs) and as
+// ?token= on the WebSocket (ws_client.js). The page takes it from ?token= in its own address.
+// Every body is sent as JSON with its Content-Type (the server refuses others with 415).
 const token = new URLSearchParams(window.location.search).get('token') || '';
 
 export function authToken() {
   return token;
+}
+
+// fetch() with the token header: for answers the JSON client does not parse (CSV, downloads).
+export function fetchWithToken(path, init = {}) {
+  const headers = { ...(init.headers || {}) };
+  if (token) headers.Authorization = `Bearer ${token}`;
+  return fetch(path, { ...init, headers });
+}
+
+// A plain <a href download> cannot send the token header: with a token, a click on the link
+// fetches the file with the header and saves it from memory instead. Returns the anchor.
+export function withTokenDownload(anchor) {
+  if (!token) return anchor;
+  anchor.addEventListener('click', async (event) => {
+    event.preventDefault();
+    const response = await fetchWithToken(anchor.getAttribute('href'));
+    if (!response.ok) {
+      anchor.title = `download failed: HTTP ${response.status}`;
+      return;
+    }
+    const url = URL.createObjectURL(await response.blob());
+    const link = document.createElement('a');
+    link.href = url;
+    link.download = anchor.getAttribute('download') || '';
+    document.body.append(link);
+    link.click();
+    link.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 60000);
+  });
+  return anchor;
 }
 
 async function request(method, path, body) {

@@ -4,7 +4,7 @@
 // the runs differ by seed, golden-run checks, and exports (CSV, JSON, LaTeX, SVG). Data from
 // GET /api/compare, /api/compare/bands, /api/runs/{id}/series and POST /api/runs/{id}/check.
 
-import { api } from './api.js';
+import { api, fetchWithToken } from './api.js';
 import { TimeChart, joinSeries, PALETTE } from './charts.js';
 import { element } from './param_form.js';
 import { bars, band, downloadBlob, downloadSvg, parallelCoordinates, scatter } from './research_plots.js';
@@ -213,7 +213,7 @@ export class ResearchCompare {
   }
 
   async exportText(format, type, filename) {
-    const response = await fetch(`/api/compare${api.compareQuery({ ...this.selection, format })}`);
+    const response = await fetchWithToken(`/api/compare${api.compareQuery({ ...this.selection, format })}`);
     downloadBlob(await response.text(), type, filename);
   }
 
