@@ -58,7 +58,7 @@ int GetStatus(unsigned short port, const std::string& target, std::string* body)
   beast::tcp_stream stream(io);
   stream.connect(net::ip::tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   http::request<http::empty_body> request{http::verb::get, target, 11};
-  request.set(http::field::host, "127.0.0.1");
+  request.set(http::field::host, "127.0.0.1:" + std::to_string(port));  // a name the server answers to
   http::write(stream, request);
   beast::flat_buffer buffer;
   http::response<http::string_body> response;

@@ -62,8 +62,9 @@ http::response<http::string_body> Send(unsigned short port, http::verb method, c
   stream.expires_after(std::chrono::seconds(30));
   stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> request{method, target, 11};
-  request.set(http::field::host, "127.0.0.1");
+  request.set(http::field::host, "127.0.0.1:" + std::to_string(port));  // a name the server answers to
   if (!body.empty()) {
+    request.set(http::field::content_type, "application/json");
     request.body() = body;
     request.prepare_payload();
   }

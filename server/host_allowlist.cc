@@ -34,6 +34,17 @@ std::optional<unsigned> ParsePort(std::string_view digits) {
   return port;
 }
 
+// "[" + address + "]", written out: GCC 12 warns (-Wrestrict, a false positive) on the
+// operator+ spelling.
+std::string Bracketed(std::string_view address) {
+  std::string out;
+  out.reserve(address.size() + 2);
+  out += '[';
+  out += address;
+  out += ']';
+  return out;
+}
+
 bool IsWildcard(std::string_view address) { return address == "0.0.0.0" || address == "::" || address.empty(); }
 
 }  // namespace
@@ -46,7 +57,7 @@ std::optional<HostAndPort> ParseHostAndPort(std::string_view text) {
     if (close == text.npos || close == 1) return std::nullopt;
     const std::string_view address = text.substr(1, close - 1);
     if (!std::all_of(address.begin(), address.end(), IsAddressCharacter)) return std::nullopt;
-    parsed.host = "[" + Lower(address) + "]";
+    parsed.host = Bracketed(Lower(address));
     rest = text.substr(close + 1);
   } else {
     const std::size_t colon = text.find(':');
@@ -67,7 +78,7 @@ HostAllowlist::HostAllowlist(std::vector<std::string> extra_names) {
   for (const std::string& name : extra_names) {
     // A bare IPv6 address ("fe80::1") has more than one ':'; it is meant without a port.
     const bool bare_ipv6 = std::count(name.begin(), name.end(), ':') > 1 && name.front() != '[';
-    auto parsed = ParseHostAndPort(bare_ipv6 ? "[" + name + "]" : name);
+    auto parsed = ParseHostAndPort(bare_ipv6 ? Bracketed(name) : name);
     if (!parsed)
       throw std::invalid_argument("--allowed-host '" + name +
                                   "' is not a host name or address with an optional :port (e.g. lab.example or "
@@ -79,8 +90,12 @@ HostAllowlist::HostAllowlist(std::vector<std::string> extra_names) {
 void HostAllowlist::Bind(std::string_view address, unsigned short port) {
   port_ = port;
   if (IsWildcard(address)) return;
-  const std::string host = address.find(':') != address.npos ? "[" + std::string(address) + "]" : std::string(address);
-  if (auto parsed = ParseHostAndPort(host)) names_.push_back(std::move(*parsed));
+  const std::string host = address.find(':') != address.npos ? Bracketed(address) : std::string(address);
+  auto parsed = ParseHostAndPort(host);
+  if (!parsed) return;
+  for (const HostAndPort& name : names_)
+    if (name.host == parsed->host && !name.port) return;  // 127.0.0.1 is on the list already
+  names_.push_back(std::move(*parsed));
 }
 
 bool HostAllowlist::Allows(const HostAndPort& candidate) const {
@@ -115,8 +130,11 @@ std::string HostAllowlist::Describe() const {
   for (const HostAndPort& name : names_) {
     if (!out.empty()) out += ", ";
     out += name.host;
-    if (name.port) out += ":" + std::to_string(*name.port);
-    else if (port_ != 0) out += ":" + std::to_string(port_);
+    const unsigned port = name.port.value_or(port_);
+    if (port != 0) {
+      out += ':';
+      out += std::to_string(port);
+    }
   }
   return out;
 }

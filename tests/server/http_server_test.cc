@@ -169,7 +169,7 @@ class ServerTest : public ::testing::Test {
          [](const std::shared_ptr<WebSocketSession>& session, std::string_view text) {
            session->Send("echo: " + std::string(text));
          },
-         nullptr});
+         nullptr, nullptr, {}});
     // Floods a viewer with 64 KiB frames, then a small "last" frame.
     websocket_routes.push_back({"/ws/flood", nullptr,
                                 [opened](const std::shared_ptr<WebSocketSession>& session) {
@@ -179,7 +179,7 @@ class ServerTest : public ::testing::Test {
                                   std::lock_guard lock(opened->mutex);
                                   opened->session = session;
                                 },
-                                nullptr, nullptr});
+                                nullptr, nullptr, nullptr, {}});
     RouterOptions router_options;
     router_options.token = options.token;
     router_ = std::make_shared<const Router>(std::move(routes), std::move(websocket_routes), router_options);

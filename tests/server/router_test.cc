@@ -204,7 +204,7 @@ TEST(RouterTest, UnsafeHeaderValuesNeverLeave) {
 
 TEST(RouterTest, WebSocketPathsAnswerPlainRequestsWith426) {
   RouterOptions options;
-  Router router({}, {WebSocketRoute{"/ws/runs/{id}", nullptr, nullptr, nullptr, nullptr}}, options);
+  Router router({}, {WebSocketRoute{"/ws/runs/{id}", nullptr, nullptr, nullptr, nullptr, nullptr, {}}}, options);
   ExpectError(router.Handle(MakeRequest(http::verb::get, "/ws/runs/1")), http::status::upgrade_required,
               "upgrade_required");
   ExpectError(router.Handle(MakeRequest(http::verb::get, "/ws/other")), http::status::not_found, "not_found");
@@ -219,7 +219,7 @@ TEST(RouterTest, UpgradeChecksTokenOriginAndRoute) {
                            return ErrorResponse(http::status::not_found, "run_not_found", "no run", "id");
                          return std::nullopt;
                        },
-                       nullptr, nullptr, nullptr};
+                       nullptr, nullptr, nullptr, nullptr, {}};
   Router router({}, {route}, options);
   auto decision = router.Upgrade(MakeRequest(http::verb::get, "/ws/runs/1"));
   ASSERT_TRUE(decision.refusal);

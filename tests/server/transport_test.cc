@@ -78,13 +78,30 @@ Handshake TryUpgrade(websocket::stream<beast::tcp_stream>& ws, unsigned short po
   websocket::response_type response;
   beast::error_code ec;
   ws.handshake(response, host, target, ec);
-  return {response.result_int(), response.body()};
+  return {static_cast<int>(response.result_int()), response.body()};
 }
+// The same handshake as a plain request, to read a refusal's status and body (Beast's client
+// handshake does not hand them back).
 Handshake TryUpgrade(unsigned short port, const std::string& host, const std::string& target,
                      const Headers& headers = {}) {
+  Headers upgrade = headers;
+  upgrade["Host"] = host;
+  upgrade["Connection"] = "Upgrade";
+  upgrade["Upgrade"] = "websocket";
+  upgrade["Sec-WebSocket-Key"] = "dGhlIHNhbXBsZSBub25jZQ==";
+  upgrade["Sec-WebSocket-Version"] = "13";
   net::io_context context;
-  websocket::stream<beast::tcp_stream> ws(context);
-  return TryUpgrade(ws, port, host, target, headers);
+  beast::tcp_stream stream(context);
+  stream.expires_after(std::chrono::seconds(10));
+  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  Request request{http::verb::get, target, 11};
+  for (const auto& [name, value] : upgrade) request.set(name, value);
+  http::write(stream, request);
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  http::read_header(stream, buffer, parser);
+  if (parser.get().result_int() != 101) http::read(stream, buffer, parser);
+  return {static_cast<int>(parser.get().result_int()), parser.get().body()};
 }
 
 json ErrorOf(const std::string& body) {
@@ -96,17 +113,17 @@ std::string LongRun(double duration = 60) {
   return json{{"preset", "kanayama-circle"}, {"overrides", {{"/realtime_factor", 1}, {"/duration", duration}}}}.dump();
 }
 
+struct TransportConfig {
+  std::string token;
+  std::vector<std::string> allowed_hosts;
+  std::size_t max_viewers_per_run = 16;
+  std::chrono::seconds viewer_idle_timeout{300};
+  int workers = 2;
+};
+
 class TransportTest : public ::testing::Test {
  protected:
-  struct Config {
-    std::string token;
-    std::vector<std::string> allowed_hosts;
-    std::size_t max_viewers_per_run = 16;
-    std::chrono::seconds viewer_idle_timeout{300};
-    int workers = 2;
-  };
-
-  void Start(Config config = Config{}) {
+  void Start(const TransportConfig& config = TransportConfig()) {
     store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
     writer_ = std::make_unique<StoreWriter>(*store_);
     runs_ = std::make_unique<RunManager>(*store_, *writer_, RunManagerOptions{config.workers});
@@ -221,13 +238,15 @@ TEST_F(TransportTest, ForeignHostGets421OnEveryRouteFileAndUpgrade) {
 }
 
 TEST_F(TransportTest, LoopbackNamesAndAllowedHostsAreServedOthersNot) {
-  Start(Config{.allowed_hosts = {"lab.example", "Other.Example:8443"}});
+  TransportConfig config;
+  config.allowed_hosts = {"lab.example", "Other.Example:8443"};
+  Start(config);
   const std::string p = std::to_string(port());
-  for (const std::string host : {"127.0.0.1:" + p, "localhost:" + p, "LOCALHOST:" + p, "[::1]:" + p,
+  for (const std::string& host : std::vector<std::string>{"127.0.0.1:" + p, "localhost:" + p, "LOCALHOST:" + p, "[::1]:" + p,
                                  "lab.example:" + p, "other.example:8443"})
     EXPECT_EQ(SendRaw(port(), http::verb::get, "/api/health", {{"Host", host}}).result_int(), 200) << host;
   const std::string other_port = std::to_string(port() == 65535 ? 65534 : port() + 1);
-  for (const std::string host : {"127.0.0.1:" + other_port, "localhost", "127.0.0.1", "lab.example:" + other_port,
+  for (const std::string& host : std::vector<std::string>{"127.0.0.1:" + other_port, "localhost", "127.0.0.1", "lab.example:" + other_port,
                                  "other.example:" + p, "evil.example:" + p, "localhost.:" + p, "user@localhost:" + p,
                                  "127.0.0.2:" + p, ""})
     EXPECT_EQ(SendRaw(port(), http::verb::get, "/api/health", {{"Host", host}}).result_int(), 421) << host;
@@ -238,12 +257,12 @@ TEST_F(TransportTest, ForeignOriginGets403EvenOnReads) {
   const std::int64_t id = StartRun(LongRun());
   const std::string p = std::to_string(port());
   const std::string other_port = std::to_string(port() == 65535 ? 65534 : port() + 1);
-  for (const std::string origin : {"http://evil.example:" + p, "null", "https://127.0.0.1:" + p,
+  for (const std::string& origin : std::vector<std::string>{"http://evil.example:" + p, "null", "https://127.0.0.1:" + p,
                                    "http://127.0.0.1:" + other_port, "http://localhost:" + other_port,
                                    "file://", "http://127.0.0.1:" + p + "/x"}) {
     Headers headers = Good();
     headers["Origin"] = origin;
-    for (const std::string target : {"/api/runs", "/api/runs/" + std::to_string(id) + "/series", "/"}) {
+    for (const std::string& target : std::vector<std::string>{"/api/runs", "/api/runs/" + std::to_string(id) + "/series", "/"}) {
       auto response = SendRaw(port(), http::verb::get, target, headers);
       EXPECT_EQ(response.result_int(), 403) << origin << " " << target << ": " << response.body();
       EXPECT_EQ(ErrorOf(response.body()).value("code", ""), "cross_origin");
@@ -253,7 +272,7 @@ TEST_F(TransportTest, ForeignOriginGets403EvenOnReads) {
     EXPECT_EQ(TryUpgrade(port(), Self(), "/ws/runs/" + std::to_string(id), {{"Origin", origin}}).status, 403) << origin;
   }
   // The dashboard's own origins, under any of the server's names.
-  for (const std::string origin : {"http://127.0.0.1:" + p, "http://localhost:" + p, "http://[::1]:" + p}) {
+  for (const std::string& origin : std::vector<std::string>{"http://127.0.0.1:" + p, "http://localhost:" + p, "http://[::1]:" + p}) {
     Headers headers = Good();
     headers["Origin"] = origin;
     EXPECT_EQ(SendRaw(port(), http::verb::get, "/api/runs", headers).result_int(), 200) << origin;
@@ -264,7 +283,7 @@ TEST_F(TransportTest, ForeignOriginGets403EvenOnReads) {
 TEST_F(TransportTest, BodyWithoutJsonContentTypeGets415) {
   Start();
   const std::string body = LongRun(0.5);
-  for (const std::string type : {"", "text/plain", "application/x-www-form-urlencoded", "multipart/form-data",
+  for (const std::string& type : std::vector<std::string>{"", "text/plain", "application/x-www-form-urlencoded", "multipart/form-data",
                                  "application/jsonx", "text/json"}) {
     Headers headers = Good();
     if (!type.empty()) headers["Content-Type"] = type;
@@ -286,7 +305,9 @@ TEST_F(TransportTest, BodyWithoutJsonContentTypeGets415) {
 // ---- defect 8: the token ----
 
 TEST_F(TransportTest, WithATokenEveryRouteButHealthAndThePageNeedsTheBearerHeader) {
-  Start(Config{.token = "s3cret-token"});
+  TransportConfig config;
+  config.token = "s3cret-token";
+  Start(config);
   const std::int64_t id = StartRun(LongRun(0.2));
   const std::string run = "/api/runs/" + std::to_string(id);
   const Headers anonymous{{"Host", Self()}};
@@ -307,7 +328,7 @@ TEST_F(TransportTest, WithATokenEveryRouteButHealthAndThePageNeedsTheBearerHeade
   }
   EXPECT_EQ(SendRaw(port(), http::verb::post, "/api/runs", Json(anonymous), LongRun(1)).result_int(), 401);
   Headers wrong = Json(anonymous);
-  for (const std::string bad : {"Bearer s3cret-tokem", "Bearer s3cret", "Bearer s3cret-token-and-more", "s3cret-token",
+  for (const std::string& bad : std::vector<std::string>{"Bearer s3cret-tokem", "Bearer s3cret", "Bearer s3cret-token-and-more", "s3cret-token",
                                 "Bearer "}) {
     wrong["Authorization"] = bad;
     EXPECT_EQ(SendRaw(port(), http::verb::get, "/api/runs", wrong).result_int(), 401) << bad;
@@ -383,7 +404,9 @@ TEST(HostAllowlistTest, ParsesNamesAddressesAndPorts) {
 // ---- defect 5 (viewers): cap and idle timeout ----
 
 TEST_F(TransportTest, ViewersBeyondThePerRunCapGet503BeforeTheUpgrade) {
-  Start(Config{.max_viewers_per_run = 2});
+  TransportConfig config;
+  config.max_viewers_per_run = 2;
+  Start(config);
   const std::int64_t id = StartRun(LongRun());
   const std::string target = "/ws/runs/" + std::to_string(id);
   net::io_context context;
@@ -416,25 +439,35 @@ TEST_F(TransportTest, ViewersBeyondThePerRunCapGet503BeforeTheUpgrade) {
 
 TEST_F(TransportTest, IdleViewerIsClosedButAWatchedRunIsNot) {
   // One worker: the second run stays queued, so its viewer receives nothing at all.
-  Start(Config{.viewer_idle_timeout = std::chrono::seconds(1), .workers = 1});
+  TransportConfig config;
+  config.viewer_idle_timeout = std::chrono::seconds(1);
+  config.workers = 1;
+  Start(config);
   const std::int64_t running = StartRun(LongRun());
   const std::int64_t queued = StartRun(LongRun());
   net::io_context context;
   websocket::stream<beast::tcp_stream> idle(context), watching(context);
   ASSERT_EQ(TryUpgrade(idle, port(), Self(), "/ws/runs/" + std::to_string(queued)).status, 101);
   ASSERT_EQ(TryUpgrade(watching, port(), Self(), "/ws/runs/" + std::to_string(running) + "?rate=10").status, 101);
+  // Both clients read at once (a reading client answers the server's pings, as a browser does):
+  // the idle one is closed by the server, the watching one keeps getting frames.
+  beast::error_code idle_ec;
+  std::thread idle_reader([&] {
+    beast::flat_buffer idle_buffer;
+    idle.read(idle_buffer, idle_ec);  // the client's own idle limit is 30 s; the server's is 1 s
+  });
+  // 30 frames at 10 Hz: well past the 1 s idle timeout.
   beast::flat_buffer buffer;
   beast::error_code ec;
-  idle.read(buffer, ec);  // the client's own idle limit is 30 s; the server's is 1 s
-  EXPECT_EQ(ec, websocket::error::closed) << ec.message();
-  EXPECT_EQ(idle.reason().code, websocket::close_code::going_away);
-  // The watched run's viewer keeps getting frames past the idle timeout: 30 frames at 10 Hz.
   int frames = 0;
   for (; frames < 30; ++frames) {
     buffer.consume(buffer.size());
     watching.read(buffer, ec);
     if (ec) break;
   }
+  idle_reader.join();
+  EXPECT_EQ(idle_ec, websocket::error::closed) << idle_ec.message();
+  EXPECT_EQ(idle.reason().code, websocket::close_code::going_away);
   EXPECT_EQ(frames, 30) << ec.message();
   std::printf("[figure] idle viewer closed with code %d; watching viewer got %d frames\n",
               static_cast<int>(idle.reason().code), frames);

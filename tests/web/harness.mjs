@@ -61,7 +61,9 @@ export async function until(what, check, timeoutMs = 20000, intervalMs = 200) {
 
 // Starts the server and a browser page. `beforeLoad(page)` runs before any navigation (e.g. to
 // route WebSockets, which must be patched before the page opens them).
-export async function startSession({ beforeLoad } = {}) {
+// `token`: start the server with WMRLAB_TOKEN set; getJson/sendJson then send it as a Bearer
+// header (the page itself must be opened as /?token=...).
+export async function startSession({ beforeLoad, token = '' } = {}) {
   assert.ok(fs.existsSync(binary), `no server binary at ${binary} (set WMRLAB_BINARY)`);
   assert.ok(fs.existsSync(chromiumPath), `no Chromium at ${chromiumPath} (scripts/setup --browser installs it)`);
   assert.ok(fs.existsSync(path.join(repo, 'web', 'node_modules', 'uplot', 'dist', 'uPlot.esm.js')), 'uPlot missing: run scripts/setup (npm ci --prefix web)');
@@ -70,7 +72,7 @@ export async function startSession({ beforeLoad } = {}) {
   const log = { text: '' };
   const server = spawn(binary, ['serve', '--port', '0', '--db', path.join(scratch, 'data', 'wmrlab.db'), '--web', path.join(repo, 'web')], {
     cwd: repo,
-    env: { ...process.env, WMRLAB_TOKEN: '' },
+    env: { ...process.env, WMRLAB_TOKEN: token },
     stdio: ['ignore', 'pipe', 'pipe'],
   });
   const base = await waitForListening(server, log);
@@ -88,6 +90,7 @@ export async function startSession({ beforeLoad } = {}) {
   });
   if (beforeLoad) await beforeLoad(page);
 
+  const auth = token ? { Authorization: `Bearer ${token}` } : {};
   const session = {
     base,
     page,
@@ -95,14 +98,14 @@ export async function startSession({ beforeLoad } = {}) {
     serverLog: () => log.text,
 
     async getJson(route) {
-      const response = await fetch(`${base}${route}`);
+      const response = await fetch(`${base}${route}`, { headers: auth });
       const body = await response.json();
       assert.ok(response.ok, `GET ${route}: ${response.status} ${JSON.stringify(body)}`);
       return body;
     },
 
     async sendJson(method, route, body) {
-      const response = await fetch(`${base}${route}`, { method, headers: { 'Content-Type': 'application/json' }, body: body === undefined ? undefined : JSON.stringify(body) });
+      const response = await fetch(`${base}${route}`, { method, headers: { 'Content-Type': 'application/json', ...auth }, body: body === undefined ? undefined : JSON.stringify(body) });
       const text = await response.text();
       return { status: response.status, body: text ? JSON.parse(text) : null };
     },
