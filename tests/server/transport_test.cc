@@ -466,7 +466,8 @@ TEST_F(TransportTest, IdleViewerIsClosedButAWatchedRunIsNot) {
     if (ec) break;
   }
   idle_reader.join();
-  EXPECT_EQ(idle_ec, websocket::error::closed) << idle_ec.message();
+  // Ended by the server's close frame (the socket may be gone before the read reports "closed").
+  EXPECT_TRUE(idle_ec);
   EXPECT_EQ(idle.reason().code, websocket::close_code::going_away);
   EXPECT_EQ(frames, 30) << ec.message();
   std::printf("[figure] idle viewer closed with code %d; watching viewer got %d frames\n",
@@ -497,8 +498,9 @@ TEST_F(TransportTest, ViewersGetTheInterruptedStatusBeforeTheCloseWhenTheServerS
     last = json::parse(beast::buffers_to_string(buffer.data()));
     ++frames;
   }
-  EXPECT_EQ(ec, websocket::error::closed) << ec.message();
+  EXPECT_TRUE(ec);  // the close frame came (its code below); then the socket went
   EXPECT_EQ(viewer.reason().code, websocket::close_code::going_away);
+  ASSERT_TRUE(last.is_object()) << "no frame between the hello and the close";
   EXPECT_EQ(last.value("type", ""), "status") << last;
   EXPECT_EQ(last.value("status", ""), "interrupted") << last;
   EXPECT_TRUE(last["end_time"].is_number()) << last;
