@@ -1,5 +1,6 @@
 #include "server/api_routes.h"
 
+#include <algorithm>
 #include <bit>
 #include <cctype>
 #include <charconv>
@@ -9,6 +10,7 @@
 #include <limits>
 
 #include "server/json_response.h"
+#include "server/series_stream.h"
 #include "sim/validation.h"
 
 namespace wmrlab {
@@ -64,64 +66,6 @@ Store& RequireStore(const ApiContext& context) {
 ApiError RunNotFound(std::int64_t id) {
   return ApiError(http::status::not_found, "run_not_found", "no run " + std::to_string(id), "id",
                   "GET /api/runs lists the stored runs");
-}
-
-// "t,x,y": the series' channel names, comma-separated (the CSV header row, the f64 layout header).
-std::string ChannelList(const Series& series) {
-  std::string list;
-  for (std::size_t c = 0; c < series.channels.size(); ++c) list += (c ? "," : "") + series.channels[c];
-  return list;
-}
-
-// One header line of channel names, then one line per sample; shortest round-trip numbers,
-// empty cells for NaN/Inf.
-Response CsvResponse(const Series& series) {
-  std::string body = ChannelList(series);
-  body += '\n';
-  const std::size_t rows = series.columns.empty() ? 0 : series.columns.front().size();
-  body.reserve(body.size() + rows * series.channels.size() * 12);
-  char number[32];
-  for (std::size_t row = 0; row < rows; ++row) {
-    for (std::size_t c = 0; c < series.columns.size(); ++c) {
-      if (c) body += ',';
-      const double value = series.columns[c][row];
-      if (!std::isfinite(value)) continue;
-      const auto result = std::to_chars(number, number + sizeof number, value);
-      body.append(number, result.ptr);
-    }
-    body += '\n';
-  }
-  Response response{http::status::ok, 11};
-  response.set(http::field::content_type, "text/csv; charset=utf-8");
-  response.body() = std::move(body);
-  response.prepare_payload();
-  return response;
-}
-
-// The columns as raw little-endian IEEE-754 doubles, channel after channel (window rows each),
-// for clients that read numbers, not text (a browser: new Float64Array(await r.arrayBuffer())).
-// Every value comes back bit for bit, NaN and infinities included, and no number is formatted:
-// shortest round-trip text costs about 100 ns a number, which is most of a large JSON response.
-// The layout travels in headers, so the body stays a plain array.
-Response Float64Response(const Series& series) {
-  static_assert(std::endian::native == std::endian::little, "the f64 format is little-endian");
-  const std::size_t rows = series.columns.empty() ? 0 : series.columns.front().size();
-  std::string body;
-  body.resize(rows * series.columns.size() * sizeof(double));
-  char* out = body.data();
-  for (const auto& column : series.columns) {
-    std::memcpy(out, column.data(), column.size() * sizeof(double));
-    out += column.size() * sizeof(double);
-  }
-  Response response{http::status::ok, 11};
-  response.set(http::field::content_type, "application/octet-stream");
-  response.set("X-Wmrlab-Channels", ChannelList(series));
-  response.set("X-Wmrlab-Rows", std::to_string(rows));
-  response.set("X-Wmrlab-Total-Samples", std::to_string(series.total_samples));
-  response.set("X-Wmrlab-Downsampled", series.downsampled ? "minmax" : "none");
-  response.body() = std::move(body);
-  response.prepare_payload();
-  return response;
 }
 
 }  // namespace
@@ -270,34 +214,24 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
   if (query.t_from && query.t_to && *query.t_from > *query.t_to)
     throw ApiError(http::status::bad_request, "invalid_parameter", "from must not exceed to", "from");
 
-  std::optional<Series> series;
+  // Located first (t's chunk index only), then read a few chunks at a time (server/series_stream.h):
+  // streamed as it is read, or min/max-downsampled on the way into max_points rows, which are
+  // then answered whole (max_points bounds them).
+  Store& store = RequireStore(context);
+  const SeriesFormat series_format =
+      format == "csv" ? SeriesFormat::kCsv : format == "f64" ? SeriesFormat::kFloat64 : SeriesFormat::kJson;
   try {
-    series = RequireStore(context).GetSeries(id, query);
+    std::optional<SeriesPlan> plan = store.PlanSeries(id, query);
+    if (!plan) throw RunNotFound(id);
+    if (!query.max_points || plan->window_samples <= *query.max_points)
+      return StreamedSeriesResponse(store, id, std::move(*plan), series_format);
+    return SeriesResponse(id, DownsampleSeries(store, id, *plan, *query.max_points), series_format);
   } catch (const UnknownChannelError& e) {
     std::string available;
     for (const auto& name : e.available()) available += (available.empty() ? "" : ", ") + name;
     throw ApiError(http::status::bad_request, "unknown_channel", "run " + std::to_string(id) + " has no channel " +
                    Quoted(e.channel()), "channels", available.empty() ? "the run has not recorded yet" : "available: " + available);
   }
-  if (!series) throw RunNotFound(id);
-  if (format == "csv") return CsvResponse(*series);
-  if (format == "f64") return Float64Response(*series);
-
-  // Written directly rather than through a json DOM: a 100k-sample series is 100k numbers per
-  // channel, and to_chars into one string is several times faster than building nodes.
-  std::string body = "{\"run_id\":" + std::to_string(id) + ",\"channels\":" + SafeDump(series->channels) +
-                     ",\"total_samples\":" + std::to_string(series->total_samples) +
-                     ",\"window_samples\":" + std::to_string(series->window_samples) +
-                     ",\"downsampled\":" + (series->downsampled ? "true" : "false") + ",\"downsampling\":" +
-                     (series->downsampled ? "\"minmax\"" : "\"none\"") + ",\"values\":{";
-  for (std::size_t c = 0; c < series->channels.size(); ++c) {
-    if (c) body += ',';
-    body += SafeDump(json(series->channels[c]));
-    body += ':';
-    AppendJsonNumbers(body, series->columns[c]);
-  }
-  body += "}}";
-  return JsonTextResponse(http::status::ok, std::move(body));
 }
 
 Response HandleListEvents(const ApiContext& context, const RouteRequest& request) {
@@ -468,13 +402,42 @@ json OpenApiDocument(const std::string& version) {
           {"paths", std::move(paths)}};
 }
 
+namespace {
+
+// The routes whose handlers read many rows or build scenarios: they run on the HTTP server's
+// request pool, never on an I/O thread (server/http_server.h), so that health, the page and the
+// live viewers stay responsive while they work. Health, catalog, presets and static files are
+// light and stay inline.
+bool RunsOffTheIoThreads(const RouteSpec& spec) {
+  static const std::vector<std::pair<http::verb, std::string_view>> kHeavy = {
+      {http::verb::get, "/api/runs"},
+      {http::verb::post, "/api/runs"},
+      {http::verb::get, "/api/runs/{id}"},
+      {http::verb::get, "/api/runs/{id}/series"},
+      {http::verb::get, "/api/runs/{id}/events"},
+      {http::verb::get, "/api/runs/{id}/export"},
+      {http::verb::get, "/api/runs/{id}/manifest"},
+      {http::verb::post, "/api/runs/{id}/check"},
+      {http::verb::post, "/api/runs/{id}/rerun"},
+      {http::verb::get, "/api/compare"},
+      {http::verb::get, "/api/compare/bands"},
+      {http::verb::post, "/api/batches"},
+      {http::verb::post, "/api/tunings"},
+      {http::verb::post, "/api/tunings/{id}/apply"},
+  };
+  return std::any_of(kHeavy.begin(), kHeavy.end(),
+                     [&](const auto& heavy) { return heavy.first == spec.method && heavy.second == spec.pattern; });
+}
+
+}  // namespace
+
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context) {
   std::vector<Route> routes;
   for (const RouteSpec& spec : RouteSpecs()) {
     auto handler = spec.handler;
     routes.push_back({spec.method, spec.pattern,
                       [context, handler](const RouteRequest& request) { return handler(*context, request); },
-                      spec.mutating});
+                      spec.mutating, RunsOffTheIoThreads(spec)});
   }
   return routes;
 }

@@ -1,15 +1,21 @@
 #include "server/http_server.h"
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <optional>
+#include <sstream>
+
+#include <sys/resource.h>
 
 #include "server/beast.h"
 
 #include "server/json_response.h"
+#include "server/request_pool.h"
 #include "server/session_registry.h"
+#include "server/streamed_body.h"
 #include "server/websocket_session.h"
 
 namespace wmrlab {
@@ -25,6 +31,54 @@ struct ServerShared {
   HttpServerOptions options;
   std::shared_ptr<const Router> router;
   std::shared_ptr<SessionRegistry> registry = std::make_shared<SessionRegistry>();
+  std::shared_ptr<ConnectionLimiter> limiter;  // set by Start
+  std::shared_ptr<RequestPool> pool;           // set by Start
+  std::atomic<int> refusals_in_flight{0};
+};
+
+// Refusals being written at once; beyond, a refused connection is closed without an answer
+// (each one holds a descriptor for up to kRefusalTime).
+constexpr int kMaxRefusalsInFlight = 16;
+constexpr std::chrono::seconds kRefusalTime{1};
+
+// Answers a connection over a cap with a short 503 and closes it, without reading its request:
+// the answer is written at once, then whatever the client sends is discarded until it closes
+// (so that our close does not reset the answer away), for at most kRefusalTime.
+class ConnectionRefusal : public std::enable_shared_from_this<ConnectionRefusal> {
+ public:
+  ConnectionRefusal(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, const std::string& reason)
+      : stream_(std::move(socket)), shared_(std::move(shared)) {
+    Response response = ErrorResponse(http::status::service_unavailable, "too_many_connections", reason, "",
+                                      "close idle connections (viewers, keep-alive) and try again");
+    response.set(http::field::retry_after, "1");
+    response.keep_alive(false);
+    std::ostringstream text;
+    text << response;
+    text_ = text.str();
+    ++shared_->refusals_in_flight;
+  }
+  ~ConnectionRefusal() { --shared_->refusals_in_flight; }
+
+  void Run() {
+    stream_.expires_after(kRefusalTime);
+    net::async_write(stream_, net::buffer(text_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      beast::error_code ignored;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+      if (!ec) self->Drain();
+    });
+  }
+
+ private:
+  void Drain() {
+    stream_.async_read_some(net::buffer(drain_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (!ec) self->Drain();  // until the client closes or kRefusalTime is over
+    });
+  }
+
+  beast::tcp_stream stream_;
+  std::shared_ptr<ServerShared> shared_;
+  std::string text_;
+  std::array<char, 4096> drain_{};
 };
 
 bool IsHttpParseError(const beast::error_code& ec) {
@@ -33,8 +87,8 @@ bool IsHttpParseError(const beast::error_code& ec) {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession>, public StoppableSession {
  public:
-  HttpSession(tcp::socket&& socket, std::shared_ptr<ServerShared> shared)
-      : stream_(std::move(socket)), shared_(std::move(shared)) {}
+  HttpSession(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, std::shared_ptr<const void> slot)
+      : stream_(std::move(socket)), shared_(std::move(shared)), slot_(std::move(slot)) {}
 
   ~HttpSession() override {
     if (registry_id_ != 0) shared_->registry->Remove(registry_id_);
@@ -54,11 +108,20 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   }
 
  private:
+  // The headers first, within the header timeout (a slowloris client that trickles them in
+  // is cut off then, and so is an idle keep-alive connection); then the body, if any.
   void DoRead() {
     if (closing_) return Close();
     parser_.emplace();
     parser_->body_limit(shared_->options.body_limit);
     parser_->header_limit(static_cast<std::uint32_t>(shared_->options.header_limit));
+    stream_.expires_after(std::min(shared_->options.header_timeout, shared_->options.read_timeout));
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&HttpSession::OnHeader, shared_from_this()));
+  }
+
+  void OnHeader(beast::error_code ec, std::size_t bytes) {
+    if (ec || parser_->is_done()) return OnRead(ec, bytes);
     stream_.expires_after(shared_->options.read_timeout);
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
   }
@@ -88,10 +151,114 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
 
     Request request = parser_->release();
     if (websocket::is_upgrade(request)) return Upgrade(std::move(request));
+    if (shared_->router->Offloads(request)) return Offload(std::move(request));
+    StreamedBodyScope scope;
     Response response = shared_->router->Handle(request);
+    Reply(request, std::move(response), scope.TakeProducer());
+  }
+
+  // Runs the handler on the request pool; the answer comes back to this session's strand.
+  // `writing_` stays set meanwhile, so that a graceful stop waits for the answer.
+  void Offload(Request request) {
+    auto job_request = std::make_shared<Request>(std::move(request));
+    auto executor = stream_.get_executor();
+    writing_ = true;
+    const bool admitted = shared_->pool->TryPost([self = shared_from_this(), job_request, executor] {
+      StreamedBodyScope scope;
+      auto response = std::make_shared<Response>(self->shared_->router->Handle(*job_request));
+      std::shared_ptr<BodyProducer> producer = scope.TakeProducer();
+      net::post(executor, [self, job_request, response, producer] {
+        self->writing_ = false;
+        self->Reply(*job_request, std::move(*response), producer);
+      });
+    });
+    if (admitted) return;
+    writing_ = false;
+    Response busy = ErrorResponse(http::status::service_unavailable, "busy",
+                                  "the server already has " + std::to_string(shared_->pool->queue_limit()) +
+                                      " heavy requests (series, exports, comparisons, new runs) waiting",
+                                  "", "retry after the Retry-After delay");
+    busy.set(http::field::retry_after, "1");
+    Reply(*job_request, std::move(busy), nullptr);
+  }
+
+  void Reply(const Request& request, Response response, std::shared_ptr<BodyProducer> producer) {
     response.version(request.version());
     response.keep_alive(request.keep_alive());
+    if (producer) return StartStream(std::move(response), std::move(producer), request.method() == http::verb::head);
     Send(std::move(response), !request.keep_alive());
+  }
+
+  // A streamed body: the header with chunked transfer encoding (HTTP/1.0: no length, the close
+  // ends the body), then one chunk per piece. The next piece is produced on the request pool
+  // only once the previous one is written, so a slow client slows the producer instead of
+  // piling pieces up in memory; a failed write or a graceful stop drops the producer.
+  void StartStream(Response head, std::shared_ptr<BodyProducer> producer, bool head_only) {
+    chunked_ = head.version() >= 11;
+    head.erase(http::field::content_length);
+    if (chunked_) head.chunked(true);
+    else head.keep_alive(false);
+    response_ = std::move(head);
+    response_.keep_alive(response_.keep_alive() && !closing_);
+    close_after_write_ = !response_.keep_alive();
+    producer_ = head_only ? nullptr : std::move(producer);
+    writing_ = true;
+    serializer_.emplace(response_);
+    stream_.expires_after(shared_->options.write_timeout);
+    http::async_write_header(stream_, *serializer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->EndStream(ec);
+      if (!self->producer_) return self->EndStream({});  // HEAD: the headers are the whole answer
+      self->ProduceNext();
+    });
+  }
+
+  void ProduceNext() {
+    if (closing_) return EndStream(net::error::operation_aborted);  // stopping: cut the body off
+    stream_.expires_never();  // producing is not the client's time
+    auto executor = stream_.get_executor();
+    shared_->pool->Post([self = shared_from_this(), producer = producer_, executor] {
+      auto piece = std::make_shared<std::optional<std::string>>();
+      bool failed = false;
+      try {
+        *piece = producer->Next();
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "wmrlab server: a streamed body failed: %s\n", e.what());
+        failed = true;
+      }
+      net::post(executor, [self, piece, failed] { self->OnPiece(std::move(*piece), failed); });
+    });
+  }
+
+  void OnPiece(std::optional<std::string> piece, bool failed) {
+    if (failed) return EndStream(net::error::operation_aborted);
+    stream_.expires_after(shared_->options.write_timeout);
+    auto on_written = [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->EndStream(ec);
+      self->ProduceNext();
+    };
+    if (!piece) {
+      producer_.reset();
+      if (!chunked_) return EndStream({});
+      return net::async_write(stream_, http::make_chunk_last(), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+        self->EndStream(ec);
+      });
+    }
+    if (piece->empty()) return ProduceNext();  // an empty chunk would end the body
+    piece_ = std::move(*piece);
+    if (chunked_) return net::async_write(stream_, http::make_chunk(net::buffer(piece_)), std::move(on_written));
+    net::async_write(stream_, net::buffer(piece_), std::move(on_written));
+  }
+
+  void EndStream(beast::error_code ec) {
+    producer_.reset();
+    serializer_.reset();
+    piece_.clear();
+    piece_.shrink_to_fit();
+    if (ec || !chunked_) {
+      writing_ = false;
+      return Close();
+    }
+    OnWrite(ec, 0);
   }
 
   void Upgrade(Request request) {
@@ -109,6 +276,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
                                                       std::move(decision.path_params), shared_->registry,
                                                       shared_->options.websocket_queue_frames,
                                                       shared_->options.websocket_read_limit);
+    session->connection_slot = std::move(slot_);
     session->Start(std::move(request));
     // This HTTP session ends here; the stream now belongs to the WebSocket session.
   }
@@ -156,10 +324,16 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
 
   beast::tcp_stream stream_;
   std::shared_ptr<ServerShared> shared_;
+  std::shared_ptr<const void> slot_;  // this connection's place under the connection caps
   std::uint64_t registry_id_ = 0;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   Response response_;
+  // A streamed response in progress (StartStream .. EndStream).
+  std::optional<http::response_serializer<http::string_body>> serializer_;
+  std::shared_ptr<BodyProducer> producer_;
+  std::string piece_;
+  bool chunked_ = false;
   bool writing_ = false;
   bool closing_ = false;
   bool close_after_write_ = false;
@@ -169,6 +343,27 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   std::array<char, 16384> drain_{};
   std::size_t drained_ = 0;
 };
+
+// Raises the soft RLIMIT_NOFILE towards what `wanted` connections need (up to the hard limit),
+// then returns the cap that leaves kReservedDescriptors free, saying so when it is lower.
+std::size_t ConnectionCapWithinDescriptorLimit(std::size_t wanted) {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return wanted;
+  const rlim_t needed = static_cast<rlim_t>(wanted + kReservedDescriptors);
+  if (limit.rlim_cur < needed) {
+    rlimit raised = limit;
+    raised.rlim_cur = limit.rlim_max == RLIM_INFINITY ? needed : std::min(needed, limit.rlim_max);
+    if (setrlimit(RLIMIT_NOFILE, &raised) == 0) limit = raised;
+  }
+  if (limit.rlim_cur >= needed) return wanted;
+  const auto available = static_cast<std::size_t>(limit.rlim_cur);
+  const std::size_t cap = available > 2 * kReservedDescriptors ? available - kReservedDescriptors : std::max<std::size_t>(available / 2, 1);
+  std::fprintf(stderr,
+               "wmrlab server: max connections lowered from %zu to %zu: the open-file limit (ulimit -n) is %zu and "
+               "%zu descriptors stay reserved for the store and files\n",
+               wanted, cap, available, kReservedDescriptors);
+  return cap;
+}
 
 }  // namespace
 
@@ -189,21 +384,53 @@ struct HttpServer::Impl {
   std::shared_ptr<ServerShared> shared = std::make_shared<ServerShared>();
   std::atomic<bool> stopping{false};
 
+  std::chrono::milliseconds accept_backoff{0};
+  std::chrono::steady_clock::time_point last_accept_log{};
+  std::size_t accept_logs_suppressed = 0;
+
+  // On the strand.
   void Accept() {
     acceptor.async_accept(net::make_strand(context), [this](beast::error_code ec, tcp::socket socket) {
       if (!acceptor.is_open() || ec == net::error::operation_aborted) return;
       if (ec) {
-        // E.g. out of file descriptors: wait a little rather than spin.
-        std::fprintf(stderr, "wmrlab server: accept failed: %s\n", ec.message().c_str());
-        accept_retry.expires_after(std::chrono::milliseconds(100));
+        // E.g. out of file descriptors (EMFILE, ENFILE): back off rather than spin, and say so
+        // once a second at most rather than flood the log.
+        accept_backoff = std::clamp(accept_backoff * 2, std::chrono::milliseconds(10), std::chrono::milliseconds(1000));
+        LogAcceptFailure(ec);
+        accept_retry.expires_after(accept_backoff);
         accept_retry.async_wait([this](beast::error_code wait_ec) {
           if (!wait_ec && acceptor.is_open()) Accept();
         });
         return;
       }
-      std::make_shared<HttpSession>(std::move(socket), shared)->Run();
+      accept_backoff = std::chrono::milliseconds(0);
+      Admit(std::move(socket));
       Accept();
     });
+  }
+
+  void LogAcceptFailure(const beast::error_code& ec) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_accept_log < std::chrono::seconds(1)) {
+      ++accept_logs_suppressed;
+      return;
+    }
+    std::fprintf(stderr, "wmrlab server: accept failed: %s (retrying in %lld ms; %zu such lines suppressed)\n",
+                 ec.message().c_str(), static_cast<long long>(accept_backoff.count()), accept_logs_suppressed);
+    last_accept_log = now;
+    accept_logs_suppressed = 0;
+  }
+
+  void Admit(tcp::socket socket) {
+    beast::error_code ec;
+    const tcp::endpoint remote = socket.remote_endpoint(ec);
+    if (ec) return;  // gone already
+    ConnectionLimiter::Admission admission = shared->limiter->TryAcquire(remote.address().to_string());
+    if (admission.slot) {
+      std::make_shared<HttpSession>(std::move(socket), shared, std::move(admission.slot))->Run();
+    } else if (shared->refusals_in_flight.load() < kMaxRefusalsInFlight) {
+      std::make_shared<ConnectionRefusal>(std::move(socket), shared, admission.refusal)->Run();
+    }  // else: the socket closes here, unanswered (a flood of refusals must not take the reserve)
   }
 
   // On the strand.
@@ -246,6 +473,13 @@ void HttpServer::Start() {
                            ", which is not a loopback address, without a token: set one (WMRLAB_TOKEN) so that "
                            "only holders of it can start, change or delete runs");
   if (options_.threads < 1) throw ServerStartError("threads must be at least 1");
+  if (options_.request_threads < 1) throw ServerStartError("request threads must be at least 1");
+  if (options_.max_connections < 1 || options_.max_connections_per_client < 1)
+    throw ServerStartError("the connection caps must be at least 1");
+  effective_max_connections_ = ConnectionCapWithinDescriptorLimit(options_.max_connections);
+  impl_->shared->limiter =
+      std::make_shared<ConnectionLimiter>(effective_max_connections_, options_.max_connections_per_client);
+  impl_->shared->pool = std::make_shared<RequestPool>(options_.request_threads, options_.request_queue);
 
   beast::error_code ec;
   const tcp::endpoint endpoint(net::ip::make_address(options_.address), options_.port);
@@ -282,6 +516,8 @@ void HttpServer::Wait() {
   for (auto& thread : threads_)
     if (thread.joinable()) thread.join();
   threads_.clear();
+  // The pool's jobs hold sessions whose sockets belong to the I/O context: end them before it.
+  if (impl_->shared->pool) impl_->shared->pool->Stop();
 }
 
 std::size_t HttpServer::connections() const { return impl_->shared->registry->size(); }

@@ -2,7 +2,20 @@
 // The HTTP + WebSocket server on one port (Boost.Beast). The listener accepts on its own strand
 // and gives every connection a strand of its own; an HttpSession reads requests with a body
 // limit and a read timeout, answers through the Router, and hands an upgrade request on the
-// same connection to a WebSocketSession. Handlers run on the I/O threads (`threads` of them).
+// same connection to a WebSocketSession. Light handlers run on the I/O threads (`threads` of
+// them); routes marked `offload` run on a bounded RequestPool (server/request_pool.h), and a
+// body they stream (server/streamed_body.h) goes out in chunks, one piece produced per piece
+// written.
+//
+// Limits, so that no client can take the server's file descriptors or threads:
+// - connections: at most `max_connections` live (clamped below RLIMIT_NOFILE minus
+//   kReservedDescriptors for the store, static files and refusals), at most
+//   `max_connections_per_client` from one address; beyond, the new connection gets a short
+//   503 `too_many_connections` without its request being read, and is closed;
+// - a request's headers must arrive within `header_timeout` (which is also how long an idle
+//   keep-alive connection is kept), its body within `read_timeout`;
+// - accept failures (EMFILE, ENFILE...) back off from 10 ms to 1 s and log one line a second
+//   at most, with the count of the lines suppressed.
 //
 // Exposure: binds 127.0.0.1 by default. A non-loopback address is refused unless a token is
 // set; with a token, mutating routes and WebSocket upgrades require it (see Router).
@@ -28,8 +41,13 @@ struct HttpServerOptions {
   std::string token;           // empty: none; required for a non-loopback address
   std::size_t body_limit = std::size_t{1} << 20;  // 1 MiB per request body
   std::size_t header_limit = std::size_t{16} << 10;
-  std::chrono::seconds read_timeout{30};  // a whole request, or idle keep-alive
+  std::chrono::seconds read_timeout{30};    // a whole request
+  std::chrono::seconds header_timeout{10};  // idle keep-alive + a request's headers (at most read_timeout)
   std::chrono::seconds write_timeout{30};
+  std::size_t max_connections = 256;             // live HTTP + WebSocket connections
+  std::size_t max_connections_per_client = 32;   // of them, from one client address
+  int request_threads = 2;                       // the request pool for heavy routes
+  std::size_t request_queue = 64;                // heavy requests waiting; beyond: 503 busy
   std::size_t websocket_queue_frames = 256;
   std::size_t websocket_read_limit = std::size_t{64} << 10;
   // SO_SNDBUF of WebSocket connections, 0 = the system's (autotuned up to tcp_wmem's maximum,
@@ -65,14 +83,22 @@ class HttpServer {
   void Wait();
   // Live connections (HTTP and WebSocket).
   std::size_t connections() const;
+  // The connection cap in force: max_connections, or less when RLIMIT_NOFILE is lower (Start
+  // raises the soft limit towards the hard one first, and says on stderr when it clamps).
+  std::size_t effective_max_connections() const { return effective_max_connections_; }
 
  private:
   struct Impl;
   HttpServerOptions options_;
   std::unique_ptr<Impl> impl_;
   unsigned short port_ = 0;
+  std::size_t effective_max_connections_ = 0;
   std::vector<std::thread> threads_;
 };
+
+// File descriptors kept out of the connection cap: SQLite's files and WAL, static files being
+// read, the listening socket, the I/O threads' own, and the refusals being written.
+inline constexpr std::size_t kReservedDescriptors = 64;
 
 // True for 127.0.0.0/8 and ::1. Throws ServerStartError for a malformed address.
 bool IsLoopbackAddress(const std::string& address);

@@ -14,6 +14,7 @@
 #include "server/golden_check.h"
 #include "server/json_response.h"
 #include "server/research_store.h"
+#include "server/series_stream.h"
 #include "server/tuning_manager.h"
 #include "sim/json_file.h"
 
@@ -389,20 +390,14 @@ Response HandleExportRun(const ApiContext& context, const RouteRequest& request)
                    "CSV: GET /api/runs/{id}/series?format=csv");
   const std::int64_t id = ParseRunId(request.Param("id"));
   Store& store = RequireStore(context);
-  const RunRecord run = RequireRun(store, id);
-  json events = json::array();
-  for (const auto& event : store.ListEvents(id, std::nullopt, std::numeric_limits<int>::max(), 0))
-    events.push_back({{"t", event.t}, {"kind", event.kind}, {"data", event.data}});
-  auto series = store.GetSeries(id, SeriesQuery{});
-  json values = json::object();
-  if (series)
-    for (std::size_t c = 0; c < series->channels.size(); ++c) values[series->channels[c]] = series->columns[c];
-  json body = {{"run", RunToJson(run, true)},
-               {"events", std::move(events)},
-               {"series", {{"channels", series ? json(series->channels) : json::array()}, {"values", std::move(values)}}}};
-  Response response = JsonResponse(http::status::ok, body);
-  response.set(http::field::content_disposition, "inline; filename=\"run-" + std::to_string(id) + ".json\"");
-  return response;
+  RunRecord run = RequireRun(store, id);
+  // Streamed, a few chunks at a time (server/series_stream.h): a run of millions of samples is
+  // never held whole.
+  std::optional<SeriesPlan> plan = store.PlanSeries(id, SeriesQuery{});
+  if (!plan) throw RunNotFoundError(id);
+  Response head = JsonTextResponse(http::status::ok, {});
+  head.set(http::field::content_disposition, "inline; filename=\"run-" + std::to_string(id) + ".json\"");
+  return StreamOrBuffer(std::move(head), MakeExportProducer(store, std::move(run), std::move(*plan)));
 }
 
 // --- batches ---------------------------------------------------------------------------------

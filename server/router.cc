@@ -224,6 +224,15 @@ Response Router::Dispatch(const Request& request) const {
   return ErrorResponse(http::status::not_found, "not_found", "no route for " + target->path, "path");
 }
 
+bool Router::Offloads(const Request& request) const {
+  auto target = ParseTarget(ToStd(request.target()));
+  if (!target) return false;
+  const http::verb method = request.method() == http::verb::head ? http::verb::get : request.method();
+  for (const Route& route : routes_)
+    if (route.method == method && MatchPattern(route.pattern, target->path)) return route.offload;
+  return false;
+}
+
 Router::UpgradeDecision Router::Upgrade(const Request& request) const {
   UpgradeDecision decision;
   auto target = ParseTarget(ToStd(request.target()));

@@ -39,6 +39,9 @@ struct Route {
   RouteHandler handler;
   // Changes state (POST/PUT/PATCH/DELETE): needs the token when one is set.
   bool mutating = false;
+  // Heavy (reads many samples, builds a scenario...): the HTTP session runs it on its request
+  // pool (server/request_pool.h) instead of an I/O thread.
+  bool offload = false;
 };
 
 class WebSocketSession;
@@ -73,6 +76,10 @@ class Router {
   };
   // Decides a WebSocket upgrade request: route, token, origin and the route's own check.
   UpgradeDecision Upgrade(const Request& request) const;
+
+  // True when the request goes to a route marked `offload` (method and path match; nothing
+  // else is checked here, Handle still does every check).
+  bool Offloads(const Request& request) const;
 
   const std::vector<Route>& routes() const { return routes_; }
   const std::vector<WebSocketRoute>& websocket_routes() const { return websocket_routes_; }

@@ -35,8 +35,12 @@ constexpr const char* kUsage =
     "  --web DIR        dashboard files (default the source tree's web/)\n"
     "  --threads N      I/O threads (default 2)\n"
     "  --workers N      simulations run at once, the rest queue (default: one per core)\n"
+    "  --max-connections N             live HTTP + WebSocket connections (default 256; lowered to fit\n"
+    "                                  ulimit -n); beyond: 503 too_many_connections\n"
+    "  --max-connections-per-client N  of them from one client address (default 32)\n"
     "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR (defaults for the options above);\n"
-    "             WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n";
+    "             WMRLAB_TOKEN  token required by mutating routes and WebSocket upgrades\n"
+    "             WMRLAB_MAX_CONNECTIONS, WMRLAB_MAX_CONNECTIONS_PER_CLIENT (the connection caps)\n";
 
 long long ParseNumber(const std::string& option, const std::string& text, long long minimum, long long maximum) {
   long long value = 0;
@@ -65,6 +69,11 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
   if (auto port = environment("WMRLAB_PORT"))
     options.http.port = static_cast<unsigned short>(ParseNumber("WMRLAB_PORT", *port, 0, 65535));
   if (auto dir = environment("WMRLAB_DATA_DIR")) options.data_dir = *dir;
+  if (auto cap = environment("WMRLAB_MAX_CONNECTIONS"))
+    options.http.max_connections = static_cast<std::size_t>(ParseNumber("WMRLAB_MAX_CONNECTIONS", *cap, 1, 1000000));
+  if (auto cap = environment("WMRLAB_MAX_CONNECTIONS_PER_CLIENT"))
+    options.http.max_connections_per_client =
+        static_cast<std::size_t>(ParseNumber("WMRLAB_MAX_CONNECTIONS_PER_CLIENT", *cap, 1, 1000000));
   std::optional<std::string> database;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string option = args[i];
@@ -87,6 +96,10 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
     else if (option == "--port") options.http.port = static_cast<unsigned short>(ParseNumber(option, take_value(), 0, 65535));
     else if (option == "--web") options.web_root = take_value();
     else if (option == "--threads") options.http.threads = static_cast<int>(ParseNumber(option, take_value(), 1, 64));
+    else if (option == "--max-connections")
+      options.http.max_connections = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
+    else if (option == "--max-connections-per-client")
+      options.http.max_connections_per_client = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
   if (options.data_dir.empty()) throw std::invalid_argument("--data-dir must not be empty");
@@ -149,6 +162,8 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     server.Start();
     out << "wmrlab serve: listening on http://" << options.http.address << ":" << server.port() << "/ (store "
         << options.database << ")" << std::endl;
+    out << "wmrlab serve: at most " << server.effective_max_connections() << " connections, "
+        << options.http.max_connections_per_client << " per client address" << std::endl;
     server.Wait();  // until SIGINT/SIGTERM
     // Batches and tunings first (they would submit more), then the runs: running and queued
     // ones become interrupted; their samples so far are written.

@@ -1,5 +1,6 @@
 #include "server/session_registry.h"
 
+#include <unordered_map>
 #include <vector>
 
 namespace wmrlab {
@@ -48,6 +49,66 @@ std::size_t SessionRegistry::size() const {
 bool SessionRegistry::stopping() const {
   std::lock_guard lock(mutex_);
   return stopping_;
+}
+
+struct ConnectionLimiter::Counts {
+  std::mutex mutex;
+  std::size_t total = 0;
+  std::unordered_map<std::string, std::size_t> per_client;
+};
+
+namespace {
+
+// Gives its connection's place back when the connection's last owner lets go of it.
+class ConnectionSlot {
+ public:
+  ConnectionSlot(std::shared_ptr<ConnectionLimiter::Counts> counts, std::string client)
+      : counts_(std::move(counts)), client_(std::move(client)) {}
+  ~ConnectionSlot() {
+    std::lock_guard lock(counts_->mutex);
+    --counts_->total;
+    auto it = counts_->per_client.find(client_);
+    if (it != counts_->per_client.end() && --it->second == 0) counts_->per_client.erase(it);
+  }
+  ConnectionSlot(const ConnectionSlot&) = delete;
+  ConnectionSlot& operator=(const ConnectionSlot&) = delete;
+
+ private:
+  std::shared_ptr<ConnectionLimiter::Counts> counts_;
+  std::string client_;
+};
+
+}  // namespace
+
+ConnectionLimiter::ConnectionLimiter(std::size_t max_total, std::size_t max_per_client)
+    : max_total_(max_total), max_per_client_(max_per_client), counts_(std::make_shared<Counts>()) {}
+
+ConnectionLimiter::Admission ConnectionLimiter::TryAcquire(const std::string& client_address) {
+  {
+    std::lock_guard lock(counts_->mutex);
+    if (counts_->total >= max_total_)
+      return {nullptr, "the server holds its maximum of " + std::to_string(max_total_) + " connections"};
+    std::size_t& mine = counts_->per_client[client_address];
+    if (mine >= max_per_client_) {
+      if (mine == 0) counts_->per_client.erase(client_address);
+      return {nullptr, "client " + client_address + " holds its maximum of " + std::to_string(max_per_client_) +
+                           " connections"};
+    }
+    ++mine;
+    ++counts_->total;
+  }
+  return {std::make_shared<const ConnectionSlot>(counts_, client_address), ""};
+}
+
+std::size_t ConnectionLimiter::live() const {
+  std::lock_guard lock(counts_->mutex);
+  return counts_->total;
+}
+
+std::size_t ConnectionLimiter::live_for(const std::string& client_address) const {
+  std::lock_guard lock(counts_->mutex);
+  auto it = counts_->per_client.find(client_address);
+  return it == counts_->per_client.end() ? 0 : it->second;
 }
 
 }  // namespace wmrlab

@@ -512,12 +512,19 @@ std::optional<RunRecord> Store::GetRun(std::int64_t id) {
 UnknownChannelError::UnknownChannelError(std::string channel, std::vector<std::string> available)
     : StoreError("no channel \"" + channel + "\""), channel_(std::move(channel)), available_(std::move(available)) {}
 
-std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& query) {
-  if (query.max_points && *query.max_points < 2) throw StoreError("max_points must be at least 2");
-  auto lease = AcquireReader();
-  Database& db = *lease;
-  ReadTransaction snapshot(db);
+namespace {
 
+// A series' channels resolved against the run's layout: "t" (index 0 by the sink contract)
+// first, then those asked for (all when none), each once.
+struct ResolvedChannels {
+  std::vector<std::string> names;
+  std::vector<int> indices;
+  std::int64_t total_samples = 0;
+  bool started = false;  // the run has a layout (it has begun recording)
+};
+
+std::optional<ResolvedChannels> ResolveSeriesChannels(Database& db, std::int64_t run_id,
+                                                      const std::vector<std::string>& asked) {
   Statement run(db, "SELECT channels, sample_count FROM runs WHERE id = ?1");
   run.Bind(1, run_id);
   if (!run.Step()) return std::nullopt;
@@ -526,23 +533,39 @@ std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& q
   if (channels_json.is_array())
     for (const auto& name : channels_json) layout.push_back(name.is_string() ? name.get<std::string>() : "");
 
-  Series series;
-  series.total_samples = run.Integer(1);
-
-  // Channel indices to read: t (index 0 by the sink contract) first, then those asked for.
-  std::vector<int> indices = {0};
-  series.channels.push_back(layout.empty() ? "t" : layout[0]);
-  const std::vector<std::string>& wanted = query.channels.empty() ? layout : query.channels;
+  ResolvedChannels resolved;
+  resolved.total_samples = run.Integer(1);
+  resolved.started = !layout.empty();
+  resolved.indices = {0};
+  resolved.names.push_back(layout.empty() ? "t" : layout[0]);
+  const std::vector<std::string>& wanted = asked.empty() ? layout : asked;
   for (const auto& name : wanted) {
     auto it = std::find(layout.begin(), layout.end(), name);
     if (it == layout.end()) throw UnknownChannelError(name, layout);
     const int index = static_cast<int>(it - layout.begin());
-    if (std::find(indices.begin(), indices.end(), index) != indices.end()) continue;
-    indices.push_back(index);
-    series.channels.push_back(name);
+    if (std::find(resolved.indices.begin(), resolved.indices.end(), index) != resolved.indices.end()) continue;
+    resolved.indices.push_back(index);
+    resolved.names.push_back(name);
   }
+  return resolved;
+}
+
+}  // namespace
+
+std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& query) {
+  if (query.max_points && *query.max_points < 2) throw StoreError("max_points must be at least 2");
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  ReadTransaction snapshot(db);
+
+  auto resolved = ResolveSeriesChannels(db, run_id, query.channels);
+  if (!resolved) return std::nullopt;
+  Series series;
+  series.total_samples = resolved->total_samples;
+  series.channels = std::move(resolved->names);
+  const std::vector<int> indices = std::move(resolved->indices);
   series.columns.resize(indices.size());
-  if (layout.empty()) return series;  // not started: no samples
+  if (!resolved->started) return series;  // not started: no samples
 
   // Chunks overlapping the window, judged by their t range; then samples trimmed exactly.
   const double t_from = query.t_from.value_or(-HUGE_VAL);
@@ -593,6 +616,81 @@ std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& q
     series.downsampled = true;
   }
   return series;
+}
+
+std::optional<SeriesPlan> Store::PlanSeries(std::int64_t run_id, const SeriesQuery& query) {
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  ReadTransaction snapshot(db);
+  auto resolved = ResolveSeriesChannels(db, run_id, query.channels);
+  if (!resolved) return std::nullopt;
+  SeriesPlan plan;
+  plan.channels = std::move(resolved->names);
+  plan.channel_indices = std::move(resolved->indices);
+  plan.total_samples = resolved->total_samples;
+  if (!resolved->started) return plan;
+
+  // The chunks overlapping the window as GetSeries selects them; a boundary chunk (one that
+  // reaches outside the window) is trimmed exactly on its t values, as GetSeries trims.
+  const double t_from = query.t_from.value_or(-HUGE_VAL);
+  const double t_to = query.t_to.value_or(HUGE_VAL);
+  Statement index(db, R"sql(
+    SELECT chunk, count, t_first, t_last FROM samples
+    WHERE run_id = ?1 AND channel = ?2 AND t_last >= ?3 AND t_first <= ?4
+    ORDER BY chunk)sql");
+  index.Bind(1, run_id).Bind(2, static_cast<std::int64_t>(plan.channel_indices[0])).Bind(3, t_from).Bind(4, t_to);
+  Statement boundary(db, "SELECT count, data FROM samples WHERE run_id = ?1 AND channel = ?2 AND chunk = ?3");
+  std::vector<double> t;
+  while (index.Step()) {
+    SeriesChunkSpan span{index.Integer(0), 0, static_cast<std::size_t>(index.Integer(1))};
+    if (index.Real(2) < t_from || index.Real(3) > t_to) {
+      boundary.Reset();
+      boundary.Bind(1, run_id).Bind(2, static_cast<std::int64_t>(plan.channel_indices[0])).Bind(3, span.chunk);
+      if (!boundary.Step()) continue;
+      t.clear();
+      AppendDoubles(boundary.Blob(1), boundary.Integer(0), t, run_id, plan.channel_indices[0]);
+      const auto begin = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t_from) - t.begin());
+      const auto end = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t_to) - t.begin());
+      span.skip = begin;
+      span.take = end > begin ? end - begin : 0;
+    }
+    if (span.take == 0) continue;
+    plan.window_samples += span.take;
+    plan.chunks.push_back(span);
+  }
+  return plan;
+}
+
+void Store::ReadSeriesChunks(std::int64_t run_id, int channel_index, std::span<const SeriesChunkSpan> spans,
+                             std::vector<double>& out) {
+  if (spans.empty()) return;
+  auto lease = AcquireReader();
+  Database& db = *lease;
+  Statement read(db, R"sql(
+    SELECT chunk, count, data FROM samples
+    WHERE run_id = ?1 AND channel = ?2 AND chunk BETWEEN ?3 AND ?4
+    ORDER BY chunk)sql");
+  read.Bind(1, run_id).Bind(2, static_cast<std::int64_t>(channel_index)).Bind(3, spans.front().chunk)
+      .Bind(4, spans.back().chunk);
+  std::size_t next = 0;
+  std::vector<double> values;
+  auto changed = [&] {
+    return StoreError("store: run " + std::to_string(run_id) + " channel " + std::to_string(channel_index) +
+                      " changed while being read (deleted?)");
+  };
+  while (next < spans.size() && read.Step()) {
+    const std::int64_t chunk = read.Integer(0);
+    if (chunk < spans[next].chunk) continue;  // outside the window (a boundary chunk with nothing inside)
+    if (chunk > spans[next].chunk) throw changed();
+    values.clear();
+    AppendDoubles(read.Blob(2), read.Integer(1), values, run_id, channel_index);
+    const SeriesChunkSpan& span = spans[next];
+    if (values.size() < span.skip + span.take) throw changed();
+    out.insert(out.end(), values.begin() + static_cast<std::ptrdiff_t>(span.skip),
+               values.begin() + static_cast<std::ptrdiff_t>(span.skip + span.take));
+    ++next;
+  }
+  if (next < spans.size()) throw changed();
 }
 
 std::vector<EventRecord> Store::ListEvents(std::int64_t run_id, std::optional<std::string> kind, int limit,

@@ -143,6 +143,23 @@ struct Series {
   bool downsampled = false;
 };
 
+// A series located but not yet read, so that it can be read a few chunks at a time
+// (server/series_stream.h streams it): PlanSeries reads only t's chunk index (and the t values of
+// the window's boundary chunks), ReadSeriesChunks then reads one channel of some chunks, each
+// call in its own short read, so that a slow client never holds a snapshot open.
+struct SeriesChunkSpan {
+  std::int64_t chunk = 0;
+  std::size_t skip = 0;  // samples of the chunk before the window
+  std::size_t take = 0;  // samples of the chunk inside it (> 0)
+};
+struct SeriesPlan {
+  std::vector<std::string> channels;  // as Series::channels: "t" first
+  std::vector<int> channel_indices;   // their positions in the run's channel layout
+  std::int64_t total_samples = 0;     // stored for the run
+  std::size_t window_samples = 0;     // the takes added up
+  std::vector<SeriesChunkSpan> chunks;  // in chunk order
+};
+
 // The columns of consecutive samples of one run, ready to store as one chunk (or to extend the
 // run's newest partial chunk). columns[c][i] is channel c of sample first_seq + i.
 struct ChunkData {
@@ -203,6 +220,13 @@ class Store {
   // nullopt when the run does not exist; UnknownChannelError for a channel it did not record.
   std::optional<Series> GetSeries(std::int64_t run_id, const SeriesQuery& query);
   std::vector<EventRecord> ListEvents(std::int64_t run_id, std::optional<std::string> kind, int limit, int offset);
+  // The window of GetSeries(run_id, query) without its samples (query.max_points is not looked
+  // at): nullopt when the run does not exist; UnknownChannelError as GetSeries.
+  std::optional<SeriesPlan> PlanSeries(std::int64_t run_id, const SeriesQuery& query);
+  // Appends the values of the layout channel `channel_index` over `spans` (consecutive entries
+  // of one plan's chunks) to `out`. StoreError when a planned chunk is gone (the run deleted).
+  void ReadSeriesChunks(std::int64_t run_id, int channel_index, std::span<const SeriesChunkSpan> spans,
+                        std::vector<double>& out);
 
   enum class DeleteResult { kDeleted, kNotFound, kActive };
   // Deletes the run with its samples, metrics and events. A queued or running run is refused

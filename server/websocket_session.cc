@@ -32,6 +32,7 @@ void WebSocketSession::Unregister() {
   // a route still holds a pointer to it.
   if (registry_id_ != 0) registry_->Remove(registry_id_);
   registry_id_ = 0;
+  connection_slot.reset();
 }
 
 void WebSocketSession::Start(Request request) {

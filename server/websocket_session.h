@@ -53,6 +53,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
 
   // Owned by the route (e.g. its subscription to a run); touched only on the strand.
   std::shared_ptr<void> route_state;
+  // This connection's place under the server's connection caps (server/session_registry.h),
+  // handed on by the HTTP session it was upgraded from; freed with the session.
+  std::shared_ptr<const void> connection_slot;
 
  private:
   void OnAccept(boost::beast::error_code ec);
