@@ -234,6 +234,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
     stream_.expires_after(shared_->options.write_timeout);
     auto on_written = [self = shared_from_this()](beast::error_code ec, std::size_t) {
       if (ec) return self->EndStream(ec);
+      std::string().swap(self->piece_);  // written: not held while the next one is produced
       self->ProduceNext();
     };
     if (!piece) {

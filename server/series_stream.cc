@@ -117,6 +117,8 @@ class ColumnsProducer {
       if (!groups_.done(plan_.chunks)) {
         values_.clear();
         store_.ReadSeriesChunks(run_id_, plan_.channel_indices[order_[k_]], groups_.Next(plan_.chunks), values_);
+        // Sized once (a number is at most 25 characters with its comma), not grown by doubling.
+        piece.reserve(piece.size() + values_.size() * (text_ ? 25 : sizeof(double)));
         if (text_) AppendNumberList(piece, values_, first_value_);
         else AppendRawDoubles(piece, values_);
         held_ = values_.capacity() * sizeof(double);
@@ -199,6 +201,7 @@ class CsvBody final : public PeakCounting {
       store_.ReadSeriesChunks(run_id_, plan_.channel_indices[c], group, columns_[c]);
       held += columns_[c].capacity() * sizeof(double);
     }
+    piece.reserve(piece.size() + columns_.size() * columns_.front().size() * 25);
     AppendCsvRows(piece, columns_);
     Note(held + piece.capacity());
     return piece;

@@ -2,7 +2,7 @@
 // The bodies of GET /api/runs/{id}/series (JSON, CSV, f64) and GET /api/runs/{id}/export,
 // produced piece by piece from the store (server/streamed_body.h) instead of built whole: a
 // run of millions of samples goes out while at most about kStreamPieceValues sample values
-// (1 MiB of doubles, plus their text) are held at once. Each piece reads a few of the run's
+// (512 KiB of doubles, plus their text) are held at once. Each piece reads a few of the run's
 // chunks with Store::ReadSeriesChunks, so no read snapshot stays open between pieces.
 //
 // The bytes are those of the whole-body forms: the series forms are the same byte for byte as
@@ -19,8 +19,9 @@
 
 namespace wmrlab {
 
-// Sample values one piece reads at most (unless one chunk of one channel is larger).
-inline constexpr std::size_t kStreamPieceValues = std::size_t{128} << 10;
+// Sample values one piece reads at most (unless one chunk of one channel is larger): 512 KiB
+// of doubles, whose text is about 1.5 MiB.
+inline constexpr std::size_t kStreamPieceValues = std::size_t{64} << 10;
 
 enum class SeriesFormat { kJson, kCsv, kFloat64 };
 

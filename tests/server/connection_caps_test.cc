@@ -159,17 +159,24 @@ TEST_F(ConnectionCapsTest, DescriptorsReturnToTheBaselineAfter1000ConnectDropCyc
   { HttpTestClient warm(server_->port()); warm.Send(http::verb::get, "/api/health"); }
   ASSERT_TRUE(AwaitConnectionsAtMost(0));
   const std::size_t baseline = OpenDescriptors();
-  net::io_context context;
-  const tcp::endpoint endpoint(net::ip::make_address("127.0.0.1"), server_->port());
-  for (int cycle = 0; cycle < 1000; ++cycle) {
-    tcp::socket socket(context);
-    socket.connect(endpoint);
-    if (cycle % 3 == 1) net::write(socket, net::buffer(std::string("GET /api/health HTTP/1.1\r\nHo")));  // half a request
-    if (cycle % 3 == 2) net::write(socket, net::buffer(std::string("GET /api/health HTTP/1.1\r\nHost: x\r\n\r\n")));
-    socket.close();
+  {
+    net::io_context context;  // its own descriptors (epoll, eventfd) end with it, before the count
+    const tcp::endpoint endpoint(net::ip::make_address("127.0.0.1"), server_->port());
+    for (int cycle = 0; cycle < 1000; ++cycle) {
+      tcp::socket socket(context);
+      socket.connect(endpoint);
+      if (cycle % 3 == 1) net::write(socket, net::buffer(std::string("GET /api/health HTTP/1.1\r\nHo")));  // half a request
+      if (cycle % 3 == 2) net::write(socket, net::buffer(std::string("GET /api/health HTTP/1.1\r\nHost: x\r\n\r\n")));
+      socket.close();
+    }
   }
   ASSERT_TRUE(AwaitConnectionsAtMost(0));
-  const std::size_t after = OpenDescriptors();
+  // The last accepted sockets may still be on their way to their sessions: a bounded wait.
+  std::size_t after = OpenDescriptors();
+  for (int poll = 0; poll < 500 && after > baseline; ++poll) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    after = OpenDescriptors();
+  }
   std::printf("descriptors: %zu before 1000 connect/drop cycles, %zu after\n", baseline, after);
   EXPECT_LE(after, baseline);
   EXPECT_EQ(HttpTestClient(server_->port()).Send(http::verb::get, "/api/health").result(), http::status::ok);

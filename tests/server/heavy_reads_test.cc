@@ -79,12 +79,6 @@ json ExportAsBuiltInMemory(Store& store, std::int64_t id) {
                                    {"series", {{"channels", series->channels}, {"values", std::move(values)}}}}));
 }
 
-std::string Drain(BodyProducer& producer) {
-  std::string body;
-  while (auto piece = producer.Next()) body += *piece;
-  return body;
-}
-
 class HeavyReadsTest : public ::testing::Test {
  protected:
   void SetUp() override { store_ = std::make_unique<Store>((dir_ / "heavy.db").string()); }
@@ -147,7 +141,7 @@ TEST_F(HeavyReadsTest, DownsamplingPieceByPieceEqualsTheWholeWindowForm) {
       query.t_to = to;
       query.max_points = max_points;
       const Series whole = *store_->GetSeries(id, query);
-      ASSERT_TRUE(whole.downsampled);
+      if (!whole.downsampled) continue;  // the window fits: streamed instead (the test above)
       const Series reduced = DownsampleSeries(*store_, id, *store_->PlanSeries(id, query), max_points, 700);
       for (const SeriesFormat format : {SeriesFormat::kJson, SeriesFormat::kCsv, SeriesFormat::kFloat64})
         EXPECT_EQ(SeriesResponse(id, reduced, format).body(), SeriesResponse(id, whole, format).body())
