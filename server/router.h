@@ -52,6 +52,9 @@ struct Route {
   RouteHandler handler;
   // Changes state (POST/PUT/PATCH/DELETE): needs the token when one is set.
   bool mutating = false;
+  // Heavy (reads many samples, builds a scenario...): the HTTP session runs it on its request
+  // pool (server/request_pool.h) instead of an I/O thread.
+  bool offload = false;
 };
 
 class WebSocketSession;
@@ -98,6 +101,9 @@ class Router {
   // Tells the router the address and port the server bound (HttpServer::Start, before it
   // accepts), so that Host and Origin are compared with that port. Thread-safe.
   void Bind(std::string_view address, unsigned short port) const;
+  // True when the request goes to a route marked `offload` (method and path match; nothing
+  // else is checked here, Handle still does every check).
+  bool Offloads(const Request& request) const;
 
   const std::vector<Route>& routes() const { return routes_; }
   const std::vector<WebSocketRoute>& websocket_routes() const { return websocket_routes_; }

@@ -51,8 +51,12 @@ constexpr const char* kUsage =
     "                   bound one); others get 421 misdirected_host. Always: 127.0.0.1, localhost, [::1]\n"
     "  --max-viewers-per-run N  live viewers of one run (default 16; beyond: 503 too_many_viewers)\n"
     "  --viewer-idle-timeout S  close a viewer with no message either way for S seconds (default 300; 0: never)\n"
+    "  --max-connections N             live HTTP + WebSocket connections (default 256; lowered to fit\n"
+    "                                  ulimit -n); beyond: 503 too_many_connections\n"
+    "  --max-connections-per-client N  of them from one client address (default 32)\n"
     "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR, WMRLAB_ALLOWED_HOSTS (comma-separated),\n"
     "             WMRLAB_MAX_VIEWERS_PER_RUN, WMRLAB_VIEWER_IDLE_TIMEOUT (defaults for the options above);\n"
+    "             WMRLAB_MAX_CONNECTIONS, WMRLAB_MAX_CONNECTIONS_PER_CLIENT;\n"
     "             WMRLAB_TOKEN  token required on every route but /api/health and the dashboard's files\n";
 
 // The largest figure a budget option takes (about 9.2e18; the budgets are 64-bit).
@@ -114,6 +118,11 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
   if (auto idle = environment("WMRLAB_VIEWER_IDLE_TIMEOUT"))
     options.viewer_idle_timeout = std::chrono::seconds(ParseNumber("WMRLAB_VIEWER_IDLE_TIMEOUT", *idle, 0, 604800));
   bool allowed_hosts_given = false;  // the command line's names replace the environment's
+  if (auto cap = environment("WMRLAB_MAX_CONNECTIONS"))
+    options.http.max_connections = static_cast<std::size_t>(ParseNumber("WMRLAB_MAX_CONNECTIONS", *cap, 1, 1000000));
+  if (auto cap = environment("WMRLAB_MAX_CONNECTIONS_PER_CLIENT"))
+    options.http.max_connections_per_client =
+        static_cast<std::size_t>(ParseNumber("WMRLAB_MAX_CONNECTIONS_PER_CLIENT", *cap, 1, 1000000));
   std::optional<std::string> database;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string option = args[i];
@@ -152,6 +161,10 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
       options.max_viewers_per_run = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 100000));
     else if (option == "--viewer-idle-timeout")
       options.viewer_idle_timeout = std::chrono::seconds(ParseNumber(option, take_value(), 0, 604800));
+    else if (option == "--max-connections")
+      options.http.max_connections = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
+    else if (option == "--max-connections-per-client")
+      options.http.max_connections_per_client = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
   HostAllowlist{options.allowed_hosts};  // throws std::invalid_argument naming a bad --allowed-host
@@ -224,6 +237,8 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     server.Start();
     out << "wmrlab serve: listening on http://" << options.http.address << ":" << server.port() << "/ (store "
         << options.database << ")" << std::endl;
+    out << "wmrlab serve: at most " << server.effective_max_connections() << " connections, "
+        << options.http.max_connections_per_client << " per client address" << std::endl;
     server.Wait();  // until SIGINT/SIGTERM
     // Batches and tunings first (they would submit more), then the runs: running and queued
     // ones become interrupted; their samples so far are written.
