@@ -49,7 +49,7 @@ class ConnectionRefusal : public std::enable_shared_from_this<ConnectionRefusal>
  public:
   ConnectionRefusal(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, const std::string& reason)
       : stream_(std::move(socket)), shared_(std::move(shared)) {
-    Response response = ErrorResponse(http::status::service_unavailable, "too_many_connections", reason, "",
+    Response response = ErrorResponse(http::status::service_unavailable, "too_many_connections", reason, std::nullopt,
                                       "close idle connections (viewers, keep-alive) and try again");
     response.set(http::field::retry_after, "1");
     response.keep_alive(false);
@@ -179,7 +179,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
     Response busy = ErrorResponse(http::status::service_unavailable, "busy",
                                   "the server already has " + std::to_string(shared_->pool->queue_limit()) +
                                       " heavy requests (series, exports, comparisons, new runs) waiting",
-                                  "", "retry after the Retry-After delay");
+                                  std::nullopt, "retry after the Retry-After delay");
     busy.set(http::field::retry_after, "1");
     Reply(*job_request, std::move(busy), nullptr);
   }

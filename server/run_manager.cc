@@ -103,7 +103,7 @@ void RunManager::CheckBudget(const Scenario& scenario) const {
   CheckSampleBudget(scenario, options_.max_samples_per_run);
   // Batches and tunings submit here too, without passing the HTTP guard (server/writable_store.h).
   if (auto refusal = store_.WriteRefusal())
-    throw ApiError(http::status::insufficient_storage, "storage_full", *refusal, "", "GET /api/health shows the store's state");
+    throw ApiError(http::status::insufficient_storage, "storage_full", *refusal, std::nullopt, "GET /api/health shows the store's state");
 }
 
 void RunManager::StopFor(ActiveRun& run, RunStatus status, const std::string& message) {

@@ -56,7 +56,9 @@ class ConnectionCapsTest : public ::testing::Test {
     std::vector<Route> routes = {{http::verb::get, "/api/health", [](const RouteRequest&) {
                                     return JsonResponse(http::status::ok, {{"status", "ok"}});
                                   }}};
-    std::vector<WebSocketRoute> websocket_routes = {{"/ws/idle", nullptr, nullptr, nullptr, nullptr}};
+    WebSocketRoute idle;
+    idle.pattern = "/ws/idle";
+    std::vector<WebSocketRoute> websocket_routes = {idle};
     auto router = std::make_shared<const Router>(std::move(routes), std::move(websocket_routes), RouterOptions{});
     server_ = std::make_unique<HttpServer>(options, router);
     server_->Start();

@@ -148,9 +148,9 @@ TEST_F(QueueLimitsTest, RunsBeyondTheDefaultQueueCapAre429WithRetryAfter) {
   }
   std::printf("queued-run cap: %d accepted, then HTTP %d (Retry-After %s)\n", accepted, refused.status,
               refused.retry_after.c_str());
-  // 1000 queued plus the ones the two workers had already taken.
+  // 1000 queued plus the ones the threads had already taken (two workers and the interactive one).
   EXPECT_GE(accepted, 1000);
-  EXPECT_LE(accepted, 1002);
+  EXPECT_LE(accepted, 1003);
   ExpectTooManyQueued(refused, "1000");
   // Rerun is an interactive submission too.
   ExpectTooManyQueued(Send(http::verb::post, "/api/runs/" + std::to_string(first) + "/rerun"), "1000");

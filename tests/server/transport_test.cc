@@ -438,12 +438,14 @@ TEST_F(TransportTest, ViewersBeyondThePerRunCapGet503BeforeTheUpgrade) {
 }
 
 TEST_F(TransportTest, IdleViewerIsClosedButAWatchedRunIsNot) {
-  // One worker: the second run stays queued, so its viewer receives nothing at all.
+  // One worker and the thread kept for interactive runs: the third run stays queued, so its
+  // viewer receives nothing at all.
   TransportConfig config;
   config.viewer_idle_timeout = std::chrono::seconds(1);
   config.workers = 1;
   Start(config);
   const std::int64_t running = StartRun(LongRun());
+  const std::int64_t also_running = StartRun(LongRun());
   const std::int64_t queued = StartRun(LongRun());
   net::io_context context;
   websocket::stream<beast::tcp_stream> idle(context), watching(context);
@@ -473,6 +475,7 @@ TEST_F(TransportTest, IdleViewerIsClosedButAWatchedRunIsNot) {
   std::printf("[figure] idle viewer closed with code %d; watching viewer got %d frames\n",
               static_cast<int>(idle.reason().code), frames);
   StopRun(queued);
+  StopRun(also_running);
   StopRun(running);
 }
 
