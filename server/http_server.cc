@@ -37,8 +37,8 @@ struct ServerShared {
   std::atomic<int> refusals_in_flight{0};
 };
 
-// Refusals being written at once; beyond, a refused connection is closed without an answer
-// (each one holds a descriptor for up to kRefusalTime).
+// Refusals being written and drained at once (each holds a descriptor for up to kRefusalTime);
+// beyond, a refused connection gets its answer in one non-blocking write and is closed.
 constexpr int kMaxRefusalsInFlight = 16;
 constexpr std::chrono::seconds kRefusalTime{1};
 
@@ -48,15 +48,31 @@ constexpr std::chrono::seconds kRefusalTime{1};
 class ConnectionRefusal : public std::enable_shared_from_this<ConnectionRefusal> {
  public:
   ConnectionRefusal(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, const std::string& reason)
-      : stream_(std::move(socket)), shared_(std::move(shared)) {
+      : stream_(std::move(socket)), shared_(std::move(shared)), text_(Text(reason)) {
+    ++shared_->refusals_in_flight;
+  }
+
+  // The whole answer as bytes: a short 503 that closes the connection.
+  static std::string Text(const std::string& reason) {
     Response response = ErrorResponse(http::status::service_unavailable, "too_many_connections", reason, std::nullopt,
                                       "close idle connections (viewers, keep-alive) and try again");
     response.set(http::field::retry_after, "1");
     response.keep_alive(false);
     std::ostringstream text;
     text << response;
-    text_ = text.str();
-    ++shared_->refusals_in_flight;
+    return text.str();
+  }
+
+  // Past kMaxRefusalsInFlight: one non-blocking write of the answer (a few hundred bytes fit in
+  // any socket buffer), then the close, holding nothing. A client whose request is still in
+  // flight may see a reset instead; a flood of idle connections gets its answers.
+  static void AnswerAndClose(tcp::socket socket, const std::string& reason) {
+    beast::error_code ignored;
+    socket.non_blocking(true, ignored);
+    const std::string text = Text(reason);
+    socket.write_some(net::buffer(text), ignored);
+    socket.shutdown(tcp::socket::shutdown_send, ignored);
+    socket.close(ignored);
   }
   ~ConnectionRefusal() { --shared_->refusals_in_flight; }
 
@@ -433,7 +449,10 @@ struct HttpServer::Impl {
       std::make_shared<HttpSession>(std::move(socket), shared, std::move(admission.slot))->Run();
     } else if (shared->refusals_in_flight.load() < kMaxRefusalsInFlight) {
       std::make_shared<ConnectionRefusal>(std::move(socket), shared, admission.refusal)->Run();
-    }  // else: the socket closes here, unanswered (a flood of refusals must not take the reserve)
+    } else {
+      // A flood of refusals must not take the descriptors kept in reserve: answer at once.
+      ConnectionRefusal::AnswerAndClose(std::move(socket), admission.refusal);
+    }
   }
 
   // On the strand.
@@ -467,6 +486,11 @@ HttpServer::HttpServer(HttpServerOptions options, std::shared_ptr<const Router> 
 HttpServer::~HttpServer() {
   Stop();
   Wait();
+  // Destroying the io_context destroys the handlers still queued in it, and with them sessions
+  // whose last owner they were; each removes itself from the registry, and the last one would
+  // run StopAll's callback, which posts to the strand being destroyed (a crash on SIGTERM with
+  // viewers connected). Nothing is waiting for that callback any more.
+  impl_->shared->registry->ForgetOnEmpty();
 }
 
 void HttpServer::Start() {

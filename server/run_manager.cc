@@ -101,6 +101,20 @@ void RunManager::CheckBudget(const nlohmann::json& scenario, const std::string& 
 
 void RunManager::CheckBudget(const Scenario& scenario) const {
   CheckSampleBudget(scenario, options_.max_samples_per_run);
+  if (const std::int64_t cap = store_.max_bytes(); cap > 0) {
+    // A lower bound of what the run adds to the store (t and at least one more channel, 8 bytes
+    // each), so that a run refused here could not have fit; the real size is checked as it runs.
+    const std::uint64_t channels = std::max<std::size_t>(2, scenario.record.channels.size());
+    const std::uint64_t adds = RecordedSamples(scenario) * channels * sizeof(double);
+    const std::int64_t holds = store_.last_size();
+    if (static_cast<double>(holds) + static_cast<double>(adds) > static_cast<double>(cap))
+      throw ApiError(http::status::bad_request, "over_budget",
+                     "the run would add at least " + GroupedNumber(adds) + " bytes to the store, which holds " +
+                         GroupedNumber(static_cast<std::uint64_t>(std::max<std::int64_t>(holds, 0))) +
+                         " of its cap of " + GroupedNumber(static_cast<std::uint64_t>(cap)) +
+                         " bytes (--max-store-bytes)",
+                     "/duration", "shorten /duration, record less often (/record/rate) or fewer channels (/record/channels)");
+  }
   // Batches and tunings submit here too, without passing the HTTP guard (server/writable_store.h).
   if (auto refusal = store_.WriteRefusal())
     throw ApiError(http::status::insufficient_storage, "storage_full", *refusal, std::nullopt, "GET /api/health shows the store's state");

@@ -17,6 +17,7 @@
 
 #include "server/api_routes.h"
 #include "server/json_response.h"
+#include "server/series_stream.h"
 #include "server/websocket_session.h"
 
 namespace wmrlab {
@@ -68,7 +69,14 @@ void SendStoredRun(const ApiContext& context, const std::shared_ptr<WebSocketSes
   bool downsampled = false;
   SeriesQuery query;
   query.max_points = kHistoryRows;
-  if (auto series = context.store->GetSeries(id, query)) {
+  // A long run is reduced a few chunks at a time, so that a viewer never makes the server hold
+  // the whole run (Store::GetSeries reads the window whole before downsampling it).
+  std::optional<Series> series;
+  if (auto plan = context.store->PlanSeries(id, query)) {
+    if (plan->window_samples > kHistoryRows) series = DownsampleSeries(*context.store, id, *plan, kHistoryRows);
+    else series = context.store->GetSeries(id, query);
+  }
+  if (series) {
     downsampled = series->downsampled;
     for (std::size_t c = 0; c < series->channels.size(); ++c) values[series->channels[c]] = series->columns[c];
   }

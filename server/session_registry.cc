@@ -41,6 +41,11 @@ void SessionRegistry::StopAll(std::function<void()> on_empty) {
   if (notify) notify();
 }
 
+void SessionRegistry::ForgetOnEmpty() {
+  std::lock_guard lock(mutex_);
+  on_empty_ = nullptr;
+}
+
 std::size_t SessionRegistry::size() const {
   std::lock_guard lock(mutex_);
   return sessions_.size();

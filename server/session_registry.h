@@ -31,6 +31,9 @@ class SessionRegistry {
   void StopAll(std::function<void()> on_empty);
   std::size_t size() const;
   bool stopping() const;
+  // Drops StopAll's on_empty callback: the server's I/O loop is gone, and sessions its
+  // destruction releases must not post to it (HttpServer's destructor).
+  void ForgetOnEmpty();
 
  private:
   mutable std::mutex mutex_;

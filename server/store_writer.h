@@ -46,7 +46,8 @@ namespace wmrlab {
 struct StoreWriterOptions {
   std::size_t capacity_values = std::size_t{8} << 20;  // 64 MiB of doubles waiting at most
   std::size_t batch_values = std::size_t{1} << 18;     // commit once 2 MiB of values wait
-  std::chrono::milliseconds flush_interval{250};
+  // With the sink's 50 ms batches, a crash (kill -9) loses at most about 150 ms of samples.
+  std::chrono::milliseconds flush_interval{100};
 };
 
 struct StoreWriterStats {
@@ -172,7 +173,7 @@ class StoreWriter {
 class StoreSink : public SampleSink {
  public:
   StoreSink(StoreWriter& writer, std::int64_t run_id, std::size_t batch_samples = 256,
-            std::chrono::milliseconds max_delay = std::chrono::milliseconds(200));
+            std::chrono::milliseconds max_delay = std::chrono::milliseconds(50));
   void OnStart(const ChannelLayout& layout) override;
   void OnSample(const Sample& sample) override;
   void OnEvent(const RunEvent& event) override;

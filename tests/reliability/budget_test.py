@@ -26,7 +26,7 @@ def check_over_budget(results, label, reply):
     results.check(f"{label}: 400 over_budget", reply.status == 400 and reply.code == "over_budget",
                   f"{reply.status} {reply.code}")
     results.check(f"{label}: the message carries the figure", re.search(r"\d{4,}|\d[\d,.]*\s*(e\d+|[kMG]B|GiB|MiB)",
-                                                                      message) is not None, repr(message[:200]))
+                                                                      message.replace(",", "")) is not None, repr(message[:200]))
     results.check(f"{label}: error.field is a pointer", isinstance(field, str) and field.startswith("/"), repr(field))
     results.figure(f"{label}: {reply.status} {message[:160]!r}")
 

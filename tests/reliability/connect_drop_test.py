@@ -1,10 +1,12 @@
 """1,000 connect-drop cycles: connections closed at once, after half a request line, after
 headers without the body, after a whole request without reading the answer, and reset (RST)
-with a request in flight. The server's fd count (/proc/PID/fd) must come back to its baseline
-(within 2) and health must answer throughout.
+with a request in flight. The server's socket count (sockets in /proc/PID/fd; the store's
+bounded pool of read connections is not counted) must come back to its baseline (within 2) and
+health must answer throughout.
 """
 
 import socket
+import threading
 import struct
 import time
 
@@ -34,13 +36,13 @@ def drop(port, kind):
         sock.close()
 
 
-def settled_fd_count(server, baseline, seconds=10):
+def settled_socket_count(server, baseline, seconds=10):
     """Polls until the count is within 2 of the baseline (closing sockets take a moment)."""
     deadline = time.monotonic() + seconds
-    count = server.fd_count()
+    count = server.socket_count()
     while time.monotonic() < deadline and abs(count - baseline) > 2:
         time.sleep(0.1)
-        count = server.fd_count()
+        count = server.socket_count()
     return count
 
 
@@ -50,8 +52,24 @@ def main():
         run = server.submit(harness.preset_body(duration=0.1))
         server.wait_run(run.json["id"])
         results.check("health before", server.get("/api/health").status == 200)
+        # Warm-up: each thread that reads the store (the request threads, and the I/O threads that
+        # send a stored run to a viewer) opens its read connection (db + wal) on its first read
+        # and keeps it; bounded by the thread count, not leaks, so they belong in the baseline.
+        def warm_up():
+            for _ in range(4):
+                server.get("/api/runs")
+                try:
+                    harness.open_viewer(server, run.json["id"]).close()
+                except Exception:  # the viewer is only a warm-up
+                    pass
+        # Concurrently, so that every thread gets a request (sequential ones all go to the first).
+        warmers = [threading.Thread(target=warm_up) for _ in range(6)]
+        for thread in warmers:
+            thread.start()
+        for thread in warmers:
+            thread.join(timeout=30)
         time.sleep(0.3)
-        baseline = server.fd_count()
+        baseline = server.socket_count()
         failures = 0
         peak = baseline
         started = time.monotonic()
@@ -61,15 +79,15 @@ def main():
             except OSError:
                 failures += 1
             if i % 100 == 99:
-                peak = max(peak, server.fd_count())
+                peak = max(peak, server.socket_count())
                 if server.get("/api/health", timeout=10).status != 200:
                     failures += 1
         elapsed = time.monotonic() - started
-        after = settled_fd_count(server, baseline)
-        results.figure(f"{CYCLES} connect-drop cycles in {elapsed:.1f} s: fds {baseline} before, peak {peak}, "
+        after = settled_socket_count(server, baseline)
+        results.figure(f"{CYCLES} connect-drop cycles in {elapsed:.1f} s: sockets {baseline} before, peak {peak}, "
                        f"{after} after; {failures} connect or health failures")
         results.check("every connect and health probe succeeded", failures == 0, f"{failures} failures")
-        results.check("fd count back to baseline +-2", abs(after - baseline) <= 2, f"{baseline} -> {after}")
+        results.check("socket count back to baseline +-2", abs(after - baseline) <= 2, f"{baseline} -> {after}")
         results.check("health after", server.get("/api/health").status == 200)
         results.check("server alive", server.alive())
     results.finish()

@@ -56,6 +56,28 @@ def ask_health(port, source, timeout=3):
         sock.close()
 
 
+def raw_upgrade_body(port, run_id, timeout=3):
+    """The body of the answer to a WebSocket upgrade of /ws/runs/RUN, sent by hand."""
+    sock = connect_from(port, "127.0.0.1", timeout)
+    try:
+        sock.sendall((f"GET /ws/runs/{run_id} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                      "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                      "Sec-WebSocket-Version: 13\r\n\r\n").encode())
+        data = b""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and len(data) < 65536:
+            try:
+                chunk = sock.recv(65536)
+            except OSError:
+                break
+            if not chunk:
+                break
+            data += chunk
+        return harness.parse_raw_response(data)[2] or b""
+    finally:
+        sock.close()
+
+
 def hold(port, sources, per_source):
     held = []
     for source in sources:
@@ -113,7 +135,8 @@ def main():
             results.check("5th viewer of one run -> 503 too_many_viewers", False, "101")
         except websocket.WebSocketBadStatusException as e:
             results.check("5th viewer of one run -> 503", e.status_code == 503, f"{e.status_code}")
-            body = getattr(e, "resp_body", None) or b""
+            # python3-websocket 1.2 (Debian 12) keeps no body of a refused upgrade: ask again by hand.
+            body = getattr(e, "resp_body", None) or raw_upgrade_body(port, run_id)
             results.check("... with code too_many_viewers", b"too_many_viewers" in body, repr(body[:120]))
         except (websocket.WebSocketException, OSError) as e:
             results.check("5th viewer of one run -> 503 too_many_viewers", False, repr(e))

@@ -224,6 +224,18 @@ class Server:
     def fd_count(self):
         return len(os.listdir(f"/proc/{self.pid}/fd"))
 
+    def socket_count(self):
+        """Descriptors of the server that are sockets (its listener and its connections): the
+        store's read connections, a bounded pool that keeps up to four db + wal pairs open, are
+        not counted."""
+        count = 0
+        for name in os.listdir(f"/proc/{self.pid}/fd"):
+            try:
+                count += os.readlink(f"/proc/{self.pid}/fd/{name}").startswith("socket:")
+            except OSError:  # closed meanwhile
+                pass
+        return count
+
     def rss_kb(self):
         return proc_status_kb(self.pid, "VmRSS")
 

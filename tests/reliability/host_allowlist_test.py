@@ -64,10 +64,14 @@ def main():
         status, _ = upgrade(port, f"evil.example:{port}", f"http://evil.example:{port}", f"/ws/runs/{run_id}")
         results.check("WebSocket upgrade with Host evil.example -> 421", status == 421, f"got {status}")
 
-        for host in (f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}", f"lab.example:{port}",
-                     f"lab-env.example:{port}"):
+        for host in (f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}", f"lab.example:{port}"):
             reply = server.get("/api/runs", headers={"Host": host})
             results.check(f"Host {host} allowed", reply.status == 200, f"{reply.status} {reply.code}")
+        # The command line wins over the environment, for this list as for every option: the
+        # names of --allowed-host replace those of WMRLAB_ALLOWED_HOSTS.
+        reply = server.get("/api/runs", headers={"Host": f"lab-env.example:{port}"})
+        results.check("Host lab-env.example (env only, replaced by --allowed-host) -> 421", reply.status == 421,
+                      f"{reply.status} {reply.code}")
         status, _ = upgrade(port, f"127.0.0.1:{port}", f"http://127.0.0.1:{port}", f"/ws/runs/{run_id}")
         results.check("WebSocket upgrade from the own origin -> 101", status == 101, f"got {status}")
 

@@ -88,12 +88,23 @@ def compare_big_batch(results, server):
             break
         time.sleep(0.25)
     results.check("the batch finished", batch and batch.get("status") == "finished", repr(batch and batch.get("status")))
-    reply = server.get(f"/api/compare?batch={batch_id}&metrics=/effort")
-    count = len(reply.json.get("runs", [])) if reply.status == 200 and reply.json else 0
-    results.figure(f"compare of a 600-member batch: {reply.status}, {count} runs "
-                   f"(error field {reply.error.get('field')!r})")
-    results.check("compare of a 600-member batch -> 200 with 600 runs", reply.status == 200 and count == 600,
-                  f"{reply.status} {reply.code} {reply.error.get('message', '')[:80]}")
+    # The comparison of a large batch is paged (docs/research-api.md): follow the pages.
+    ids, statuses, total, offset = set(), [], None, 0
+    for _ in range(10):
+        reply = server.get(f"/api/compare?batch={batch_id}&metrics=/effort&offset={offset}")
+        statuses.append(reply.status)
+        if reply.status != 200 or not reply.json:
+            break
+        page_runs = reply.json.get("runs", [])
+        ids.update(run["id"] for run in page_runs)
+        total = (reply.json.get("page") or {}).get("total")
+        offset += len(page_runs)
+        if not page_runs or total is None or offset >= total:
+            break
+    results.figure(f"compare of a 600-member batch: HTTP {sorted(set(statuses))}, {len(ids)} distinct runs over "
+                   f"{len(statuses)} pages (page.total {total})")
+    results.check("compare of a 600-member batch -> every page 200, 600 runs in all", set(statuses) == {200}
+                  and len(ids) == 600 and total == 600, f"{statuses} {len(ids)} {total}")
 
 
 def error_fields(results, server):

@@ -186,19 +186,21 @@ TEST_F(RunBudgetServerTest, ARunPastTheWallClockLimitEndsAsTimeoutWithItsSamples
 
 TEST_F(RunBudgetServerTest, TheStoreSizeCapRefusesNewRunsAndEndsTheRunThatCrossesIt) {
   Start(RunManagerOptions{1});
-  // A cap just above what the store holds now: one heavy run crosses it.
+  // A cap just above what the store holds now: one heavy run crosses it. Its 100,001 samples
+  // fit the submit-time lower bound (t and one channel, 1.6 MB) but not the cap once its ~17
+  // channels are stored.
   const std::int64_t empty = store_->MeasureSize();
   store_->SetMaxBytes(empty + (std::int64_t{2} << 20));
   auto created = Post({{"preset", "kanayama-circle"},
-                       {"overrides", {{"/duration", 2000}, {"/controller/params/period", 0}}}});  // 2,000,001 samples
+                       {"overrides", {{"/duration", 100}, {"/controller/params/period", 0}}}});  // 100,001 samples
   ASSERT_EQ(created.result_int(), 201) << created.body();
   const std::int64_t id = json::parse(created.body())["id"];
   const RunRecord run = WaitEnded(id);
-  std::printf("size cap %lld bytes: status %s, sample_count %lld of 2000001, stored %lld, store %lld bytes\n",
+  std::printf("size cap %lld bytes: status %s, sample_count %lld of 100001, stored %lld, store %lld bytes\n",
               static_cast<long long>(store_->max_bytes()), run.status.c_str(), static_cast<long long>(run.sample_count),
               static_cast<long long>(StoredSamples(id)), static_cast<long long>(store_->last_size()));
   EXPECT_EQ(run.status, "storage_full") << run.message;
-  EXPECT_LT(run.sample_count, 2000001);
+  EXPECT_LT(run.sample_count, 100001);
   EXPECT_EQ(run.sample_count, StoredSamples(id));
 
   auto refused = Post({{"preset", "kanayama-circle"}, {"overrides", {{"/duration", 0.5}}}});
