@@ -43,6 +43,7 @@
 namespace wmrlab {
 
 class ResearchStore;
+class RequestPool;
 class BatchManager;
 class TuningManager;
 
@@ -60,6 +61,8 @@ struct ApiContext {
   // a viewer connection with no message either way for this long is closed.
   std::size_t max_viewers_per_run = 16;
   std::chrono::seconds viewer_idle_timeout{300};
+  // Optional: stored runs are sent to their viewers from these threads, not an I/O thread.
+  RequestPool* history_pool = nullptr;
 };
 
 inline constexpr int kMaxRunsPageSize = 500;

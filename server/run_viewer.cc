@@ -17,6 +17,7 @@
 
 #include "server/api_routes.h"
 #include "server/json_response.h"
+#include "server/request_pool.h"
 #include "server/series_stream.h"
 #include "server/websocket_session.h"
 
@@ -91,7 +92,29 @@ void OnOpen(const ApiContext& context, const std::shared_ptr<WebSocketSession>& 
   const std::int64_t id = ParseRunId(session->path_params().at("id"));
   const double rate = ParseRate(SessionQuery(*session, "rate"));
   auto broadcaster = context.runs ? context.runs->Broadcaster(id) : nullptr;
-  if (!broadcaster) return SendStoredRun(context, session, id);
+  if (!broadcaster) {
+    // A stored run is read from the store (a long one takes a while even reduced chunk by
+    // chunk): on the history pool when there is one, so that the I/O threads stay free.
+    if (!context.history_pool) return SendStoredRun(context, session, id);
+    const ApiContext* pooled_context = &context;  // outlives the pool (server/serve_command.cc)
+    const bool posted = context.history_pool->TryPost([pooled_context, session, id] {
+      try {
+        SendStoredRun(*pooled_context, session, id);
+      } catch (const std::exception& e) {
+        session->Send(ErrorFrame(nullptr, ApiError(http::status::internal_server_error, "internal", e.what())));
+        session->CloseWhenSent();
+      }
+    });
+    if (!posted) {
+      session->Send(ErrorFrame(nullptr, ApiError(http::status::service_unavailable, "busy",
+                                                 "the server is already sending " +
+                                                     std::to_string(context.history_pool->queue_limit()) +
+                                                     " stored runs to viewers",
+                                                 std::nullopt, "open the run again in a moment")));
+      session->CloseWhenSent();
+    }
+    return;
+  }
   auto run = context.store->GetRun(id);
   const std::weak_ptr<WebSocketSession> weak = session;
   ViewerHandle handle{session.get(),

@@ -18,6 +18,7 @@
 #include "server/catalog_json.h"
 #include "server/host_allowlist.h"
 #include "server/preset_directory.h"
+#include "server/request_pool.h"
 #include "server/run_manager.h"
 #include "server/router.h"
 #include "server/static_files.h"
@@ -209,6 +210,9 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));
     TuningManager tunings(research, runs, MakePresetLoader(presets, &research));
 
+    // One thread sends stored runs to viewers (bounded: 16 waiting; beyond, the viewer is told
+    // "busy"); destroyed before the store and the context it reads.
+    RequestPool history_pool(1, 16);
     auto context = std::make_shared<ApiContext>();
     context->store = &store;
     context->writer = &writer;
@@ -221,6 +225,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     context->tunings = &tunings;
     context->max_viewers_per_run = options.max_viewers_per_run;
     context->viewer_idle_timeout = options.viewer_idle_timeout;
+    context->history_pool = &history_pool;
 
     RouterOptions router_options;
     router_options.token = options.http.token;
