@@ -79,13 +79,11 @@ ApiError::ApiError(http::status status, std::string code, std::string message, s
 
 std::string SafeDump(const json& value) { return DumpJson(value); }
 
-void AppendJsonNumbers(std::string& out, std::span<const double> values) {
-  out.reserve(out.size() + values.size() * 12 + 2);
-  out += '[';
+void AppendJsonNumberList(std::string& out, std::span<const double> values, bool& first) {
   char buffer[32];
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i) out += ',';
-    const double v = values[i];
+  for (const double v : values) {
+    if (!first) out += ',';
+    first = false;
     if (!std::isfinite(v)) {
       out += '"';
       out += NonFiniteText(v);
@@ -96,6 +94,13 @@ void AppendJsonNumbers(std::string& out, std::span<const double> values) {
     const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
     out.append(buffer, result.ptr);
   }
+}
+
+void AppendJsonNumbers(std::string& out, std::span<const double> values) {
+  out.reserve(out.size() + values.size() * 12 + 2);
+  out += '[';
+  bool first = true;
+  AppendJsonNumberList(out, values, first);
   out += ']';
 }
 

@@ -56,6 +56,9 @@ std::string SafeDump(const nlohmann::json& value);
 // Appends [v0,v1,...] with the shortest round-trip representation of each double, "NaN" /
 // "Infinity" / "-Infinity" (strings) for the non-finite ones.
 void AppendJsonNumbers(std::string& out, std::span<const double> values);
+// The same numbers without the brackets, comma-separated, so that one array can be written in
+// pieces; `first` says whether no value was written yet (and is cleared once one is).
+void AppendJsonNumberList(std::string& out, std::span<const double> values, bool& first);
 
 Response JsonResponse(http::status status, const nlohmann::json& body);
 // A response whose body is JSON text already produced safely (SafeDump / AppendJsonNumbers).

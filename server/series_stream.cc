@@ -28,24 +28,6 @@ std::string ChannelList(const std::vector<std::string>& channels) {
   return list;
 }
 
-// Appends `values` comma-separated as AppendJsonNumbers writes them (without its brackets, so
-// that one array can be written in pieces); `first` says whether a value was written already.
-void AppendNumberList(std::string& out, std::span<const double> values, bool& first) {
-  char number[32];
-  for (const double v : values) {
-    if (!first) out += ',';
-    first = false;
-    if (!std::isfinite(v)) {
-      out += '"';
-      out += NonFiniteText(v);
-      out += '"';
-      continue;
-    }
-    const auto result = std::to_chars(number, number + sizeof number, v);
-    out.append(number, result.ptr);
-  }
-}
-
 // One CSV line per sample: shortest round-trip numbers, an empty cell for NaN/Inf.
 void AppendCsvRows(std::string& out, const std::vector<std::vector<double>>& columns) {
   const std::size_t rows = columns.empty() ? 0 : columns.front().size();
@@ -119,7 +101,7 @@ class ColumnsProducer {
         store_.ReadSeriesChunks(run_id_, plan_.channel_indices[order_[k_]], groups_.Next(plan_.chunks), values_);
         // Sized once (a number is at most 25 characters with its comma), not grown by doubling.
         piece.reserve(piece.size() + values_.size() * (text_ ? 25 : sizeof(double)));
-        if (text_) AppendNumberList(piece, values_, first_value_);
+        if (text_) AppendJsonNumberList(piece, values_, first_value_);
         else AppendRawDoubles(piece, values_);
         held_ = values_.capacity() * sizeof(double);
         return true;
