@@ -21,9 +21,9 @@
 #include <nlohmann/json.hpp>
 
 #include "controllers/rmpc_controller.h"
-#include "controllers/simulation_builder.h"
-#include "controllers/tube_mpc_problem.h"
-#include "sim/presets.h"
+#include "controllers/assembly/simulation_builder.h"
+#include "controllers/numerics/tube_mpc_problem.h"
+#include "server/scenarios/presets.h"
 #include "sim/simulator.h"
 
 #ifdef WMRLAB_HAVE_IPOPT
@@ -38,6 +38,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
+#include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 #pragma GCC diagnostic pop
 #endif
 

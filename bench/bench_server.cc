@@ -34,14 +34,14 @@
 
 #include <nlohmann/json.hpp>
 
-#include "controllers/simulation_builder.h"
-#include "server/api_routes.h"
-#include "server/beast.h"
-#include "server/http_server.h"
-#include "server/preset_directory.h"
-#include "server/run_manager.h"
-#include "server/store.h"
-#include "server/store_writer.h"
+#include "controllers/assembly/simulation_builder.h"
+#include "server/api/api_routes.h"
+#include "server/transport/beast.h"
+#include "server/transport/http_server.h"
+#include "server/scenarios/preset_directory.h"
+#include "server/live/run_manager.h"
+#include "server/storage/store.h"
+#include "server/storage/store_writer.h"
 
 namespace {
 

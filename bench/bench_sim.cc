@@ -17,12 +17,12 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "controllers/simulation_builder.h"
+#include "controllers/assembly/simulation_builder.h"
 #include "sim/catalog.h"
 #include "sim/diffdrive_plant.h"
 #include "sim/integrator.h"
-#include "server/preset_directory.h"
-#include "sim/presets.h"
+#include "server/scenarios/preset_directory.h"
+#include "server/scenarios/presets.h"
 
 namespace {
 

@@ -1,6 +1,6 @@
 // Store benchmark: ingest rate and series read time for the two sample layouts considered.
 //
-//   chunked  the Store's layout (server/store.h): per (run, channel, chunk of 1000 samples) one
+//   chunked  the Store's layout (server/storage/store.h): per (run, channel, chunk of 1000 samples) one
 //            row with the channel's float64 values as a blob. Ingest goes end to end: a
 //            StoreSink on this thread, the StoreWriter thread, batched transactions.
 //   rows     one row per sample (run_id, seq, t, values blob of every channel), written in
@@ -26,10 +26,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/api_routes.h"
-#include "server/sqlite_handle.h"
-#include "server/store.h"
-#include "server/store_writer.h"
+#include "server/api/api_routes.h"
+#include "server/storage/sqlite_handle.h"
+#include "server/storage/store.h"
+#include "server/storage/store_writer.h"
 
 namespace {
 

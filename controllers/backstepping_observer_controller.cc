@@ -7,7 +7,7 @@
 #include <Eigen/LU>
 #include <unsupported/Eigen/AutoDiff>
 
-#include "controllers/plant_models.h"
+#include "controllers/models/plant_models.h"
 
 namespace wmrlab {
 

@@ -35,7 +35,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "sim/plant.h"
 
 namespace wmrlab {

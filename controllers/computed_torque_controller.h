@@ -32,7 +32,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 

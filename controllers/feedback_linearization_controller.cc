@@ -7,7 +7,7 @@
 
 #include <Eigen/LU>
 
-#include "controllers/look_ahead_output.h"
+#include "controllers/models/look_ahead_output.h"
 
 namespace wmrlab {
 

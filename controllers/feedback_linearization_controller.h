@@ -3,8 +3,8 @@
 // point (paper 002, Shojaei, Shahri, Tabibian 2010, eqs. 16-45; MODELS.md C5).
 //
 // Output y = [x + L cos φ, y + L sin φ] (eq. 16); with the velocity-level model
-// ν̇ = ξ(ν) + Θ Π u + δ of controllers/plant_models.h and the maths of
-// controllers/look_ahead_output.h:
+// ν̇ = ξ(ν) + Θ Π u + δ of controllers/models/plant_models.h and the maths of
+// controllers/models/look_ahead_output.h:
 //   u = D̂⁻¹ (η − L̂_f² h)                                        (eq. 18)
 //   η = ÿ_r − k_p e − k_v ė − k_a ∫e + v_R,    e = y − y_r       (eq. 24; the PID outer law)
 //   ε = E1 = ė + β1 e + β2 ∫e                                     (eq. 26; the filtered error)
@@ -58,8 +58,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "controllers/plant_models.h"
-#include "controllers/registry.h"
+#include "controllers/models/plant_models.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {

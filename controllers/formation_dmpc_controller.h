@@ -21,7 +21,7 @@
 // 2 k2 y_e)/d − ω_j, is not the derivative of any heading difference and is not used. This is
 // the unicycle tracking-error model of a reference that moves with body velocity
 // [v_i − L ω_i sin ψ, L ω_i cos ψ] and turn rate ω_i, so each robot's problem is the existing
-// tube MPC (controllers/rmpc_controller.h, controllers/tube_mpc_problem.h) with a sideways
+// tube MPC (controllers/rmpc_controller.h, controllers/numerics/tube_mpc_problem.h) with a sideways
 // reference velocity and a look-ahead point; the discretisation is the exact zero-order-hold
 // flow with the broadcast u_i held over the horizon. tests/controllers/formation_dmpc_test.cc
 // checks the model against finite differences of the simulated group.
@@ -68,10 +68,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/rmpc_controller.h"
 #include "controllers/schema_tuned_controller.h"
-#include "controllers/worker_pool.h"
+#include "controllers/numerics/worker_pool.h"
 #include "sim/group_plant.h"
 
 namespace wmrlab {

@@ -6,7 +6,7 @@
 
 #include <Eigen/LU>
 
-#include "controllers/plant_models.h"
+#include "controllers/models/plant_models.h"
 #include "sim/catalog.h"
 
 namespace wmrlab {

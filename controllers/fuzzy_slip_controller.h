@@ -2,7 +2,7 @@
 // C7 `fuzzy-t1`, `fuzzy-it2` — adaptive fuzzy two-loop control of a differential drive under
 // wheel slip and disturbances (paper 004, eqs. 5-13; MODELS.md C7). The two controllers are this
 // one class with a type-1 or an interval type-2 fuzzy approximator on the same rule base
-// (controllers/fuzzy_system.h), so that they differ in nothing else.
+// (controllers/numerics/fuzzy_system.h), so that they differ in nothing else.
 //
 // Outer loop (position, paper 004 eqs. 5-13). The axle midpoint M tracks the reference point C:
 //   e_p = R(θ)ᵀ (p_C − p_M),   ė_p = R(θ)ᵀ ṗ_C + h u + d_p,   u = [φ̇_R, φ̇_L] (wheel speeds)
@@ -68,8 +68,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "controllers/fuzzy_system.h"
-#include "controllers/registry.h"
+#include "controllers/numerics/fuzzy_system.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 #include "sim/disturbance.h"

@@ -25,8 +25,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "controllers/kanayama_law.h"
-#include "controllers/registry.h"
+#include "controllers/models/kanayama_law.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {

@@ -18,7 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {

@@ -9,7 +9,7 @@
 //        s.t.   e_{i+1} = f_δ(e_i, u_i)   exact flow of eq. 6 over δ with v_r, ω_r held
 //               |v_i|/a + |ω_i|/b ≤ λ_tube                (input tube U_tube, 4 linear faces)
 //               k1 |x_e,N| + k2 |y_e,N| ≤ a λ_tube        (terminal set Ω_tube, eq. 10)
-//      with u_e = [−v + v_r cos θ_e, v_r sin θ_e] (eq. 8); see controllers/tube_mpc_problem.h for
+//      with u_e = [−v + v_r cos θ_e, v_r sin θ_e] (eq. 8); see controllers/numerics/tube_mpc_problem.h for
 //      the discretisation, the "tracking" cost reading and the soft/none terminal options;
 //   3. apply u_0 for δ;  4. shift and repeat.
 // The reference's v_r, ω_r are those of the current ReferencePoint, held over the horizon.
@@ -17,10 +17,10 @@
 // Solver "nlopt" (default): NLopt's SLSQP (or MMA, CCSAQ, COBYLA) with exact gradients
 // (adjoint) and exact constraint Jacobians, to convergence or max_iterations objective
 // evaluations. Solver "gauss-newton-rti": a Gauss-Newton real-time iteration
-// (controllers/gauss_newton_rti.h): rti_iterations Gauss-Newton SQP steps per tick, each one
-// dense QP (controllers/dense_qp.h). Both start from the shifted last plan (warm start); the
+// (controllers/numerics/gauss_newton_rti.h): rti_iterations Gauss-Newton SQP steps per tick, each one
+// dense QP (controllers/numerics/dense_qp.h). Both start from the shifted last plan (warm start); the
 // first guess after Reset or after a failed tick is the Kanayama terminal controller
-// (controllers/kanayama_law.h, gains k1, k2, k3) rolled out on the error model, each input
+// (controllers/models/kanayama_law.h, gains k1, k2, k3) rolled out on the error model, each input
 // scaled into the tube.
 // The solver's verdict is not trusted (NLopt 2.7.1's SLSQP reports success on infeasible steps,
 // NLopt issue #368; the RTI's terminal set is only linearised): after every solve the input
@@ -65,11 +65,11 @@
 #include <nlohmann/json.hpp>
 #include <nlopt.hpp>
 
-#include "controllers/gauss_newton_rti.h"
-#include "controllers/kanayama_law.h"
-#include "controllers/registry.h"
+#include "controllers/numerics/gauss_newton_rti.h"
+#include "controllers/models/kanayama_law.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
-#include "controllers/tube_mpc_problem.h"
+#include "controllers/numerics/tube_mpc_problem.h"
 
 namespace wmrlab {
 

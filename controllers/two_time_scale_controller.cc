@@ -5,7 +5,7 @@
 
 #include <Eigen/LU>
 
-#include "controllers/plant_models.h"
+#include "controllers/models/plant_models.h"
 
 namespace wmrlab {
 

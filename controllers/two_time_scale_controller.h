@@ -54,8 +54,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "controllers/disturbance_truth.h"
-#include "controllers/registry.h"
+#include "controllers/models/disturbance_truth.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
 #include "sim/diffdrive_plant.h"
 

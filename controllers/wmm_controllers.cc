@@ -1,5 +1,5 @@
-// Paper 003's three controllers for the wmm, registered together (controllers/registry.h).
-#include "controllers/registry.h"
+// Paper 003's three controllers for the wmm, registered together (controllers/controller_catalog.h).
+#include "controllers/controller_catalog.h"
 
 namespace wmrlab {
 

@@ -4,7 +4,7 @@
 
 #include <Eigen/Cholesky>
 
-#include "controllers/wmm_plant_model.h"
+#include "controllers/models/wmm_plant_model.h"
 
 namespace wmrlab {
 

@@ -9,10 +9,10 @@
 // (default x only: the wall's normal; the others keep Δx = 0). The corrected end-effector
 // target x_o = x_d + Δx is mapped to the arm joints through the damped least-squares inverse of
 // the arm's columns J_a of the end-effector Jacobian: [θ_1, θ_2]_o = [θ_1, θ_2]_r + J_a⁺Δx (and
-// likewise for rates and accelerations; q_r from controllers/wmm_joint_reference.h). Only the arm
+// likewise for rates and accelerations; q_r from controllers/models/wmm_joint_reference.h). Only the arm
 // complies: a lasting wheel-angle offset would turn the nonholonomic platform and drift it. The paper's impedance torque τ_i = −M̃_i Λ_1 Δẍ − C̄_i Δẋ
 // (eq. 17) is this correction's share of the inner law's M̃ q̈_s + C̃ q̇_s.
-// Inner loop, sliding mode fed by the EKF (eq. 14, controllers/wmm_state_estimator.h): the law
+// Inner loop, sliding mode fed by the EKF (eq. 14, controllers/models/wmm_state_estimator.h): the law
 // of controllers/wmm_sliding_mode_controller.h on (q_o, q̇_o, q̈_o) with the estimated q̂, q̂̇
 // in place of the raw measurements, plus, with force_feedforward, −J_eᵀ F̂ (the estimated
 // external force compensated). The paper says the EKF "eliminates chattering" while keeping
@@ -35,11 +35,11 @@
 #include <string>
 #include <vector>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
-#include "controllers/wmm_joint_reference.h"
+#include "controllers/models/wmm_joint_reference.h"
 #include "controllers/wmm_sliding_mode_controller.h"
-#include "controllers/wmm_state_estimator.h"
+#include "controllers/models/wmm_state_estimator.h"
 #include "sim/wmm_model.h"
 
 namespace wmrlab {

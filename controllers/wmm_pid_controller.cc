@@ -2,7 +2,7 @@
 
 #include <memory>
 
-#include "controllers/wmm_plant_model.h"
+#include "controllers/models/wmm_plant_model.h"
 
 namespace wmrlab {
 

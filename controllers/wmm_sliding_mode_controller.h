@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "controllers/schema_tuned_controller.h"
-#include "controllers/wmm_joint_reference.h"
+#include "controllers/models/wmm_joint_reference.h"
 #include "sim/wmm_model.h"
 
 namespace wmrlab {

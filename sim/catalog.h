@@ -8,7 +8,7 @@
 #include "sim/disturbance.h"
 #include "sim/plant.h"
 #include "sim/reference.h"
-#include "sim/registry.h"
+#include "sim/factory_table.h"
 
 namespace wmrlab {
 

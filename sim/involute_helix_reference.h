@@ -13,7 +13,7 @@
 // ψ_0 − u_0 + u, continuous), v_r, ω_r, v̇_r, ω̇_r of that planar path, and
 //   extra = [p_e (3), ṗ_e (3), p̈_e (3)]    (world frame; sim/wmm_plant.h reads it).
 // The platform and joint references are the controllers' inverse kinematics
-// (controllers/wmm_joint_reference.h): the reference knows nothing of the robot.
+// (controllers/models/wmm_joint_reference.h): the reference knows nothing of the robot.
 
 #include <Eigen/Core>
 

@@ -19,7 +19,7 @@
 // disturbances.
 //
 // sim/ cannot see controllers/, so the controller spec is resolved by a callback
-// (controllers/simulation_builder.h supplies the controller registry's); the checks that need
+// (controllers/assembly/simulation_builder.h supplies the controller registry's); the checks that need
 // built objects (the controller's period against dt, record channel names against the
 // simulation's channel layout) are made there too.
 

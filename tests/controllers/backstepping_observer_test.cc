@@ -9,7 +9,7 @@
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
-#include "controllers/simulation_builder.h"
+#include "controllers/assembly/simulation_builder.h"
 #include "tests/controllers/closed_loop_run.h"
 #include "tests/controllers/scenario_run.h"
 

@@ -9,9 +9,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "controllers/registry.h"
+#include "controllers/controller_catalog.h"
 #include "sim/catalog.h"
 #include "sim/simulator.h"
+#include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab::testing {
 

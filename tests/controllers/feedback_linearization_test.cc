@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "controllers/look_ahead_output.h"
+#include "controllers/models/look_ahead_output.h"
 #include "sim/velcmd_plant.h"
 #include "tests/controllers/closed_loop_run.h"
 #include "tests/controllers/scenario_run.h"

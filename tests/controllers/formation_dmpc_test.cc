@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "controllers/simulation_builder.h"
-#include "controllers/tube_mpc_problem.h"
+#include "controllers/assembly/simulation_builder.h"
+#include "controllers/numerics/tube_mpc_problem.h"
 #include "sim/integrator.h"
 #include "tests/controllers/closed_loop_run.h"
 #include "tests/controllers/scenario_run.h"

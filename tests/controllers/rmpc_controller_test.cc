@@ -8,13 +8,14 @@
 
 #include <gtest/gtest.h>
 
-#include "controllers/registry.h"
-#include "controllers/simulation_builder.h"
-#include "controllers/tube_mpc_problem.h"
+#include "controllers/controller_catalog.h"
+#include "controllers/assembly/simulation_builder.h"
+#include "controllers/numerics/tube_mpc_problem.h"
 #include "sim/catalog.h"
-#include "sim/presets.h"
+#include "server/scenarios/presets.h"
 #include "sim/simulator.h"
 #include "sim/unicycle_plant.h"
+#include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {
 namespace {

@@ -9,8 +9,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "controllers/simulation_builder.h"
+#include "controllers/assembly/simulation_builder.h"
 #include "tests/controllers/closed_loop_run.h"
+#include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab::testing {
 

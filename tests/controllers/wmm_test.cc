@@ -9,8 +9,8 @@
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
-#include "controllers/extended_kalman_filter.h"
-#include "controllers/wmm_joint_reference.h"
+#include "controllers/numerics/extended_kalman_filter.h"
+#include "controllers/models/wmm_joint_reference.h"
 #include "sim/involute_helix_reference.h"
 #include "sim/wmm_plant.h"
 #include "tests/controllers/scenario_run.h"

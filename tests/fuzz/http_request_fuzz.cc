@@ -1,7 +1,7 @@
 // libFuzzer target over the HTTP request path: bytes -> Beast's request parser (the limits
-// server/http_server.h uses) -> Router::Handle (or Router::Upgrade for a WebSocket handshake) of
+// server/transport/http_server.h uses) -> Router::Handle (or Router::Upgrade for a WebSocket handshake) of
 // the real ApiRoutes, over a real Store in a temporary directory, with a RunManager, batches and
-// tunings as `wmrlab serve` wires them (server/serve_command.cc). Whatever a request starts is
+// tunings as `wmrlab serve` wires them (server/cli/serve_command.cc). Whatever a request starts is
 // stopped or cancelled at once, so that inputs do not pile up work. A crash, a sanitizer report
 // or an exception out of Router::Handle (which must never throw) is a finding.
 //
@@ -19,19 +19,19 @@
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
 
-#include "server/api_routes.h"
-#include "server/batch_manager.h"
-#include "server/catalog_json.h"
-#include "server/http_server.h"
-#include "server/preset_directory.h"
-#include "server/research_store.h"
-#include "server/router.h"
-#include "server/run_manager.h"
-#include "server/scenario_source.h"
-#include "server/store.h"
-#include "server/store_writer.h"
-#include "server/tuning_manager.h"
-#include "server/version.h"
+#include "server/api/api_routes.h"
+#include "server/research/batch_manager.h"
+#include "server/api/catalog_json.h"
+#include "server/transport/http_server.h"
+#include "server/scenarios/preset_directory.h"
+#include "server/storage/research_store.h"
+#include "server/transport/router.h"
+#include "server/live/run_manager.h"
+#include "server/scenarios/scenario_source.h"
+#include "server/storage/store.h"
+#include "server/storage/store_writer.h"
+#include "server/research/tuning_manager.h"
+#include "server/cli/version.h"
 
 namespace {
 

@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "controllers/simulation_builder.h"
-#include "sim/json_file.h"
+#include "controllers/assembly/simulation_builder.h"
+#include "server/scenarios/json_file.h"
 #include "sim/validation.h"
 
 namespace {

@@ -1,0 +1,220 @@
+#include "controllers/assembly/simulation_builder.h"
+
+#include <exception>
+#include <sstream>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace wmrlab {
+
+namespace {
+
+using nlohmann::json;
+
+ScenarioCatalog SimSideCatalog(const SimulationCatalogs& catalogs) {
+  const ControllerRegistry* controllers = &catalogs.controllers;
+  return {catalogs.plants, catalogs.references, catalogs.disturbances,
+          [controllers](const json& spec, const std::string& pointer, ValidationIssues& issues) {
+            return controllers->ResolveSpec(spec, pointer, issues);
+          }};
+}
+
+// True when some issue lies at one of `prefixes` or below it.
+bool HasIssueUnder(const ValidationIssues& issues, std::initializer_list<std::string_view> prefixes) {
+  for (const auto& issue : issues.issues()) {
+    const std::string_view pointer = issue.pointer;
+    for (std::string_view prefix : prefixes) {
+      if (pointer == prefix || (pointer.size() > prefix.size() && pointer.substr(0, prefix.size()) == prefix &&
+                                pointer[prefix.size()] == '/'))
+        return true;
+    }
+  }
+  return false;
+}
+
+// A factory may refuse its parameters with a ValidationError (a cross-field rule, a controller
+// that needs a dynamic plant). Its pointers are relative to the component's params (or
+// already absolute); re-root them under the component so the user sees where to look.
+void RecordFactoryError(const ValidationError& error, const std::string& pointer, ValidationIssues& issues) {
+  for (const auto& issue : error.issues()) {
+    std::string where = issue.pointer;
+    if (where.empty()) {
+      where = pointer;
+    } else if (where.rfind(pointer, 0) != 0) {
+      where = pointer + "/params" + (where[0] == '/' ? "" : "/") + where;
+    }
+    issues.AddRendered(std::move(where), issue.rule, issue.got);
+  }
+}
+
+template <typename Make>
+auto MakeOrRecord(const std::string& pointer, Make&& make, ValidationIssues& issues) -> decltype(make()) {
+  try {
+    return make();
+  } catch (const ValidationError& error) {
+    RecordFactoryError(error, pointer, issues);
+  } catch (const std::exception& error) {
+    issues.Add(pointer, std::string("could not be built: ") + error.what());
+  }
+  return nullptr;
+}
+
+struct Components {
+  std::unique_ptr<Plant> plant;
+  std::unique_ptr<Reference> reference;
+  std::unique_ptr<Controller> controller;
+  std::vector<std::unique_ptr<Disturbance>> disturbances;
+  bool complete() const {
+    if (!plant || !reference || !controller) return false;
+    for (const auto& d : disturbances)
+      if (!d) return false;
+    return true;
+  }
+};
+
+// Makes every component of a scenario whose specs already resolved without issues.
+Components MakeComponents(const Scenario& scenario, const SimulationCatalogs& catalogs, ValidationIssues& issues) {
+  Components parts;
+  const auto* plant_entry = catalogs.plants.Find(scenario.plant.type);
+  const auto* reference_entry = catalogs.references.Find(scenario.reference.type);
+  const auto* controller_entry = catalogs.controllers.Find(scenario.controller.type);
+  if (!plant_entry) issues.Add("/plant/type", "must be one of: " + catalogs.plants.Names(), nullptr);
+  if (!reference_entry) issues.Add("/reference/type", "must be one of: " + catalogs.references.Names(), nullptr);
+  if (!controller_entry) issues.Add("/controller/type", "must be one of: " + catalogs.controllers.Names(), nullptr);
+  if (plant_entry)
+    parts.plant = MakeOrRecord("/plant", [&] { return plant_entry->make(scenario.plant.params); }, issues);
+  if (reference_entry)
+    parts.reference =
+        MakeOrRecord("/reference", [&] { return reference_entry->make(scenario.reference.params); }, issues);
+  if (controller_entry && parts.plant) {
+    const ControllerContext context{*parts.plant, scenario.dt, scenario.seed};
+    parts.controller = MakeOrRecord(
+        "/controller", [&] { return controller_entry->make(scenario.controller.params, context); }, issues);
+  }
+  for (std::size_t i = 0; i < scenario.disturbances.size(); ++i) {
+    const auto& spec = scenario.disturbances[i];
+    const std::string pointer = "/disturbances/" + std::to_string(i);
+    const auto* entry = catalogs.disturbances.Find(spec.type);
+    if (!entry) {
+      issues.Add(pointer + "/type", "must be one of: " + catalogs.disturbances.Names(), nullptr);
+      parts.disturbances.emplace_back();
+      continue;
+    }
+    parts.disturbances.push_back(MakeOrRecord(
+        pointer, [&] { return entry->make(spec.params, scenario.seed, static_cast<int>(i)); }, issues));
+  }
+  return parts;
+}
+
+void CheckControllerPeriod(const Controller& controller, const Scenario& scenario, ValidationIssues& issues) {
+  const double period = controller.period();
+  // A period of 0 means "every integration step"; anything shorter than dt cannot be honoured
+  // by a loop that only stops every dt.
+  if (period == 0.0 || period >= scenario.dt * (1.0 - 1e-12)) return;
+  const std::string pointer =
+      scenario.controller.params.contains("period") ? "/controller/params/period" : "/controller";
+  std::ostringstream rule;
+  rule.precision(12);
+  rule << "the control period must be >= dt (" << scenario.dt << " s) or 0 (every step)";
+  std::ostringstream got;
+  got.precision(12);
+  got << period << " s";
+  issues.AddRendered(pointer, rule.str(), got.str());
+}
+
+SimulationConfig ConfigOf(const Scenario& scenario) {
+  SimulationConfig config;
+  config.duration = scenario.duration;
+  config.dt = scenario.dt;
+  config.seed = scenario.seed;
+  config.realtime_factor = scenario.realtime_factor;
+  config.record_rate = scenario.record.rate;
+  config.record_channels = scenario.record.channels;
+  return config;
+}
+
+SensorNoise SensorNoiseOf(const Scenario& scenario) {
+  SensorNoise noise;
+  noise.position_std = scenario.sensor_noise.position_std;
+  noise.heading_std = scenario.sensor_noise.heading_std;
+  noise.velocity_std = scenario.sensor_noise.velocity_std;
+  noise.stream = NoiseStream(scenario.seed, kSensorNoiseStream);
+  return noise;
+}
+
+std::unique_ptr<Simulation> Assemble(Components parts, const Scenario& scenario, SimulationConfig config,
+                                     ValidationIssues& issues) {
+  try {
+    return std::make_unique<Simulation>(std::move(parts.plant), std::move(parts.reference),
+                                        std::move(parts.controller), std::move(parts.disturbances),
+                                        SensorNoiseOf(scenario), std::move(config));
+  } catch (const ValidationError& error) {
+    for (const auto& issue : error.issues()) issues.AddRendered(issue.pointer, issue.rule, issue.got);
+  } catch (const std::exception& error) {
+    issues.Add("", std::string("the simulation could not be built: ") + error.what());
+  }
+  return nullptr;
+}
+
+// Checks the requested record channels against the layout of `probe` (built with all channels).
+void CheckRecordChannels(const Simulation& probe, const Scenario& scenario, ValidationIssues& issues) {
+  const ChannelLayout& layout = probe.layout();
+  std::string known;
+  for (const auto& name : layout.names) known += (known.empty() ? "" : ", ") + name;
+  for (std::size_t i = 0; i < scenario.record.channels.size(); ++i) {
+    const std::string& name = scenario.record.channels[i];
+    if (layout.IndexOf(name) >= 0) continue;
+    const json value = name;
+    issues.Add("/record/channels/" + std::to_string(i), "must be a channel of this simulation (" + known + ")", &value);
+  }
+}
+
+// The checks that need built objects, for a scenario whose components resolved cleanly.
+void CheckBuildable(const Scenario& scenario, const SimulationCatalogs& catalogs, bool dt_valid,
+                    ValidationIssues& issues) {
+  Components parts = MakeComponents(scenario, catalogs, issues);
+  if (!parts.complete()) return;
+  if (parts.controller->command_size() != parts.plant->input_size()) {
+    // The loop would refuse to start; say so now, where the user can still fix the scenario.
+    issues.AddRendered("/controller/type",
+                       "must command the plant's " + std::to_string(parts.plant->input_size()) + " inputs (" +
+                           scenario.plant.type + ")",
+                       "\"" + scenario.controller.type + "\", which commands " +
+                           std::to_string(parts.controller->command_size()));
+  }
+  if (dt_valid) CheckControllerPeriod(*parts.controller, scenario, issues);
+  if (scenario.record.channels.empty()) return;
+  SimulationConfig probe_config = ConfigOf(scenario);
+  probe_config.record_channels.clear();
+  probe_config.record_rate = 0;
+  probe_config.realtime_factor = 0;
+  auto probe = Assemble(std::move(parts), scenario, std::move(probe_config), issues);
+  if (probe) CheckRecordChannels(*probe, scenario, issues);
+}
+
+}  // namespace
+
+Scenario ParseScenario(const json& input, const SimulationCatalogs& catalogs) {
+  Scenario scenario;
+  ValidationIssues issues = ParseScenario(input, SimSideCatalog(catalogs), scenario);
+  // Building needs valid components; the other sections' problems do not stop it, so one pass
+  // reports as much as it can.
+  if (input.is_object() && !HasIssueUnder(issues, {"/plant", "/reference", "/controller", "/disturbances"}))
+    CheckBuildable(scenario, catalogs, !HasIssueUnder(issues, {"/dt"}), issues);
+  issues.ThrowIfAny();
+  return scenario;
+}
+
+std::unique_ptr<Simulation> BuildSimulation(const Scenario& given, const SimulationCatalogs& catalogs) {
+  // Re-resolving the canonical form checks a Scenario assembled in code exactly as a parsed one.
+  const Scenario scenario = ParseScenario(ToJson(given), catalogs);
+  ValidationIssues issues;
+  Components parts = MakeComponents(scenario, catalogs, issues);
+  issues.ThrowIfAny();
+  auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
+  issues.ThrowIfAny();
+  return simulation;
+}
+
+}  // namespace wmrlab

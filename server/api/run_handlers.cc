@@ -1,0 +1,215 @@
+// The handlers that start, stop, tune and compare runs, and serve the presets (declared in
+// server/api/api_routes.h, bound in its route table).
+
+#include <algorithm>
+#include <set>
+
+#include "server/api/api_routes.h"
+#include "server/api/json_response.h"
+#include "server/api/queue_refusal.h"
+#include "server/storage/research_store.h"
+#include "server/api/writable_store.h"
+#include "server/scenarios/scenario_overrides.h"
+#include "server/scenarios/json_file.h"
+
+namespace wmrlab {
+namespace {
+
+using json = nlohmann::json;
+
+RunManager& RequireRuns(const ApiContext& context) {
+  if (!context.runs) throw ApiError(http::status::service_unavailable, "no_runs", "this server does not run simulations");
+  return *context.runs;
+}
+
+const PresetLibrary& RequirePresets(const ApiContext& context) {
+  if (!context.presets) throw ApiError(http::status::service_unavailable, "no_presets", "no preset directory is configured");
+  return *context.presets;
+}
+
+std::string EscapePointerToken(const std::string& token) {
+  std::string out;
+  for (char c : token) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+json RequireObjectBody(const RouteRequest& request) {
+  json body = ParseJsonBody(request.http.body());
+  if (!body.is_object())
+    throw ApiError(http::status::bad_request, "invalid_body", "the body must be a JSON object, got " +
+                   std::string(body.type_name()), "", "send {...}");
+  return body;
+}
+
+json LoadPreset(const ApiContext& context, const json& name, const std::string& field) {
+  if (!name.is_string())
+    throw ApiError(http::status::bad_request, "invalid_type", "preset must be a string, got " + std::string(name.type_name()),
+                   field, "GET /api/presets lists the names");
+  const std::string text = name.get<std::string>();
+  const PresetLibrary& presets = RequirePresets(context);
+  if (IsValidPresetName(text) && !presets.Contains(text) && context.research)
+    if (auto promoted = context.research->PromotedPreset(text)) return *promoted;  // made by POST /api/runs/{id}/promote
+  if (!IsValidPresetName(text) || !presets.Contains(text))
+    throw ApiError(http::status::not_found, "preset_not_found", "no preset " + SafeDump(name), field,
+                   "GET /api/presets lists the names");
+  try {
+    return presets.Load(text);
+  } catch (const InputError& e) {
+    throw ApiError(http::status::internal_server_error, "preset_unreadable", e.what(), field);
+  }
+}
+
+// {"preset": name, "overrides": {"/json/pointer": value, ...}} -> the preset's scenario with
+// each value set at its pointer (ParseScenario then checks the result like any scenario).
+json ScenarioFromPreset(const ApiContext& context, const json& body) {
+  for (const auto& [key, value] : body.items())
+    if (key != "preset" && key != "overrides")
+      throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)) +
+                     " beside preset", "/" + EscapePointerToken(key), "a preset request has only preset and overrides");
+  json scenario = LoadPreset(context, body["preset"], "/preset");
+  if (!body.contains("overrides")) return scenario;
+  const json& overrides = body["overrides"];
+  if (!overrides.is_object())
+    throw ApiError(http::status::bad_request, "invalid_type", "overrides must be an object of JSON pointer -> value",
+                   "/overrides", "e.g. {\"/controller/params/k1\": 2}");
+  // The pointers are applied under server/scenarios/scenario_overrides.h's rules: nothing is created along
+  // the way and no array grows by more than the one element a pointer appends.
+  ValidationIssues issues;
+  if (!ApplyOverrides(scenario, overrides, "/overrides", issues)) {
+    std::string message;
+    for (const ValidationIssue& issue : issues.issues()) message += (message.empty() ? "" : "; ") + issue.Message();
+    throw ApiError(http::status::bad_request, "invalid_pointer", message, issues.issues().front().pointer,
+                   "an override replaces a value of the preset (GET /api/presets/{name}), adds a key to one of its "
+                   "objects, or appends to one of its arrays at its size or -");
+  }
+  return scenario;
+}
+
+}  // namespace
+
+Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
+  json listed = json::array();
+  std::string message;
+  for (const auto& issue : issues) {
+    listed.push_back({{"pointer", issue.pointer}, {"field", issue.pointer}, {"rule", issue.rule}, {"got", issue.got},
+                      {"message", issue.Message()}});
+    message += (message.empty() ? "" : "; ") + issue.Message();
+  }
+  const std::string field = issues.empty() ? std::string() : issues.front().pointer;
+  json error = {{"code", "invalid_scenario"},
+                {"message", message.empty() ? std::string("invalid scenario") : message},
+                {"field", issues.empty() ? json(nullptr) : json(field)},  // "" is the whole body
+                {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
+                                           : json("GET /api/catalog lists every parameter with its range")},
+                {"issues", std::move(listed)}};
+  return JsonResponse(http::status::bad_request, json{{"error", std::move(error)}});
+}
+
+Response HandleCreateRun(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  RequireWritableStore(context);
+  RunManager& runs = RequireRuns(context);
+  const json body = RequireObjectBody(request);
+  std::optional<std::string> preset;
+  json scenario;
+  if (body.contains("preset")) {
+    scenario = ScenarioFromPreset(context, body);
+    preset = body["preset"].get<std::string>();
+  } else {
+    scenario = body;
+  }
+  try {
+    const RunManager::Submitted submitted = runs.Submit(scenario, preset);
+    return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}});
+  } catch (const ValidationError& e) {
+    return ScenarioErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
+  }
+}
+
+Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  const std::int64_t id = ParseRunId(request.Param("id"));
+  if (!request.http.body().empty()) ParseJsonBody(request.http.body());  // a body, if any, must be JSON
+  RunManager& runs = RequireRuns(context);
+  if (runs.Stop(id)) return JsonResponse(http::status::accepted, {{"id", id}, {"status", "stopping"}});
+  if (!context.store || !context.store->GetRun(id)) throw RunNotFoundError(id);
+  throw ApiError(http::status::conflict, "run_not_active", "run " + std::to_string(id) + " has already ended", "id",
+                 "only a queued or running run can be stopped");
+}
+
+Response HandleChangeParams(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  RequireWritableStore(context);
+  const std::int64_t id = ParseRunId(request.Param("id"));
+  const json body = RequireObjectBody(request);
+  for (const auto& [key, value] : body.items())
+    if (key != "params")
+      throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)), "/" + EscapePointerToken(key),
+                     "the body is {\"params\": {...}}");
+  if (!body.contains("params"))
+    throw ApiError(http::status::bad_request, "missing_field", "params is required", "/params",
+                   "the body is {\"params\": {...}}");
+  if (!body["params"].is_object() || body["params"].empty())
+    throw ApiError(http::status::bad_request, "invalid_type", "params must be a non-empty object", "/params",
+                   "e.g. {\"params\": {\"k1\": 2}}");
+  RunManager& runs = RequireRuns(context);
+  const RunManager::ChangeOutcome outcome = runs.ChangeParameters(id, body["params"]);
+  switch (outcome.result) {
+    case RunManager::ChangeResult::kAccepted:
+      return JsonResponse(http::status::ok, {{"accepted", true}, {"params", body["params"]}});
+    case RunManager::ChangeResult::kRejected: {
+      Response response = ValidationErrorResponse(outcome.issues.issues());
+      return response;
+    }
+    case RunManager::ChangeResult::kNotStarted:
+      throw ApiError(http::status::conflict, "run_not_started", "run " + std::to_string(id) + " is still queued", "id",
+                     "change its parameters once it runs, or start it with them");
+    case RunManager::ChangeResult::kNotActive: break;
+  }
+  if (!context.store || !context.store->GetRun(id)) throw RunNotFoundError(id);
+  throw ApiError(http::status::conflict, "run_not_active", "run " + std::to_string(id) + " has already ended", "id",
+                 "only a running run can be tuned");
+}
+
+Response HandleListPresets(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  const PresetLibrary& presets = RequirePresets(context);
+  json list = json::array();
+  for (const std::string& name : presets.Names()) {
+    try {
+      const json scenario = presets.Load(name);
+      auto text = [&](const char* key) { return scenario.contains(key) && scenario[key].is_string() ? scenario[key] : json(""); };
+      auto type = [&](const char* key) {
+        return scenario.contains(key) && scenario[key].is_object() && scenario[key].contains("type") ? scenario[key]["type"]
+                                                                                                    : json(nullptr);
+      };
+      list.push_back({{"name", name}, {"title", text("name")}, {"description", text("description")},
+                      {"plant", type("plant")}, {"controller", type("controller")}});
+    } catch (const InputError&) {
+      // An unreadable file is not a preset; GET /api/presets/{name} reports its error.
+    }
+  }
+  if (context.research)
+    for (const std::string& name : context.research->PromotedPresetNames()) {
+      auto scenario = context.research->PromotedPreset(name);
+      if (!scenario || !scenario->is_object()) continue;
+      list.push_back({{"name", name}, {"title", scenario->value("name", name)},
+                      {"description", scenario->value("description", "")},
+                      {"plant", (*scenario)["plant"].value("type", "")}, {"controller", (*scenario)["controller"].value("type", "")},
+                      {"source", "promoted"}});
+    }
+  return JsonResponse(http::status::ok, {{"presets", std::move(list)}});
+}
+
+Response HandleGetPreset(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  return JsonResponse(http::status::ok, LoadPreset(context, json(request.Param("name")), "name"));
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,233 @@
+#include "server/cli/run_command.h"
+
+#include <atomic>
+#include <csignal>
+#include <filesystem>
+#include <memory>
+#include <ostream>
+#include <string_view>
+
+#include "controllers/assembly/simulation_builder.h"
+#include "server/api/json_output.h"
+#include "server/scenarios/preset_directory.h"
+#include "server/cli/sample_files.h"
+#include "server/scenarios/scenario_overrides.h"
+#include "server/scenarios/json_file.h"
+#include "server/scenarios/presets.h"
+#include "sim/simulator.h"
+
+namespace wmrlab {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr std::string_view kUsage =
+    "usage: wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]";
+
+struct RunOptions {
+  std::string scenario;
+  std::string samples;
+  std::vector<std::string> overrides;
+  bool help = false;
+};
+
+// Throws InputError with a usage problem.
+RunOptions ParseOptions(std::span<const std::string> args) {
+  RunOptions options;
+  bool only_positional = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    // Accept both "--samples FILE" and "--samples=FILE".
+    auto value_of = [&](std::string_view option) -> std::string {
+      if (arg.size() > option.size() && arg.compare(0, option.size(), option) == 0 && arg[option.size()] == '=')
+        return arg.substr(option.size() + 1);
+      if (i + 1 >= args.size()) throw InputError(std::string(option) + " needs a value");
+      return args[++i];
+    };
+    auto is_option = [&](std::string_view option) {
+      return arg == option || (arg.size() > option.size() && arg.compare(0, option.size(), option) == 0 &&
+                               arg[option.size()] == '=');
+    };
+    if (!only_positional && (arg == "-h" || arg == "--help")) {
+      options.help = true;
+    } else if (!only_positional && arg == "--") {
+      only_positional = true;
+    } else if (!only_positional && is_option("--samples")) {
+      if (!options.samples.empty()) throw InputError("--samples given twice");
+      options.samples = value_of("--samples");
+      if (options.samples.empty()) throw InputError("--samples needs a file name");
+    } else if (!only_positional && is_option("--set")) {
+      options.overrides.push_back(value_of("--set"));
+    } else if (!only_positional && arg.size() > 1 && arg[0] == '-') {
+      throw InputError("unknown option '" + arg + "' (known: --samples, --set, --help)");
+    } else if (options.scenario.empty()) {
+      options.scenario = arg;
+    } else {
+      throw InputError("one scenario per run: got '" + options.scenario + "' and '" + arg + "'");
+    }
+  }
+  if (!options.help && options.scenario.empty()) throw InputError("which scenario? give a JSON file or a preset name");
+  return options;
+}
+
+std::string PresetList(const PresetLibrary& presets) {
+  std::string list;
+  for (const auto& name : presets.Names()) list += (list.empty() ? "" : ", ") + name;
+  return list.empty() ? "none found in " + presets.directory().string() : list;
+}
+
+void PrintHelp(std::ostream& out) {
+  const PresetLibrary presets(FindPresetsDirectory());
+  out << kUsage << "\n\n"
+      << "Runs one scenario headless and prints its outcome and metrics as one JSON object on stdout.\n"
+      << "A scenario with realtime_factor > 0 is paced; --set /realtime_factor=0 runs it flat out.\n"
+      << "Ctrl-C stops the run and still prints what it reached.\n\n"
+      << "  <scenario.json>   a scenario file: {name, description, plant, reference, controller,\n"
+      << "                    disturbances, sensor_noise, duration, dt, seed, realtime_factor, record}\n"
+      << "  <preset-name>     a preset from " << presets.directory().string() << "\n"
+      << "                    (" << PresetList(presets) << ")\n"
+      << "  --samples FILE    write the recorded samples: .csv (a header row of channel names) or\n"
+      << "                    .json ({\"channels\": [...], \"data\": {name: [...]}})\n"
+      << "  --set /ptr=value  override one field before validation, e.g. --set /seed=7\n"
+      << "                    --set /controller/params/k1=2 (value read as JSON, else as a string)\n"
+      << "  -h, --help        this text\n\n"
+      << "Exit status: 0 finished, 1 the run ended otherwise (diverged, controller_failed, stopped),\n"
+      << "2 bad input or usage (the problems are listed on stderr, one per line).\n";
+}
+
+std::atomic<Simulation*> g_running_simulation{nullptr};
+
+extern "C" void StopRunningSimulation(int) {
+  // Only an atomic store (RequestStop) is done here: async-signal-safe.
+  if (Simulation* simulation = g_running_simulation.load()) simulation->RequestStop();
+}
+
+// While alive, SIGINT and SIGTERM stop `simulation` gracefully; a second signal acts as usual
+// (SA_RESETHAND), so a stuck run can still be killed.
+class StopOnSignal {
+ public:
+  explicit StopOnSignal(Simulation& simulation) {
+    g_running_simulation.store(&simulation);
+    struct sigaction action {};
+    action.sa_handler = StopRunningSimulation;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &action, &previous_int_);
+    sigaction(SIGTERM, &action, &previous_term_);
+  }
+  ~StopOnSignal() {
+    sigaction(SIGINT, &previous_int_, nullptr);
+    sigaction(SIGTERM, &previous_term_, nullptr);
+    g_running_simulation.store(nullptr);
+  }
+  StopOnSignal(const StopOnSignal&) = delete;
+  StopOnSignal& operator=(const StopOnSignal&) = delete;
+
+ private:
+  struct sigaction previous_int_ {};
+  struct sigaction previous_term_ {};
+};
+
+json LoadScenarioJson(const std::string& argument) {
+  if (NamesScenarioFile(argument)) return ReadJsonFile(argument);
+  const PresetLibrary presets(FindPresetsDirectory());
+  if (!presets.Contains(argument))
+    throw InputError("'" + argument + "' is neither a scenario file nor a known preset (presets: " +
+                     PresetList(presets) + ")");
+  return presets.Load(argument);
+}
+
+}  // namespace
+
+bool NamesScenarioFile(const std::string& argument) {
+  std::error_code code;
+  if (argument.find('/') != std::string::npos || std::filesystem::exists(argument, code)) return true;
+  std::string extension = std::filesystem::path(argument).extension().string();
+  for (char& c : extension) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
+  return extension == ".json";
+}
+
+void ApplyOverride(json& scenario, const std::string& assignment) {
+  const auto equals = assignment.find('=');
+  if (equals == std::string::npos)
+    throw InputError("--set " + assignment + ": expected /pointer=value, e.g. --set /controller/params/k1=2");
+  const std::string pointer = assignment.substr(0, equals);
+  const std::string text = assignment.substr(equals + 1);
+  const std::string where = "--set " + assignment + ": ";
+  json value;
+  try {
+    value = json::parse(text);
+  } catch (const json::parse_error&) {
+    value = text;  // a bare word: --set /plant/type=diffdrive
+  }
+  // The same rules as the API's overrides (server/scenarios/scenario_overrides.h): a typo in a parent is
+  // reported rather than silently creating an object the scenario then rejects as unknown.
+  std::string rule;
+  if (!SplitPointer(pointer, rule)) throw InputError(where + "'" + pointer + "' " + rule);
+  if (auto refused = ApplyPointerOverride(scenario, pointer, std::move(value))) throw InputError(where + *refused);
+}
+
+json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome) {
+  return {{"scenario", scenario.name},        {"seed", scenario.seed},
+          {"status", ToString(outcome.status)}, {"message", outcome.message},
+          {"end_time", outcome.end_time},      {"steps", outcome.steps},
+          {"samples", outcome.samples},        {"wall_seconds", outcome.wall_seconds},
+          {"metrics", outcome.metrics}};
+}
+
+int ExitCodeOf(RunStatus status) { return status == RunStatus::kFinished ? kExitFinished : kExitRunEndedOtherwise; }
+
+int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err) {
+  RunOptions options;
+  try {
+    options = ParseOptions(args);
+  } catch (const InputError& error) {
+    err << "wmrlab run: " << error.what() << "\n" << kUsage << "\n";
+    return kExitBadInput;
+  }
+  if (options.help) {
+    PrintHelp(out);
+    return kExitFinished;
+  }
+
+  Scenario scenario;
+  std::unique_ptr<Simulation> simulation;
+  std::unique_ptr<SampleFileWriter> samples;
+  try {
+    json document = LoadScenarioJson(options.scenario);
+    for (const auto& assignment : options.overrides) ApplyOverride(document, assignment);
+    scenario = ParseScenario(document);
+    simulation = BuildSimulation(scenario);
+    // Opened before the run so that a bad path costs no simulation time.
+    if (!options.samples.empty()) samples = MakeSampleFileWriter(options.samples);
+  } catch (const ValidationError& error) {
+    const auto& issues = error.issues();
+    err << "wmrlab run: " << options.scenario << " is not a valid scenario (" << issues.size()
+        << (issues.size() == 1 ? " problem" : " problems") << "):\n";
+    for (const auto& issue : issues) err << issue.Message() << "\n";
+    return kExitBadInput;
+  } catch (const InputError& error) {
+    err << "wmrlab run: " << error.what() << "\n";
+    return kExitBadInput;
+  }
+
+  std::vector<SampleSink*> sinks;
+  if (samples) sinks.push_back(samples.get());
+  RunOutcome outcome;
+  {
+    StopOnSignal stop_on_signal(*simulation);
+    outcome = simulation->Run(sinks);
+  }
+  out << DumpJson(OutcomeJson(scenario, outcome)) << std::endl;
+  if (samples && !samples->error().empty()) {
+    err << "wmrlab run: " << samples->error() << "\n";
+    return kExitBadInput;
+  }
+  if (outcome.status != RunStatus::kFinished)
+    err << "wmrlab run: the run ended " << ToString(outcome.status) << " at t = " << outcome.end_time
+        << " s: " << outcome.message << "\n";
+  return ExitCodeOf(outcome.status);
+}
+
+}  // namespace wmrlab

@@ -1,0 +1,81 @@
+#pragma once
+// Blocking Beast clients for the loopback server tests, with deadlines so a failure never hangs.
+
+#include <chrono>
+#include <string>
+
+#include "server/transport/beast.h"
+#include "server/transport/http_types.h"
+
+namespace wmrlab::testing {
+
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+class HttpTestClient {
+ public:
+  explicit HttpTestClient(unsigned short port) : stream_(context_), port_(port) {
+    stream_.expires_after(std::chrono::seconds(10));
+    stream_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  }
+  http::response<http::string_body> Send(http::verb method, const std::string& target, std::string body = {}) {
+    Request request{method, target, 11};
+    request.set(http::field::host, "127.0.0.1:" + std::to_string(port_));  // a name the server answers to
+    if (!body.empty() || method == http::verb::post || method == http::verb::patch) {
+      request.set(http::field::content_type, "application/json");
+      request.body() = std::move(body);
+      request.prepare_payload();
+    }
+    stream_.expires_after(std::chrono::seconds(10));
+    http::write(stream_, request);
+    http::response_parser<http::string_body> parser;
+    parser.body_limit(64u << 20);
+    http::read(stream_, buffer_, parser);
+    return parser.release();
+  }
+
+ private:
+  net::io_context context_;
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+  unsigned short port_;
+};
+
+inline http::response<http::string_body> SendOnce(unsigned short port, http::verb method, const std::string& target,
+                                                  std::string body = {}) {
+  return HttpTestClient(port).Send(method, target, std::move(body));
+}
+
+class WebSocketTestClient {
+ public:
+  // receive_buffer > 0 shrinks the socket's receive buffer (a viewer that reads slowly fills it sooner).
+  WebSocketTestClient(unsigned short port, const std::string& target, int receive_buffer = 0) : ws_(context_) {
+    auto& socket = beast::get_lowest_layer(ws_).socket();
+    if (receive_buffer > 0) {
+      socket.open(tcp::v4());
+      socket.set_option(net::socket_base::receive_buffer_size(receive_buffer));
+    }
+    beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
+    beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+    beast::get_lowest_layer(ws_).expires_never();
+    ws_.set_option(websocket::stream_base::timeout{std::chrono::seconds(10), std::chrono::seconds(20), false});
+    ws_.read_message_max(64u << 20);
+    ws_.handshake("127.0.0.1:" + std::to_string(port), target);
+  }
+  // Empty on close or error (ec says which).
+  std::string Read(beast::error_code& ec) {
+    buffer_.consume(buffer_.size());
+    ws_.read(buffer_, ec);
+    return ec ? std::string() : beast::buffers_to_string(buffer_.data());
+  }
+  void Write(const std::string& text) { ws_.write(net::buffer(text)); }
+
+ private:
+  net::io_context context_;
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+};
+
+}  // namespace wmrlab::testing
