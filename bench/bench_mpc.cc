@@ -25,6 +25,7 @@
 #include "controllers/numerics/tube_mpc_problem.h"
 #include "server/scenarios/presets.h"
 #include "sim/simulator.h"
+#include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 #ifdef WMRLAB_HAVE_IPOPT
 #pragma GCC diagnostic push
@@ -38,7 +39,6 @@
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
-#include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 #pragma GCC diagnostic pop
 #endif
 
