@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
   std::vector<double> single;
   for (int i = 0; i < 3; ++i) {
     const auto start = Clock::now();
-    auto simulation = BuildSimulation(ParseScenario(scenario));
+    auto simulation = PrepareRun(scenario).simulation;
     simulation->Run({});
     single.push_back(Seconds(start));
   }

@@ -130,7 +130,7 @@ LoopResult RunClosedLoop(const nlohmann::json& overrides) {
   for (const auto& [key, value] : overrides.items()) scenario["controller"]["params"][key] = value;
   LoopResult result;
   for (int repetition = 0; repetition < kRepetitions; ++repetition) {
-    const std::unique_ptr<Simulation> simulation = BuildSimulation(ParseScenario(scenario));
+    const std::unique_ptr<Simulation> simulation = PrepareRun(scenario).simulation;
     TickRecorder recorder(*simulation, result, repetition == 0);
     SampleSink* sinks[] = {&recorder};
     simulation->Run(sinks);

@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
     scenario["duration"] = 120;
     scenario["realtime_factor"] = 0;
     auto measure_live = [&](const json& live_scenario, const std::string& prefix) {
-      auto simulation = wmrlab::BuildSimulation(wmrlab::ParseScenario(live_scenario));
+      auto simulation = wmrlab::PrepareRun(live_scenario).simulation;
       const wmrlab::RunOutcome bare = simulation->Run({});
       figures[prefix + "no_sinks_realtime_factor"] = bare.end_time / bare.wall_seconds;
       std::printf("%s in-process, no sinks: %.0fx real time (%llu samples)\n", prefix.c_str(),

@@ -113,8 +113,7 @@ int main() {
   auto realtime_factors_of = [](const nlohmann::json& scenario_json, double& simulated) {
     std::vector<double> factors;
     for (int i = 0; i < 5; ++i) {
-      const wmrlab::Scenario scenario = wmrlab::ParseScenario(scenario_json);
-      auto simulation = wmrlab::BuildSimulation(scenario);
+      auto simulation = wmrlab::PrepareRun(scenario_json).simulation;
       const wmrlab::RunOutcome outcome = simulation->Run({});
       if (outcome.status != wmrlab::RunStatus::kFinished) std::printf("run ended %s\n", wmrlab::ToString(outcome.status));
       simulated = outcome.end_time;

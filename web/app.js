@@ -254,9 +254,6 @@ function connect(id) {
   state.socket = socket;
 }
 
-// A finished run from the store, through the same views, with the replay scrubber.
-// afterStatus: called when the live stream ended; the store may take a moment (the writer
-// commits in batches) to hold the final status, so it is polled for a few seconds.
 // Event replay and promotion of a stored run (docs/research-api.md).
 function researchButtons(run) {
   const button = (id, text, title, onClick) => {
@@ -288,13 +285,12 @@ function researchButtons(run) {
   ];
 }
 
+// A finished run from the store, through the same views, with the replay scrubber.
+// afterStatus: called when the live stream ended. The server sends the final status frame only
+// once the store has committed the run's end (server/live/run_manager.h), so one read finds it.
 async function replayStored(id, { afterStatus = false } = {}) {
   try {
-    let run = await api.run(id);
-    for (let attempt = 0; afterStatus && !isTerminal(run.status) && attempt < 25; attempt++) {
-      await new Promise((resolve) => setTimeout(resolve, 200));
-      run = await api.run(id);
-    }
+    const run = await api.run(id);
     if (state.run && state.run.id !== id && afterStatus) return; // the user opened another run meanwhile
     if (!afterStatus) closeSocket();
     if (!isTerminal(run.status)) {

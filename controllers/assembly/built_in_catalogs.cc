@@ -6,6 +6,8 @@ namespace wmrlab {
 
 SimulationCatalogs BuiltInCatalogs() { return {Plants(), References(), Disturbances(), Controllers()}; }
 
+PreparedRun PrepareRun(const nlohmann::json& input) { return PrepareRun(input, BuiltInCatalogs()); }
+
 Scenario ParseScenario(const nlohmann::json& input) { return ParseScenario(input, BuiltInCatalogs()); }
 
 std::unique_ptr<Simulation> BuildSimulation(const Scenario& scenario) {

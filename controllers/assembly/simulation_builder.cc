@@ -170,11 +170,21 @@ void CheckRecordChannels(const Simulation& probe, const Scenario& scenario, Vali
   }
 }
 
-// The checks that need built objects, for a scenario whose components resolved cleanly.
-void CheckBuildable(const Scenario& scenario, const SimulationCatalogs& catalogs, bool dt_valid,
-                    ValidationIssues& issues) {
+// True when every requested record channel made it into the layout of `simulation` (which
+// leaves out a name that is not a channel).
+bool RecordsEveryRequestedChannel(const Simulation& simulation, const Scenario& scenario) {
+  for (const std::string& name : scenario.record.channels)
+    if (simulation.layout().IndexOf(name) < 0) return false;
+  return true;
+}
+
+// Builds the Simulation of a scenario whose components resolved cleanly, with the checks that
+// need built objects; null when a check failed (recorded in `issues`).
+std::unique_ptr<Simulation> BuildChecked(const Scenario& scenario, const SimulationCatalogs& catalogs, bool dt_valid,
+                                         ValidationIssues& issues) {
   Components parts = MakeComponents(scenario, catalogs, issues);
-  if (!parts.complete()) return;
+  if (!parts.complete()) return nullptr;
+  // controller requirements are checked here
   if (parts.controller->command_size() != parts.plant->input_size()) {
     // The loop would refuse to start; say so now, where the user can still fix the scenario.
     issues.AddRendered("/controller/type",
@@ -184,37 +194,39 @@ void CheckBuildable(const Scenario& scenario, const SimulationCatalogs& catalogs
                            std::to_string(parts.controller->command_size()));
   }
   if (dt_valid) CheckControllerPeriod(*parts.controller, scenario, issues);
-  if (scenario.record.channels.empty()) return;
+  auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
+  if (!simulation || RecordsEveryRequestedChannel(*simulation, scenario)) return simulation;
+  // Only a refused scenario pays for a second build: the message lists every channel, which
+  // only a simulation recording all of them knows.
+  ValidationIssues ignored;
   SimulationConfig probe_config = ConfigOf(scenario);
   probe_config.record_channels.clear();
-  probe_config.record_rate = 0;
-  probe_config.realtime_factor = 0;
-  auto probe = Assemble(std::move(parts), scenario, std::move(probe_config), issues);
+  auto probe = Assemble(MakeComponents(scenario, catalogs, ignored), scenario, std::move(probe_config), ignored);
   if (probe) CheckRecordChannels(*probe, scenario, issues);
+  return nullptr;
 }
 
 }  // namespace
 
-Scenario ParseScenario(const json& input, const SimulationCatalogs& catalogs) {
-  Scenario scenario;
-  ValidationIssues issues = ParseScenario(input, SimSideCatalog(catalogs), scenario);
+PreparedRun PrepareRun(const json& input, const SimulationCatalogs& catalogs) {
+  PreparedRun run;
+  ValidationIssues issues = ParseScenario(input, SimSideCatalog(catalogs), run.scenario);
   // Building needs valid components; the other sections' problems do not stop it, so one pass
   // reports as much as it can.
   if (input.is_object() && !HasIssueUnder(issues, {"/plant", "/reference", "/controller", "/disturbances"}))
-    CheckBuildable(scenario, catalogs, !HasIssueUnder(issues, {"/dt"}), issues);
+    run.simulation = BuildChecked(run.scenario, catalogs, !HasIssueUnder(issues, {"/dt"}), issues);
   issues.ThrowIfAny();
-  return scenario;
+  run.canonical = ToJson(run.scenario);
+  return run;
+}
+
+Scenario ParseScenario(const json& input, const SimulationCatalogs& catalogs) {
+  return PrepareRun(input, catalogs).scenario;
 }
 
 std::unique_ptr<Simulation> BuildSimulation(const Scenario& given, const SimulationCatalogs& catalogs) {
-  // Re-resolving the canonical form checks a Scenario assembled in code exactly as a parsed one.
-  const Scenario scenario = ParseScenario(ToJson(given), catalogs);
-  ValidationIssues issues;
-  Components parts = MakeComponents(scenario, catalogs, issues);
-  issues.ThrowIfAny();
-  auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
-  issues.ThrowIfAny();
-  return simulation;
+  // Resolving the canonical form checks a Scenario assembled in code exactly as a parsed one.
+  return PrepareRun(ToJson(given), catalogs).simulation;
 }
 
 }  // namespace wmrlab

@@ -2,9 +2,7 @@
 
 namespace wmrlab {
 
-WorkerPool::WorkerPool(int workers) {
-  for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { WorkerLoop(); });
-}
+WorkerPool::WorkerPool(int workers) : workers_(workers > 0 ? workers : 0) {}
 
 WorkerPool::~WorkerPool() {
   {
@@ -23,10 +21,13 @@ void WorkerPool::Drain() {
 
 void WorkerPool::Run(int count, TaskFunction function, void* context) {
   if (count <= 0) return;
-  if (threads_.empty() || count == 1) {
+  if (workers_ == 0 || count == 1) {
     for (int index = 0; index < count; ++index) function(context, index);
     return;
   }
+  // Only the thread calling ForEach touches threads_ (and the destructor, after it).
+  if (threads_.empty())
+    for (int i = 0; i < workers_; ++i) threads_.emplace_back([this] { WorkerLoop(); });
   {
     std::lock_guard<std::mutex> lock(mutex_);
     function_ = function;

@@ -9,7 +9,7 @@
 #include "server/api/queue_refusal.h"
 #include "server/storage/research_store.h"
 #include "server/api/writable_store.h"
-#include "server/scenarios/scenario_overrides.h"
+#include "server/scenarios/scenario_source.h"
 #include "server/scenarios/json_file.h"
 
 namespace wmrlab {
@@ -63,32 +63,6 @@ json LoadPreset(const ApiContext& context, const json& name, const std::string& 
   }
 }
 
-// {"preset": name, "overrides": {"/json/pointer": value, ...}} -> the preset's scenario with
-// each value set at its pointer (ParseScenario then checks the result like any scenario).
-json ScenarioFromPreset(const ApiContext& context, const json& body) {
-  for (const auto& [key, value] : body.items())
-    if (key != "preset" && key != "overrides")
-      throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)) +
-                     " beside preset", "/" + EscapePointerToken(key), "a preset request has only preset and overrides");
-  json scenario = LoadPreset(context, body["preset"], "/preset");
-  if (!body.contains("overrides")) return scenario;
-  const json& overrides = body["overrides"];
-  if (!overrides.is_object())
-    throw ApiError(http::status::bad_request, "invalid_type", "overrides must be an object of JSON pointer -> value",
-                   "/overrides", "e.g. {\"/controller/params/k1\": 2}");
-  // The pointers are applied under server/scenarios/scenario_overrides.h's rules: nothing is created along
-  // the way and no array grows by more than the one element a pointer appends.
-  ValidationIssues issues;
-  if (!ApplyOverrides(scenario, overrides, "/overrides", issues)) {
-    std::string message;
-    for (const ValidationIssue& issue : issues.issues()) message += (message.empty() ? "" : "; ") + issue.Message();
-    throw ApiError(http::status::bad_request, "invalid_pointer", message, issues.issues().front().pointer,
-                   "an override replaces a value of the preset (GET /api/presets/{name}), adds a key to one of its "
-                   "objects, or appends to one of its arrays at its size or -");
-  }
-  return scenario;
-}
-
 }  // namespace
 
 Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
@@ -114,16 +88,18 @@ Response HandleCreateRun(const ApiContext& context, const RouteRequest& request)
   RequireWritableStore(context);
   RunManager& runs = RequireRuns(context);
   const json body = RequireObjectBody(request);
-  std::optional<std::string> preset;
-  json scenario;
-  if (body.contains("preset")) {
-    scenario = ScenarioFromPreset(context, body);
-    preset = body["preset"].get<std::string>();
-  } else {
-    scenario = body;
-  }
+  // {"preset", "overrides"}, {"scenario"} or the scenario itself, under the one set of rules of
+  // server/scenarios/scenario_source.h; every problem of the source is reported at once.
+  if (body.contains("preset")) RequirePresets(context);
+  ValidationIssues issues;
+  SourcedScenario sourced =
+      ScenarioFromSource(body, "", MakePresetLoader(context.presets, context.research), issues, BareScenario::kAllowed);
+  if (sourced.unknown_preset)
+    throw ApiError(http::status::not_found, "preset_not_found", "no preset " + SafeDump(body["preset"]), "/preset",
+                   "GET /api/presets lists the names");
+  if (!sourced.ok) return ScenarioErrorResponse(issues.issues());
   try {
-    const RunManager::Submitted submitted = runs.Submit(scenario, preset);
+    const RunManager::Submitted submitted = runs.Submit(sourced.scenario, std::move(sourced.preset));
     return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}});
   } catch (const ValidationError& e) {
     return ScenarioErrorResponse(e.issues());

@@ -196,9 +196,25 @@ int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostrea
   std::unique_ptr<SampleFileWriter> samples;
   try {
     json document = LoadScenarioJson(options.scenario);
-    for (const auto& assignment : options.overrides) ApplyOverride(document, assignment);
-    scenario = ParseScenario(document);
-    simulation = BuildSimulation(scenario);
+    // Every assignment is tried, so that all the refused ones are reported together (the rules
+    // of server/scenarios/scenario_source.h: all problems at once, nothing created on the way).
+    std::vector<std::string> refused;
+    for (const auto& assignment : options.overrides) {
+      try {
+        ApplyOverride(document, assignment);
+      } catch (const InputError& error) {
+        refused.push_back(error.what());
+      }
+    }
+    if (!refused.empty()) {
+      err << "wmrlab run: " << refused.size() << (refused.size() == 1 ? " --set assignment" : " --set assignments")
+          << " cannot be applied to " << options.scenario << ":\n";
+      for (const auto& message : refused) err << message << "\n";
+      return kExitBadInput;
+    }
+    PreparedRun prepared = PrepareRun(document);  // validated and built once
+    scenario = std::move(prepared.scenario);
+    simulation = std::move(prepared.simulation);
     // Opened before the run so that a bad path costs no simulation time.
     if (!options.samples.empty()) samples = MakeSampleFileWriter(options.samples);
   } catch (const ValidationError& error) {

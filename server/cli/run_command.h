@@ -37,7 +37,9 @@ bool NamesScenarioFile(const std::string& argument);
 
 // Applies "/pointer=value" to `scenario`. The value is read as JSON ("3", "true", "[1,2]",
 // "\"text\"") and, when it is not JSON, taken as a bare string (--set /controller/type=rmpc).
-// Throws InputError naming the assignment when the pointer is malformed or cannot be set.
+// Throws InputError naming the assignment when the pointer is malformed or cannot be set
+// (server/scenarios/scenario_overrides.h's rules: nothing is created along the pointer).
+// RunCommand tries every assignment and reports all the refused ones.
 void ApplyOverride(nlohmann::json& scenario, const std::string& assignment);
 
 // The object printed on stdout: {"scenario", "seed", "status", "message", "end_time", "steps",

@@ -26,12 +26,15 @@ struct ServerStop {
 
 // Forwards to the store and the broadcaster; when the server is going down, a run ended by
 // that stop is recorded as interrupted rather than stopped (nobody asked for it), and a run the
-// server stopped for a budget as what that budget says (timeout, storage_full).
+// server stopped for a budget as what that budget says (timeout, storage_full). The run's end
+// is committed before the viewers hear of it: a page that reads GET /api/runs/{id} on the
+// final frame finds the run ended, with its metrics.
 class RunSinks : public SampleSink {
  public:
-  RunSinks(StoreSink& store, RunBroadcaster& broadcaster, const bool& shutting_down, std::mutex& shutdown_mutex,
-           std::string& final_status, ServerStop server_stop)
+  RunSinks(StoreSink& store, StoreWriter& writer, RunBroadcaster& broadcaster, const bool& shutting_down,
+           std::mutex& shutdown_mutex, std::string& final_status, ServerStop server_stop)
       : store_(store),
+        writer_(writer),
         broadcaster_(broadcaster),
         shutting_down_(shutting_down),
         shutdown_mutex_(shutdown_mutex),
@@ -68,11 +71,14 @@ class RunSinks : public SampleSink {
     }
     final_status_ = ToString(recorded.status);
     store_.OnFinish(recorded);
+    // Waits for the writer thread (a finish is committed at once), not for SQLite work here.
+    writer_.Flush();
     broadcaster_.OnFinish(recorded);
   }
 
  private:
   StoreSink& store_;
+  StoreWriter& writer_;
   RunBroadcaster& broadcaster_;
   const bool& shutting_down_;
   std::mutex& shutdown_mutex_;
@@ -95,17 +101,21 @@ RunManager::RunManager(Store& store, StoreWriter& writer, RunManagerOptions opti
   watchdog_ = std::thread([this] { WatchdogLoop(); });
 }
 
-void RunManager::CheckBudget(const nlohmann::json& scenario, const std::string& at) const {
-  CheckSampleBudget(scenario, options_.max_samples_per_run, at);
+void RunManager::CheckBudget(const PreparedRun& run, const std::string& at) const {
+  CheckSampleBudget(run, options_.max_samples_per_run, at);
 }
 
-void RunManager::CheckBudget(const Scenario& scenario) const {
-  CheckSampleBudget(scenario, options_.max_samples_per_run);
+void RunManager::CheckBudget(std::uint64_t samples, const std::string& at) const {
+  CheckSampleBudget(samples, options_.max_samples_per_run, at);
+}
+
+void RunManager::CheckRoom(const PreparedRun& run) const {
+  CheckBudget(run);
   if (const std::int64_t cap = store_.max_bytes(); cap > 0) {
     // A lower bound of what the run adds to the store (t and at least one more channel, 8 bytes
     // each), so that a run refused here could not have fit; the real size is checked as it runs.
-    const std::uint64_t channels = std::max<std::size_t>(2, scenario.record.channels.size());
-    const std::uint64_t adds = RecordedSamples(scenario) * channels * sizeof(double);
+    const std::uint64_t channels = std::max<std::size_t>(2, run.scenario.record.channels.size());
+    const std::uint64_t adds = RecordedSamples(run) * channels * sizeof(double);
     const std::int64_t holds = store_.last_size();
     if (static_cast<double>(holds) + static_cast<double>(adds) > static_cast<double>(cap))
       throw ApiError(http::status::bad_request, "over_budget",
@@ -171,23 +181,28 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, st
   return Submit(scenario_json, std::move(options));
 }
 
+PreparedRun RunManager::Prepare(const nlohmann::json& scenario) const {
+  return options_.catalogs ? PrepareRun(scenario, *options_.catalogs) : PrepareRun(scenario);
+}
+
 RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, SubmitOptions options) {
-  Scenario scenario = ParseScenario(scenario_json);  // throws ValidationError with every issue
-  CheckBudget(scenario);  // 400 over_budget, 507 storage_full
-  if (!options.scheduled_changes.empty()) {
-    // Validated against the built controller now, so a bad replay is a 400, not a failed run.
-    std::unique_ptr<Simulation> probe = BuildSimulation(scenario);
-    probe->ScheduleParameterChanges(options.scheduled_changes).ThrowIfAny();
-  }
+  return Submit(Prepare(scenario_json), std::move(options));  // throws ValidationError with every issue
+}
+
+RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions options) {
+  CheckRoom(prepared);  // 400 over_budget, 507 storage_full
+  // Validated against the built controller now, so a bad replay is a 400, not a failed run;
+  // scheduled in the very Simulation that will run.
+  if (!options.scheduled_changes.empty())
+    prepared.simulation->ScheduleParameterChanges(options.scheduled_changes).ThrowIfAny();
   auto run = std::make_shared<ActiveRun>();
   NewRun record;
-  record.name = scenario.name;
+  record.name = prepared.scenario.name;
   record.preset = std::move(options.preset);
-  record.controller = scenario.controller.type;
-  record.scenario = ToJson(scenario);
+  record.controller = prepared.scenario.controller.type;
+  record.scenario = std::move(prepared.canonical);
   record.code_version = CodeVersion();
   const nlohmann::json manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
-  run->scheduled_changes = std::move(options.scheduled_changes);
 
   run->origin = options.origin;
 
@@ -201,7 +216,7 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, Su
                              std::to_string(options_.max_queued_runs) + ")",
                          RetryAfterLocked(interactive_queue_.size(), threads_.size()));
   run->id = store_.CreateRun(record, manifest);
-  run->scenario = std::move(scenario);
+  run->prepared = std::move(prepared.simulation);
   run->broadcaster = std::make_shared<RunBroadcaster>(run->id);
   // A worker takes the run at once when one is idle and nothing queued comes before it.
   const std::size_t idle = static_cast<std::size_t>(idle_workers_);
@@ -278,9 +293,8 @@ void RunManager::WorkerLoop() {
       run->simulation = nullptr;
       run->ended = true;
     }
-    // Until the store has the outcome, a viewer joining must still find the broadcaster (it
-    // holds the final frame); waiting here is waiting for the writer thread, not SQLite work.
-    writer_.Flush();
+    // The store has the outcome (RunSinks::OnFinish waited for its commit), so a viewer that
+    // no longer finds the broadcaster finds the ended run in the store.
     {
       std::lock_guard<std::mutex> lock(mutex_);
       active_.erase(run->id);
@@ -311,7 +325,7 @@ void RunManager::NotifyFinished(std::int64_t id, const std::string& status) {
 
 void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   StoreSink store_sink(writer_, run->id);
-  RunSinks sinks(store_sink, *run->broadcaster, shutting_down_, mutex_, run->final_status,
+  RunSinks sinks(store_sink, writer_, *run->broadcaster, shutting_down_, mutex_, run->final_status,
                  ServerStop{run->mutex, run->stop_status, run->stop_message});
   if (auto refusal = store_.WriteRefusal(/*probe=*/false)) {
     // Queued before the store refused writes: it would only lose its samples.
@@ -322,19 +336,8 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
     sinks.OnFinish(outcome);
     return;
   }
-  std::unique_ptr<Simulation> simulation;
-  try {
-    simulation = BuildSimulation(run->scenario);
-    if (!run->scheduled_changes.empty()) simulation->ScheduleParameterChanges(run->scheduled_changes).ThrowIfAny();
-  } catch (const std::exception& e) {
-    // The scenario passed ParseScenario; a build failure here is the controller's refusal.
-    RunOutcome outcome;
-    outcome.status = RunStatus::kControllerFailed;
-    outcome.message = std::string("could not build the simulation: ") + e.what();
-    sinks.OnStart(ChannelLayout{});
-    sinks.OnFinish(outcome);
-    return;
-  }
+  // Destroyed here, on the worker, when the run has ended.
+  const std::unique_ptr<Simulation> simulation = std::move(run->prepared);
   {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->simulation = simulation.get();
@@ -426,13 +429,13 @@ void RunManager::Shutdown() {
     if (thread.joinable()) thread.join();
   threads_.clear();
   if (watchdog_.joinable()) watchdog_.join();
-  for (const auto& run : never_started) {
-    RunOutcome outcome;
-    outcome.status = RunStatus::kInterrupted;
-    outcome.message = "the server stopped before the run started";
-    writer_.RunFinished(run->id, outcome);
-    run->broadcaster->OnFinish(outcome);
-  }
+  RunOutcome interrupted;
+  interrupted.status = RunStatus::kInterrupted;
+  interrupted.message = "the server stopped before the run started";
+  for (const auto& run : never_started) writer_.RunFinished(run->id, interrupted);
+  // Committed before the viewers hear of it, as for a run that ran.
+  writer_.Flush();
+  for (const auto& run : never_started) run->broadcaster->OnFinish(interrupted);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     active_.clear();

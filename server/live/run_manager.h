@@ -1,9 +1,13 @@
 #pragma once
-// Runs scenarios submitted to the server. Submit validates at once (every problem reported
-// then, never later), records the run as queued in the store and queues it; `workers` threads
-// (default: as many as cores) each take the next queued run, build its Simulation and run it
-// with two sinks: the store's StoreSink (samples, events, metrics, status go to the one
-// StoreWriter thread) and the run's RunBroadcaster (frames to its WebSocket viewers). The
+// Runs scenarios submitted to the server. Submit prepares the run at once (PrepareRun in
+// controllers/assembly/simulation_builder.h: every problem reported then, never later, and the
+// Simulation built, on the caller's thread: the HTTP request pool, a batch's driver, never an
+// I/O thread), records it as queued in the store and queues it; `workers` threads (default: as
+// many as cores) each take the next queued run and run the Simulation it was prepared with
+// (nothing is parsed or built again) with two sinks: the store's StoreSink (samples, events, metrics, status go to the one
+// StoreWriter thread) and the run's RunBroadcaster (frames to its WebSocket viewers); the
+// broadcaster's final frame goes out only once the store has committed the run's end, so a
+// viewer told "finished" finds the run finished (with its metrics) in the store. The
 // worker threads touch neither SQLite nor sockets; the I/O threads call Submit, Stop,
 // ChangeParameters and Broadcaster, none of which waits for a simulation.
 //
@@ -43,6 +47,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "controllers/assembly/simulation_builder.h"
 #include "server/live/broadcaster.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
@@ -65,6 +70,8 @@ struct RunManagerOptions {
   bool keep_worker_for_interactive = true;
   std::uint64_t max_samples_per_run = 20'000'000;  // 0 = no limit (--max-samples-per-run)
   double run_time_limit_seconds = 3600;            // wall-clock s per run; 0 = none (--run-time-limit)
+  // What scenarios are prepared with; null: BuiltInCatalogs(). Must outlive the manager.
+  const SimulationCatalogs* catalogs = nullptr;
 };
 
 inline constexpr std::chrono::milliseconds kWatchdogPeriod{200};
@@ -108,6 +115,11 @@ class RunManager {
   };
   // Also throws QueueFullError for an interactive run when max_queued_runs are waiting.
   Submitted Submit(const nlohmann::json& scenario, SubmitOptions options);
+  // The same for a run already prepared with Prepare (a batch member validated up front).
+  Submitted Submit(PreparedRun run, SubmitOptions options);
+
+  // PrepareRun with this manager's catalogs. Throws ValidationError (every issue).
+  PreparedRun Prepare(const nlohmann::json& scenario) const;
 
   // One of the max_active_research places for a batch or a tuning, given back when the
   // ResearchSlot is released or destroyed. Throws QueueFullError when none is free.
@@ -131,15 +143,15 @@ class RunManager {
     RunManager* owner_ = nullptr;
   };
   ResearchSlot AdmitResearch(const std::string& what);
-  // Throws ApiError 400 over_budget when the scenario would record more samples than allowed;
-  // `at` prefixes the field (a batch member's "/members/3"). A scenario that is not valid is
-  // left to its validation.
-  void CheckBudget(const nlohmann::json& scenario, const std::string& at = "") const;
-  void CheckBudget(const Scenario& scenario) const;
+  // Throws ApiError 400 over_budget when the run would record more samples than allowed;
+  // `at` prefixes the field (a batch member's "/members/3").
+  void CheckBudget(const PreparedRun& run, const std::string& at = "") const;
+  // The same for a count of samples (RecordedSamples in server/live/run_budget.h).
+  void CheckBudget(std::uint64_t samples, const std::string& at) const;
 
   // Called on a worker thread once a run has ended and its outcome is in the store (and for
-  // each queued run Shutdown records as interrupted). One listener (the batch and tuning
-  // drivers share it through ResearchEvents); it must not block.
+  // each queued run Shutdown records as interrupted). BatchManager and TuningManager each add
+  // one; a listener must not block.
   using FinishedListener = std::function<void(std::int64_t id, const std::string& status)>;
   void AddFinishedListener(FinishedListener listener);
 
@@ -169,11 +181,11 @@ class RunManager {
  private:
   struct ActiveRun {
     std::int64_t id = 0;
-    Scenario scenario;
-    std::vector<Simulation::TimedChange> scheduled_changes;
+    // Built by Submit (replayed changes already scheduled); the worker that takes the run owns it.
+    std::unique_ptr<Simulation> prepared;
     std::shared_ptr<RunBroadcaster> broadcaster;
     std::mutex mutex;  // guards simulation and stop_requested
-    Simulation* simulation = nullptr;
+    Simulation* simulation = nullptr;  // while it runs
     bool stop_requested = false;
     bool ended = false;  // Run returned; the worker waits for the store before forgetting it
     std::string final_status;  // as recorded (set by the sinks' OnFinish)
@@ -192,6 +204,8 @@ class RunManager {
   // mutex_ held: seconds until a place is likely free, from the mean wall time of recent runs.
   int RetryAfterLocked(std::size_t waiting, std::size_t parallel) const;
   void Execute(const std::shared_ptr<ActiveRun>& run);
+  // Sample budget, store cap and write refusal (400 over_budget, 507 storage_full).
+  void CheckRoom(const PreparedRun& run) const;
   void WatchdogLoop();
   // Stops a running run on the server's behalf; it ends as `status` unless already stopping.
   static void StopFor(ActiveRun& run, RunStatus status, const std::string& message);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include "server/research/active_drives.h"
+
 namespace wmrlab {
 using json = nlohmann::json;
 
@@ -24,15 +26,23 @@ BatchManager::Started BatchManager::Start(const json& document) {
   issues.ThrowIfAny();
   auto batch = std::make_shared<ActiveBatch>();
   batch->members = ExpandBatch(spec);
-  // Every member validated now: a typo in a pointer or a gain outside its range is a 400 before
+  // More members in flight than workers would only lengthen the research queue: they cannot
+  // run at once, and a second batch would wait behind all of them.
+  const int workers = std::max(1, runs_.workers());
+  batch->max_parallel = static_cast<std::size_t>(spec.max_parallel > 0 ? std::min(spec.max_parallel, workers) : workers);
+  // Every member prepared now: a typo in a pointer or a gain outside its range is a 400 before
   // the first run, not the 57th member failing an hour in. Identical problems of many members
-  // are reported for the first few only.
+  // are reported for the first few only. The first max_parallel members, submitted at once,
+  // keep what was built for them; the later ones are built again when their turn comes
+  // (holding every member's Simulation would make a 10,000-member batch hold 10,000).
   constexpr std::size_t kMaxReported = 20;
   for (std::size_t i = 0; i < batch->members.size() && issues.size() < kMaxReported; ++i) {
+    const std::string at = "/members/" + std::to_string(i);
     try {
-      const json scenario = MemberScenario(base->scenario, batch->members[i], i);
-      if (auto canonical = CanonicalScenario(scenario, "/members/" + std::to_string(i), issues))
-        runs_.CheckBudget(*canonical, "/members/" + std::to_string(i));  // 400 over_budget per member
+      auto prepared = PrepareScenario(MemberScenario(base->scenario, batch->members[i], i), at, issues);
+      if (!prepared) continue;
+      runs_.CheckBudget(*prepared, at);  // 400 over_budget per member
+      if (i < batch->max_parallel) batch->prepared.emplace(i, std::move(*prepared));
     } catch (const ValidationError& e) {
       for (const auto& issue : e.issues()) issues.AddRendered(issue.pointer, issue.rule, issue.got);
     }
@@ -40,10 +50,6 @@ BatchManager::Started BatchManager::Start(const json& document) {
   issues.ThrowIfAny();
   batch->base = std::move(base->scenario);
   batch->preset = base->preset;
-  // More members in flight than workers would only lengthen the research queue: they cannot
-  // run at once, and a second batch would wait behind all of them.
-  const int workers = std::max(1, runs_.workers());
-  batch->max_parallel = static_cast<std::size_t>(spec.max_parallel > 0 ? std::min(spec.max_parallel, workers) : workers);
   batch->slot = runs_.AdmitResearch("batch");  // QueueFullError: nothing stored
   json plan = json::array();
   for (const BatchMember& member : batch->members) plan.push_back(member.ToJson());
@@ -74,15 +80,10 @@ bool BatchManager::Cancel(std::int64_t id) {
   return true;
 }
 
-bool BatchManager::IsActive(std::int64_t id) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return active_.count(id) > 0;
-}
+bool BatchManager::IsActive(std::int64_t id) const { return IsActiveIn(mutex_, active_, id); }
 
 bool BatchManager::WaitUntilEnded(std::int64_t id, double timeout_seconds) const {
-  std::unique_lock<std::mutex> lock(mutex_);
-  return changed_.wait_for(lock, std::chrono::duration<double>(timeout_seconds),
-                           [&] { return active_.count(id) == 0; });
+  return WaitUntilGone(mutex_, changed_, active_, id, timeout_seconds);
 }
 
 void BatchManager::OnRunFinished(std::int64_t run_id) {
@@ -140,12 +141,14 @@ void BatchManager::Fill(ActiveBatch& batch) {
     options.origin = RunOrigin::kResearch;
     std::int64_t run_id = 0;
     try {
-      const json scenario = MemberScenario(batch.base, batch.members[index], index);
+      auto kept = batch.prepared.extract(index);
+      PreparedRun prepared =
+          kept ? std::move(kept.mapped()) : runs_.Prepare(MemberScenario(batch.base, batch.members[index], index));
       // Mapped under the lock: a short run can end (and its listener fire) before Submit
       // returns, and the driver must then find it. The listener only queues a note, so holding
       // the lock across Submit cannot deadlock.
       std::lock_guard<std::mutex> lock(mutex_);
-      run_id = runs_.Submit(scenario, std::move(options)).id;
+      run_id = runs_.Submit(std::move(prepared), std::move(options)).id;
       batch.in_flight[run_id] = index;
       run_to_batch_[run_id] = batch.id;
     } catch (const std::exception&) {

@@ -63,6 +63,7 @@ class BatchManager {
     nlohmann::json base;
     std::optional<std::string> preset;
     std::vector<BatchMember> members;
+    std::map<std::size_t, PreparedRun> prepared;  // members prepared at Start, not yet submitted
     std::size_t next = 0;
     std::map<std::int64_t, std::size_t> in_flight;  // run id -> member index
     std::size_t max_parallel = 1;

@@ -32,42 +32,10 @@
 
 #include "server/storage/research_store.h"
 #include "server/live/run_manager.h"
-#include "server/scenarios/scenario_source.h"
+#include "server/research/tuning_spec.h"
 #include "sim/validation.h"
 
 namespace wmrlab {
-
-struct TuningGain {
-  std::string pointer;
-  double min = 0, max = 0, initial = 0;
-  bool integer = false;  // the declared parameter is an integer: trials round it
-};
-
-struct ObjectiveTerm {
-  std::string metric;  // flattened pointer into the run's metrics, e.g. /errors/position/itae
-  double weight = 1;
-};
-
-struct TuningSpec {
-  std::string name = "tuning";
-  nlohmann::json base_scenario;  // canonical
-  std::optional<std::string> preset;
-  std::vector<TuningGain> gains;
-  std::vector<ObjectiveTerm> terms;
-  std::vector<std::uint64_t> seeds;  // empty: the base scenario's seed
-  std::string algorithm = "bobyqa";
-  int max_trials = 50;
-  double max_seconds = 0;  // 0: no limit
-  std::uint64_t seed = 1;
-  double penalty = 1e9;
-};
-
-// Parses and checks the document (every gain range must be accepted by the parameter's
-// declared schema: the scenario with min and with max must validate). Throws ValidationError.
-TuningSpec ParseTuningSpec(const nlohmann::json& document, const PresetLoader& presets);
-
-// The NLopt algorithm names accepted in "algorithm".
-const std::vector<std::string>& TuningAlgorithms();
 
 // Tunings that optimise at once (the driver threads).
 inline constexpr int kTuningDrivers = 2;
@@ -121,8 +89,5 @@ class TuningManager {
 // GET /api/tunings/{id}: the record with each trial's best_so_far, the best trial, the initial
 // objective and the improvement 1 - best / initial.
 nlohmann::json TuningJson(const TuningRecord& tuning, bool trials);
-
-// The scenario with each gain's value set ({"/pointer": value}).
-nlohmann::json ScenarioWithGains(const nlohmann::json& base, const nlohmann::json& gains);
 
 }  // namespace wmrlab

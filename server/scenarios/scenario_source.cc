@@ -25,61 +25,83 @@ PresetLoader MakePresetLoader(std::shared_ptr<const PresetLibrary> library, Rese
   };
 }
 
-std::optional<json> CanonicalScenario(const json& scenario, const std::string& at, ValidationIssues& issues) {
+std::optional<PreparedRun> PrepareScenario(const json& scenario, const std::string& at, ValidationIssues& issues) {
   try {
-    return ToJson(ParseScenario(scenario));
+    return PrepareRun(scenario);
   } catch (const ValidationError& e) {
     for (const ValidationIssue& issue : e.issues()) issues.AddRendered(at + issue.pointer, issue.rule, issue.got);
     return std::nullopt;
   }
 }
 
-std::optional<ResolvedBase> ResolveBase(const json& base, const std::string& at, const PresetLoader& presets,
-                                        ValidationIssues& issues) {
-  const std::size_t before = issues.size();
-  if (!base.is_object()) {
-    issues.Add(at, "must be {\"preset\": name, \"overrides\": {...}} or {\"scenario\": {...}}", &base);
-    return std::nullopt;
+std::optional<json> CanonicalScenario(const json& scenario, const std::string& at, ValidationIssues& issues) {
+  auto prepared = PrepareScenario(scenario, at, issues);
+  if (!prepared) return std::nullopt;
+  return std::move(prepared->canonical);
+}
+
+SourcedScenario ScenarioFromSource(const json& source, const std::string& at, const PresetLoader& presets,
+                                   ValidationIssues& issues, BareScenario bare) {
+  SourcedScenario sourced;
+  sourced.at = at;
+  const bool names_source = source.is_object() && (source.contains("preset") || source.contains("scenario"));
+  if (bare == BareScenario::kAllowed && !names_source) {
+    sourced.scenario = source;  // the scenario itself; its validation reports what is wrong
+    sourced.ok = true;
+    return sourced;
   }
-  for (const auto& [key, value] : base.items())
+  const std::size_t before = issues.size();
+  if (!source.is_object()) {
+    issues.Add(at, "must be {\"preset\": name, \"overrides\": {...}} or {\"scenario\": {...}}", &source);
+    return sourced;
+  }
+  for (const auto& [key, value] : source.items())
     if (key != "preset" && key != "overrides" && key != "scenario")
       issues.Add(at + "/" + PointerToken(key), "is not a known field (known: preset, overrides, scenario)", &value);
-  ResolvedBase resolved;
-  json scenario;
-  if (base.contains("scenario")) {
-    if (base.contains("preset") || base.contains("overrides"))
-      issues.Add(at, "give either scenario or preset (with overrides), not both", &base);
-    scenario = base["scenario"];
-    if (issues.size() != before) return std::nullopt;
-    auto canonical = CanonicalScenario(scenario, at + "/scenario", issues);
-    if (!canonical) return std::nullopt;
-    resolved.scenario = std::move(*canonical);
-    return resolved;
+  if (source.contains("scenario")) {
+    if (source.contains("preset") || source.contains("overrides"))
+      issues.Add(at, "give either scenario or preset (with overrides), not both", &source);
+    if (issues.size() != before) return sourced;
+    sourced.scenario = source["scenario"];
+    sourced.at = at + "/scenario";
+    sourced.ok = true;
+    return sourced;
   }
-  if (!base.contains("preset")) {
+  if (!source.contains("preset")) {
     issues.Add(at + "/preset", "is required (or scenario)");
-    return std::nullopt;
+    return sourced;
   }
-  const json& name = base["preset"];
+  const json& name = source["preset"];
   std::optional<json> loaded;
-  if (!name.is_string()) issues.Add(at + "/preset", "must be a preset name (GET /api/presets)", &name);
-  else if (!presets || !(loaded = presets(name.get<std::string>())))
+  if (!name.is_string()) {
+    issues.Add(at + "/preset", "must be a preset name (GET /api/presets)", &name);
+  } else if (!presets || !(loaded = presets(name.get<std::string>()))) {
     issues.Add(at + "/preset", "must name a preset (GET /api/presets lists them)", &name);
-  if (!loaded) return std::nullopt;
-  scenario = std::move(*loaded);
-  resolved.preset = name.get<std::string>();
-  if (base.contains("overrides")) {
-    const json& overrides = base["overrides"];
-    if (!overrides.is_object()) {
-      issues.Add(at + "/overrides", "must be an object of JSON pointer -> value", &overrides);
-      return std::nullopt;
-    }
-    ApplyOverrides(scenario, overrides, at + "/overrides", issues);  // server/scenarios/scenario_overrides.h's rules
+    sourced.unknown_preset = true;
   }
-  if (issues.size() != before) return std::nullopt;
-  auto canonical = CanonicalScenario(scenario, at, issues);
-  if (!canonical) return std::nullopt;
-  resolved.scenario = std::move(*canonical);
+  if (source.contains("overrides") && !source["overrides"].is_object())
+    issues.Add(at + "/overrides", "must be an object of JSON pointer -> value, e.g. {\"/controller/params/k1\": 2}",
+               &source["overrides"]);
+  if (!loaded) return sourced;
+  if (source.contains("overrides") && source["overrides"].is_object())
+    ApplyOverrides(*loaded, source["overrides"], at + "/overrides", issues);
+  if (issues.size() != before) return sourced;
+  sourced.scenario = std::move(*loaded);
+  sourced.preset = name.get<std::string>();
+  sourced.ok = true;
+  return sourced;
+}
+
+std::optional<ResolvedBase> ResolveBase(const json& base, const std::string& at, const PresetLoader& presets,
+                                        ValidationIssues& issues) {
+  SourcedScenario sourced = ScenarioFromSource(base, at, presets, issues);
+  if (!sourced.ok) return std::nullopt;
+  auto prepared = PrepareScenario(sourced.scenario, sourced.at, issues);
+  if (!prepared) return std::nullopt;
+  ResolvedBase resolved;
+  resolved.scenario = prepared->canonical;
+  resolved.preset = std::move(sourced.preset);
+  resolved.run = std::move(*prepared);
   return resolved;
 }
 

@@ -306,6 +306,19 @@ TEST_F(RunCommandTest, ASetOverrideIsValidatedLikeTheFile) {
   EXPECT_THAT(malformed.err, HasSubstr("must be a JSON pointer starting with /"));
 }
 
+TEST_F(RunCommandTest, EveryRefusedSetIsReportedAndNothingIsCreated) {
+  // The rules of every scenario source (server/scenarios/scenario_source.h): all problems at
+  // once, and a pointer never creates the objects along it.
+  const Result result = Run({"run", "quick-circle", "--set", "/controllr/params/k1=2", "--set", "/seed=3", "--set",
+                             "/sensor_noise/position_std/x=1", "--set", "dt=1"});
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_THAT(result.err, HasSubstr("3 --set assignments cannot be applied"));
+  EXPECT_THAT(result.err, HasSubstr("--set /controllr/params/k1=2: the scenario has no key \"controllr\""));
+  EXPECT_THAT(result.err, HasSubstr("--set /sensor_noise/position_std/x=1: /sensor_noise/position_std is a number"));
+  EXPECT_THAT(result.err, HasSubstr("--set dt=1: 'dt' must be a JSON pointer"));
+  EXPECT_TRUE(result.out.empty());
+}
+
 TEST_F(RunCommandTest, NotJsonReportsLineAndColumn) {
   const std::string file = Write("broken.json", "{\n  \"name\": \"x\",\n  \"duration\": 10\n  \"dt\": 0.001\n}\n");
   const Result result = Run({"run", file});

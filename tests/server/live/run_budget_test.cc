@@ -38,7 +38,7 @@ json Kanayama(const json& overrides) {
 }
 
 std::size_t SamplesTheLoopRecords(const json& scenario) {
-  auto simulation = BuildSimulation(ParseScenario(scenario));
+  auto simulation = PrepareRun(scenario).simulation;
   SampleRecorder recorder;
   SampleSink* const sinks[] = {&recorder};
   simulation->Run(sinks);
@@ -55,9 +55,9 @@ TEST(RunBudgetTest, RecordedSamplesIsWhatTheLoopRecords) {
   };
   for (const json& overrides : cases) {
     const json scenario = Kanayama(overrides);
-    EXPECT_EQ(RecordedSamples(ParseScenario(scenario)), SamplesTheLoopRecords(scenario)) << overrides.dump();
+    EXPECT_EQ(RecordedSamples(PrepareRun(scenario)), SamplesTheLoopRecords(scenario)) << overrides.dump();
   }
-  EXPECT_EQ(RecordedSamples(ParseScenario(Kanayama({{"/duration", 2000}, {"/dt", 1e-5}, {"/controller/params/period", 0}}))),
+  EXPECT_EQ(RecordedSamples(PrepareRun(Kanayama({{"/duration", 2000}, {"/dt", 1e-5}, {"/controller/params/period", 0}}))),
             200000001u);
   EXPECT_EQ(GroupedNumber(200000001), "200,000,001");
   EXPECT_EQ(GroupedNumber(999), "999");
