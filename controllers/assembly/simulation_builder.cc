@@ -185,7 +185,8 @@ std::unique_ptr<Simulation> BuildChecked(const Scenario& scenario, const Simulat
   Components parts = MakeComponents(scenario, catalogs, issues);
   if (!parts.complete()) return nullptr;
   // controller requirements are checked here
-  if (parts.controller->command_size() != parts.plant->input_size()) {
+  const bool fits = parts.controller->command_size() == parts.plant->input_size();
+  if (!fits) {
     // The loop would refuse to start; say so now, where the user can still fix the scenario.
     issues.AddRendered("/controller/type",
                        "must command the plant's " + std::to_string(parts.plant->input_size()) + " inputs (" +
@@ -194,6 +195,7 @@ std::unique_ptr<Simulation> BuildChecked(const Scenario& scenario, const Simulat
                            std::to_string(parts.controller->command_size()));
   }
   if (dt_valid) CheckControllerPeriod(*parts.controller, scenario, issues);
+  if (!fits) return nullptr;  // no Simulation can be assembled from the two
   auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
   if (!simulation || RecordsEveryRequestedChannel(*simulation, scenario)) return simulation;
   // Only a refused scenario pays for a second build: the message lists every channel, which

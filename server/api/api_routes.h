@@ -111,6 +111,10 @@ std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext>
 
 // A scenario's validation problems: 400 {"error": {"code": "invalid_scenario", ..., "issues": [...]}}.
 Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues);
+// Submits a run (RunManager::Submit prepares it once) and answers 201 {"id", "status"} plus
+// `extra`, 400 invalid_scenario with every issue, or 429 too_many_queued.
+Response SubmitRunResponse(RunManager& runs, const nlohmann::json& scenario, RunManager::SubmitOptions options,
+                           const nlohmann::json& extra = nlohmann::json::object());
 
 // Helpers shared by the handler files.
 std::int64_t ParseRunId(const std::string& text);

@@ -385,15 +385,8 @@ Response HandleRerun(const ApiContext& context, const RouteRequest& request) {
       if (event.data.is_object() && event.data.contains("params"))
         options.scheduled_changes.push_back({event.t, event.data["params"]});
   const std::size_t replayed = options.scheduled_changes.size();
-  try {
-    const auto submitted = RequireRuns(context).Submit(run.scenario, std::move(options));
-    return JsonResponse(http::status::created,
-                        {{"id", submitted.id}, {"status", submitted.status}, {"source", id}, {"events_replayed", replayed}});
-  } catch (const ValidationError& e) {
-    return ScenarioErrorResponse(e.issues());
-  } catch (const QueueFullError& e) {
-    return TooManyQueuedResponse(e);
-  }
+  return SubmitRunResponse(RequireRuns(context), run.scenario, std::move(options),
+                           {{"source", id}, {"events_replayed", replayed}});
 }
 
 Response HandleManifest(const ApiContext& context, const RouteRequest& request) {
@@ -569,14 +562,7 @@ Response HandleApplyTuning(const ApiContext& context, const RouteRequest& reques
     throw ApiError(http::status::conflict, "no_trials", "tuning " + std::to_string(id) + " has no finished trial yet", "id");
   RunManager::SubmitOptions options;
   if (tuning->spec.contains("preset") && tuning->spec["preset"].is_string()) options.preset = tuning->spec["preset"].get<std::string>();
-  try {
-    const auto submitted = RequireRuns(context).Submit(*scenario, std::move(options));
-    return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}, {"tuning", id}});
-  } catch (const ValidationError& e) {
-    return ScenarioErrorResponse(e.issues());
-  } catch (const QueueFullError& e) {
-    return TooManyQueuedResponse(e);
-  }
+  return SubmitRunResponse(RequireRuns(context), *scenario, std::move(options), {{"tuning", id}});
 }
 
 }  // namespace wmrlab

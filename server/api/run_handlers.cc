@@ -63,6 +63,18 @@ json LoadPreset(const ApiContext& context, const json& name, const std::string& 
   }
 }
 
+// One entry of GET /api/presets: {name, title, description, plant, controller}, read without
+// assuming the document is a valid scenario.
+json PresetSummary(const std::string& name, const json& scenario) {
+  auto text = [&](const char* key) { return scenario.contains(key) && scenario[key].is_string() ? scenario[key] : json(""); };
+  auto type = [&](const char* key) {
+    return scenario.contains(key) && scenario[key].is_object() && scenario[key].contains("type") ? scenario[key]["type"]
+                                                                                                : json(nullptr);
+  };
+  return {{"name", name}, {"title", text("name")}, {"description", text("description")},
+          {"plant", type("plant")}, {"controller", type("controller")}};
+}
+
 }  // namespace
 
 Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
@@ -83,6 +95,19 @@ Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
   return JsonResponse(http::status::bad_request, json{{"error", std::move(error)}});
 }
 
+Response SubmitRunResponse(RunManager& runs, const json& scenario, RunManager::SubmitOptions options, const json& extra) {
+  try {
+    const RunManager::Submitted submitted = runs.Submit(scenario, std::move(options));
+    json body = {{"id", submitted.id}, {"status", submitted.status}};
+    body.update(extra);
+    return JsonResponse(http::status::created, body);
+  } catch (const ValidationError& e) {
+    return ScenarioErrorResponse(e.issues());
+  } catch (const QueueFullError& e) {
+    return TooManyQueuedResponse(e);
+  }
+}
+
 Response HandleCreateRun(const ApiContext& context, const RouteRequest& request) {
   RequireKnownQuery(request, {});
   RequireWritableStore(context);
@@ -98,14 +123,9 @@ Response HandleCreateRun(const ApiContext& context, const RouteRequest& request)
     throw ApiError(http::status::not_found, "preset_not_found", "no preset " + SafeDump(body["preset"]), "/preset",
                    "GET /api/presets lists the names");
   if (!sourced.ok) return ScenarioErrorResponse(issues.issues());
-  try {
-    const RunManager::Submitted submitted = runs.Submit(sourced.scenario, std::move(sourced.preset));
-    return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}});
-  } catch (const ValidationError& e) {
-    return ScenarioErrorResponse(e.issues());
-  } catch (const QueueFullError& e) {
-    return TooManyQueuedResponse(e);
-  }
+  RunManager::SubmitOptions options;
+  options.preset = std::move(sourced.preset);
+  return SubmitRunResponse(runs, sourced.scenario, std::move(options));
 }
 
 Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
@@ -159,14 +179,7 @@ Response HandleListPresets(const ApiContext& context, const RouteRequest& reques
   json list = json::array();
   for (const std::string& name : presets.Names()) {
     try {
-      const json scenario = presets.Load(name);
-      auto text = [&](const char* key) { return scenario.contains(key) && scenario[key].is_string() ? scenario[key] : json(""); };
-      auto type = [&](const char* key) {
-        return scenario.contains(key) && scenario[key].is_object() && scenario[key].contains("type") ? scenario[key]["type"]
-                                                                                                    : json(nullptr);
-      };
-      list.push_back({{"name", name}, {"title", text("name")}, {"description", text("description")},
-                      {"plant", type("plant")}, {"controller", type("controller")}});
+      list.push_back(PresetSummary(name, presets.Load(name)));
     } catch (const InputError&) {
       // An unreadable file is not a preset; GET /api/presets/{name} reports its error.
     }
@@ -175,10 +188,9 @@ Response HandleListPresets(const ApiContext& context, const RouteRequest& reques
     for (const std::string& name : context.research->PromotedPresetNames()) {
       auto scenario = context.research->PromotedPreset(name);
       if (!scenario || !scenario->is_object()) continue;
-      list.push_back({{"name", name}, {"title", scenario->value("name", name)},
-                      {"description", scenario->value("description", "")},
-                      {"plant", (*scenario)["plant"].value("type", "")}, {"controller", (*scenario)["controller"].value("type", "")},
-                      {"source", "promoted"}});
+      json summary = PresetSummary(name, *scenario);
+      summary["source"] = "promoted";
+      list.push_back(std::move(summary));
     }
   return JsonResponse(http::status::ok, {{"presets", std::move(list)}});
 }

@@ -3,13 +3,14 @@
 // controllers/assembly/simulation_builder.h: every problem reported then, never later, and the
 // Simulation built, on the caller's thread: the HTTP request pool, a batch's driver, never an
 // I/O thread), records it as queued in the store and queues it; `workers` threads (default: as
-// many as cores) each take the next queued run and run the Simulation it was prepared with
-// (nothing is parsed or built again) with two sinks: the store's StoreSink (samples, events, metrics, status go to the one
-// StoreWriter thread) and the run's RunBroadcaster (frames to its WebSocket viewers); the
-// broadcaster's final frame goes out only once the store has committed the run's end, so a
-// viewer told "finished" finds the run finished (with its metrics) in the store. The
-// worker threads touch neither SQLite nor sockets; the I/O threads call Submit, Stop,
-// ChangeParameters and Broadcaster, none of which waits for a simulation.
+// many as cores) each take the next queued run and run the Simulation it was prepared with.
+// Nothing is parsed or built again; a queued run holds its built Simulation, whose worker pools
+// start no thread before the run does. Each run has two sinks: the store's StoreSink (samples,
+// events, metrics, status go to the one StoreWriter thread) and the run's RunBroadcaster
+// (frames to its WebSocket viewers). The broadcaster's final frame goes out only once the store
+// has committed the run's end, so a viewer told "finished" finds the run finished, with its
+// metrics, in the store. The worker threads touch neither SQLite nor sockets; the I/O threads
+// call Stop, ChangeParameters and Broadcaster, none of which waits for a simulation.
 //
 // Two queues, so that a sweep never delays the person at the dashboard: interactive runs
 // (POST /api/runs, rerun, apply) and research runs (members of batches and trials of tunings).

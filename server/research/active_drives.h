@@ -1,12 +1,16 @@
 #pragma once
-// What BatchManager and TuningManager ask of their map of active drives (batches, tunings) the
-// same way: whether one is active, and waiting until it has ended. Each manager keeps the map
-// under its own mutex and signals its own condition variable when the map changes.
+// What BatchManager and TuningManager do the same way with their drives (batches, tunings):
+// ask whether one is active, wait until it has ended (each manager keeps its map of active
+// drives under its own mutex and signals its own condition variable when the map changes), and
+// write the fields a stored drive's JSON opens with.
 
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
+#include <utility>
+
+#include <nlohmann/json.hpp>
 
 namespace wmrlab {
 
@@ -23,6 +27,20 @@ bool WaitUntilGone(std::mutex& mutex, std::condition_variable& changed, const Ac
                    double timeout_seconds) {
   std::unique_lock<std::mutex> lock(mutex);
   return changed.wait_for(lock, std::chrono::duration<double>(timeout_seconds), [&] { return active.count(id) == 0; });
+}
+
+// The fields GET /api/batches/{id} and GET /api/tunings/{id} share, for a BatchRecord or a
+// TuningRecord (server/storage/research_store.h).
+template <typename DriveRecord>
+nlohmann::json DriveRecordJson(const DriveRecord& record, const char* kind, nlohmann::json spec) {
+  return {{"id", record.id},
+          {"kind", kind},
+          {"name", record.name},
+          {"status", record.status},
+          {"message", record.message},
+          {"created_at_ms", record.created_at_ms},
+          {"ended_at_ms", record.ended_at_ms ? nlohmann::json(*record.ended_at_ms) : nlohmann::json(nullptr)},
+          {"spec", std::move(spec)}};
 }
 
 }  // namespace wmrlab

@@ -252,18 +252,11 @@ json BatchJson(const BatchRecord& batch, bool members) {
   }
   json counted = json::object();
   for (const auto& [status, count] : statuses) counted[status] = count;
-  json out = {{"id", batch.id},
-              {"kind", "batch"},
-              {"name", batch.name},
-              {"status", batch.status},
-              {"message", batch.message},
-              {"created_at_ms", batch.created_at_ms},
-              {"ended_at_ms", batch.ended_at_ms ? json(*batch.ended_at_ms) : json(nullptr)},
-              {"spec", batch.spec},
-              {"progress", {{"total", total}, {"done", done}, {"failed", failed}, {"running", in_run}, {"queued", queued},
-                            {"fraction", total ? static_cast<double>(ended) / static_cast<double>(total) : 1.0},
-                            {"eta_seconds", eta}}},
-              {"statuses", std::move(counted)}};
+  json out = DriveRecordJson(batch, "batch", batch.spec);
+  out["progress"] = {{"total", total}, {"done", done}, {"failed", failed}, {"running", in_run}, {"queued", queued},
+                     {"fraction", total ? static_cast<double>(ended) / static_cast<double>(total) : 1.0},
+                     {"eta_seconds", eta}};
+  out["statuses"] = std::move(counted);
   if (members) out["members"] = std::move(list);
   return out;
 }

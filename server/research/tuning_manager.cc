@@ -312,15 +312,9 @@ json TuningJson(const TuningRecord& tuning, bool trials) {
                       {"run_ids", trial.run_ids},
                       {"best_so_far", best_value ? json(*best_value) : json(nullptr)}});
   }
-  json out = {{"id", tuning.id},
-              {"kind", "tuning"},
-              {"name", tuning.name},
-              {"status", tuning.status},
-              {"message", tuning.message},
-              {"created_at_ms", tuning.created_at_ms},
-              {"ended_at_ms", tuning.ended_at_ms ? json(*tuning.ended_at_ms) : json(nullptr)},
-              {"spec", tuning.spec.is_object() && tuning.spec.contains("request") ? tuning.spec["request"] : tuning.spec},
-              {"trial_count", tuning.trials.size()}};
+  json out = DriveRecordJson(tuning, "tuning",
+                             tuning.spec.is_object() && tuning.spec.contains("request") ? tuning.spec["request"] : tuning.spec);
+  out["trial_count"] = tuning.trials.size();
   if (trials) out["trials"] = std::move(list);
   if (best) {
     const TrialRecord& trial = tuning.trials[*best];
