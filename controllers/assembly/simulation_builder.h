@@ -11,7 +11,9 @@
 // not shorter than dt, and that every record.channels name is a channel of the simulation's
 // layout. All problems come back together as one ValidationError; without any, the Simulation
 // built for the checks is the one that runs. Every run of the server and of `wmrlab run` is
-// prepared here, exactly once (tests/server/live/prepare_once_test.cc counts it).
+// prepared here once (tests/server/live/prepare_once_test.cc counts it); a batch validates all
+// its members at its start and keeps what it built for the first few, so only its later
+// members are built a second time, when their turn comes.
 //
 // ParseScenario and BuildSimulation are PrepareRun keeping only one half: ParseScenario
 // validates (a document that is not run, e.g. a promoted preset), BuildSimulation builds a
