@@ -9,7 +9,7 @@
 #include "server/api/queue_refusal.h"
 #include "server/storage/research_store.h"
 #include "server/api/writable_store.h"
-#include "server/scenarios/scenario_overrides.h"
+#include "server/scenarios/scenario_source.h"
 #include "server/scenarios/json_file.h"
 
 namespace wmrlab {
@@ -63,30 +63,16 @@ json LoadPreset(const ApiContext& context, const json& name, const std::string& 
   }
 }
 
-// {"preset": name, "overrides": {"/json/pointer": value, ...}} -> the preset's scenario with
-// each value set at its pointer (ParseScenario then checks the result like any scenario).
-json ScenarioFromPreset(const ApiContext& context, const json& body) {
-  for (const auto& [key, value] : body.items())
-    if (key != "preset" && key != "overrides")
-      throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)) +
-                     " beside preset", "/" + EscapePointerToken(key), "a preset request has only preset and overrides");
-  json scenario = LoadPreset(context, body["preset"], "/preset");
-  if (!body.contains("overrides")) return scenario;
-  const json& overrides = body["overrides"];
-  if (!overrides.is_object())
-    throw ApiError(http::status::bad_request, "invalid_type", "overrides must be an object of JSON pointer -> value",
-                   "/overrides", "e.g. {\"/controller/params/k1\": 2}");
-  // The pointers are applied under server/scenarios/scenario_overrides.h's rules: nothing is created along
-  // the way and no array grows by more than the one element a pointer appends.
-  ValidationIssues issues;
-  if (!ApplyOverrides(scenario, overrides, "/overrides", issues)) {
-    std::string message;
-    for (const ValidationIssue& issue : issues.issues()) message += (message.empty() ? "" : "; ") + issue.Message();
-    throw ApiError(http::status::bad_request, "invalid_pointer", message, issues.issues().front().pointer,
-                   "an override replaces a value of the preset (GET /api/presets/{name}), adds a key to one of its "
-                   "objects, or appends to one of its arrays at its size or -");
-  }
-  return scenario;
+// One entry of GET /api/presets: {name, title, description, plant, controller}, read without
+// assuming the document is a valid scenario.
+json PresetSummary(const std::string& name, const json& scenario) {
+  auto text = [&](const char* key) { return scenario.contains(key) && scenario[key].is_string() ? scenario[key] : json(""); };
+  auto type = [&](const char* key) {
+    return scenario.contains(key) && scenario[key].is_object() && scenario[key].contains("type") ? scenario[key]["type"]
+                                                                                                : json(nullptr);
+  };
+  return {{"name", name}, {"title", text("name")}, {"description", text("description")},
+          {"plant", type("plant")}, {"controller", type("controller")}};
 }
 
 }  // namespace
@@ -109,27 +95,37 @@ Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
   return JsonResponse(http::status::bad_request, json{{"error", std::move(error)}});
 }
 
-Response HandleCreateRun(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
-  RequireWritableStore(context);
-  RunManager& runs = RequireRuns(context);
-  const json body = RequireObjectBody(request);
-  std::optional<std::string> preset;
-  json scenario;
-  if (body.contains("preset")) {
-    scenario = ScenarioFromPreset(context, body);
-    preset = body["preset"].get<std::string>();
-  } else {
-    scenario = body;
-  }
+Response SubmitRunResponse(RunManager& runs, const json& scenario, RunManager::SubmitOptions options, const json& extra) {
   try {
-    const RunManager::Submitted submitted = runs.Submit(scenario, preset);
-    return JsonResponse(http::status::created, {{"id", submitted.id}, {"status", submitted.status}});
+    const RunManager::Submitted submitted = runs.Submit(scenario, std::move(options));
+    json body = {{"id", submitted.id}, {"status", submitted.status}};
+    body.update(extra);
+    return JsonResponse(http::status::created, body);
   } catch (const ValidationError& e) {
     return ScenarioErrorResponse(e.issues());
   } catch (const QueueFullError& e) {
     return TooManyQueuedResponse(e);
   }
+}
+
+Response HandleCreateRun(const ApiContext& context, const RouteRequest& request) {
+  RequireKnownQuery(request, {});
+  RequireWritableStore(context);
+  RunManager& runs = RequireRuns(context);
+  const json body = RequireObjectBody(request);
+  // {"preset", "overrides"}, {"scenario"} or the scenario itself, under the one set of rules of
+  // server/scenarios/scenario_source.h; every problem of the source is reported at once.
+  if (body.contains("preset")) RequirePresets(context);
+  ValidationIssues issues;
+  SourcedScenario sourced =
+      ScenarioFromSource(body, "", MakePresetLoader(context.presets, context.research), issues, BareScenario::kAllowed);
+  if (sourced.unknown_preset)
+    throw ApiError(http::status::not_found, "preset_not_found", "no preset " + SafeDump(body["preset"]), "/preset",
+                   "GET /api/presets lists the names");
+  if (!sourced.ok) return ScenarioErrorResponse(issues.issues());
+  RunManager::SubmitOptions options;
+  options.preset = std::move(sourced.preset);
+  return SubmitRunResponse(runs, sourced.scenario, std::move(options));
 }
 
 Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
@@ -183,14 +179,7 @@ Response HandleListPresets(const ApiContext& context, const RouteRequest& reques
   json list = json::array();
   for (const std::string& name : presets.Names()) {
     try {
-      const json scenario = presets.Load(name);
-      auto text = [&](const char* key) { return scenario.contains(key) && scenario[key].is_string() ? scenario[key] : json(""); };
-      auto type = [&](const char* key) {
-        return scenario.contains(key) && scenario[key].is_object() && scenario[key].contains("type") ? scenario[key]["type"]
-                                                                                                    : json(nullptr);
-      };
-      list.push_back({{"name", name}, {"title", text("name")}, {"description", text("description")},
-                      {"plant", type("plant")}, {"controller", type("controller")}});
+      list.push_back(PresetSummary(name, presets.Load(name)));
     } catch (const InputError&) {
       // An unreadable file is not a preset; GET /api/presets/{name} reports its error.
     }
@@ -199,10 +188,9 @@ Response HandleListPresets(const ApiContext& context, const RouteRequest& reques
     for (const std::string& name : context.research->PromotedPresetNames()) {
       auto scenario = context.research->PromotedPreset(name);
       if (!scenario || !scenario->is_object()) continue;
-      list.push_back({{"name", name}, {"title", scenario->value("name", name)},
-                      {"description", scenario->value("description", "")},
-                      {"plant", (*scenario)["plant"].value("type", "")}, {"controller", (*scenario)["controller"].value("type", "")},
-                      {"source", "promoted"}});
+      json summary = PresetSummary(name, *scenario);
+      summary["source"] = "promoted";
+      list.push_back(std::move(summary));
     }
   return JsonResponse(http::status::ok, {{"presets", std::move(list)}});
 }
