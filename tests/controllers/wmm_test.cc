@@ -3,6 +3,7 @@
 // our measured ranking (the preset descriptions quote these figures).
 
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <random>
 
@@ -188,9 +189,16 @@ TEST_F(WmmHelix, KalmanEstimatesAreBetterThanTheRawSensors) {
 }
 
 TEST_F(WmmHelix, RunsAreDeterministic) {
+  // The whole series, every channel of every row, bit for bit (memcmp: NaN-safe).
   const RecordedRun again = testing::RunScenario(testing::LoadPreset("wmm-helix-pid"));
-  ASSERT_EQ(again.rows.size(), Run("wmm-helix-pid").rows.size());
-  EXPECT_EQ(again.rows.back(), Run("wmm-helix-pid").rows.back());
+  const RecordedRun& first = Run("wmm-helix-pid");
+  EXPECT_EQ(again.layout.names, first.layout.names);
+  ASSERT_EQ(again.rows.size(), first.rows.size());
+  for (std::size_t i = 0; i < first.rows.size(); ++i) {
+    ASSERT_EQ(again.rows[i].size(), first.rows[i].size()) << "row " << i;
+    ASSERT_EQ(std::memcmp(again.rows[i].data(), first.rows[i].data(), first.rows[i].size() * sizeof(double)), 0)
+        << "row " << i << " differs";
+  }
 }
 
 }  // namespace

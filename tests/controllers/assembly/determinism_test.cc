@@ -1,14 +1,18 @@
 // Determinism and divergence through the production path: ParseScenario + BuildSimulation with
 // the built-in registries, a dynamic plant, a cascade, seeded noise and seeded disturbances.
+// Every comparison is of the whole recorded series, bit for bit (memcmp: NaN-safe).
 
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "controllers/assembly/simulation_builder.h"
 #include "sim/sample_recorder.h"
+#include "tests/controllers/closed_loop_run.h"
 
 namespace wmrlab {
 namespace {
@@ -58,11 +62,53 @@ TEST(Determinism, SameScenarioAndSeedGiveBitIdenticalSamples) {
   EXPECT_EQ(first.outcome.metrics, second.outcome.metrics);
 }
 
+// The original JSON straight into the components, with no Scenario and no ToJson on the way:
+// each spec resolved by its own registry, the loop's settings and the sensor noise read from
+// the JSON as written.
+void RunDirectly(const json& input, Recorded& out) {
+  const std::uint64_t seed = input.at("seed").get<std::uint64_t>();
+  const double dt = input.at("dt").get<double>();
+  auto plant = testing::MakePlant(input.at("plant"));
+  auto controller = testing::MakeController(input.at("controller"), *plant, dt, seed);
+  ValidationIssues issues;
+  const json reference = References().ResolveSpec(input.at("reference"), "/reference", issues);
+  std::vector<std::unique_ptr<Disturbance>> disturbances;
+  for (std::size_t i = 0; i < input.at("disturbances").size(); ++i) {
+    const json d = Disturbances().ResolveSpec(input["disturbances"][i], "/disturbances/" + std::to_string(i), issues);
+    issues.ThrowIfAny();
+    disturbances.push_back(Disturbances().Find(d["type"])->make(d["params"], seed, static_cast<int>(i)));
+  }
+  issues.ThrowIfAny();
+  const json& noise_json = input.at("sensor_noise");
+  SensorNoise noise;
+  noise.position_std = noise_json.at("position_std").get<double>();
+  noise.heading_std = noise_json.at("heading_std").get<double>();
+  noise.velocity_std = noise_json.at("velocity_std").get<double>();
+  noise.stream = NoiseStream(seed, kSensorNoiseStream);
+  SimulationConfig config;
+  config.duration = input.at("duration").get<double>();
+  config.dt = dt;
+  config.seed = seed;
+  config.record_rate = input.at("record").at("rate").get<double>();
+  Simulation simulation(std::move(plant), References().Find(reference["type"])->make(reference["params"]),
+                        std::move(controller), std::move(disturbances), noise, config);
+  SampleSink* sinks[] = {&out.samples};
+  out.outcome = simulation.Run(sinks);
+}
+
 TEST(Determinism, TheCanonicalFormRunsTheSameAsTheOriginal) {
-  // What the server stores (ToJson of the parsed scenario) must replay the same run.
+  // What the server stores (ToJson of the parsed scenario), run through the production path,
+  // must give the run the original JSON describes, built without any canonical form: a field
+  // ToJson dropped or rounded (a noise std, a disturbance's hold, the record rate, the seed)
+  // makes the two differ.
+  const json canonical = ToJson(ParseScenario(NoisyCascade()));
+  ASSERT_NE(canonical, NoisyCascade());  // defaults written out: the two texts are not the same
   Recorded original, replayed;
-  RunScenario(NoisyCascade(), original);
-  RunScenario(ToJson(ParseScenario(NoisyCascade())), replayed);
+  RunDirectly(NoisyCascade(), original);
+  RunScenario(canonical, replayed);
+  ASSERT_EQ(original.outcome.status, RunStatus::kFinished) << original.outcome.message;
+  EXPECT_EQ(original.samples.size(), 4001u);
+  EXPECT_EQ(original.samples.layout().names, replayed.samples.layout().names);
   EXPECT_TRUE(BitIdentical(original.samples.values(), replayed.samples.values()));
 }
 

@@ -2,6 +2,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <mutex>
+#include <set>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -28,21 +31,27 @@ TEST(WorkerPool, RunsEveryIndexOnceOnEveryCall) {
 }
 
 TEST(WorkerPool, SpreadsWorkOverItsThreads) {
+  // Each index waits until two indices have been inside at once: a pool that ran its indices one
+  // after another would never get there. No clock decides the outcome; the deadline only keeps a
+  // broken pool from hanging the suite.
   WorkerPool pool(2);
-  std::atomic<int> inside{0}, most{0};
+  std::atomic<int> inside{0};
+  std::atomic<bool> met{false};
+  std::mutex threads_mutex;
+  std::set<std::thread::id> threads;
   auto task = [&](int) {
-    const int now = inside.fetch_add(1) + 1;
-    int seen = most.load();
-    while (now > seen && !most.compare_exchange_weak(seen, now)) {
+    {
+      const std::lock_guard<std::mutex> lock(threads_mutex);
+      threads.insert(std::this_thread::get_id());
     }
-    // Hold the index long enough for another thread to pick up the next one.
-    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
-    while (std::chrono::steady_clock::now() < until) {
-    }
+    if (inside.fetch_add(1) + 1 >= 2) met = true;
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!met.load() && std::chrono::steady_clock::now() < give_up) std::this_thread::yield();
     inside.fetch_sub(1);
   };
   pool.ForEach(3, task);
-  EXPECT_GE(most.load(), 2);
+  EXPECT_TRUE(met.load());
+  EXPECT_GE(threads.size(), 2u);
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -62,12 +61,23 @@ TEST(RunBroadcaster, HelloWaitsForTheStartThenSamplesAreDecimatedOpenFrames) {
   EXPECT_EQ(hello["run"]["id"], 7);
   EXPECT_EQ(hello["channels"], json::array({"t", "x"}));
 
-  // 300 ms of samples as fast as they come, the viewer at 20 Hz: about 6 frames, not thousands.
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
-  while (std::chrono::steady_clock::now() < end) feeder.Feed(100, 0.001);
+  // 20,000 samples as fast as they come, the viewer at 20 Hz: the first sample is due at once,
+  // then at most one frame per 50 ms slot of however long the feeding took (a loaded machine
+  // only widens the bound), never one frame per sample. The rate itself is bench/'s business.
+  const auto start = std::chrono::steady_clock::now();
+  feeder.Feed(20000, 0.001);
+  const double fed_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const std::size_t samples = viewer->frames.size() - 1;
-  EXPECT_GE(samples, 3u);
-  EXPECT_LE(samples, 9u);
+  EXPECT_GE(samples, 1u);
+  EXPECT_LE(static_cast<double>(samples), 2 + fed_seconds * 20) << fed_seconds << " s";
+  EXPECT_LT(samples, 20000u / 2);
+  std::uint64_t previous_seq = 0;
+  for (std::size_t i = 1; i < viewer->frames.size(); ++i) {
+    const json sample = Parse(viewer->frames[i]);
+    ASSERT_EQ(sample["type"], "sample");
+    if (i > 1) EXPECT_GT(sample["seq"].get<std::uint64_t>(), previous_seq);  // in order, none twice
+    previous_seq = sample["seq"].get<std::uint64_t>();
+  }
   const std::string& last = viewer->frames.back();
   EXPECT_EQ(last.substr(last.size() - 11), ",\"dropped\":");
   const json frame = Parse(last);
@@ -122,11 +132,17 @@ TEST(RunBroadcaster, LeaveAndSetRate) {
   EXPECT_TRUE(broadcaster.SetRate(a.get(), 5.0));
   broadcaster.Leave(b.get());
   EXPECT_FALSE(broadcaster.SetRate(b.get(), 5.0));
+  const auto start = std::chrono::steady_clock::now();
   feeder.Feed(10, 0.01);
-  std::this_thread::sleep_for(std::chrono::milliseconds(10));
   feeder.Feed(10, 0.01);
-  EXPECT_EQ(b->frames.size(), 1u);  // hello only
-  EXPECT_EQ(a->frames.size(), 2u);  // hello and one frame: the next is 200 ms away
+  const double fed_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(b->frames.size(), 1u);  // hello only: nothing after leaving
+  // a: hello, then the first sample at once (a new rate restarts the schedule), then at most one
+  // frame per 200 ms slot the feeding took (normally none: 20 samples take microseconds).
+  ASSERT_GE(a->frames.size(), 2u);
+  EXPECT_EQ(Parse(a->frames[0])["type"], "hello");
+  EXPECT_EQ(Parse(a->frames[1])["seq"], 0);
+  EXPECT_LE(static_cast<double>(a->frames.size()), 3 + fed_seconds * 5) << fed_seconds << " s";
 }
 
 }  // namespace
