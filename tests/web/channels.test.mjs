@@ -7,21 +7,14 @@
 // hidden group, the estimated pose and the look-ahead point on the top view's legend, and the
 // live stream filling the same charts.
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startSession, until } from './harness.mjs';
+import { shareSession, until } from './harness.mjs';
 
 let session;
 let page;
 
-before(async () => {
-  session = await startSession();
-  page = session.page;
-});
-
-after(async () => {
-  if (session) await session.close();
-});
+shareSession({}, (started) => ([session, page] = [started, started.page]));
 
 async function finishedRun(preset, overrides) {
   const created = await session.sendJson('POST', '/api/runs', { preset, overrides });

@@ -3,21 +3,14 @@
 // scene hook web/js/scenes/fuzzy_slip.js), and these charts grow while the run streams; the
 // stored T1 run opens with the same charts filled.
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startSession, until } from './harness.mjs';
+import { shareSession, until } from './harness.mjs';
 
 let session;
 let page;
 
-before(async () => {
-  session = await startSession();
-  page = session.page;
-});
-
-after(async () => {
-  if (session) await session.close();
-});
+shareSession({}, (started) => ([session, page] = [started, started.page]));
 
 const CHARTS = {
   '#chart-ch-fuzzy_slip': 3,

@@ -4,21 +4,14 @@
 // follower-coloured ink on the canvas, and chart the four formation errors and the minimum
 // distance; a live run must grow those charts while it streams.
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startSession, until } from './harness.mjs';
+import { shareSession, until } from './harness.mjs';
 
 let session;
 let page;
 
-before(async () => {
-  session = await startSession();
-  page = session.page;
-});
-
-after(async () => {
-  if (session) await session.close();
-});
+shareSession({}, (started) => ([session, page] = [started, started.page]));
 
 const FOLLOWER_COLORS = ['#d62728', '#2ca02c', '#9467bd', '#8c564b'];
 

@@ -5,6 +5,8 @@
 //   const session = await startSession();   // in before()
 //   await session.page.goto(`${session.base}/`);
 //   await session.close();                   // in after(): browser, then the server (SIGTERM)
+// or, for a file whose tests share one session, shareSession() registers both hooks:
+//   shareSession({ open: '/' }, (started) => ([session, page] = [started, started.page]));
 //
 // Environment: WMRLAB_BINARY (default build/wmrlab), WMRLAB_CHROMIUM (default /usr/bin/chromium).
 // Screenshots go to tests/web/artifacts/ (git-ignored).
@@ -16,6 +18,7 @@ import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { after, before } from 'node:test';
 import { chromium } from 'playwright-core';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -172,4 +175,19 @@ export async function startSession({ beforeLoad, token = '' } = {}) {
     },
   };
   return session;
+}
+
+// Registers the before/after hooks of a test file whose tests share one session: before, the
+// session is started with `options` (as startSession takes them), opened at `open` when given,
+// and handed to `ready`; after, it is closed (browser, then server).
+export function shareSession({ open, ...options } = {}, ready = () => {}) {
+  let session = null;
+  before(async () => {
+    session = await startSession(options);
+    ready(session);
+    if (open) await session.open(open);
+  });
+  after(async () => {
+    if (session) await session.close();
+  });
 }

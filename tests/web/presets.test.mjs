@@ -3,22 +3,14 @@
 // that the run finishes, replays from the store with the top view drawn and at least one chart
 // with data, and that the page raised no script error. New presets are covered as they ship.
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startSession, until } from './harness.mjs';
+import { shareSession, until } from './harness.mjs';
 
 let session;
 let page;
 
-before(async () => {
-  session = await startSession();
-  page = session.page;
-  await session.open('/');
-});
-
-after(async () => {
-  if (session) await session.close();
-});
+shareSession({ open: '/' }, (started) => ([session, page] = [started, started.page]));
 
 test('every preset starts from the form, finishes and replays with its views drawn', async () => {
   const { presets } = await session.getJson('/api/presets');

@@ -2,10 +2,10 @@
 // only differences", export the comparison as CSV, start a small batch from the Research tab and
 // watch its progress reach 100 %, then compare the batch and check it against a golden run.
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import { startSession, until } from './harness.mjs';
+import { shareSession, until } from './harness.mjs';
 
 let session;
 let page;
@@ -23,15 +23,7 @@ async function waitEnded(id) {
   });
 }
 
-before(async () => {
-  session = await startSession();
-  page = session.page;
-  await session.open('/');
-});
-
-after(async () => {
-  if (session) await session.close();
-});
+shareSession({ open: '/' }, (started) => ([session, page] = [started, started.page]));
 
 test('compare three runs, show only their differences, export CSV', async () => {
   const ids = [await startRun({}), await startRun({ '/controller/params/k1': 3 }), await startRun({ '/controller/params/k2': 6 })];
@@ -75,15 +67,11 @@ test('compare three runs, show only their differences, export CSV', async () => 
 
 test('a small batch started from the dashboard reaches 100 %', async () => {
   await page.locator('#tab-research').click();
-  const batch = {
-    name: 'browser batch',
-    base: { preset: 'kanayama-circle', overrides: { '/duration': 3 } },
-    mode: 'grid',
-    parameters: [
-      { pointer: '/controller/params/k1', values: [0.5, 1, 2] },
-      { pointer: '/controller/params/k2', min: 2, max: 8, steps: 3 },
-    ],
-  };
+  // The panel's own example (a 3 x 3 grid over kanayama-circle's k1 and k2), shortened to 3 s.
+  const batch = JSON.parse(await page.locator('#batch-json').inputValue());
+  assert.equal(batch.mode, 'grid');
+  batch.name = 'browser batch';
+  batch.base.overrides['/duration'] = 3;
   await page.locator('#batch-json').fill(JSON.stringify(batch));
   await page.locator('#batch-start').click();
   const fractions = [];

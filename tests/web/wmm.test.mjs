@@ -4,22 +4,14 @@
 // per-direction end-effector errors, the four torques and the contact force have their points;
 // and the metrics carry the per-direction table the dashboard shows.
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startSession, until } from './harness.mjs';
+import { shareSession, until } from './harness.mjs';
 
 let session;
 let page;
 
-before(async () => {
-  session = await startSession();
-  page = session.page;
-  await session.open('/');
-});
-
-after(async () => {
-  if (session) await session.close();
-});
+shareSession({ open: '/' }, (started) => ([session, page] = [started, started.page]));
 
 test('wmm-helix runs from the form and draws its top view, side view and charts', async () => {
   await session.choosePreset('wmm-helix');
