@@ -35,6 +35,7 @@
 #include "server/storage/store_writer.h"
 #include "server/scenarios/presets.h"
 #include "sim/simulator.h"
+#include "tests/server/transport/loopback_clients.h"
 
 namespace {
 
@@ -54,20 +55,39 @@ double Quantile(std::vector<double> values, double q) {
 }
 
 int GetStatus(unsigned short port, const std::string& target, std::string* body) {
-  net::io_context io;
-  beast::tcp_stream stream(io);
-  stream.connect(net::ip::tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  http::request<http::empty_body> request{http::verb::get, target, 11};
-  request.set(http::field::host, "127.0.0.1:" + std::to_string(port));  // a name the server answers to
-  http::write(stream, request);
-  beast::flat_buffer buffer;
-  http::response<http::string_body> response;
-  http::read(stream, buffer, response);
+  const auto response = wmrlab::testing::SendOnce(port, http::verb::get, target);
   if (body) *body = response.body();
-  beast::error_code ec;
-  stream.socket().shutdown(net::ip::tcp::socket::shutdown_both, ec);
   return static_cast<int>(response.result_int());
 }
+
+// The sweep's side of the house, owned in construction order and shut down in reverse: the store,
+// its writer, a run manager whose workers all serve the sweep, the research tables and the batch
+// manager (what `wmrlab batch` runs headless, here with the figures taken around it).
+struct SweepStack {
+  SweepStack(const std::string& database, int workers, const std::shared_ptr<const wmrlab::PresetLibrary>& presets)
+      : store(database),
+        writer(store),
+        runs(store, writer, SweepRunOptions(workers)),
+        research(store),
+        batches(research, runs, wmrlab::MakePresetLoader(presets, &research)) {}
+  ~SweepStack() {
+    batches.Shutdown();
+    runs.Shutdown();
+    writer.Stop();
+  }
+  static wmrlab::RunManagerOptions SweepRunOptions(int workers) {
+    wmrlab::RunManagerOptions options;
+    options.workers = workers;
+    options.keep_worker_for_interactive = false;  // only the sweep runs here
+    return options;
+  }
+
+  wmrlab::Store store;
+  wmrlab::StoreWriter writer;
+  wmrlab::RunManager runs;
+  wmrlab::ResearchStore research;
+  wmrlab::BatchManager batches;
+};
 
 }  // namespace
 
@@ -100,14 +120,11 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(dir);
   json figures;
   {
-    Store store((dir / "wmrlab.db").string());
-    StoreWriter writer(store);
-    RunManagerOptions run_options;
-    run_options.workers = workers;
-    run_options.keep_worker_for_interactive = false;  // only the sweep runs here
-    RunManager runs(store, writer, run_options);
-    ResearchStore research(store);
-    BatchManager batches(research, runs, MakePresetLoader(presets, &research));
+    SweepStack stack((dir / "wmrlab.db").string(), workers, presets);
+    Store& store = stack.store;
+    RunManager& runs = stack.runs;
+    ResearchStore& research = stack.research;
+    BatchManager& batches = stack.batches;
 
     // A grid as square as the member count allows.
     int rows = 1;
@@ -179,9 +196,6 @@ int main(int argc, char** argv) {
                              {"bytes", body.size()}, {"goal_ms", 200}};
     server.Stop();
     server.Wait();
-    batches.Shutdown();
-    runs.Shutdown();
-    writer.Stop();
   }
   figures["baseline_single_run_s"] = baseline;
   std::filesystem::remove_all(dir);

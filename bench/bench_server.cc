@@ -42,6 +42,7 @@
 #include "server/live/run_manager.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
+#include "tests/server/transport/loopback_clients.h"
 
 namespace {
 
@@ -55,25 +56,10 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
+// One request on a connection of its own (the tests' loopback client, with its deadlines).
 http::response<http::string_body> Send(unsigned short port, http::verb method, const std::string& target,
                                        const std::string& body = {}) {
-  net::io_context context;
-  beast::tcp_stream stream(context);
-  stream.expires_after(std::chrono::seconds(30));
-  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> request{method, target, 11};
-  request.set(http::field::host, "127.0.0.1:" + std::to_string(port));  // a name the server answers to
-  if (!body.empty()) {
-    request.set(http::field::content_type, "application/json");
-    request.body() = body;
-    request.prepare_payload();
-  }
-  http::write(stream, request);
-  beast::flat_buffer buffer;
-  http::response_parser<http::string_body> parser;
-  parser.body_limit(256u << 20);
-  http::read(stream, buffer, parser);
-  return parser.release();
+  return wmrlab::testing::SendOnce(port, method, target, body);
 }
 
 json RunRecord(unsigned short port, std::int64_t id) {
