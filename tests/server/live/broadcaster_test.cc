@@ -75,7 +75,9 @@ TEST(RunBroadcaster, HelloWaitsForTheStartThenSamplesAreDecimatedOpenFrames) {
   for (std::size_t i = 1; i < viewer->frames.size(); ++i) {
     const json sample = Parse(viewer->frames[i]);
     ASSERT_EQ(sample["type"], "sample");
-    if (i > 1) EXPECT_GT(sample["seq"].get<std::uint64_t>(), previous_seq);  // in order, none twice
+    if (i > 1) {
+      EXPECT_GT(sample["seq"].get<std::uint64_t>(), previous_seq);  // in order, none twice
+    }
     previous_seq = sample["seq"].get<std::uint64_t>();
   }
   const std::string& last = viewer->frames.back();
