@@ -152,11 +152,16 @@ int main(int argc, char** argv) {
     context->version = "bench";
     context->runs = &runs;
     context->presets = std::make_shared<const wmrlab::PresetLibrary>(wmrlab::FindPresetsDirectory());
+    // The fan-out watches one run with all its viewers: above the server's default cap per run.
+    context->max_viewers_per_run = static_cast<std::size_t>(std::max(viewer_count, 1));
     auto router = std::make_shared<const wmrlab::Router>(wmrlab::ApiRoutes(context), wmrlab::ApiWebSocketRoutes(context),
                                                          wmrlab::RouterOptions{});
     wmrlab::HttpServerOptions options;
     options.port = 0;
     options.websocket_send_buffer = 32u << 10;
+    // All of the fan-out's viewers come from this one address: above the default cap per client.
+    options.max_connections_per_client = std::max(options.max_connections_per_client,
+                                                  static_cast<std::size_t>(viewer_count) + 16);
     wmrlab::HttpServer server(options, router);
     server.Start();
     const unsigned short port = server.port();
