@@ -5,7 +5,7 @@
 
 import { api, ApiError, isTerminal, withTokenDownload } from './js/api.js';
 import { RunSocket } from './js/ws_client.js';
-import { ScenarioForm, element } from './js/param_form.js';
+import { ScenarioForm, element, issueRule } from './js/param_form.js';
 import { RunView } from './js/run_view.js';
 import { TuningPanel } from './js/tuning_panel.js';
 import { RunList } from './js/run_list.js';
@@ -45,7 +45,7 @@ function showMessage(kind, title, error) {
   if (error && Array.isArray(error.issues) && error.issues.length) {
     const list = element('ul', { class: 'issues' });
     for (const issue of error.issues.slice(0, 12))
-      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issue.rule ? `${issue.rule}${issue.got !== undefined ? `, got ${issue.got}` : ''}` : issue.message || ''}` })]));
+      list.append(element('li', {}, [element('span', { class: 'field-ref mono', text: issue.pointer || '(scenario)' }), element('span', { text: ` ${issueRule(issue)}` })]));
     if (error.issues.length > 12) list.append(element('li', { text: `… ${error.issues.length - 12} more` }));
     node.append(list);
   }

@@ -6,10 +6,10 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <initializer_list>
 #include <limits>
 
 #include "server/api/json_response.h"
+#include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
 #include "sim/validation.h"
 
@@ -22,91 +22,10 @@ json Optional(const std::optional<std::int64_t>& value) { return value ? json(*v
 json Optional(const std::optional<double>& value) { return value ? json(*value) : json(nullptr); }
 json Optional(const std::optional<std::string>& value) { return value ? json(*value) : json(nullptr); }
 
-std::string Quoted(const std::string& text) { return RenderValue(json(text)); }
-
-std::int64_t ParseInteger(const std::string& text, const std::string& field, std::int64_t minimum, std::int64_t maximum) {
-  std::int64_t value = 0;
-  const char* end = text.data() + text.size();
-  const auto result = std::from_chars(text.data(), end, value);
-  if (text.empty() || result.ec != std::errc() || result.ptr != end || value < minimum || value > maximum)
-    throw ApiError(http::status::bad_request, "invalid_parameter",
-                   field + " must be an integer from " + std::to_string(minimum) + " to " + std::to_string(maximum) +
-                       ", got " + Quoted(text),
-                   field);
-  return value;
-}
-
-std::optional<std::int64_t> OptionalInteger(const RouteRequest& request, const std::string& name, std::int64_t minimum,
-                                            std::int64_t maximum) {
-  auto text = request.Query(name);
-  if (!text) return std::nullopt;
-  return ParseInteger(*text, name, minimum, maximum);
-}
-
-std::optional<double> OptionalFinite(const RouteRequest& request, const std::string& name) {
-  auto text = request.Query(name);
-  if (!text) return std::nullopt;
-  double value = 0;
-  const char* end = text->data() + text->size();
-  const auto result = std::from_chars(text->data(), end, value);
-  if (text->empty() || result.ec != std::errc() || result.ptr != end || !std::isfinite(value))
-    throw ApiError(http::status::bad_request, "invalid_parameter", name + " must be a finite number, got " + Quoted(*text),
-                   name);
-  return value;
-}
-
 std::int64_t RunId(const RouteRequest& request) { return ParseRunId(request.Param("id")); }
-
-Store& RequireStore(const ApiContext& context) {
-  if (!context.store)
-    throw ApiError(http::status::service_unavailable, "no_store", "this server runs without a store");
-  return *context.store;
-}
-
-ApiError RunNotFound(std::int64_t id) {
-  return ApiError(http::status::not_found, "run_not_found", "no run " + std::to_string(id), "id",
-                  "GET /api/runs lists the stored runs");
-}
 
 }  // namespace
 
-// Refuses query parameters the route does not know ("token" is always allowed: the router
-// reads it).
-void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::string_view> known) {
-  for (const auto& [key, value] : request.query) {
-    if (key == "token") continue;
-    bool found = false;
-    std::string names;
-    for (std::string_view name : known) {
-      found = found || key == name;
-      names += (names.empty() ? "" : ", ") + std::string(name);
-    }
-    if (!found)
-      throw ApiError(http::status::bad_request, "unknown_parameter", "unknown query parameter " + Quoted(key), key,
-                     names.empty() ? "this route takes no query parameters" : "known: " + names);
-  }
-}
-
-std::vector<std::string> SplitList(const std::string& text, const std::string& field) {
-  std::vector<std::string> items;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    std::string item = text.substr(start, comma - start);
-    if (item.empty())
-      throw ApiError(http::status::bad_request, "invalid_parameter",
-                     field + " must be a comma-separated list without empty items, got " + Quoted(text), field);
-    items.push_back(std::move(item));
-    start = comma + 1;
-  }
-  return items;
-}
-
-std::int64_t ParseRunId(const std::string& text) {
-  return ParseInteger(text, "id", 1, std::numeric_limits<std::int64_t>::max());
-}
-
-ApiError RunNotFoundError(std::int64_t id) { return RunNotFound(id); }
 
 json RunToJson(const RunRecord& run, bool detail) {
   json out = {{"id", run.id},
@@ -134,8 +53,7 @@ json RunToJson(const RunRecord& run, bool detail) {
   return out;
 }
 
-Response HandleHealth(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
+Response HandleHealth(const ApiContext& context, const RouteRequest& /*request*/) {
   json body = {{"status", "ok"}, {"version", context.version}};
   if (context.store)
     body["store"] = {{"path", context.store->path()},
@@ -156,14 +74,12 @@ Response HandleHealth(const ApiContext& context, const RouteRequest& request) {
   return JsonResponse(http::status::ok, body);
 }
 
-Response HandleCatalog(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
+Response HandleCatalog(const ApiContext& context, const RouteRequest& /*request*/) {
   if (!context.catalog) throw ApiError(http::status::service_unavailable, "no_catalog", "no catalog is configured");
   return JsonResponse(http::status::ok, context.catalog());
 }
 
 Response HandleListRuns(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"limit", "offset", "status", "controller", "preset", "name"});
   RunQuery query;
   query.limit = static_cast<int>(OptionalInteger(request, "limit", 1, kMaxRunsPageSize).value_or(50));
   query.offset = static_cast<int>(OptionalInteger(request, "offset", 0, std::numeric_limits<int>::max()).value_or(0));
@@ -189,11 +105,10 @@ Response HandleListRuns(const ApiContext& context, const RouteRequest& request) 
 }
 
 Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
   const std::int64_t id = RunId(request);
   Store& store = RequireStore(context);
   auto run = store.GetRun(id);
-  if (!run) throw RunNotFound(id);
+  if (!run) throw RunNotFoundError(id);
   json body = RunToJson(*run, true);
   // The first events inline (api.md: "run plus scenario, metrics, events, channels"); all of
   // them, paged, from /api/runs/{id}/events.
@@ -205,7 +120,6 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
 }
 
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"channels", "max_points", "from", "to", "format"});
   const std::int64_t id = RunId(request);
   const std::string format = request.Query("format").value_or("json");
   if (format != "json" && format != "csv" && format != "f64")
@@ -228,7 +142,7 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
       format == "csv" ? SeriesFormat::kCsv : format == "f64" ? SeriesFormat::kFloat64 : SeriesFormat::kJson;
   try {
     std::optional<SeriesPlan> plan = store.PlanSeries(id, query);
-    if (!plan) throw RunNotFound(id);
+    if (!plan) throw RunNotFoundError(id);
     if (!query.max_points || plan->window_samples <= *query.max_points)
       return StreamedSeriesResponse(store, id, std::move(*plan), series_format);
     return SeriesResponse(id, DownsampleSeries(store, id, *plan, *query.max_points), series_format);
@@ -241,12 +155,11 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
 }
 
 Response HandleListEvents(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {"kind", "limit", "offset"});
   const std::int64_t id = RunId(request);
   const int limit = static_cast<int>(OptionalInteger(request, "limit", 1, 100000).value_or(1000));
   const int offset = static_cast<int>(OptionalInteger(request, "offset", 0, std::numeric_limits<int>::max()).value_or(0));
   Store& store = RequireStore(context);
-  if (!store.GetRun(id)) throw RunNotFound(id);
+  if (!store.GetRun(id)) throw RunNotFoundError(id);
   json events = json::array();
   for (const auto& event : store.ListEvents(id, request.Query("kind"), limit, offset))
     events.push_back({{"id", event.id}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}});
@@ -254,11 +167,10 @@ Response HandleListEvents(const ApiContext& context, const RouteRequest& request
 }
 
 Response HandleDeleteRun(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
   const std::int64_t id = RunId(request);
   switch (RequireStore(context).DeleteRun(id)) {
     case Store::DeleteResult::kDeleted: return JsonResponse(http::status::ok, {{"deleted", id}});
-    case Store::DeleteResult::kNotFound: throw RunNotFound(id);
+    case Store::DeleteResult::kNotFound: throw RunNotFoundError(id);
     case Store::DeleteResult::kActive:
       throw ApiError(http::status::conflict, "run_active", "run " + std::to_string(id) + " is queued or running", "id",
                      "stop the run first, then delete it");
@@ -281,8 +193,7 @@ struct RouteSpec {
   std::vector<int> statuses;
 };
 
-Response HandleOpenApi(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
+Response HandleOpenApi(const ApiContext& context, const RouteRequest& /*request*/) {
   return JsonResponse(http::status::ok, OpenApiDocument(context.version));
 }
 
@@ -318,11 +229,11 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "{\"params\": {...}} (a cascade nests {\"outer\": {...}} / {\"inner\": {...}})", {200, 400, 404, 409}},
       {http::verb::get, "/api/compare", &HandleCompare, false,
        "runs side by side: scenario differences, parameters, metric table with the best per column (json, csv, latex)",
-       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "metrics", "format"}, nullptr,
+       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "offset", "metrics", "format"}, nullptr,
        {200, 400, 404}},
       {http::verb::get, "/api/compare/bands", &HandleCompareBands, false,
        "Monte Carlo band of one channel over runs: mean, 95 % confidence band of the mean, min, max",
-       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "channel", "points"}, nullptr,
+       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "offset", "channel", "points"}, nullptr,
        {200, 400, 404}},
       {http::verb::get, "/api/golden", &HandleListGolden, false, "the golden (baseline) run of each preset", {}, nullptr,
        {200}},
@@ -443,7 +354,8 @@ std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context) {
     auto handler = spec.handler;
     routes.push_back({spec.method, spec.pattern,
                       [context, handler](const RouteRequest& request) { return handler(*context, request); },
-                      spec.mutating, RunsOffTheIoThreads(spec)});
+                      spec.mutating, RunsOffTheIoThreads(spec),
+                      std::vector<std::string>(spec.query.begin(), spec.query.end())});
   }
   return routes;
 }

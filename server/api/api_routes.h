@@ -18,14 +18,13 @@
 //   ... and the research loop: bands, golden, check, rerun, manifest, promote, export, batches,
 //   tunings (docs/research-api.md)
 //   GET    /api/openapi.json           this table, as OpenAPI 3.0
-//   WS     /ws/runs/{id}?rate=30       live frames (see server/run_viewer.h)
+//   WS     /ws/runs/{id}?rate=30       live frames (see server/api/run_viewer.cc)
 //
-// Query parameters are checked strictly: an unknown one is a 400 naming it (a typo such as
-// ?limt=5 is reported, not silently ignored).
+// Query parameters are checked strictly, by the router from the table's query lists: an unknown
+// one is a 400 naming it (a typo such as ?limt=5 is reported, not silently ignored).
 
 #include <chrono>
 #include <functional>
-#include <initializer_list>
 #include <string_view>
 #include <memory>
 #include <string>
@@ -82,7 +81,8 @@ Response HandleChangeParams(const ApiContext& context, const RouteRequest& reque
 Response HandleListPresets(const ApiContext& context, const RouteRequest& request);
 Response HandleGetPreset(const ApiContext& context, const RouteRequest& request);
 Response HandleCompare(const ApiContext& context, const RouteRequest& request);
-// The research loop (server/api/research_handlers.cc, docs/research-api.md).
+// The research loop (server/api/compare_handlers.cc, rerun_handlers.cc, campaign_handlers.cc;
+// docs/research-api.md).
 Response HandleCompareBands(const ApiContext& context, const RouteRequest& request);
 Response HandleListGolden(const ApiContext& context, const RouteRequest& request);
 Response HandleGetGolden(const ApiContext& context, const RouteRequest& request);
@@ -109,16 +109,6 @@ nlohmann::json OpenApiDocument(const std::string& version);
 // The live-run WebSocket endpoint /ws/runs/{id}.
 std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext> context);
 
-// A scenario's validation problems: 400 {"error": {"code": "invalid_scenario", ..., "issues": [...]}}.
-Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues);
-
-// Helpers shared by the handler files.
-std::int64_t ParseRunId(const std::string& text);
-// Refuses a query parameter the route does not list (400 naming it).
-void RequireKnownQuery(const RouteRequest& request, std::initializer_list<std::string_view> known);
-ApiError RunNotFoundError(std::int64_t id);
-// "a,b,c" -> {a, b, c}; an empty item is a 400 naming `field`.
-std::vector<std::string> SplitList(const std::string& text, const std::string& field);
 
 // The route table. The context must outlive the routes (shared ownership keeps it so).
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context);

@@ -104,6 +104,8 @@ void AppendJsonNumbers(std::string& out, std::span<const double> values) {
   out += ']';
 }
 
+std::string Quoted(std::string_view text) { return RenderValue(json(std::string(text))); }
+
 Response JsonTextResponse(http::status status, std::string body) {
   Response response{status, 11};
   SetCommonHeaders(response, "application/json; charset=utf-8");
@@ -128,18 +130,25 @@ Response ErrorResponse(const ApiError& error) {
                        error.has_field() ? std::optional<std::string_view>(error.field()) : std::nullopt, error.hint());
 }
 
-Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues) {
-  json listed = json::array();
-  for (const auto& issue : issues)
-    listed.push_back({{"field", issue.pointer}, {"rule", issue.rule}, {"got", issue.got}, {"message", issue.Message()}});
-  const ValidationIssue first = issues.empty() ? ValidationIssue{} : issues.front();
-  json error = {{"code", "invalid"},
-                {"message", issues.empty() ? std::string("invalid request") : first.Message()},
-                {"field", issues.empty() ? json(nullptr) : json(first.pointer)},
-                {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
-                                           : json(nullptr)},
-                {"issues", std::move(listed)}};
-  return JsonResponse(http::status::bad_request, json{{"error", std::move(error)}});
+json ValidationErrorObject(std::string_view code, const std::vector<ValidationIssue>& issues,
+                          std::string_view single_hint) {
+  std::string message;
+  for (const auto& issue : issues) message += (message.empty() ? "" : "; ") + issue.Message();
+  return {{"code", std::string(code)},
+          {"message", message.empty() ? std::string("invalid request") : message},
+          {"field", issues.empty() ? json(nullptr) : json(issues.front().pointer)},
+          {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
+                                     : NullIfEmpty(single_hint)},
+          {"issues", IssuesJson(issues)}};
+}
+
+Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues, std::string_view code,
+                                 std::string_view single_hint) {
+  return JsonResponse(http::status::bad_request, json{{"error", ValidationErrorObject(code, issues, single_hint)}});
+}
+
+Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
+  return ValidationErrorResponse(issues, "invalid_scenario", "GET /api/catalog lists every parameter with its range");
 }
 
 json ParseJsonBody(std::string_view body, std::size_t max_depth) {

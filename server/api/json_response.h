@@ -3,7 +3,8 @@
 // - every JSON response is dumped with invalid UTF-8 replaced (U+FFFD), never thrown on; NaN and
 //   ±Inf are written as the strings "NaN", "Infinity", "-Infinity" (server/api/json_output.h);
 // - errors always have the shape {"error": {"code", "message", "field", "hint"}} (field as
-//   ApiError says, hint null when none; "issues" added when a body had several problems);
+//   ApiError says, hint null when none; "issues" added for validation problems, each in the one
+//   shape of sim/validation.h's IssueJson);
 // - request bodies are parsed with a nesting-depth cap (kMaxJsonDepth), checked by a SAX pass
 //   before any DOM is built: nlohmann-json 3.11.2 overflows the stack copying or dumping input
 //   nested ~100 000 deep, so such input must never become a json value;
@@ -60,6 +61,10 @@ void AppendJsonNumbers(std::string& out, std::span<const double> values);
 // pieces; `first` says whether no value was written yet (and is cleared once one is).
 void AppendJsonNumberList(std::string& out, std::span<const double> values, bool& first);
 
+// A text (a query value, a header, a name) as a JSON string for a message: at most ~80
+// characters, invalid UTF-8 replaced (RenderValue of sim/validation.h).
+std::string Quoted(std::string_view text);
+
 Response JsonResponse(http::status status, const nlohmann::json& body);
 // A response whose body is JSON text already produced safely (SafeDump / AppendJsonNumbers).
 Response JsonTextResponse(http::status status, std::string body);
@@ -67,8 +72,17 @@ Response JsonTextResponse(http::status status, std::string body);
 Response ErrorResponse(http::status status, std::string_view code, std::string_view message,
                        std::optional<std::string_view> field = std::nullopt, std::string_view hint = {});
 Response ErrorResponse(const ApiError& error);
-// 400 naming the first issue's field ("" for the whole body), with every issue listed under "issues".
-Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues);
+// The error object for validation problems: {"code", "message" (every issue's, "; "-joined),
+// "field" (the first issue's pointer, "" for the whole body), "hint" (`single_hint` for one
+// issue, null when empty; "N problems..." for several), "issues" (IssuesJson)}. HTTP bodies and
+// WebSocket error frames both use it.
+nlohmann::json ValidationErrorObject(std::string_view code, const std::vector<ValidationIssue>& issues,
+                                     std::string_view single_hint = {});
+// 400 {"error": ValidationErrorObject(code, issues, single_hint)}.
+Response ValidationErrorResponse(const std::vector<ValidationIssue>& issues, std::string_view code = "invalid",
+                                 std::string_view single_hint = {});
+// A scenario's validation problems: 400 with code "invalid_scenario".
+Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues);
 
 // Parses a request body as JSON: empty, malformed or deeper than max_depth input throws ApiError
 // (400, code "invalid_json" or "too_deep", with the byte offset in the message).

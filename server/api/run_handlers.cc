@@ -6,6 +6,7 @@
 
 #include "server/api/api_routes.h"
 #include "server/api/json_response.h"
+#include "server/api/request_parts.h"
 #include "server/api/queue_refusal.h"
 #include "server/storage/research_store.h"
 #include "server/api/writable_store.h"
@@ -17,16 +18,6 @@ namespace {
 
 using json = nlohmann::json;
 
-RunManager& RequireRuns(const ApiContext& context) {
-  if (!context.runs) throw ApiError(http::status::service_unavailable, "no_runs", "this server does not run simulations");
-  return *context.runs;
-}
-
-const PresetLibrary& RequirePresets(const ApiContext& context) {
-  if (!context.presets) throw ApiError(http::status::service_unavailable, "no_presets", "no preset directory is configured");
-  return *context.presets;
-}
-
 std::string EscapePointerToken(const std::string& token) {
   std::string out;
   for (char c : token) {
@@ -35,14 +26,6 @@ std::string EscapePointerToken(const std::string& token) {
     else out += c;
   }
   return out;
-}
-
-json RequireObjectBody(const RouteRequest& request) {
-  json body = ParseJsonBody(request.http.body());
-  if (!body.is_object())
-    throw ApiError(http::status::bad_request, "invalid_body", "the body must be a JSON object, got " +
-                   std::string(body.type_name()), "", "send {...}");
-  return body;
 }
 
 json LoadPreset(const ApiContext& context, const json& name, const std::string& field) {
@@ -91,26 +74,7 @@ json ScenarioFromPreset(const ApiContext& context, const json& body) {
 
 }  // namespace
 
-Response ScenarioErrorResponse(const std::vector<ValidationIssue>& issues) {
-  json listed = json::array();
-  std::string message;
-  for (const auto& issue : issues) {
-    listed.push_back({{"pointer", issue.pointer}, {"field", issue.pointer}, {"rule", issue.rule}, {"got", issue.got},
-                      {"message", issue.Message()}});
-    message += (message.empty() ? "" : "; ") + issue.Message();
-  }
-  const std::string field = issues.empty() ? std::string() : issues.front().pointer;
-  json error = {{"code", "invalid_scenario"},
-                {"message", message.empty() ? std::string("invalid scenario") : message},
-                {"field", issues.empty() ? json(nullptr) : json(field)},  // "" is the whole body
-                {"hint", issues.size() > 1 ? json(std::to_string(issues.size()) + " problems; all are listed in issues")
-                                           : json("GET /api/catalog lists every parameter with its range")},
-                {"issues", std::move(listed)}};
-  return JsonResponse(http::status::bad_request, json{{"error", std::move(error)}});
-}
-
 Response HandleCreateRun(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
   RequireWritableStore(context);
   RunManager& runs = RequireRuns(context);
   const json body = RequireObjectBody(request);
@@ -133,7 +97,6 @@ Response HandleCreateRun(const ApiContext& context, const RouteRequest& request)
 }
 
 Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
   const std::int64_t id = ParseRunId(request.Param("id"));
   if (!request.http.body().empty()) ParseJsonBody(request.http.body());  // a body, if any, must be JSON
   RunManager& runs = RequireRuns(context);
@@ -144,7 +107,6 @@ Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
 }
 
 Response HandleChangeParams(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
   RequireWritableStore(context);
   const std::int64_t id = ParseRunId(request.Param("id"));
   const json body = RequireObjectBody(request);
@@ -177,8 +139,7 @@ Response HandleChangeParams(const ApiContext& context, const RouteRequest& reque
                  "only a running run can be tuned");
 }
 
-Response HandleListPresets(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
+Response HandleListPresets(const ApiContext& context, const RouteRequest& /*request*/) {
   const PresetLibrary& presets = RequirePresets(context);
   json list = json::array();
   for (const std::string& name : presets.Names()) {
@@ -208,7 +169,6 @@ Response HandleListPresets(const ApiContext& context, const RouteRequest& reques
 }
 
 Response HandleGetPreset(const ApiContext& context, const RouteRequest& request) {
-  RequireKnownQuery(request, {});
   return JsonResponse(http::status::ok, LoadPreset(context, json(request.Param("name")), "name"));
 }
 

@@ -17,6 +17,7 @@
 
 #include "server/api/api_routes.h"
 #include "server/api/json_response.h"
+#include "server/api/request_parts.h"
 #include "server/transport/request_pool.h"
 #include "server/api/series_stream.h"
 #include "server/transport/websocket_session.h"
@@ -43,12 +44,11 @@ std::optional<std::string> SessionQuery(const WebSocketSession& session, const s
   return it->second;
 }
 
-std::string ErrorFrame(const json& request_id, const ApiError& error, const json& issues = nullptr) {
+std::string ErrorFrame(const json& request_id, const ApiError& error) {
   json body = {{"code", error.code()},
                {"message", error.what()},
                {"field", !error.has_field() ? json(nullptr) : json(error.field())},
                {"hint", error.hint().empty() ? json(nullptr) : json(error.hint())}};
-  if (!issues.is_null()) body["issues"] = issues;
   return SafeDump(json{{"type", "error"}, {"request_id", request_id}, {"error", std::move(body)}});
 }
 
@@ -180,16 +180,12 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
         case RunManager::ChangeResult::kAccepted:
           session->Send(SafeDump(json{{"type", "ack"}, {"request_id", request_id}, {"params", message["params"]}}));
           return;
-        case RunManager::ChangeResult::kRejected: {
-          json issues = json::array();
-          for (const auto& issue : outcome.issues.issues())
-            issues.push_back({{"pointer", issue.pointer}, {"rule", issue.rule}, {"got", issue.got}, {"message", issue.Message()}});
-          const ValidationIssue& first = outcome.issues.issues().front();
-          session->Send(ErrorFrame(request_id, ApiError(http::status::bad_request, "invalid_params", first.Message(),
-                                                        first.pointer, "GET /api/catalog lists the tunable parameters"),
-                                   issues));
+        case RunManager::ChangeResult::kRejected:
+          session->Send(SafeDump(json{{"type", "error"},
+                                      {"request_id", request_id},
+                                      {"error", ValidationErrorObject("invalid_params", outcome.issues.issues(),
+                                                                      "GET /api/catalog lists the tunable parameters")}}));
           return;
-        }
         case RunManager::ChangeResult::kNotStarted:
           throw ApiError(http::status::conflict, "run_not_started", "the run is still queued", "/params");
         case RunManager::ChangeResult::kNotActive:
@@ -208,8 +204,8 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
 std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext> context) {
   WebSocketRoute route;
   route.pattern = "/ws/runs/{id}";
+  route.known_query = std::vector<std::string>{"rate"};
   route.accept = [context](const RouteRequest& request) -> std::optional<Response> {
-    RequireKnownQuery(request, {"rate"});
     const std::int64_t id = ParseRunId(request.Param("id"));
     ParseRate(request.Query("rate"));
     if (!context->store) throw ApiError(http::status::service_unavailable, "no_store", "this server runs without a store");

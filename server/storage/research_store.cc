@@ -1,15 +1,27 @@
 #include "server/storage/research_store.h"
 
+#include "server/storage/stored_json.h"
+
 namespace wmrlab {
 namespace {
 
 using json = nlohmann::json;
 
-std::string Dump(const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); }
+// The columns batches and tunings share, in the order ReadSummary reads them.
+constexpr const char* kSummaryColumns = "id, name, spec, status, message, created_at, ended_at";
 
-json Parse(const std::optional<std::string>& text) {
-  if (!text || text->empty()) return nullptr;
-  return json::parse(*text, nullptr, /*allow_exceptions=*/false);
+// A batch's or a tuning's row (selected with kSummaryColumns first).
+template <typename Record>
+Record ReadSummary(const Statement& select) {
+  Record record;
+  record.id = select.Integer(0);
+  record.name = select.Text(1);
+  record.spec = ParseStored(select.OptionalText(2));
+  record.status = select.Text(3);
+  record.message = select.Text(4);
+  record.created_at_ms = select.Integer(5);
+  record.ended_at_ms = select.OptionalInteger(6);
+  return record;
 }
 
 }  // namespace
@@ -55,8 +67,8 @@ std::int64_t ResearchStore::CreateBatch(const std::string& name, const json& spe
   store_.Write([&](Database& db) {
     Statement insert(db, "INSERT INTO batches (name, spec, plan, status, created_at) VALUES (?1, ?2, ?3, 'running', ?4)");
     insert.Bind(1, std::string_view(name))
-        .Bind(2, std::string_view(Dump(spec)))
-        .Bind(3, std::string_view(Dump(plan)))
+        .Bind(2, std::string_view(DumpForStorage(spec)))
+        .Bind(3, std::string_view(DumpForStorage(plan)))
         .Bind(4, UnixMillisNow())
         .Run();
     id = db.LastInsertRowId();
@@ -81,18 +93,11 @@ void ResearchStore::EndBatch(std::int64_t id, const std::string& status, const s
 std::optional<BatchRecord> ResearchStore::GetBatch(std::int64_t id, bool with_plan) {
   std::optional<BatchRecord> found;
   store_.Read([&](Database& db) {
-    Statement select(db, "SELECT id, name, spec, plan, status, message, created_at, ended_at FROM batches WHERE id = ?1");
+    Statement select(db, std::string("SELECT ") + kSummaryColumns + ", plan FROM batches WHERE id = ?1");
     select.Bind(1, id);
     if (!select.Step()) return;
-    BatchRecord batch;
-    batch.id = select.Integer(0);
-    batch.name = select.Text(1);
-    batch.spec = Parse(select.OptionalText(2));
-    if (with_plan) batch.plan = Parse(select.OptionalText(3));
-    batch.status = select.Text(4);
-    batch.message = select.Text(5);
-    batch.created_at_ms = select.Integer(6);
-    batch.ended_at_ms = select.OptionalInteger(7);
+    BatchRecord batch = ReadSummary<BatchRecord>(select);
+    if (with_plan) batch.plan = ParseStored(select.OptionalText(7));
     Statement members(db, R"sql(
       SELECT m.member_index, m.run_id, r.status, r.wall_seconds
       FROM batch_members m LEFT JOIN runs r ON r.id = m.run_id
@@ -114,20 +119,9 @@ std::optional<BatchRecord> ResearchStore::GetBatch(std::int64_t id, bool with_pl
 std::vector<BatchRecord> ResearchStore::ListBatches(int limit, int offset) {
   std::vector<BatchRecord> list;
   store_.Read([&](Database& db) {
-    Statement select(db, "SELECT id, name, spec, status, message, created_at, ended_at FROM batches "
-                         "ORDER BY id DESC LIMIT ?1 OFFSET ?2");
+    Statement select(db, std::string("SELECT ") + kSummaryColumns + " FROM batches ORDER BY id DESC LIMIT ?1 OFFSET ?2");
     select.Bind(1, std::int64_t{limit}).Bind(2, std::int64_t{offset});
-    while (select.Step()) {
-      BatchRecord batch;
-      batch.id = select.Integer(0);
-      batch.name = select.Text(1);
-      batch.spec = Parse(select.OptionalText(2));
-      batch.status = select.Text(3);
-      batch.message = select.Text(4);
-      batch.created_at_ms = select.Integer(5);
-      batch.ended_at_ms = select.OptionalInteger(6);
-      list.push_back(std::move(batch));
-    }
+    while (select.Step()) list.push_back(ReadSummary<BatchRecord>(select));
   });
   return list;
 }
@@ -136,7 +130,7 @@ std::int64_t ResearchStore::CreateTuning(const std::string& name, const json& sp
   std::int64_t id = 0;
   store_.Write([&](Database& db) {
     Statement insert(db, "INSERT INTO tunings (name, spec, status, created_at) VALUES (?1, ?2, 'running', ?3)");
-    insert.Bind(1, std::string_view(name)).Bind(2, std::string_view(Dump(spec))).Bind(3, UnixMillisNow()).Run();
+    insert.Bind(1, std::string_view(name)).Bind(2, std::string_view(DumpForStorage(spec))).Bind(3, UnixMillisNow()).Run();
     id = db.LastInsertRowId();
   });
   return id;
@@ -146,10 +140,10 @@ void ResearchStore::AddTrial(std::int64_t tuning_id, const TrialRecord& trial) {
   store_.Write([&](Database& db) {
     Statement insert(db, "INSERT OR REPLACE INTO tuning_trials (tuning_id, trial_index, gains, objective, status, run_ids) "
                          "VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
-    insert.Bind(1, tuning_id).Bind(2, trial.index).Bind(3, std::string_view(Dump(trial.gains)));
+    insert.Bind(1, tuning_id).Bind(2, trial.index).Bind(3, std::string_view(DumpForStorage(trial.gains)));
     if (trial.objective) insert.Bind(4, *trial.objective);
     else insert.BindNull(4);
-    insert.Bind(5, std::string_view(trial.status)).Bind(6, std::string_view(Dump(json(trial.run_ids)))).Run();
+    insert.Bind(5, std::string_view(trial.status)).Bind(6, std::string_view(DumpForStorage(json(trial.run_ids)))).Run();
   });
 }
 
@@ -160,37 +154,23 @@ void ResearchStore::EndTuning(std::int64_t id, const std::string& status, const 
   });
 }
 
-namespace {
-TuningRecord ReadTuning(const Statement& select) {
-  TuningRecord tuning;
-  tuning.id = select.Integer(0);
-  tuning.name = select.Text(1);
-  tuning.spec = Parse(select.OptionalText(2));
-  tuning.status = select.Text(3);
-  tuning.message = select.Text(4);
-  tuning.created_at_ms = select.Integer(5);
-  tuning.ended_at_ms = select.OptionalInteger(6);
-  return tuning;
-}
-}  // namespace
-
 std::optional<TuningRecord> ResearchStore::GetTuning(std::int64_t id) {
   std::optional<TuningRecord> found;
   store_.Read([&](Database& db) {
-    Statement select(db, "SELECT id, name, spec, status, message, created_at, ended_at FROM tunings WHERE id = ?1");
+    Statement select(db, std::string("SELECT ") + kSummaryColumns + " FROM tunings WHERE id = ?1");
     select.Bind(1, id);
     if (!select.Step()) return;
-    TuningRecord tuning = ReadTuning(select);
+    TuningRecord tuning = ReadSummary<TuningRecord>(select);
     Statement trials(db, "SELECT trial_index, gains, objective, status, run_ids FROM tuning_trials "
                          "WHERE tuning_id = ?1 ORDER BY trial_index");
     trials.Bind(1, id);
     while (trials.Step()) {
       TrialRecord trial;
       trial.index = trials.Integer(0);
-      trial.gains = Parse(trials.OptionalText(1));
+      trial.gains = ParseStored(trials.OptionalText(1));
       if (!trials.IsNull(2)) trial.objective = trials.Real(2);
       trial.status = trials.Text(3);
-      const json ids = Parse(trials.OptionalText(4));
+      const json ids = ParseStored(trials.OptionalText(4));
       if (ids.is_array())
         for (const json& run : ids)
           if (run.is_number_integer()) trial.run_ids.push_back(run.get<std::int64_t>());
@@ -204,10 +184,9 @@ std::optional<TuningRecord> ResearchStore::GetTuning(std::int64_t id) {
 std::vector<TuningRecord> ResearchStore::ListTunings(int limit, int offset) {
   std::vector<TuningRecord> list;
   store_.Read([&](Database& db) {
-    Statement select(db, "SELECT id, name, spec, status, message, created_at, ended_at FROM tunings "
-                         "ORDER BY id DESC LIMIT ?1 OFFSET ?2");
+    Statement select(db, std::string("SELECT ") + kSummaryColumns + " FROM tunings ORDER BY id DESC LIMIT ?1 OFFSET ?2");
     select.Bind(1, std::int64_t{limit}).Bind(2, std::int64_t{offset});
-    while (select.Step()) list.push_back(ReadTuning(select));
+    while (select.Step()) list.push_back(ReadSummary<TuningRecord>(select));
   });
   return list;
 }
@@ -218,7 +197,7 @@ bool ResearchStore::AddPromotedPreset(const std::string& name, const json& scena
     Statement insert(db, "INSERT OR IGNORE INTO promoted_presets (name, scenario, source_run, created_at) "
                          "VALUES (?1, ?2, ?3, ?4)");
     insert.Bind(1, std::string_view(name))
-        .Bind(2, std::string_view(Dump(scenario)))
+        .Bind(2, std::string_view(DumpForStorage(scenario)))
         .Bind(3, source_run)
         .Bind(4, UnixMillisNow())
         .Run();
@@ -232,7 +211,7 @@ std::optional<json> ResearchStore::PromotedPreset(const std::string& name) {
   store_.Read([&](Database& db) {
     Statement select(db, "SELECT scenario FROM promoted_presets WHERE name = ?1");
     select.Bind(1, std::string_view(name));
-    if (select.Step()) found = Parse(select.OptionalText(0));
+    if (select.Step()) found = ParseStored(select.OptionalText(0));
   });
   return found;
 }

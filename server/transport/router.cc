@@ -51,12 +51,6 @@ std::string_view Trim(std::string_view text) {
   return text;
 }
 
-// A header value as a JSON string for a message, cut short: headers may be 16 KiB long.
-std::string Quoted(std::string_view value) {
-  constexpr std::size_t kShown = 100;
-  return SafeDump(nlohmann::json(std::string(value.substr(0, kShown)) + (value.size() > kShown ? "..." : "")));
-}
-
 bool IsApiPath(std::string_view path) {
   return path == "/api" || StartsWith(path, "/api/") || StartsWith(path, "/ws/");
 }
@@ -72,6 +66,21 @@ Response TokenRefusal(std::string_view field, std::string_view message, std::str
   Response response = ErrorResponse(http::status::unauthorized, "unauthorized", message, field, hint);
   response.set(http::field::www_authenticate, "Bearer");
   return response;
+}
+
+// 400 unknown_parameter for the first query key that `known` does not list ("token" aside:
+// the router reads it itself).
+std::optional<Response> RefuseUnknownQuery(const std::map<std::string, std::string>& query,
+                                           const std::optional<std::vector<std::string>>& known) {
+  if (!known) return std::nullopt;
+  for (const auto& [key, value] : query) {
+    if (key == "token" || std::find(known->begin(), known->end(), key) != known->end()) continue;
+    std::string names;
+    for (const std::string& name : *known) names += (names.empty() ? "" : ", ") + name;
+    return ErrorResponse(http::status::bad_request, "unknown_parameter", "unknown query parameter " + Quoted(key), key,
+                         names.empty() ? "this route takes no query parameters" : "known: " + names);
+  }
+  return std::nullopt;
 }
 
 Response FinishResponse(Response response, bool head) {
@@ -256,6 +265,7 @@ Response Router::Dispatch(const Request& request) const {
                                        Quoted(ToStd(content_type->value())),
                              "Content-Type", "send Content-Type: application/json");
     }
+    if (auto refusal = RefuseUnknownQuery(target->query, route.known_query)) return std::move(*refusal);
     RouteRequest route_request{request, target->path, std::move(*params), target->query};
     try {
       return route.handler(route_request);
@@ -320,6 +330,8 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
     if (!has_token) {
       decision.refusal = TokenRefusal("Authorization", "this server requires a token",
                                       "pass ?token=<token> or Authorization: Bearer <token>");
+    } else if (auto refusal = RefuseUnknownQuery(target->query, route.known_query)) {
+      decision.refusal = std::move(*refusal);
     } else {
       RouteRequest route_request{request, target->path, *params, target->query};
       try {

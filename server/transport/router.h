@@ -5,7 +5,9 @@
 // target parsing (percent-decoding, query string), 404/405 with JSON bodies, static files for
 // every GET outside /api/ and /ws/, exceptions turned into error responses, a last check that no
 // header carries CR/LF, and the checks that keep foreign web pages and strangers out, in this
-// order, on every request (routes, static files and WebSocket upgrades alike):
+// order, on every request (routes, static files and WebSocket upgrades alike), and last, for a
+// route that declares its query keys, 400 unknown_parameter for any other key (a typo such as
+// ?limt=5 is reported, not silently ignored; "token" is always allowed):
 //   421 misdirected_host  the Host header is not one this server answers to (server/transport/host_allowlist.h:
 //                         DNS rebinding);
 //   403 cross_origin      an Origin header that is not http://<an allowed host>;
@@ -55,6 +57,9 @@ struct Route {
   // Heavy (reads many samples, builds a scenario...): the HTTP session runs it on its request
   // pool (server/transport/request_pool.h) instead of an I/O thread.
   bool offload = false;
+  // The query keys the route reads; any other is refused before the handler runs. nullopt:
+  // any key passes.
+  std::optional<std::vector<std::string>> known_query;
 };
 
 class WebSocketSession;
@@ -73,6 +78,8 @@ struct WebSocketRoute {
   // A connection on which no message has been sent or received for this long is closed; pings
   // at half of it detect a dead peer. 0: Beast's suggested server timeouts only.
   std::chrono::seconds idle_timeout{0};
+  // As Route::known_query, checked before `accept`.
+  std::optional<std::vector<std::string>> known_query;
 };
 
 struct RouterOptions {

@@ -40,7 +40,7 @@ def batch_names(results, server):
                                              "seeds": {"first": 1, "count": 1}})
         results.check(f"batch name {name!r} refused 400 at /name",
                       reply.status == 400 and (reply.error.get("field") == "/name"
-                                               or any(i.get("field") == "/name" for i in reply.error.get("issues", []))),
+                                               or any(i.get("pointer") == "/name" for i in reply.error.get("issues", []))),
                       f"{reply.status} field={reply.error.get('field')!r}")
 
 

@@ -37,6 +37,12 @@ function element(tag, attributes = {}, children = []) {
 
 export { element };
 
+// An issue (docs/research-api.md "Errors": {pointer, rule, got, message}) without its pointer:
+// "must be > 0, got -2".
+export function issueRule(issue) {
+  return issue.got === null ? issue.rule : `${issue.rule}, got ${issue.got}`;
+}
+
 // "range (0, 10] · default 1.2" for tooltips and the tuning panel.
 export function describeRange(spec) {
   const parts = [];
@@ -364,7 +370,7 @@ export class ScenarioForm {
     const targets = [...this.container.querySelectorAll('[data-pointer]')];
     const unmatched = [];
     for (const issue of issues) {
-      const pointer = issue.pointer || issue.field || '';
+      const pointer = issue.pointer;
       let best = null;
       for (const node of targets) {
         const p = node.dataset.pointer;
@@ -377,9 +383,7 @@ export class ScenarioForm {
       best.classList.add('invalid');
       const row = best.closest('.field') || best.closest('fieldset') || best.parentElement;
       // Beside the field the pointer is redundant: the rule and the value given.
-      const got = issue.got === undefined || issue.got === null ? '' : `, got ${typeof issue.got === 'string' ? issue.got : JSON.stringify(issue.got)}`;
-      const text = issue.rule ? `${issue.rule}${got}` : issue.message || 'invalid';
-      row.append(element('div', { class: 'issue', text, title: pointer }));
+      row.append(element('div', { class: 'issue', text: issueRule(issue), title: pointer }));
       if (!this.container.querySelector('.issue.scrolled')) {
         row.scrollIntoView({ block: 'nearest' });
         row.lastChild.classList.add('scrolled');

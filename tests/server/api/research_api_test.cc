@@ -384,7 +384,7 @@ TEST_F(ResearchApiTest, BadBatchesAndTuningsNameEveryField) {
                                              {{"pointer", "/controller/params/k1"}, {"values", {-1.0}}}}}});
   EXPECT_EQ(batch.status, 400);
   std::set<std::string> pointers;
-  for (const json& issue : batch.body["error"]["issues"]) pointers.insert(issue["field"]);
+  for (const json& issue : batch.body["error"]["issues"]) pointers.insert(issue["pointer"]);
   EXPECT_TRUE(pointers.count("/parameters/0/pointer")) << batch.text;  // named where the document says it
   EXPECT_EQ(Send(http::verb::post, "/api/batches", {{"base", {{"preset", "nope"}}}, {"seeds", {1}}}).body["error"]["field"],
             "/base/preset");
@@ -395,7 +395,7 @@ TEST_F(ResearchApiTest, BadBatchesAndTuningsNameEveryField) {
                               {"algorithm", "gradient"}});
   EXPECT_EQ(tuning.status, 400);
   pointers.clear();
-  for (const json& issue : tuning.body["error"]["issues"]) pointers.insert(issue["field"]);
+  for (const json& issue : tuning.body["error"]["issues"]) pointers.insert(issue["pointer"]);
   EXPECT_TRUE(pointers.count("/gains/0/min")) << tuning.text;  // k1 must be > 0 by its schema
   EXPECT_TRUE(pointers.count("/algorithm"));
 }

@@ -142,7 +142,7 @@ TEST(RouterTest, HandlerExceptionsBecomeErrorResponses) {
   error = ExpectError(router.Handle(MakeRequest(http::verb::post, "/api/invalid")), http::status::bad_request, "invalid");
   EXPECT_EQ(error["field"], "/controller/params/k1");
   ASSERT_EQ(error["issues"].size(), 2u);
-  EXPECT_EQ(error["issues"][1]["field"], "/duration");
+  EXPECT_EQ(error["issues"][1]["pointer"], "/duration");
 
   error = ExpectError(router.Handle(MakeRequest(http::verb::get, "/api/crash")), http::status::internal_server_error,
                       "internal");
