@@ -53,19 +53,6 @@ ValidationError::ValidationError(std::string pointer, std::string rule, const nl
     : ValidationError(std::vector<ValidationIssue>{
           {std::move(pointer), std::move(rule), got ? RenderValue(*got) : std::string()}}) {}
 
-nlohmann::json IssueJson(const ValidationIssue& issue) {
-  return {{"pointer", issue.pointer},
-          {"rule", issue.rule},
-          {"got", issue.got.empty() ? nlohmann::json(nullptr) : nlohmann::json(issue.got)},
-          {"message", issue.Message()}};
-}
-
-nlohmann::json IssuesJson(const std::vector<ValidationIssue>& issues) {
-  nlohmann::json listed = nlohmann::json::array();
-  for (const ValidationIssue& issue : issues) listed.push_back(IssueJson(issue));
-  return listed;
-}
-
 std::string RenderValue(const nlohmann::json& value) {
   // Replace invalid UTF-8 rather than throw: the value is user input and goes into a message.
   std::string text = value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);

@@ -49,16 +49,6 @@ class ValidationError : public std::runtime_error {
   std::vector<ValidationIssue> issues_;
 };
 
-// The one wire shape of an issue, in every HTTP error body and WebSocket error frame
-// (docs/research-api.md "Errors"):
-//   {"pointer": "/controller/params/k1", "rule": "must be > 0", "got": "-2",
-//    "message": "/controller/params/k1: must be > 0, got -2"}
-// "pointer" is "" for the whole document; "got" is the value as compact JSON text, null when
-// the field is missing.
-nlohmann::json IssueJson(const ValidationIssue& issue);
-// IssueJson of each issue, in order.
-nlohmann::json IssuesJson(const std::vector<ValidationIssue>& issues);
-
 // Renders a JSON value for a message: compact, at most ~80 characters, invalid UTF-8 replaced.
 std::string RenderValue(const nlohmann::json& value);
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "server/api/json_output.h"
+#include "sim/issue_json.h"
 
 namespace wmrlab {
 namespace {

@@ -4,7 +4,7 @@
 //   ±Inf are written as the strings "NaN", "Infinity", "-Infinity" (server/api/json_output.h);
 // - errors always have the shape {"error": {"code", "message", "field", "hint"}} (field as
 //   ApiError says, hint null when none; "issues" added for validation problems, each in the one
-//   shape of sim/validation.h's IssueJson);
+//   shape of sim/issue_json.h);
 // - request bodies are parsed with a nesting-depth cap (kMaxJsonDepth), checked by a SAX pass
 //   before any DOM is built: nlohmann-json 3.11.2 overflows the stack copying or dumping input
 //   nested ~100 000 deep, so such input must never become a json value;

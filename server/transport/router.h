@@ -59,7 +59,7 @@ struct Route {
   bool offload = false;
   // The query keys the route reads; any other is refused before the handler runs. nullopt:
   // any key passes.
-  std::optional<std::vector<std::string>> known_query;
+  std::optional<std::vector<std::string>> known_query = std::nullopt;
 };
 
 class WebSocketSession;
@@ -79,7 +79,7 @@ struct WebSocketRoute {
   // at half of it detect a dead peer. 0: Beast's suggested server timeouts only.
   std::chrono::seconds idle_timeout{0};
   // As Route::known_query, checked before `accept`.
-  std::optional<std::vector<std::string>> known_query;
+  std::optional<std::vector<std::string>> known_query = std::nullopt;
 };
 
 struct RouterOptions {

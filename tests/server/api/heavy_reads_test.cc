@@ -23,6 +23,7 @@
 #include "server/storage/store.h"
 #include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 
 namespace wmrlab {
 namespace {
@@ -81,47 +82,32 @@ json ExportAsBuiltInMemory(Store& store, std::int64_t id) {
 
 class HeavyReadsTest : public ::testing::Test {
  protected:
-  void SetUp() override { store_ = std::make_unique<Store>((dir_ / "heavy.db").string()); }
-
   void StartServer(HttpServerOptions options, std::vector<Route> extra_routes = {}) {
-    options.address = "127.0.0.1";
-    options.port = 0;
-    context_ = std::make_shared<ApiContext>();
-    context_->store = store_.get();
-    context_->version = "test";
-    std::vector<Route> routes = ApiRoutes(context_);
-    for (auto& route : extra_routes) routes.push_back(std::move(route));
-    auto router = std::make_shared<const Router>(std::move(routes), std::vector<WebSocketRoute>{}, RouterOptions{});
-    server_ = std::make_unique<HttpServer>(options, router);
-    server_->Start();
-  }
-  void TearDown() override {
-    if (server_) {
-      server_->Stop();
-      server_->Wait();
-    }
+    testing::TestServerOptions server_options;
+    server_options.runs = std::nullopt;
+    server_options.websocket = false;
+    server_options.http = std::move(options);
+    server_options.extra_routes = std::move(extra_routes);
+    server_.Start(std::move(server_options));
   }
 
-  testing::ScratchDirectory dir_{"wmrlab_heavy_test"};
-  std::unique_ptr<Store> store_;
-  std::shared_ptr<ApiContext> context_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_{"heavy.db"};
 };
 
 // Every series form, streamed in small pieces (many chunks, pieces cutting through them), and
 // with a time window cutting chunks, is byte for byte the whole-body form of the same series.
 TEST_F(HeavyReadsTest, StreamedSeriesEqualsTheWholeBodyByteForByte) {
-  const std::int64_t id = StoreRun(*store_, 5321, 4);
+  const std::int64_t id = StoreRun(server_.store(), 5321, 4);
   for (const SeriesFormat format : {SeriesFormat::kJson, SeriesFormat::kCsv, SeriesFormat::kFloat64}) {
     for (const auto& [from, to] : std::vector<std::pair<std::optional<double>, std::optional<double>>>{
              {std::nullopt, std::nullopt}, {1.234, 41.5}, {0.0, 0.0}, {100.0, 200.0}}) {
       SeriesQuery query;
       query.t_from = from;
       query.t_to = to;
-      const Series whole = *store_->GetSeries(id, query);
+      const Series whole = *server_.store().GetSeries(id, query);
       const Response expected = SeriesResponse(id, whole, format);
       // 700 values a piece: a CSV piece holds 175 rows, a column piece part of a chunk's.
-      const Response streamed = StreamedSeriesResponse(*store_, id, *store_->PlanSeries(id, query), format, 700);
+      const Response streamed = StreamedSeriesResponse(server_.store(), id, *server_.store().PlanSeries(id, query), format, 700);
       EXPECT_EQ(streamed.body(), expected.body()) << "format " << static_cast<int>(format);
       for (const char* header : {"Content-Type", "X-Wmrlab-Channels", "X-Wmrlab-Rows", "X-Wmrlab-Total-Samples"})
         EXPECT_EQ(streamed[header], expected[header]) << header;
@@ -132,7 +118,7 @@ TEST_F(HeavyReadsTest, StreamedSeriesEqualsTheWholeBodyByteForByte) {
 // Downsampling a few chunks at a time gives the rows GetSeries gives from the whole window
 // (NaN and -Inf among them), in every form.
 TEST_F(HeavyReadsTest, DownsamplingPieceByPieceEqualsTheWholeWindowForm) {
-  const std::int64_t id = StoreRun(*store_, 5321, 4);
+  const std::int64_t id = StoreRun(server_.store(), 5321, 4);
   for (const std::size_t max_points : {2u, 3u, 100u, 999u, 5000u}) {
     for (const auto& [from, to] : std::vector<std::pair<std::optional<double>, std::optional<double>>>{
              {std::nullopt, std::nullopt}, {0.02, 41.5}}) {
@@ -140,9 +126,9 @@ TEST_F(HeavyReadsTest, DownsamplingPieceByPieceEqualsTheWholeWindowForm) {
       query.t_from = from;
       query.t_to = to;
       query.max_points = max_points;
-      const Series whole = *store_->GetSeries(id, query);
+      const Series whole = *server_.store().GetSeries(id, query);
       if (!whole.downsampled) continue;  // the window fits: streamed instead (the test above)
-      const Series reduced = DownsampleSeries(*store_, id, *store_->PlanSeries(id, query), max_points, 700);
+      const Series reduced = DownsampleSeries(server_.store(), id, *server_.store().PlanSeries(id, query), max_points, 700);
       for (const SeriesFormat format : {SeriesFormat::kJson, SeriesFormat::kCsv, SeriesFormat::kFloat64})
         EXPECT_EQ(SeriesResponse(id, reduced, format).body(), SeriesResponse(id, whole, format).body())
             << "max_points " << max_points << " format " << static_cast<int>(format);
@@ -153,9 +139,9 @@ TEST_F(HeavyReadsTest, DownsamplingPieceByPieceEqualsTheWholeWindowForm) {
 // Over the wire: the chunked bodies equal the whole-body forms; the export equals the document
 // the handler built in memory before it streamed.
 TEST_F(HeavyReadsTest, ChunkedResponsesOverTheWireEqualTheWholeBodies) {
-  const std::int64_t id = StoreRun(*store_, 2500, 5, 1500);  // events span two pieces
+  const std::int64_t id = StoreRun(server_.store(), 2500, 5, 1500);  // events span two pieces
   StartServer({});
-  HttpTestClient client(server_->port());
+  HttpTestClient client(server_.port());
   const std::string base = "/api/runs/" + std::to_string(id);
   for (const auto& [target, format] : std::vector<std::pair<std::string, SeriesFormat>>{
            {"/series", SeriesFormat::kJson}, {"/series?format=csv", SeriesFormat::kCsv},
@@ -163,12 +149,12 @@ TEST_F(HeavyReadsTest, ChunkedResponsesOverTheWireEqualTheWholeBodies) {
     const auto response = client.Send(http::verb::get, base + target);
     ASSERT_EQ(response.result(), http::status::ok) << response.body();
     EXPECT_TRUE(response.chunked()) << target;
-    EXPECT_EQ(response.body(), SeriesResponse(id, *store_->GetSeries(id, {}), format).body()) << target;
+    EXPECT_EQ(response.body(), SeriesResponse(id, *server_.store().GetSeries(id, {}), format).body()) << target;
   }
   const auto exported = client.Send(http::verb::get, base + "/export");
   ASSERT_EQ(exported.result(), http::status::ok);
   EXPECT_TRUE(exported.chunked());
-  EXPECT_EQ(json::parse(exported.body()), ExportAsBuiltInMemory(*store_, id));
+  EXPECT_EQ(json::parse(exported.body()), ExportAsBuiltInMemory(server_.store(), id));
   EXPECT_EQ(json::parse(exported.body())["events"].size(), 1500u);
   // The connection stays usable after a chunked body.
   EXPECT_EQ(client.Send(http::verb::get, "/api/health").result(), http::status::ok);
@@ -176,8 +162,8 @@ TEST_F(HeavyReadsTest, ChunkedResponsesOverTheWireEqualTheWholeBodies) {
 
 // A large export never holds more than a few MiB, counted by the producer itself.
 TEST_F(HeavyReadsTest, LargeExportHoldsABoundedAmount) {
-  const std::int64_t id = StoreRun(*store_, 300000, 8, 10);
-  auto producer = MakeExportProducer(*store_, *store_->GetRun(id), *store_->PlanSeries(id, {}));
+  const std::int64_t id = StoreRun(server_.store(), 300000, 8, 10);
+  auto producer = MakeExportProducer(server_.store(), *server_.store().GetRun(id), *server_.store().PlanSeries(id, {}));
   std::size_t total = 0, pieces = 0;
   while (auto piece = producer->Next()) {
     total += piece->size();
@@ -230,7 +216,7 @@ TEST_F(HeavyReadsTest, HealthAnswersWhileHeavyRequestsWork) {
   options.threads = 1;
   options.request_threads = 2;
   StartServer(options, {SlowRoute(gate)});
-  const unsigned short port = server_->port();
+  const unsigned short port = server_.port();
   auto slow = [port] { return HttpTestClient(port).Send(http::verb::get, "/api/slow").result(); };
   auto first = std::async(std::launch::async, slow);
   auto second = std::async(std::launch::async, slow);
@@ -252,7 +238,7 @@ TEST_F(HeavyReadsTest, FullRequestQueueAnswersBusy) {
   options.request_threads = 1;
   options.request_queue = 1;
   StartServer(options, {SlowRoute(gate)});
-  const unsigned short port = server_->port();
+  const unsigned short port = server_.port();
   auto slow = [port] { return HttpTestClient(port).Send(http::verb::get, "/api/slow"); };
   auto running = std::async(std::launch::async, slow);
   ASSERT_TRUE(gate->AwaitEntered(1));

@@ -19,6 +19,7 @@
 #include "server/research/tuning_manager.h"
 #include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {
@@ -31,35 +32,9 @@ using Clock = std::chrono::steady_clock;
 class ResearchApiTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    runs_ = std::make_unique<RunManager>(*store_, *writer_, RunManagerOptions{2});
-    research_ = std::make_unique<ResearchStore>(*store_);
-    auto presets = std::make_shared<const PresetLibrary>(std::string(WMRLAB_SOURCE_DIR) + "/presets");
-    batches_ = std::make_unique<BatchManager>(*research_, *runs_, MakePresetLoader(presets, research_.get()));
-    tunings_ = std::make_unique<TuningManager>(*research_, *runs_, MakePresetLoader(presets, research_.get()));
-    auto context = std::make_shared<ApiContext>();
-    context->store = store_.get();
-    context->writer = writer_.get();
-    context->version = "test";
-    context->runs = runs_.get();
-    context->presets = presets;
-    context->research = research_.get();
-    context->batches = batches_.get();
-    context->tunings = tunings_.get();
-    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), RouterOptions{});
-    HttpServerOptions options;
-    options.port = 0;
-    server_ = std::make_unique<HttpServer>(options, router);
-    server_->Start();
-  }
-  void TearDown() override {
-    server_->Stop();
-    server_->Wait();
-    batches_->Shutdown();
-    tunings_->Shutdown();
-    runs_->Shutdown();
-    writer_->Stop();
+    testing::TestServerOptions options;
+    options.research = true;
+    server_.Start(std::move(options));
   }
 
   struct Answer {
@@ -68,7 +43,7 @@ class ResearchApiTest : public ::testing::Test {
     std::string text;
   };
   Answer Send(http::verb method, const std::string& target, const json& body = nullptr) {
-    auto response = SendOnce(server_->port(), method, target, body.is_null() ? std::string() : body.dump());
+    auto response = SendOnce(server_.port(), method, target, body.is_null() ? std::string() : body.dump());
     Answer answer{static_cast<int>(response.result_int()), nullptr, response.body()};
     answer.body = json::parse(response.body(), nullptr, false);
     return answer;
@@ -105,19 +80,12 @@ class ResearchApiTest : public ::testing::Test {
     return nullptr;
   }
   json WaitTuning(std::int64_t id) {
-    EXPECT_TRUE(tunings_->WaitUntilEnded(id, 60));
+    EXPECT_TRUE(server_.tunings().WaitUntilEnded(id, 60));
     return Get("/api/tunings/" + std::to_string(id));
   }
   json Series(std::int64_t id) { return Get("/api/runs/" + std::to_string(id) + "/series")["values"]; }
 
-  testing::ScratchDirectory dir_;
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::unique_ptr<RunManager> runs_;
-  std::unique_ptr<ResearchStore> research_;
-  std::unique_ptr<BatchManager> batches_;
-  std::unique_ptr<TuningManager> tunings_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_;
 };
 
 const json kShort = {{"/duration", 2}};
@@ -447,11 +415,11 @@ TEST_F(ResearchApiTest, TuningKanayamaImprovesTheObjectiveDeterministically) {
 TEST_F(ResearchApiTest, CompareOfABatchOverFiveHundredMembersIsPaged) {
   // The batch's records are written straight into the store: 501 simulations would only cost
   // time, the compare reads nothing but the records.
-  const std::int64_t batch_id = research_->CreateBatch("wide", json::object(), json::array());
+  const std::int64_t batch_id = server_.research().CreateBatch("wide", json::object(), json::array());
   for (std::int64_t i = 0; i < 501; ++i) {
-    const std::int64_t run = store_->CreateRun({"member", std::string("kanayama-circle"), "kanayama",
+    const std::int64_t run = server_.store().CreateRun({"member", std::string("kanayama-circle"), "kanayama",
                                                 {{"seed", i}, {"controller", {{"params", {{"k1", 1.0 + static_cast<double>(i)}}}}}}, "test"});
-    research_->AddBatchMember(batch_id, i, run);
+    server_.research().AddBatchMember(batch_id, i, run);
   }
   const std::string batch = std::to_string(batch_id);
 
@@ -561,7 +529,7 @@ TEST_F(ResearchApiTest, ADivergedRunReadsBackNonFiniteNumbersAsStringsNeverNull)
   ASSERT_EQ(check.status, 200) << check.text.substr(0, 300);
   EXPECT_TRUE(check.body["failed_metrics"].empty()) << check.body["failed_metrics"].dump();
 
-  testing::WebSocketTestClient ws(server_->port(), "/ws/runs/" + std::to_string(id));
+  testing::WebSocketTestClient ws(server_.port(), "/ws/runs/" + std::to_string(id));
   boost::beast::error_code ec;
   const json hello = json::parse(ws.Read(ec), nullptr, false);
   ASSERT_FALSE(ec) << ec.message();

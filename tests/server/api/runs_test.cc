@@ -19,6 +19,7 @@
 #include "server/storage/store_writer.h"
 #include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {
@@ -40,30 +41,12 @@ std::string KanayamaRun(double realtime_factor, double duration = 20) {
 class RunsServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    runs_ = std::make_unique<RunManager>(*store_, *writer_, RunManagerOptions{2});
-    auto context = std::make_shared<ApiContext>();
-    context->store = store_.get();
-    context->writer = writer_.get();
-    context->version = "test";
-    context->runs = runs_.get();
-    context->presets = std::make_shared<const PresetLibrary>(std::string(WMRLAB_SOURCE_DIR) + "/presets");
-    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), RouterOptions{});
-    HttpServerOptions options;
-    options.port = 0;
-    options.websocket_queue_frames = 16;
-    options.websocket_send_buffer = 8192;
-    server_ = std::make_unique<HttpServer>(options, router);
-    server_->Start();
+    testing::TestServerOptions options;
+    options.http.websocket_queue_frames = 16;
+    options.http.websocket_send_buffer = 8192;
+    server_.Start(std::move(options));
   }
-  void TearDown() override {
-    server_->Stop();
-    server_->Wait();
-    runs_->Shutdown();
-    writer_->Stop();
-  }
-  unsigned short port() const { return server_->port(); }
+  unsigned short port() const { return server_.port(); }
 
   std::int64_t StartRun(const std::string& body) {
     auto response = SendOnce(port(), http::verb::post, "/api/runs", body);
@@ -123,11 +106,7 @@ class RunsServerTest : public ::testing::Test {
     return followed;
   }
 
-  testing::ScratchDirectory dir_{"wmrlab_runs_test"};
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::unique_ptr<RunManager> runs_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_;
 };
 
 TEST_F(RunsServerTest, StartedByRestFollowedOnWebSocketFoundInApiAndSqlite) {
@@ -176,7 +155,7 @@ TEST_F(RunsServerTest, StartedByRestFollowedOnWebSocketFoundInApiAndSqlite) {
 
   // The SQLite file itself, through its own connection.
   sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open_v2((dir_ / "wmrlab.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_open_v2((server_.directory() / "wmrlab.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
   sqlite3_stmt* statement = nullptr;
   ASSERT_EQ(sqlite3_prepare_v2(db,
                                "SELECT r.status, r.sample_count, (SELECT count(*) FROM metrics m WHERE m.run_id = r.id),"
@@ -366,7 +345,7 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
   // Tuned once, so that its events are part of the digest too.
   const std::int64_t live = StartRun(KanayamaRun(1, 100));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  const std::string before = StoredDigest(*store_, live);
+  const std::string before = StoredDigest(server_.store(), live);
   ASSERT_FALSE(before.empty());
 
   const std::string d = std::to_string(done), l = std::to_string(live);
@@ -556,8 +535,8 @@ TEST_F(RunsServerTest, BadRequestsGetTheirErrorWithTheFieldAndChangeNothing) {
   EXPECT_EQ(GetJson("/api/health")["status"], "ok");
   EXPECT_EQ(GetJson("/api/runs/" + l)["status"], "running");
   EXPECT_EQ(GetJson("/api/runs/" + l + "/events")["events"].size(), 0u);
-  EXPECT_EQ(store_->ListRuns(RunQuery{}).total, 2);
-  EXPECT_EQ(StoredDigest(*store_, live), before);
+  EXPECT_EQ(server_.store().ListRuns(RunQuery{}).total, 2);
+  EXPECT_EQ(StoredDigest(server_.store(), live), before);
   EXPECT_EQ(SendOnce(port(), http::verb::post, "/api/runs/" + l + "/stop").result_int(), 202);
   WaitEnded(live);
 }

@@ -22,6 +22,7 @@
 #include "server/research/tuning_manager.h"
 #include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {
@@ -41,38 +42,11 @@ std::size_t ThreadCount() {
 class QueueLimitsTest : public ::testing::Test {
  protected:
   void StartServer(int workers) {
-    store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    runs_ = std::make_unique<RunManager>(*store_, *writer_, RunManagerOptions{workers});
-    research_ = std::make_unique<ResearchStore>(*store_);
-    auto presets = std::make_shared<const PresetLibrary>(std::string(WMRLAB_SOURCE_DIR) + "/presets");
-    batches_ = std::make_unique<BatchManager>(*research_, *runs_, MakePresetLoader(presets, research_.get()));
-    tunings_ = std::make_unique<TuningManager>(*research_, *runs_, MakePresetLoader(presets, research_.get()));
-    auto context = std::make_shared<ApiContext>();
-    context->store = store_.get();
-    context->writer = writer_.get();
-    context->version = "test";
-    context->runs = runs_.get();
-    context->presets = presets;
-    context->research = research_.get();
-    context->batches = batches_.get();
-    context->tunings = tunings_.get();
-    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), RouterOptions{});
-    HttpServerOptions options;
-    options.port = 0;
-    server_ = std::make_unique<HttpServer>(options, router);
-    server_->Start();
-    client_ = std::make_unique<testing::HttpTestClient>(server_->port());
-  }
-  void TearDown() override {
-    if (!server_) return;
-    client_.reset();
-    server_->Stop();
-    server_->Wait();
-    batches_->Shutdown();
-    tunings_->Shutdown();
-    runs_->Shutdown();
-    writer_->Stop();
+    testing::TestServerOptions options;
+    options.runs = RunManagerOptions{workers};
+    options.research = true;
+    server_.Start(std::move(options));
+    client_ = std::make_unique<testing::HttpTestClient>(server_.port());
   }
 
   struct Answer {
@@ -122,14 +96,7 @@ class QueueLimitsTest : public ::testing::Test {
     EXPECT_GE(std::stoi(answer.retry_after), 1);
   }
 
-  testing::ScratchDirectory dir_;
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::unique_ptr<RunManager> runs_;
-  std::unique_ptr<ResearchStore> research_;
-  std::unique_ptr<BatchManager> batches_;
-  std::unique_ptr<TuningManager> tunings_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_;
   std::unique_ptr<testing::HttpTestClient> client_;
 };
 
@@ -194,7 +161,7 @@ TEST_F(QueueLimitsTest, FiftyTuningsShareABoundedSetOfDriverThreads) {
   for (std::int64_t id : started)
     EXPECT_EQ(Send(http::verb::post, "/api/tunings/" + std::to_string(id) + "/cancel").status, 202);
   for (std::int64_t id : started) {
-    EXPECT_TRUE(tunings_->WaitUntilEnded(id, 30));
+    EXPECT_TRUE(server_.tunings().WaitUntilEnded(id, 30));
     EXPECT_EQ(Get("/api/tunings/" + std::to_string(id))["status"], "cancelled");
   }
   EXPECT_EQ(Get("/api/runs?status=running,queued")["total"], 0);

@@ -23,6 +23,7 @@
 #include "sim/sample_recorder.h"
 #include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {
@@ -87,52 +88,29 @@ TEST(RunBudgetTest, ServeOptionsSetTheBudgetsFromTheCommandLineOverTheEnvironmen
 class RunBudgetServerTest : public ::testing::Test {
  protected:
   void Start(RunManagerOptions options) {
-    store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    runs_ = std::make_unique<RunManager>(*store_, *writer_, options);
-    auto context = std::make_shared<ApiContext>();
-    context->store = store_.get();
-    context->writer = writer_.get();
-    context->version = "test";
-    context->runs = runs_.get();
-    context->presets = std::make_shared<const PresetLibrary>(std::string(WMRLAB_SOURCE_DIR) + "/presets");
-    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), RouterOptions{});
-    HttpServerOptions http;
-    http.port = 0;
-    server_ = std::make_unique<HttpServer>(http, router);
-    server_->Start();
-  }
-  void TearDown() override {
-    if (server_) {
-      server_->Stop();
-      server_->Wait();
-    }
-    if (runs_) runs_->Shutdown();
-    if (writer_) writer_->Stop();
+    testing::TestServerOptions server_options;
+    server_options.runs = options;
+    server_.Start(std::move(server_options));
   }
   http::response<http::string_body> Post(const json& body) {
-    return testing::SendOnce(server_->port(), http::verb::post, "/api/runs", body.dump());
+    return testing::SendOnce(server_.port(), http::verb::post, "/api/runs", body.dump());
   }
   // Waits (bounded) until the run has ended; returns its record.
   RunRecord WaitEnded(std::int64_t id) {
     for (int i = 0; i < 1200; ++i) {
-      auto run = store_->GetRun(id);
-      if (run && run->status != "queued" && run->status != "running" && !runs_->IsActive(id)) return *run;
+      auto run = server_.store().GetRun(id);
+      if (run && run->status != "queued" && run->status != "running" && !server_.runs().IsActive(id)) return *run;
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     ADD_FAILURE() << "run " << id << " did not end";
-    return *store_->GetRun(id);
+    return *server_.store().GetRun(id);
   }
   std::int64_t StoredSamples(std::int64_t id) {
-    auto series = store_->GetSeries(id, SeriesQuery{{"t"}, std::nullopt, std::nullopt, std::nullopt});
+    auto series = server_.store().GetSeries(id, SeriesQuery{{"t"}, std::nullopt, std::nullopt, std::nullopt});
     return series ? static_cast<std::int64_t>(series->columns[0].size()) : -1;
   }
 
-  testing::ScratchDirectory dir_{"wmrlab_run_budget_test"};
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::unique_ptr<RunManager> runs_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_;
 };
 
 TEST_F(RunBudgetServerTest, ARunOverTheSampleBudgetIsRefusedWithTheFigure) {
@@ -147,7 +125,7 @@ TEST_F(RunBudgetServerTest, ARunOverTheSampleBudgetIsRefusedWithTheFigure) {
   EXPECT_EQ(error["field"], "/duration");
   EXPECT_NE(error["message"].get<std::string>().find("200,000,001"), std::string::npos);
   EXPECT_NE(error["message"].get<std::string>().find("20,000,000"), std::string::npos);
-  EXPECT_EQ(store_->ListRuns(RunQuery{}).total, 0);  // nothing was stored
+  EXPECT_EQ(server_.store().ListRuns(RunQuery{}).total, 0);  // nothing was stored
 }
 
 TEST_F(RunBudgetServerTest, TheSampleBudgetIsExactAtItsEdge) {
@@ -161,7 +139,7 @@ TEST_F(RunBudgetServerTest, TheSampleBudgetIsExactAtItsEdge) {
   EXPECT_NE(refused.body().find("would record 101 samples; the limit is 100"), std::string::npos) << refused.body();
   // Through RunManager too (batches and tunings submit there).
   try {
-    runs_->Submit(Kanayama({{"/duration", 5}}), std::optional<std::string>());
+    server_.runs().Submit(Kanayama({{"/duration", 5}}), std::optional<std::string>());
     ADD_FAILURE() << "Submit accepted a run over budget";
   } catch (const ApiError& e) {
     EXPECT_EQ(e.status(), http::status::bad_request);
@@ -190,16 +168,16 @@ TEST_F(RunBudgetServerTest, TheStoreSizeCapRefusesNewRunsAndEndsTheRunThatCrosse
   // A cap just above what the store holds now: one heavy run crosses it. Its 100,001 samples
   // fit the submit-time lower bound (t and one channel, 1.6 MB) but not the cap once its ~17
   // channels are stored.
-  const std::int64_t empty = store_->MeasureSize();
-  store_->SetMaxBytes(empty + (std::int64_t{2} << 20));
+  const std::int64_t empty = server_.store().MeasureSize();
+  server_.store().SetMaxBytes(empty + (std::int64_t{2} << 20));
   auto created = Post({{"preset", "kanayama-circle"},
                        {"overrides", {{"/duration", 100}, {"/controller/params/period", 0}}}});  // 100,001 samples
   ASSERT_EQ(created.result_int(), 201) << created.body();
   const std::int64_t id = json::parse(created.body())["id"];
   const RunRecord run = WaitEnded(id);
   std::printf("size cap %lld bytes: status %s, sample_count %lld of 100001, stored %lld, store %lld bytes\n",
-              static_cast<long long>(store_->max_bytes()), run.status.c_str(), static_cast<long long>(run.sample_count),
-              static_cast<long long>(StoredSamples(id)), static_cast<long long>(store_->last_size()));
+              static_cast<long long>(server_.store().max_bytes()), run.status.c_str(), static_cast<long long>(run.sample_count),
+              static_cast<long long>(StoredSamples(id)), static_cast<long long>(server_.store().last_size()));
   EXPECT_EQ(run.status, "storage_full") << run.message;
   EXPECT_LT(run.sample_count, 100001);
   EXPECT_EQ(run.sample_count, StoredSamples(id));
@@ -212,9 +190,9 @@ TEST_F(RunBudgetServerTest, TheStoreSizeCapRefusesNewRunsAndEndsTheRunThatCrosse
   EXPECT_NE(error["message"].get<std::string>().find("--max-store-bytes"), std::string::npos);
 
   // Deleting the run makes room: accepted again.
-  EXPECT_EQ(store_->DeleteRun(id), Store::DeleteResult::kDeleted);
+  EXPECT_EQ(server_.store().DeleteRun(id), Store::DeleteResult::kDeleted);
   auto accepted = Post({{"preset", "kanayama-circle"}, {"overrides", {{"/duration", 0.5}}}});
-  EXPECT_EQ(accepted.result_int(), 201) << accepted.body() << " (store " << store_->last_size() << " bytes)";
+  EXPECT_EQ(accepted.result_int(), 201) << accepted.body() << " (store " << server_.store().last_size() << " bytes)";
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 #include "server/storage/store_writer.h"
 #include "server/transport/websocket_session.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 
 namespace wmrlab {
 namespace {
@@ -137,13 +138,7 @@ struct Opened {
 class ServerTest : public ::testing::Test {
  protected:
   void StartServer(HttpServerOptions options = {}) {
-    options.address = "127.0.0.1";
-    options.port = 0;
-    store_ = std::make_unique<Store>((dir_ / "server.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    auto context = std::make_shared<ApiContext>(ApiContext{store_.get(), writer_.get(), nullptr, "test-version", nullptr, nullptr});
-
-    std::vector<Route> routes = ApiRoutes(context);
+    std::vector<Route> routes;
     routes.push_back({http::verb::post, "/api/echo",
                       [](const RouteRequest& request) {
                         return JsonResponse(http::status::ok, {{"echo", ParseJsonBody(request.http.body())}});
@@ -180,29 +175,22 @@ class ServerTest : public ::testing::Test {
                                   opened->session = session;
                                 },
                                 nullptr, nullptr, nullptr, {}});
-    RouterOptions router_options;
-    router_options.token = options.token;
-    router_ = std::make_shared<const Router>(std::move(routes), std::move(websocket_routes), router_options);
-    server_ = std::make_unique<HttpServer>(options, router_);
-    server_->Start();
-    ASSERT_NE(server_->port(), 0);
+    testing::TestServerOptions server_options;
+    server_options.runs = std::nullopt;
+    server_options.websocket = false;
+    server_options.version = "test-version";
+    server_options.extra_routes = std::move(routes);
+    server_options.extra_websocket_routes = std::move(websocket_routes);
+    server_options.router.token = options.token;
+    server_options.http = std::move(options);
+    server_.Start(std::move(server_options));
+    ASSERT_NE(server_.port(), 0);
   }
 
-  void TearDown() override {
-    if (server_) {
-      server_->Stop();
-      server_->Wait();
-    }
-  }
-
-  unsigned short port() const { return server_->port(); }
+  unsigned short port() const { return server_.port(); }
 
   static constexpr int kFloodFrames = 2000;
-  testing::ScratchDirectory dir_{"wmrlab_http_test"};
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::shared_ptr<const Router> router_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_{"server.db"};
   std::shared_ptr<Opened> opened_ = std::make_shared<Opened>();
 };
 
@@ -423,15 +411,15 @@ TEST_F(ServerTest, StopClosesConnectionsGracefully) {
     websocket_closed = ec == websocket::error::closed;
   });
   const auto start = Clock::now();
-  server_->Stop();
-  server_->Wait();
+  server_.http().Stop();
+  server_.http().Wait();
   const double took = std::chrono::duration<double>(Clock::now() - start).count();
   reader.join();
   EXPECT_LT(took, 4.0) << "the stop waited for the grace period instead of closing";
   EXPECT_TRUE(websocket_closed);
   EXPECT_EQ(websocket_client.reason().code, websocket::close_code::going_away);
   EXPECT_EQ(idle.ReadUntilClosed(std::chrono::seconds(5)), net::error::eof);
-  EXPECT_EQ(server_->connections(), 0u);
+  EXPECT_EQ(server_.http().connections(), 0u);
   // Nothing listens any more.
   net::io_context context;
   tcp::socket socket(context);

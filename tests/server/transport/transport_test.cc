@@ -26,6 +26,7 @@
 #include "server/storage/store_writer.h"
 #include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/server_fixture.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {
@@ -125,38 +126,19 @@ struct TransportConfig {
 class TransportTest : public ::testing::Test {
  protected:
   void Start(const TransportConfig& config = TransportConfig()) {
-    store_ = std::make_unique<Store>((dir_ / "wmrlab.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    runs_ = std::make_unique<RunManager>(*store_, *writer_, RunManagerOptions{config.workers});
-    auto context = std::make_shared<ApiContext>();
-    context->store = store_.get();
-    context->writer = writer_.get();
-    context->version = "test";
-    context->runs = runs_.get();
-    context->presets = std::make_shared<const PresetLibrary>(std::string(WMRLAB_SOURCE_DIR) + "/presets");
-    context->max_viewers_per_run = config.max_viewers_per_run;
-    context->viewer_idle_timeout = config.viewer_idle_timeout;
-    RouterOptions router_options;
-    router_options.token = config.token;
-    router_options.allowed_hosts = config.allowed_hosts;
-    router_options.static_files = std::make_shared<const StaticFiles>(std::string(WMRLAB_SOURCE_DIR) + "/web");
-    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), router_options);
-    HttpServerOptions options;
-    options.port = 0;
-    options.token = config.token;
-    options.stop_grace = std::chrono::milliseconds(5000);
-    server_ = std::make_unique<HttpServer>(options, router);
-    server_->Start();
+    testing::TestServerOptions options;
+    options.runs = RunManagerOptions{config.workers};
+    options.static_files = true;
+    options.router.token = config.token;
+    options.router.allowed_hosts = config.allowed_hosts;
+    options.http.token = config.token;
+    options.http.stop_grace = std::chrono::milliseconds(5000);
+    options.max_viewers_per_run = config.max_viewers_per_run;
+    options.viewer_idle_timeout = config.viewer_idle_timeout;
+    server_.Start(std::move(options));
     token_ = config.token;
   }
-  void TearDown() override {
-    if (!server_) return;
-    server_->Stop();
-    server_->Wait();
-    runs_->Shutdown();
-    writer_->Stop();
-  }
-  unsigned short port() const { return server_->port(); }
+  unsigned short port() const { return server_.port(); }
   std::string Self() const { return "127.0.0.1:" + std::to_string(port()); }
   Headers Good() const {
     Headers headers{{"Host", Self()}};
@@ -177,11 +159,7 @@ class TransportTest : public ::testing::Test {
     SendRaw(port(), http::verb::post, "/api/runs/" + std::to_string(id) + "/stop", Good());
   }
 
-  testing::ScratchDirectory dir_{"wmrlab_transport_test"};
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::unique_ptr<RunManager> runs_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_;
   std::string token_;
 };
 
@@ -491,7 +469,7 @@ TEST_F(TransportTest, ViewersGetTheInterruptedStatusBeforeTheCloseWhenTheServerS
   beast::flat_buffer buffer;
   viewer.read(buffer);
   ASSERT_THAT(beast::buffers_to_string(buffer.data()), HasSubstr("\"hello\""));
-  server_->Stop();  // what SIGTERM does first
+  server_.http().Stop();  // what SIGTERM does first
   json last;
   beast::error_code ec;
   int frames = 0;
