@@ -1,5 +1,5 @@
 // The dashboard page: wires the scenario form, the run view, live tuning, the run list and the
-// compare view to the server (notes/api.md). State that outlives a view lives here: the
+// compare view to the server (docs/research-api.md). State that outlives a view lives here: the
 // catalog, the open run and its socket. The address keeps #run=ID or #compare=ID,ID so a view
 // can be reloaded or shared.
 

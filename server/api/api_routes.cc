@@ -26,7 +26,6 @@ std::int64_t RunId(const RouteRequest& request) { return ParseRunId(request.Para
 
 }  // namespace
 
-
 json RunToJson(const RunRecord& run, bool detail) {
   json out = {{"id", run.id},
               {"name", run.name},
@@ -110,8 +109,8 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
   auto run = store.GetRun(id);
   if (!run) throw RunNotFoundError(id);
   json body = RunToJson(*run, true);
-  // The first events inline (api.md: "run plus scenario, metrics, events, channels"); all of
-  // them, paged, from /api/runs/{id}/events.
+  // The first events inline, so that one GET shows the run whole (scenario, metrics, events,
+  // channels); all of them, paged, from /api/runs/{id}/events.
   json events = json::array();
   for (const auto& event : store.ListEvents(id, std::nullopt, kRunEventsInline, 0))
     events.push_back({{"id", event.id}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}});

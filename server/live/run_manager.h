@@ -138,8 +138,8 @@ class RunManager {
   void CheckBudget(const Scenario& scenario) const;
 
   // Called on a worker thread once a run has ended and its outcome is in the store (and for
-  // each queued run Shutdown records as interrupted). One listener (the batch and tuning
-  // drivers share it through ResearchEvents); it must not block.
+  // each queued run Shutdown records as interrupted). Each listener added is called
+  // (BatchManager and TuningManager add one each); it must not block.
   using FinishedListener = std::function<void(std::int64_t id, const std::string& status)>;
   void AddFinishedListener(FinishedListener listener);
 

@@ -86,12 +86,10 @@ std::optional<ResolvedChannels> ResolveSeriesChannels(Database& db, std::int64_t
 
 }  // namespace
 
-std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& query) {
-  if (query.max_points && *query.max_points < 2) throw StoreError("max_points must be at least 2");
-  auto lease = AcquireReader();
-  Database& db = *lease;
-  ReadTransaction snapshot(db);
+namespace {
 
+// GetSeries and PlanSeries inside one read snapshot.
+std::optional<Series> SeriesIn(Database& db, std::int64_t run_id, const SeriesQuery& query) {
   auto resolved = ResolveSeriesChannels(db, run_id, query.channels);
   if (!resolved) return std::nullopt;
   Series series;
@@ -152,10 +150,7 @@ std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& q
   return series;
 }
 
-std::optional<SeriesPlan> Store::PlanSeries(std::int64_t run_id, const SeriesQuery& query) {
-  auto lease = AcquireReader();
-  Database& db = *lease;
-  ReadTransaction snapshot(db);
+std::optional<SeriesPlan> PlanIn(Database& db, std::int64_t run_id, const SeriesQuery& query) {
   auto resolved = ResolveSeriesChannels(db, run_id, query.channels);
   if (!resolved) return std::nullopt;
   SeriesPlan plan;
@@ -193,6 +188,21 @@ std::optional<SeriesPlan> Store::PlanSeries(std::int64_t run_id, const SeriesQue
     plan.chunks.push_back(span);
   }
   return plan;
+}
+
+}  // namespace
+
+std::optional<Series> Store::GetSeries(std::int64_t run_id, const SeriesQuery& query) {
+  if (query.max_points && *query.max_points < 2) throw StoreError("max_points must be at least 2");
+  std::optional<Series> found;
+  Read([&](Database& db) { found = SeriesIn(db, run_id, query); });
+  return found;
+}
+
+std::optional<SeriesPlan> Store::PlanSeries(std::int64_t run_id, const SeriesQuery& query) {
+  std::optional<SeriesPlan> found;
+  Read([&](Database& db) { found = PlanIn(db, run_id, query); });
+  return found;
 }
 
 void Store::ReadSeriesChunks(std::int64_t run_id, int channel_index, std::span<const SeriesChunkSpan> spans,

@@ -18,3 +18,14 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #pragma GCC diagnostic pop
+
+namespace wmrlab {
+
+// The short names the transport files and their tests use for Beast and Asio (http is in
+// server/transport/http_types.h).
+namespace beast = boost::beast;
+namespace websocket = boost::beast::websocket;
+namespace net = boost::asio;
+using tcp = boost::asio::ip::tcp;
+
+}  // namespace wmrlab

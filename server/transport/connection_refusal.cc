@@ -9,11 +9,6 @@
 namespace wmrlab {
 namespace {
 
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
-
 // Refusals being written and drained at once (each holds a descriptor for up to kRefusalTime);
 // beyond, a refused connection gets its answer in one non-blocking write and is closed.
 constexpr int kMaxRefusalsInFlight = 16;

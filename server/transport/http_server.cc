@@ -15,11 +15,6 @@
 namespace wmrlab {
 namespace {
 
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
-
 // Raises the soft RLIMIT_NOFILE towards what `wanted` connections need (up to the hard limit),
 // then returns the cap that leaves kReservedDescriptors free, saying so when it is lower.
 std::size_t ConnectionCapWithinDescriptorLimit(std::size_t wanted) {

@@ -9,9 +9,6 @@
 
 namespace wmrlab {
 
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
 
 WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<const Router> router,
                                    const WebSocketRoute& route, std::map<std::string, std::string> path_params,

@@ -1,4 +1,4 @@
-// REST client for the wmrlab server (contract: notes/api.md). Every call resolves to the parsed
+// REST client for the wmrlab server (contract: docs/research-api.md). Every call resolves to the parsed
 // JSON body or rejects with an ApiError that keeps the server's code, message, field, hint and,
 // for an invalid scenario, the list of issues, so the page can point at the offending input.
 

@@ -1,4 +1,4 @@
-// WebSocket client for /ws/runs/{id} (notes/api.md). It turns frames into callbacks and never
+// WebSocket client for /ws/runs/{id} (docs/research-api.md). It turns frames into callbacks and never
 // lets a bad frame escape: text that is not JSON, an unknown type, or a frame whose fields have
 // the wrong shape is counted in `badFrames` and reported through onBadFrame, and the stream goes
 // on. set_params requests carry a request_id and resolve when the matching ack or error arrives.

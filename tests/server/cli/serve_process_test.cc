@@ -27,12 +27,6 @@ namespace {
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-unsigned short FreePort() {
-  testing::net::io_context context;
-  testing::tcp::acceptor acceptor(context, testing::tcp::endpoint(testing::net::ip::make_address("127.0.0.1"), 0));
-  return acceptor.local_endpoint().port();
-}
-
 // Starts the server; the port and data directory come from the environment (WMRLAB_PORT,
 // WMRLAB_DATA_DIR) when `through_environment`, else from the options.
 pid_t StartServer(unsigned short port, const std::string& data_dir, const std::string& log, bool through_environment) {
@@ -51,18 +45,6 @@ pid_t StartServer(unsigned short port, const std::string& data_dir, const std::s
     _exit(127);
   }
   return pid;
-}
-
-bool WaitHealthy(unsigned short port) {
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
-  while (Clock::now() < deadline) {
-    try {
-      if (testing::SendOnce(port, http::verb::get, "/api/health").result_int() == 200) return true;
-    } catch (const std::exception&) {
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return false;
 }
 
 std::int64_t StartSlowRun(unsigned short port) {
@@ -105,9 +87,9 @@ void ExpectInterruptedWithSamples(Store& store, std::int64_t id) {
 TEST(ServeProcess, SigkillDuringARunThenRestartKeepsTheStoreAndMarksTheRunInterrupted) {
   testing::ScratchDirectory dir("wmrlab_serve_kill");
   const std::string data = (dir / "data").string(), database = data + "/wmrlab.db";
-  const unsigned short port = FreePort();
+  const unsigned short port = testing::FreePort();
   const pid_t server = StartServer(port, data, (dir / "serve.log").string(), false);
-  ASSERT_TRUE(WaitHealthy(port));
+  ASSERT_TRUE(testing::WaitHealthy(port));
   const std::int64_t id = StartSlowRun(port);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   ASSERT_EQ(kill(server, SIGKILL), 0);
@@ -117,9 +99,9 @@ TEST(ServeProcess, SigkillDuringARunThenRestartKeepsTheStoreAndMarksTheRunInterr
 
   EXPECT_EQ(RawIntegrityCheck(database), "ok");
   // Restarted on the same directory: the run left running becomes interrupted.
-  const unsigned short port2 = FreePort();
+  const unsigned short port2 = testing::FreePort();
   const pid_t restarted = StartServer(port2, data, (dir / "serve2.log").string(), false);
-  ASSERT_TRUE(WaitHealthy(port2));
+  ASSERT_TRUE(testing::WaitHealthy(port2));
   const json run = json::parse(testing::SendOnce(port2, http::verb::get, "/api/runs/" + std::to_string(id)).body());
   EXPECT_EQ(run["status"], "interrupted");
   ASSERT_EQ(kill(restarted, SIGTERM), 0);
@@ -134,9 +116,9 @@ TEST(ServeProcess, SigkillDuringARunThenRestartKeepsTheStoreAndMarksTheRunInterr
 TEST(ServeProcess, SigtermStopsCleanlyAndRecordsTheRunningRunAsInterrupted) {
   testing::ScratchDirectory dir("wmrlab_serve_term");
   const std::string data = (dir / "data").string();
-  const unsigned short port = FreePort();
+  const unsigned short port = testing::FreePort();
   const pid_t server = StartServer(port, data, (dir / "serve.log").string(), /*through_environment=*/true);
-  ASSERT_TRUE(WaitHealthy(port));
+  ASSERT_TRUE(testing::WaitHealthy(port));
   const std::int64_t id = StartSlowRun(port);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   ASSERT_EQ(kill(server, SIGTERM), 0);

@@ -31,12 +31,6 @@ namespace {
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-unsigned short FreePort() {
-  testing::net::io_context context;
-  testing::tcp::acceptor acceptor(context, testing::tcp::endpoint(testing::net::ip::make_address("127.0.0.1"), 0));
-  return acceptor.local_endpoint().port();
-}
-
 // Peak resident memory of `pid` in KiB (VmHWM of /proc/<pid>/status), -1 when unreadable.
 long PeakResidentKib(pid_t pid) {
   std::ifstream status("/proc/" + std::to_string(pid) + "/status");
@@ -52,18 +46,6 @@ long PeakResidentKib(pid_t pid) {
   return -1;
 }
 
-bool WaitHealthy(unsigned short port) {
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
-  while (Clock::now() < deadline) {
-    try {
-      if (testing::SendOnce(port, http::verb::get, "/api/health").result_int() == 200) return true;
-    } catch (const std::exception&) {
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return false;
-}
-
 struct Attack {
   const char* name;
   const char* target;
@@ -73,7 +55,7 @@ struct Attack {
 
 TEST(PointerAttack, HugeArrayIndicesInOverridesAnswer400WithoutAllocating) {
   testing::ScratchDirectory dir("wmrlab_pointer_attack");
-  const unsigned short port = FreePort();
+  const unsigned short port = testing::FreePort();
   const std::string port_text = std::to_string(port), data = (dir / "data").string(), log = (dir / "serve.log").string();
   const pid_t server = fork();
   if (server == 0) {
@@ -99,7 +81,7 @@ TEST(PointerAttack, HugeArrayIndicesInOverridesAnswer400WithoutAllocating) {
       waitpid(pid, nullptr, 0);
     }
   } guard{server};
-  ASSERT_TRUE(WaitHealthy(port));
+  ASSERT_TRUE(testing::WaitHealthy(port));
   const long baseline_kib = PeakResidentKib(server);
 
   const std::string objective = R"("objective": {"terms": [{"metric": "/errors/position/itae", "weight": 1}]})";

@@ -23,9 +23,6 @@ namespace {
 using json = nlohmann::json;
 using testing::HttpTestClient;
 using testing::WebSocketTestClient;
-namespace beast = boost::beast;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
 
 std::size_t OpenDescriptors() {
   std::size_t count = 0;

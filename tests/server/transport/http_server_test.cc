@@ -23,71 +23,19 @@
 #include "server/storage/store_writer.h"
 #include "server/transport/websocket_session.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/transport/loopback_clients.h"
 #include "tests/server/server_fixture.h"
 
 namespace wmrlab {
 namespace {
 
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
 using json = nlohmann::json;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
 
 // ---- clients ----
 
-class HttpClient {
- public:
-  explicit HttpClient(unsigned short port) : stream_(context_), port_(port) {
-    stream_.expires_after(std::chrono::seconds(10));
-    stream_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  }
-
-  http::response<http::string_body> Send(http::verb method, const std::string& target, std::string body = {},
-                                         const std::string& token = {}) {
-    Request request{method, target, 11};
-    request.set(http::field::host, "127.0.0.1:" + std::to_string(port_));  // a name the server answers to
-    if (!token.empty()) request.set(http::field::authorization, "Bearer " + token);
-    if (!body.empty()) request.set(http::field::content_type, "application/json");
-    if (!body.empty() || method == http::verb::post) {
-      request.body() = std::move(body);
-      request.prepare_payload();
-    }
-    stream_.expires_after(std::chrono::seconds(10));
-    http::write(stream_, request);
-    return Read();
-  }
-
-  http::response<http::string_body> Read() {
-    http::response_parser<http::string_body> parser;
-    parser.body_limit(64u << 20);
-    stream_.expires_after(std::chrono::seconds(10));
-    http::read(stream_, buffer_, parser);
-    return parser.release();
-  }
-
-  void WriteRaw(const std::string& bytes) {
-    stream_.expires_after(std::chrono::seconds(10));
-    net::write(stream_, net::buffer(bytes));
-  }
-
-  // Reads until the server closes; returns the error that ended the read.
-  beast::error_code ReadUntilClosed(std::chrono::seconds limit) {
-    stream_.expires_after(limit);
-    char byte;
-    beast::error_code ec;
-    while (!ec) stream_.read_some(net::buffer(&byte, 1), ec);
-    return ec;
-  }
-
- private:
-  net::io_context context_;
-  beast::tcp_stream stream_;
-  beast::flat_buffer buffer_;
-  unsigned short port_;
-};
+using HttpClient = testing::HttpTestClient;
 
 http::response<http::string_body> Get(unsigned short port, const std::string& target) {
   return HttpClient(port).Send(http::verb::get, target);

@@ -34,10 +34,6 @@ namespace {
 
 using json = nlohmann::json;
 using ::testing::HasSubstr;
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
 using Headers = std::map<std::string, std::string>;
 using Clock = std::chrono::steady_clock;
 
