@@ -374,7 +374,7 @@ TEST_F(ServerTest, StopClosesConnectionsGracefully) {
   beast::error_code ec;
   socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port()), ec);
   EXPECT_TRUE(ec);
-  server_.reset();
+  server_.Stop();
 }
 
 // ---- the serve command end to end, in-process ----
