@@ -1,3 +1,4 @@
+// Over 500 lines: one end-to-end scenario per research route, all on the one server fixture.
 // The research loop over loopback REST (docs/research-api.md): compare, golden checks, reruns
 // and event replay, batches (progress, cancel, divergence), Monte Carlo bands, tuning, promote,
 // exports, bad input.

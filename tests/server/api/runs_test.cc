@@ -1,3 +1,4 @@
+// Over 500 lines: the run path end to end, plus the table of every bad request and its field.
 // Runs through the server over loopback: start by REST, follow on WebSocket, find the samples
 // and metrics through the API and in the SQLite file; live tuning; slow viewers; bad requests.
 

@@ -1,3 +1,4 @@
+// Over 500 lines: every router rule (targets, patterns, host, origin, token, media type) as a pure function.
 // The router and the API handlers as pure functions: a Beast request in, a response out, no
 // sockets. The runs routes read a real store on a temporary file.
 

@@ -1,3 +1,4 @@
+// Over 500 lines: each refusal of a stranger over real sockets, one test per rule, on one fixture.
 // Who may talk to the server, over loopback with the real API: Host allowlist (DNS rebinding),
 // Origin, Content-Type on bodies, the token on reads; the viewer cap, the idle viewer timeout,
 // the final status frame when the server stops; and, as pure functions, the host parser, the
