@@ -23,70 +23,19 @@
 #include "server/storage/store_writer.h"
 #include "server/transport/websocket_session.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/transport/loopback_clients.h"
+#include "tests/server/server_fixture.h"
 
 namespace wmrlab {
 namespace {
 
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
 using json = nlohmann::json;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
 
 // ---- clients ----
 
-class HttpClient {
- public:
-  explicit HttpClient(unsigned short port) : stream_(context_), port_(port) {
-    stream_.expires_after(std::chrono::seconds(10));
-    stream_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  }
-
-  http::response<http::string_body> Send(http::verb method, const std::string& target, std::string body = {},
-                                         const std::string& token = {}) {
-    Request request{method, target, 11};
-    request.set(http::field::host, "127.0.0.1:" + std::to_string(port_));  // a name the server answers to
-    if (!token.empty()) request.set(http::field::authorization, "Bearer " + token);
-    if (!body.empty()) request.set(http::field::content_type, "application/json");
-    if (!body.empty() || method == http::verb::post) {
-      request.body() = std::move(body);
-      request.prepare_payload();
-    }
-    stream_.expires_after(std::chrono::seconds(10));
-    http::write(stream_, request);
-    return Read();
-  }
-
-  http::response<http::string_body> Read() {
-    http::response_parser<http::string_body> parser;
-    parser.body_limit(64u << 20);
-    stream_.expires_after(std::chrono::seconds(10));
-    http::read(stream_, buffer_, parser);
-    return parser.release();
-  }
-
-  void WriteRaw(const std::string& bytes) {
-    stream_.expires_after(std::chrono::seconds(10));
-    net::write(stream_, net::buffer(bytes));
-  }
-
-  // Reads until the server closes; returns the error that ended the read.
-  beast::error_code ReadUntilClosed(std::chrono::seconds limit) {
-    stream_.expires_after(limit);
-    char byte;
-    beast::error_code ec;
-    while (!ec) stream_.read_some(net::buffer(&byte, 1), ec);
-    return ec;
-  }
-
- private:
-  net::io_context context_;
-  beast::tcp_stream stream_;
-  beast::flat_buffer buffer_;
-  unsigned short port_;
-};
+using HttpClient = testing::HttpTestClient;
 
 http::response<http::string_body> Get(unsigned short port, const std::string& target) {
   return HttpClient(port).Send(http::verb::get, target);
@@ -137,13 +86,7 @@ struct Opened {
 class ServerTest : public ::testing::Test {
  protected:
   void StartServer(HttpServerOptions options = {}) {
-    options.address = "127.0.0.1";
-    options.port = 0;
-    store_ = std::make_unique<Store>((dir_ / "server.db").string());
-    writer_ = std::make_unique<StoreWriter>(*store_);
-    auto context = std::make_shared<ApiContext>(ApiContext{store_.get(), writer_.get(), nullptr, "test-version", nullptr, nullptr});
-
-    std::vector<Route> routes = ApiRoutes(context);
+    std::vector<Route> routes;
     routes.push_back({http::verb::post, "/api/echo",
                       [](const RouteRequest& request) {
                         return JsonResponse(http::status::ok, {{"echo", ParseJsonBody(request.http.body())}});
@@ -180,29 +123,22 @@ class ServerTest : public ::testing::Test {
                                   opened->session = session;
                                 },
                                 nullptr, nullptr, nullptr, {}});
-    RouterOptions router_options;
-    router_options.token = options.token;
-    router_ = std::make_shared<const Router>(std::move(routes), std::move(websocket_routes), router_options);
-    server_ = std::make_unique<HttpServer>(options, router_);
-    server_->Start();
-    ASSERT_NE(server_->port(), 0);
+    testing::TestServerOptions server_options;
+    server_options.runs = std::nullopt;
+    server_options.websocket = false;
+    server_options.version = "test-version";
+    server_options.extra_routes = std::move(routes);
+    server_options.extra_websocket_routes = std::move(websocket_routes);
+    server_options.router.token = options.token;
+    server_options.http = std::move(options);
+    server_.Start(std::move(server_options));
+    ASSERT_NE(server_.port(), 0);
   }
 
-  void TearDown() override {
-    if (server_) {
-      server_->Stop();
-      server_->Wait();
-    }
-  }
-
-  unsigned short port() const { return server_->port(); }
+  unsigned short port() const { return server_.port(); }
 
   static constexpr int kFloodFrames = 2000;
-  testing::ScratchDirectory dir_{"wmrlab_http_test"};
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<StoreWriter> writer_;
-  std::shared_ptr<const Router> router_;
-  std::unique_ptr<HttpServer> server_;
+  testing::TestServer server_{"server.db"};
   std::shared_ptr<Opened> opened_ = std::make_shared<Opened>();
 };
 
@@ -423,22 +359,22 @@ TEST_F(ServerTest, StopClosesConnectionsGracefully) {
     websocket_closed = ec == websocket::error::closed;
   });
   const auto start = Clock::now();
-  server_->Stop();
-  server_->Wait();
+  server_.http().Stop();
+  server_.http().Wait();
   const double took = std::chrono::duration<double>(Clock::now() - start).count();
   reader.join();
   EXPECT_LT(took, 4.0) << "the stop waited for the grace period instead of closing";
   EXPECT_TRUE(websocket_closed);
   EXPECT_EQ(websocket_client.reason().code, websocket::close_code::going_away);
   EXPECT_EQ(idle.ReadUntilClosed(std::chrono::seconds(5)), net::error::eof);
-  EXPECT_EQ(server_->connections(), 0u);
+  EXPECT_EQ(server_.http().connections(), 0u);
   // Nothing listens any more.
   net::io_context context;
   tcp::socket socket(context);
   beast::error_code ec;
   socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port()), ec);
   EXPECT_TRUE(ec);
-  server_.reset();
+  server_.Stop();
 }
 
 // ---- the serve command end to end, in-process ----

@@ -1,3 +1,4 @@
+// Over 500 lines: every router rule (targets, patterns, host, origin, token, media type) as a pure function.
 // The router and the API handlers as pure functions: a Beast request in, a response out, no
 // sockets. The runs routes read a real store on a temporary file.
 
@@ -142,7 +143,7 @@ TEST(RouterTest, HandlerExceptionsBecomeErrorResponses) {
   error = ExpectError(router.Handle(MakeRequest(http::verb::post, "/api/invalid")), http::status::bad_request, "invalid");
   EXPECT_EQ(error["field"], "/controller/params/k1");
   ASSERT_EQ(error["issues"].size(), 2u);
-  EXPECT_EQ(error["issues"][1]["field"], "/duration");
+  EXPECT_EQ(error["issues"][1]["pointer"], "/duration");
 
   error = ExpectError(router.Handle(MakeRequest(http::verb::get, "/api/crash")), http::status::internal_server_error,
                       "internal");
