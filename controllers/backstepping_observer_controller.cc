@@ -143,22 +143,9 @@ nlohmann::json BacksteppingObserverController::Resolve(const nlohmann::json& par
 BacksteppingObserverController::BacksteppingObserverController(const nlohmann::json& params,
                                                                const ControllerContext& context)
     : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()) {
-  const auto model = DiffDriveModelOf(context.plant);
-  if (!model) {
-    const nlohmann::json type = context.plant.type();
-    throw ValidationError("/plant/type",
-                          "must be diffdrive for controller backstepping-observer (its observer and law use the "
-                          "dynamic model)",
-                          &type);
-  }
-  if (model->motors) {
-    const nlohmann::json motors = true;
-    throw ValidationError("/plant/params/motors",
-                          "must be false for controller backstepping-observer (its law and proof are written for "
-                          "torque input)",
-                          &motors);
-  }
-  model_ = *model;
+  // Its needs (BacksteppingObserverEntry) keep it to a torque-driven diffdrive: its law and proof
+  // are written for torque input.
+  model_ = DiffDriveModelOf(context.plant);
   input_matrix_ = model_.InputMatrix();
   input_matrix_inverse_ = input_matrix_.inverse();
   step_ = period_ > 0 ? period_ : context.dt;
@@ -213,7 +200,7 @@ std::vector<std::string> BacksteppingObserverController::diagnostic_names() cons
                                     "phi_bar",
                                     "lyapunov_kinematic",
                                     "projection_active"};
-  if (true_disturbance_.present()) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
+  true_disturbance_.AppendNames(names);
   return names;
 }
 
@@ -276,28 +263,17 @@ void BacksteppingObserverController::Compute(const ControllerInput& in, Controll
   const Parameters unprojected = estimate_ - step_ * adaptation_gain_.cwiseProduct(regressor_times_error);
   estimate_ = unprojected.cwiseMax(lower_).cwiseMin(upper_);
   out.diagnostics[k++] = estimate_ == unprojected ? 0.0 : 1.0;
-  if (true_disturbance_.present()) {
-    const Eigen::Vector2d truth = true_disturbance_.TorqueAt(in.observation.t);
-    out.diagnostics[k++] = truth[0];
-    out.diagnostics[k++] = truth[1];
-  }
+  true_disturbance_.Write(in.observation.t, out.diagnostics, k);
 }
 
-void RegisterBacksteppingObserverController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "backstepping-observer";
-  entry.description =
+ControllerCatalog::Entry BacksteppingObserverEntry() {
+  return ControllerEntry<BacksteppingObserverController>(
+      "backstepping-observer", {.plants = {"diffdrive"}, .commands = {kWheelTorques}, .measures = {kPoseSignal}},
       "C3 (paper 000 section 3.2): robust output feedback from the measured pose only. Kinematic law from "
       "V0 = √(1 + x_e² + y_e²) + √(1 + φ̄²) − 2 with φ̄ = φ_e + arcsin(k y_e/Γ1), a velocity observer, a "
       "backstepped torque law and projected adaptive estimates of mass, inertia, the Coriolis coefficient and "
       "the lumped disturbance (derivation in controllers/backstepping_observer_derivation.md). diffdrive, "
-      "torque input.";
-  entry.schema = BacksteppingObserverController::Schema();
-  entry.resolve = &BacksteppingObserverController::Resolve;
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<BacksteppingObserverController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "torque input.");
 }
 
 }  // namespace wmrlab

@@ -111,4 +111,7 @@ class BacksteppingObserverController final : public SchemaTunedController {
   Parameters estimate_ = Parameters::Zero();                     // ϑ̂
 };
 
+// `backstepping-observer` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry BacksteppingObserverEntry();
+
 }  // namespace wmrlab

@@ -12,37 +12,43 @@ namespace {
 constexpr const char* kRoles[] = {"outer", "inner"};
 
 // A part's construction problems carry pointers rooted at /controller (the part does not know it
-// is nested); move them under /controller/params/<role>. The outer is built for a unicycle view
-// of the robot, so its complaints about the plant mean "this is not a kinematic law".
-void AppendNested(const ValidationError& error, const std::string& role, const nlohmann::json& type,
-                  ValidationIssues& issues) {
+// is nested); move them under /controller/params/<role>.
+void AppendNested(const ValidationError& error, const std::string& role, ValidationIssues& issues) {
   const std::string root = "/controller/";
   for (const auto& issue : error.issues()) {
-    if (role == "outer" && issue.pointer.rfind("/plant", 0) == 0) {
-      issues.Add("/controller/params/outer/type",
-                 "must be a kinematic controller commanding [v, ω] (a cascade's outer sees the robot as a unicycle; "
-                 "it said: " + issue.Message() + ")",
-                 &type);
-      continue;
-    }
     std::string pointer = issue.pointer;
     if (pointer.rfind(root, 0) == 0) pointer = root + "params/" + role + "/" + pointer.substr(root.size());
     issues.AddRendered(pointer, issue.rule, issue.got);
   }
 }
 
+// Builds one part for `context.plant` after checking its declared needs against it. The outer
+// is built for a unicycle view of the robot, so a need it misses means "this is not a kinematic
+// law".
 std::unique_ptr<Controller> BuildPart(const std::string& role, const nlohmann::json& spec,
                                       const ControllerContext& context, ValidationIssues& issues) {
   const std::string type = spec.at("type").get<std::string>();
+  const std::string pointer = "/controller/params/" + role + "/type";
   const auto* entry = Controllers().Find(type);
   if (!entry) {
-    issues.Add("/controller/params/" + role + "/type", "must be one of: " + Controllers().Names(), &spec.at("type"));
+    issues.Add(pointer, "must be one of: " + Controllers().Names(), &spec.at("type"));
     return nullptr;
   }
+  const ValidationIssues unmet = CheckControllerFits(*entry, context.plant, pointer);
+  if (!unmet.empty() && role == "outer") {
+    for (const auto& issue : unmet.issues())
+      issues.AddRendered(pointer,
+                         "must be a kinematic controller commanding [v, ω] (a cascade's outer sees the robot as a "
+                         "unicycle; it said: " + issue.rule + ")",
+                         issue.got);
+    return nullptr;
+  }
+  issues.Append(unmet);
+  if (!unmet.empty()) return nullptr;
   try {
     return entry->make(spec.at("params"), context);
   } catch (const ValidationError& error) {
-    AppendNested(error, role, spec.at("type"), issues);
+    AppendNested(error, role, issues);
     return nullptr;
   }
 }
@@ -221,20 +227,13 @@ void CascadeController::ApplyChanges(const nlohmann::json& changes) {
   if (auto it = changes.find("inner"); it != changes.end()) inner_->ApplyChanges(*it);
 }
 
-void RegisterCascadeController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "cascade";
-  entry.description =
+ControllerCatalog::Entry CascadeEntry() {
+  return ControllerEntry<CascadeController>(
+      "cascade", {},  // no needs of its own: it checks its outer and inner when it builds them
       "Paper 000 Fig. 1: an outer kinematic law (kanayama, rmpc) produces [v_d, ω_d] at its own period "
       "(zero-order hold) and an inner dynamic law (computed-torque) tracks it every tick, with ν̇_d "
       "estimated by a backward difference of the outer's outputs (or 0). Nested {\"type\", \"params\"} "
-      "specs; live changes as {\"outer\": {...}, \"inner\": {...}}.";
-  entry.schema = CascadeController::Schema();
-  entry.resolve = &CascadeController::Resolve;
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<CascadeController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "specs; live changes as {\"outer\": {...}, \"inner\": {...}}.");
 }
 
 }  // namespace wmrlab

@@ -19,7 +19,7 @@
 // The outer is built against a kinematic view of the robot: its ControllerContext's plant is a
 // default `unicycle` (a kinematic law must not depend on the dynamic plant, and kanayama refuses
 // the diffdrive when built for it directly); the inner gets the real plant.
-// Nested parameters resolve with the controller registry, so problems point at
+// Nested parameters resolve with the controller catalog, so problems point at
 // /controller/params/outer/params/k1 etc.; live changes route as {"outer": {...}, "inner": {...}}.
 // Period: the inner controller's (0 = every integration step); the outer runs at the first tick
 // at or after each multiple of outer_period.
@@ -79,5 +79,8 @@ class CascadeController final : public Controller {
   double last_outer_time_ = 0.0;
   bool outer_ran_ = false;
 };
+
+// `cascade` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry CascadeEntry();
 
 }  // namespace wmrlab

@@ -4,6 +4,8 @@
 
 #include <Eigen/LU>
 
+#include "controllers/models/plant_models.h"
+
 namespace wmrlab {
 
 const ParameterSchema& ComputedTorqueController::Schema() {
@@ -21,18 +23,7 @@ ComputedTorqueController::ComputedTorqueController(const nlohmann::json& params,
     : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()),
       friction_compensation_(params.at("friction_compensation").get<bool>()) {
-  const auto* diffdrive = dynamic_cast<const DiffDrivePlant*>(&context.plant);
-  if (!diffdrive) {
-    const nlohmann::json type = context.plant.type();
-    throw ValidationError("/plant/type", "must be diffdrive for controller computed-torque (it inverts its dynamics)",
-                          &type);
-  }
-  if (!diffdrive->params().measure_velocity) {
-    const nlohmann::json measured = false;
-    throw ValidationError("/plant/params/measure_velocity",
-                          "must be true for controller computed-torque (it feeds back the measured [v, ω])", &measured);
-  }
-  model_ = diffdrive->model();
+  model_ = DiffDriveModelOf(context.plant);  // the nominal model, as data (its needs: a diffdrive)
   input_matrix_inverse_ = model_.InputMatrix().inverse();
   step_ = period_ > 0 ? period_ : context.dt;
   ReadTunables();
@@ -81,19 +72,13 @@ void ComputedTorqueController::Compute(const ControllerInput& in, ControllerOutp
   out.diagnostics[3] = integral_[1];
 }
 
-void RegisterComputedTorqueController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "computed-torque";
-  entry.description =
+ControllerCatalog::Entry ComputedTorqueEntry() {
+  return ControllerEntry<ComputedTorqueController>(
+      "computed-torque", {.plants = {"diffdrive"}, .commands = {kWheelTorques, kMotorVoltages}, .measures = {kPoseSignal, kVelocitySignal}},
       "Inner velocity loop for the diffdrive: τ = B̄⁻¹(M̂(ν̇_d + K_p e + K_i ∫e) + Ĉ(ν)ν + F̂(ν)), e = ν_d − ν, "
       "with the plant's nominal model (optionally scaled). Tracks a cascade's [v_d, ω_d], or the "
       "reference's [v_r, ω_r] when used alone. Outputs voltages when the plant has DC motors. Needs "
-      "measured velocity.";
-  entry.schema = ComputedTorqueController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<ComputedTorqueController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "measured velocity.");
 }
 
 }  // namespace wmrlab

@@ -67,4 +67,7 @@ class ComputedTorqueController final : public SchemaTunedController {
   Eigen::Vector2d integral_ = Eigen::Vector2d::Zero();
 };
 
+// `computed-torque` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry ComputedTorqueEntry();
+
 }  // namespace wmrlab

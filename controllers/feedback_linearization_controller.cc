@@ -143,27 +143,14 @@ FeedbackLinearizationController::FeedbackLinearizationController(Variant variant
     : SchemaTunedController(Schema(variant), params), variant_(variant), period_(params.at("period").get<double>()) {
   ValidationIssues issues;
   CheckGains(variant, params, "/controller/params", issues);
-  const auto model = VelocityLevelModelOf(context.plant);
-  if (!model) {
-    const nlohmann::json type = context.plant.type();
-    issues.Add("/plant/type",
-               std::string("must be velcmd or diffdrive for controller ") + Name(variant) +
-                   " (it linearises their velocity-level dynamics)",
-               &type);
-  } else if (!context.plant.parameters().value("measure_velocity", false)) {
-    const nlohmann::json measured = false;
-    issues.Add("/plant/params/measure_velocity",
-               std::string("must be true for controller ") + Name(variant) +
-                   " (feedback linearisation needs the measured [v, ω]: paper 002's Assumption 1)",
-               &measured);
-  }
   issues.ThrowIfAny();
-  mixing_inverse_ = model->mixing.inverse();
+  const VelocityLevelModel model = VelocityLevelModelOf(context.plant);
+  mixing_inverse_ = model.mixing.inverse();
   const auto given = ReadRealArray(params.at("nominal"));
   if (given.size() == 6) {
     for (int i = 0; i < 6; ++i) nominal_[i] = given[static_cast<std::size_t>(i)];
   } else {
-    nominal_ = model->parameters;
+    nominal_ = model.parameters;
   }
   step_ = period_ > 0 ? period_ : context.dt;
   look_ahead_ = params.at("look_ahead").get<double>();
@@ -290,35 +277,43 @@ void FeedbackLinearizationController::Compute(const ControllerInput& in, Control
 
 namespace {
 
-void RegisterVariant(ControllerRegistry& registry, Variant variant, std::string description) {
-  ControllerRegistry::Entry entry;
-  entry.name = FeedbackLinearizationController::Name(variant);
-  entry.description = std::move(description);
-  entry.schema = FeedbackLinearizationController::Schema(variant);
-  entry.resolve = [variant](const nlohmann::json& params, const std::string& pointer, ValidationIssues& issues) {
-    return FeedbackLinearizationController::Resolve(variant, params, pointer, issues);
-  };
-  entry.make = [variant](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<FeedbackLinearizationController>(variant, params, context);
-  };
-  registry.Add(std::move(entry));
+ControllerCatalog::Entry VariantEntry(Variant variant, std::string description) {
+  return {FeedbackLinearizationController::Name(variant), std::move(description),
+          FeedbackLinearizationController::Schema(variant),
+          [variant](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+            return std::make_unique<FeedbackLinearizationController>(variant, params, context);
+          },
+          [variant](const nlohmann::json& params, const std::string& pointer, ValidationIssues& issues) {
+            return FeedbackLinearizationController::Resolve(variant, params, pointer, issues);
+          },
+          // velcmd takes velocity references, diffdrive torques or (motors) voltages; paper 002's
+          // Assumption 1 is the measured [v, ω].
+          {.plants = {"velcmd", "diffdrive"},
+           .commands = {kBodyVelocities, kWheelTorques, kMotorVoltages},
+           .measures = {kPoseSignal, kVelocitySignal}}};
 }
 
 }  // namespace
 
-void RegisterFeedbackLinearizationControllers(ControllerRegistry& registry) {
-  RegisterVariant(registry, Variant::kPlain,
-                  "C5 fl (paper 002's baseline): feedback linearisation of the look-ahead point y = [x + L cos φ, "
-                  "y + L sin φ], u = D⁻¹(η − L_f²h) with the fixed nominal parameters, PID outer law "
-                  "η = ÿ_r − k_p e − k_v ė − k_a ∫e (k_p k_v > k_a checked). velcmd (velocity references) or "
-                  "diffdrive (torques, or voltages with motors); needs measured velocity.");
-  RegisterVariant(registry, Variant::kAdaptive,
-                  "C5 adaptive-fl (paper 002's comparison): feedback linearisation of the look-ahead point with "
-                  "adapted parameters ϑ̂' = Γ1(Wᵀε − σ1(ϑ̂ − ϑ0)), ε = ė + β1 e, PD outer law (SPR: 0 < β1 < k_v).");
-  RegisterVariant(registry, Variant::kAdaptiveRobustPid,
-                  "C5 arfl-pid (paper 002, Theorem 1): adaptive feedback linearisation with a PID outer law, "
-                  "filtered error ε = ė + β1 e + β2 ∫e (SPR conditions checked), σ-modification, adaptive bound "
-                  "ρ̂ = Y α̂ and robust term v_R = −ε ρ̂²/(ρ̂‖ε‖ + γ).");
+ControllerCatalog::Entry FlEntry() {
+  return VariantEntry(Variant::kPlain,
+                      "C5 fl (paper 002's baseline): feedback linearisation of the look-ahead point y = [x + L cos φ, "
+                      "y + L sin φ], u = D⁻¹(η − L_f²h) with the fixed nominal parameters, PID outer law "
+                      "η = ÿ_r − k_p e − k_v ė − k_a ∫e (k_p k_v > k_a checked). velcmd (velocity references) or "
+                      "diffdrive (torques, or voltages with motors); needs measured velocity.");
+}
+
+ControllerCatalog::Entry AdaptiveFlEntry() {
+  return VariantEntry(Variant::kAdaptive,
+                      "C5 adaptive-fl (paper 002's comparison): feedback linearisation of the look-ahead point with "
+                      "adapted parameters ϑ̂' = Γ1(Wᵀε − σ1(ϑ̂ − ϑ0)), ε = ė + β1 e, PD outer law (SPR: 0 < β1 < k_v).");
+}
+
+ControllerCatalog::Entry ArflPidEntry() {
+  return VariantEntry(Variant::kAdaptiveRobustPid,
+                      "C5 arfl-pid (paper 002, Theorem 1): adaptive feedback linearisation with a PID outer law, "
+                      "filtered error ε = ė + β1 e + β2 ∫e (SPR conditions checked), σ-modification, adaptive bound "
+                      "ρ̂ = Y α̂ and robust term v_R = −ε ρ̂²/(ρ̂‖ε‖ + γ).");
 }
 
 }  // namespace wmrlab

@@ -117,4 +117,9 @@ class FeedbackLinearizationController final : public SchemaTunedController {
   bool first_tick_ = true;
 };
 
+// `fl`, `adaptive-fl` and `arfl-pid` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry FlEntry();
+ControllerCatalog::Entry AdaptiveFlEntry();
+ControllerCatalog::Entry ArflPidEntry();
+
 }  // namespace wmrlab

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <utility>
 
+#include "controllers/models/plant_models.h"
+
 namespace wmrlab {
 
 namespace {
@@ -14,15 +16,6 @@ std::string Suffix(int k) { return "_r" + std::to_string(k); }
 constexpr int kDiagnosticsPerRobot = 5;
 // Below this slot speed [m/s] its direction of motion means nothing: the leader's heading is used.
 constexpr double kStillSlotSpeed = 1e-6;
-
-const GroupPlant& GroupOf(const Plant& plant) {
-  const auto* group = dynamic_cast<const GroupPlant*>(&plant);
-  if (group) return *group;
-  // A factory's issues live under its own component (simulation_builder re-roots the others).
-  const nlohmann::json got = "formation-dmpc on plant " + plant.type();
-  throw ValidationError("/controller/type", "must drive a plant of type group (formation-dmpc steers a formation, paper 001)",
-                        &got);
-}
 
 }  // namespace
 
@@ -103,22 +96,14 @@ FormationDmpcController::FormationDmpcController(const nlohmann::json& params, c
       path_heading_(params.at("slot_heading").get<std::string>() == "path"),
       a_(params.at("a").get<double>()),
       b_(params.at("b").get<double>()) {
-  const GroupPlant& group = GroupOf(context.plant);
-  ValidationIssues issues;
-  for (int k = 0; k < group.robot_count(); ++k) {
-    if (group.robot(k).type() == "unicycle") continue;
-    const nlohmann::json got = "robot " + std::to_string(k) + " of type " + group.robot(k).type();
-    issues.Add("/controller/type",
-               "must drive unicycle robots only (formation-dmpc commands [v, ω]; a dynamic robot needs an inner loop)",
-               &got);
-  }
-  issues.ThrowIfAny();
+  // A group of unicycles (its needs, FormationDmpcEntry); the links are read from its parameters.
+  const std::vector<FormationLink> links = FormationLinksOf(context.plant);
 
   const nlohmann::json robot_params = RobotProblemParameters(params_);
-  robots_.resize(static_cast<std::size_t>(group.robot_count()));
+  robots_.resize(links.size());
   for (int k = 0; k < robot_count(); ++k) {
     Robot& robot = robots_[static_cast<std::size_t>(k)];
-    robot.link = group.link(k);
+    robot.link = links[static_cast<std::size_t>(k)];
     robot.mpc = std::make_unique<RmpcController>(robot_params, context);
     robot.output.command = Eigen::VectorXd::Zero(robot.mpc->command_size());
     robot.output.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(robot.mpc->diagnostic_names().size()));
@@ -224,21 +209,15 @@ void FormationDmpcController::ReadTunables() {
   for (auto& r : robots_) r.mpc->ApplyChanges(tuned);
 }
 
-void RegisterFormationDmpcController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "formation-dmpc";
-  entry.description =
+ControllerCatalog::Entry FormationDmpcEntry() {
+  return ControllerEntry<FormationDmpcController>(
+      "formation-dmpc", {.plants = {"group"}, .commands = {std::string(kBodyVelocities) + " per robot"}, .measures = {kRobotPosesSignal}},
       "C2: distributed tube MPC for a formation (paper 001, eqs. 3-8): on plant group, every robot solves its own "
       "problem in parallel each δ, the lead on the reference, each follower on its slot (distance L, bearing psi) from "
       "its leader's broadcast pose and velocity; cost ‖e‖²_Q + ‖u_e‖²_P, Q = diag(q1, q2, q2), P = diag(p1, p2), "
       "terminal cost ½x² + ½y² + d k3/(2k2) θ², input set |v|/a + |ω|/b ≤ 1, terminal set k1|x| + k2|y| + k3|θ| ≤ "
       "a(1 − λ_r). Each problem is rmpc's tube MPC (NLopt SLSQP or Gauss-Newton RTI) on the derived follower error "
-      "model. Command [v, ω] per robot; per-robot solve time and status as diagnostics.";
-  entry.schema = FormationDmpcController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<FormationDmpcController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "model. Command [v, ω] per robot; per-robot solve time and status as diagnostics.");
 }
 
 }  // namespace wmrlab

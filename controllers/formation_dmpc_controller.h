@@ -121,4 +121,7 @@ class FormationDmpcController final : public SchemaTunedController {
   std::unique_ptr<WorkerPool> pool_;
 };
 
+// `formation-dmpc` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry FormationDmpcEntry();
+
 }  // namespace wmrlab

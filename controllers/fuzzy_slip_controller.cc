@@ -103,22 +103,7 @@ FuzzySlipController::FuzzySlipController(FuzzyKind kind, const nlohmann::json& p
                                                      params.at("position_input_range").get<double>()}),
       velocity_fuzzy_(RuleBaseParams(kind, params), {params.at("velocity_input_range").get<double>(),
                                                      params.at("velocity_input_range").get<double>()}) {
-  const auto model = DiffDriveModelOf(context.plant);
-  if (!model) {
-    const nlohmann::json type = context.plant.type();
-    throw ValidationError("/plant/type",
-                          std::string("must be diffdrive for controller ") + KindName(kind) +
-                              " (its inner loop inverts the wheel dynamics)",
-                          &type);
-  }
-  if (!context.plant.parameters().value("measure_velocity", false)) {
-    const nlohmann::json measured = false;
-    throw ValidationError("/plant/params/measure_velocity",
-                          std::string("must be true for controller ") + KindName(kind) +
-                              " (its inner loop tracks the measured wheel speeds)",
-                          &measured);
-  }
-  model_ = *model;
+  model_ = DiffDriveModelOf(context.plant);
   step_ = period_ > 0 ? period_ : context.dt;
   wheel_speed_limit_ = params.at("wheel_speed_limit").get<double>();
   forward_band_ = params.at("band").get<std::string>() == "forward";
@@ -293,29 +278,33 @@ void FuzzySlipController::Compute(const ControllerInput& in, ControllerOutput& o
   }
 }
 
-void RegisterFuzzySlipControllers(ControllerRegistry& registry) {
-  for (FuzzyKind kind : {FuzzyKind::kType1, FuzzyKind::kIntervalType2}) {
-    ControllerRegistry::Entry entry;
-    entry.name = KindName(kind);
-    entry.description =
-        std::string(kind == FuzzyKind::kType1 ? "C7 type-1" : "C7 interval type-2") +
-        " adaptive fuzzy two-loop controller (paper 004): position loop u = −h⁻¹Rᵀṗ_C + ξᵀφ − h⁻¹(Λ1 e + Λ2∫e) "
-        "commanding wheel speeds, with the switch near the singular e_p1 = 0 (eq. 11), and a wheel-velocity loop "
-        "of the same form commanding torques; adaptive laws φ̇ = −γ ξ hᵀ e. " +
-        (kind == FuzzyKind::kType1
-             ? std::string("Type-1 Gaussian sets; fuzzy-it2 is the same with an interval type-2 footprint.")
-             : std::string("Gaussian sets with uncertain width, exact Karnik-Mendel type reduction; fuzzy-t1 is the "
-                           "same rule base without the footprint.")) +
-        " diffdrive with measured velocity; built for wheel slip and torque disturbances.";
-    entry.schema = FuzzySlipController::Schema(kind);
-    entry.resolve = [kind](const nlohmann::json& params, const std::string& pointer, ValidationIssues& issues) {
-      return FuzzySlipController::Resolve(kind, params, pointer, issues);
-    };
-    entry.make = [kind](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-      return std::make_unique<FuzzySlipController>(kind, params, context);
-    };
-    registry.Add(std::move(entry));
-  }
+namespace {
+
+ControllerCatalog::Entry KindEntry(FuzzyKind kind) {
+  std::string description =
+      std::string(kind == FuzzyKind::kType1 ? "C7 type-1" : "C7 interval type-2") +
+      " adaptive fuzzy two-loop controller (paper 004): position loop u = −h⁻¹Rᵀṗ_C + ξᵀφ − h⁻¹(Λ1 e + Λ2∫e) "
+      "commanding wheel speeds, with the switch near the singular e_p1 = 0 (eq. 11), and a wheel-velocity loop "
+      "of the same form commanding torques; adaptive laws φ̇ = −γ ξ hᵀ e. " +
+      (kind == FuzzyKind::kType1
+           ? std::string("Type-1 Gaussian sets; fuzzy-it2 is the same with an interval type-2 footprint.")
+           : std::string("Gaussian sets with uncertain width, exact Karnik-Mendel type reduction; fuzzy-t1 is the "
+                         "same rule base without the footprint.")) +
+      " diffdrive with measured velocity; built for wheel slip and torque disturbances.";
+  return {KindName(kind), std::move(description), FuzzySlipController::Schema(kind),
+          [kind](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
+            return std::make_unique<FuzzySlipController>(kind, params, context);
+          },
+          [kind](const nlohmann::json& params, const std::string& pointer, ValidationIssues& issues) {
+            return FuzzySlipController::Resolve(kind, params, pointer, issues);
+          },
+          // its inner loop inverts the wheel dynamics and tracks the measured wheel speeds
+          {.plants = {"diffdrive"}, .commands = {kWheelTorques, kMotorVoltages}, .measures = {kPoseSignal, kVelocitySignal}}};
 }
+
+}  // namespace
+
+ControllerCatalog::Entry FuzzyT1Entry() { return KindEntry(FuzzyKind::kType1); }
+ControllerCatalog::Entry FuzzyIt2Entry() { return KindEntry(FuzzyKind::kIntervalType2); }
 
 }  // namespace wmrlab

@@ -120,4 +120,8 @@ class FuzzySlipController final : public SchemaTunedController {
   bool first_tick_ = true;
 };
 
+// `fuzzy-t1` and `fuzzy-it2` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry FuzzyT1Entry();
+ControllerCatalog::Entry FuzzyIt2Entry();
+
 }  // namespace wmrlab

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <memory>
 
-#include "sim/diffdrive_plant.h"
-
 namespace wmrlab {
 
 const ParameterSchema& KanayamaController::Schema() {
@@ -21,14 +19,7 @@ const ParameterSchema& KanayamaController::Schema() {
 
 KanayamaController::KanayamaController(const nlohmann::json& params, const ControllerContext& context)
     : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()) {
-  // [v, ω] fed to a torque-driven robot as wheel torques would run, and mean nothing.
-  if (dynamic_cast<const DiffDrivePlant*>(&context.plant)) {
-    const nlohmann::json type = "kanayama";
-    throw ValidationError("/controller/type",
-                          "must command the plant's inputs: kanayama commands [v, ω] but diffdrive takes wheel torques "
-                          "(use kanayama as the outer of a cascade)",
-                          &type);
-  }
+  (void)context;  // a kinematic law: nothing to read from the plant (KanayamaEntry declares which it drives)
   ReadTunables();
 }
 
@@ -58,18 +49,12 @@ void KanayamaController::Compute(const ControllerInput& in, ControllerOutput& ou
   out.diagnostics[2] = error.z();
 }
 
-void RegisterKanayamaController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "kanayama";
-  entry.description =
+ControllerCatalog::Entry KanayamaEntry() {
+  return ControllerEntry<KanayamaController>(
+      "kanayama", {.plants = {"unicycle", "velcmd"}, .commands = {kBodyVelocities}, .measures = {kPoseSignal}},
       "C0: Kanayama's kinematic tracking law v = v_r cos θ_e + k1 x_e, ω = ω_r + k2 v_r y_e + k3 sin θ_e "
       "(Kanayama 1990; paper 000's terminal controller). Commands [v, ω]: drives the unicycle, or is the "
-      "outer law of a cascade on the dynamic robot.";
-  entry.schema = KanayamaController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<KanayamaController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "outer law of a cascade on the dynamic robot.");
 }
 
 }  // namespace wmrlab

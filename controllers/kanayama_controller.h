@@ -11,8 +11,8 @@
 // Inputs: the observed pose and the ReferencePoint (pose, v_r, ω_r); it ignores
 // ControllerInput::desired.
 // Output: command [v (m/s), ω (rad/s)] — the input of the `unicycle` plant, or the desired
-// velocity of a cascade's inner loop. Built directly for the torque-driven `diffdrive` it throws
-// a ValidationError at /controller/type (use it as a cascade's outer there).
+// velocity of a cascade's inner loop. Its catalog entry declares the plants it drives (unicycle,
+// velcmd), so the catalog refuses the torque-driven `diffdrive` (use it as a cascade's outer there).
 // Parameters:
 //   k1 [1/s], k2 [1/m²], k3 [1/s]  > 0, tunable
 //   period [s]  control period, default 0.01 (0 = every integration step)
@@ -53,5 +53,8 @@ class KanayamaController final : public SchemaTunedController {
   double max_speed_ = 0.0;
   double max_turn_rate_ = 0.0;
 };
+
+// `kanayama` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry KanayamaEntry();
 
 }  // namespace wmrlab

@@ -76,18 +76,11 @@ void OpenLoopController::Compute(const ControllerInput& in, ControllerOutput& ou
   out.diagnostics[0] = static_cast<double>(row);
 }
 
-void RegisterOpenLoopController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "open-loop";
-  entry.description =
+ControllerCatalog::Entry OpenLoopEntry() {
+  return ControllerEntry<OpenLoopController>(
+      "open-loop", {},  // no needs: it plays whatever the plant takes
       "Plays a table of plant inputs {\"commands\": [[t, u0, u1, ...], ...]} with a zero-order hold: each "
-      "row from its t to the next row's, the last row for ever after, zeros before the first row.";
-  entry.schema = OpenLoopController::Schema();
-  entry.resolve = &OpenLoopController::Resolve;
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<OpenLoopController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "row from its t to the next row's, the last row for ever after, zeros before the first row.");
 }
 
 }  // namespace wmrlab

@@ -48,4 +48,7 @@ class OpenLoopController final : public SchemaTunedController {
   std::vector<Eigen::VectorXd> commands_;   // row_k[1..]
 };
 
+// `open-loop` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry OpenLoopEntry();
+
 }  // namespace wmrlab

@@ -259,20 +259,14 @@ void RmpcController::ComputeFromError(const Eigen::Vector3d& e0, const Reference
   report.solve_time_us = MicrosecondsSince(start);
 }
 
-void RegisterRmpcController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "rmpc";
-  entry.description =
+ControllerCatalog::Entry RmpcEntry() {
+  return ControllerEntry<RmpcController>(
+      "rmpc", {.plants = {"unicycle", "velcmd"}, .commands = {kBodyVelocities}, .measures = {kPoseSignal}},
       "C1: robust tube MPC for the unicycle's tracking error (paper 000, Algorithm 1, eqs. 5-10): single shooting over "
       "N intervals of δ on the exact error map, cost of eq. 9 (or a tracking reading), input tube |v|/a + |ω|/b ≤ "
       "λ_tube, terminal set k1|x_e| + k2|y_e| ≤ aλ_tube (hard, soft or none). NLopt SLSQP with exact gradients "
       "(or MMA, CCSAQ, COBYLA), or a Gauss-Newton real-time iteration; warm start from the shifted plan; every "
-      "solution checked, the Kanayama law scaled into the tube as first guess and fallback. Command [v, ω].";
-  entry.schema = RmpcController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<RmpcController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "solution checked, the Kanayama law scaled into the tube as first guess and fallback. Command [v, ω].");
 }
 
 }  // namespace wmrlab

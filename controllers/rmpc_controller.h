@@ -79,7 +79,7 @@ class RmpcController final : public SchemaTunedController {
  public:
   RmpcController(const nlohmann::json& params, const ControllerContext& context);
 
-  // The declaration the registry, the catalog and live tuning read.
+  // The declaration the controller catalog and live tuning read.
   static const ParameterSchema& Schema();
 
   std::string type() const override { return "rmpc"; }
@@ -123,5 +123,8 @@ class RmpcController final : public SchemaTunedController {
   bool have_plan_ = false;
   std::vector<double> candidate_;  // the solve's iterate
 };
+
+// `rmpc` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry RmpcEntry();
 
 }  // namespace wmrlab

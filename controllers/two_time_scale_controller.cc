@@ -35,19 +35,7 @@ nlohmann::json TwoTimeScaleController::Resolve(const nlohmann::json& params, con
 TwoTimeScaleController::TwoTimeScaleController(const nlohmann::json& params, const ControllerContext& context)
     : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()), epsilon_(params.at("epsilon").get<double>()) {
-  const auto model = DiffDriveModelOf(context.plant);
-  if (!model) {
-    const nlohmann::json type = context.plant.type();
-    throw ValidationError("/plant/type", "must be diffdrive for controller two-time-scale (it inverts its dynamics)",
-                          &type);
-  }
-  if (!context.plant.parameters().value("measure_velocity", false)) {
-    const nlohmann::json measured = false;
-    throw ValidationError("/plant/params/measure_velocity",
-                          "must be true for controller two-time-scale (its estimator compares z = [v, ω] with ẑ)",
-                          &measured);
-  }
-  model_ = *model;
+  model_ = DiffDriveModelOf(context.plant);
   input_matrix_inverse_ = model_.InputMatrix().inverse();
   step_ = period_ > 0 ? period_ : context.dt;
   if (!(epsilon_ > 0.5 * step_)) {
@@ -84,7 +72,7 @@ std::vector<std::string> TwoTimeScaleController::diagnostic_names() const {
                                     "disturbance_estimate_omega",
                                     "tau_d_estimate_right",
                                     "tau_d_estimate_left"};
-  if (true_disturbance_.present()) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
+  true_disturbance_.AppendNames(names);
   return names;
 }
 
@@ -142,27 +130,16 @@ void TwoTimeScaleController::Compute(const ControllerInput& in, ControllerOutput
                        l[0], l[1], filtered_[0], filtered_[1], -filtered_[0], -filtered_[1], torque_estimate[0],
                        torque_estimate[1]})
     out.diagnostics[k++] = value;
-  if (true_disturbance_.present()) {
-    const Eigen::Vector2d truth = true_disturbance_.TorqueAt(in.observation.t);
-    out.diagnostics[k++] = truth[0];
-    out.diagnostics[k++] = truth[1];
-  }
+  true_disturbance_.Write(in.observation.t, out.diagnostics, k);
 }
 
-void RegisterTwoTimeScaleController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "two-time-scale";
-  entry.description =
+ControllerCatalog::Entry TwoTimeScaleEntry() {
+  return ControllerEntry<TwoTimeScaleController>(
+      "two-time-scale", {.plants = {"diffdrive"}, .commands = {kWheelTorques, kMotorVoltages}, .measures = {kPoseSignal, kVelocitySignal}},
       "C4 (paper 000 section A, paper 001 eqs. 9-10): Kanayama virtual velocity, backstepped computed torque "
       "u = u* + l with a fast disturbance estimator l = (ẑ − z)/ε, dẑ/dt = −(ẑ − z)/ε + u, and an optional "
       "low-pass filter on l (Fig. 4 no filter, Fig. 5 with filter). diffdrive with measured velocity; records "
-      "the disturbance estimate next to a given true disturbance.";
-  entry.schema = TwoTimeScaleController::Schema();
-  entry.resolve = &TwoTimeScaleController::Resolve;
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<TwoTimeScaleController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "the disturbance estimate next to a given true disturbance.");
 }
 
 }  // namespace wmrlab

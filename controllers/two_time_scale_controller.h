@@ -92,4 +92,7 @@ class TwoTimeScaleController final : public SchemaTunedController {
   bool first_tick_ = true;
 };
 
+// `two-time-scale` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry TwoTimeScaleEntry();
+
 }  // namespace wmrlab

@@ -39,7 +39,7 @@ const ParameterSchema& WmmImpedanceController::Schema() {
 
 WmmImpedanceController::WmmImpedanceController(const nlohmann::json& params, const ControllerContext& context)
     : SchemaTunedController(Schema(), params),
-      model_(RequireWmm(context, "dcic")),
+      model_(WmmGeometryOf(context.plant)),
       period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()) {
   step_ = period_ > 0 ? period_ : context.dt;
@@ -75,9 +75,7 @@ std::vector<std::string> WmmImpedanceController::diagnostic_names() const {
 }
 
 void WmmImpedanceController::Reset(const Observation& first, const ReferencePoint&) {
-  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
-  ReadJointState(first, q, rate);
-  reference_.Reset(first.pose.z(), q[0], q[1]);
+  ResetJointReference(first, reference_);
   estimator_.Reset(first);
   offset_.setZero();
   offset_rate_.setZero();
@@ -87,17 +85,9 @@ void WmmImpedanceController::Reset(const Observation& first, const ReferencePoin
 
 void WmmImpedanceController::Compute(const ControllerInput& in, ControllerOutput& out) {
   Vector4 measured_q, measured_rate;
-  if (!ReadJointState(in.observation, measured_q, measured_rate)) {
-    out.failed = true;
-    out.failure_message = "dcic: the observation carries no joint state (plant wmm required)";
-    return;
-  }
-  const JointReference& r = reference_.Update(in.reference);
-  if (!r.valid) {
-    out.failed = true;
-    out.failure_message = "dcic: the reference has no end-effector target (use involute-helix)";
-    return;
-  }
+  const JointReference* tick = StartWmmTick("dcic", in, reference_, measured_q, measured_rate, out);
+  if (!tick) return;
+  const JointReference& r = *tick;
   // Inner loop's estimator: the first tick starts from the measurement itself.
   if (!first_tick_ && !estimator_.Step(in.observation, last_torque_)) {
     out.failed = true;
@@ -150,19 +140,13 @@ void WmmImpedanceController::Compute(const ControllerInput& in, ControllerOutput
   for (int i = 0; i < 3; ++i) out.diagnostics[k++] = inner_error[i];
 }
 
-void RegisterWmmImpedanceController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "dcic";
-  entry.description =
+ControllerCatalog::Entry WmmImpedanceEntry() {
+  return ControllerEntry<WmmImpedanceController>(
+      "dcic", {.plants = {"wmm"}, .commands = {kJointTorques}, .measures = {kJointStateSignal, kEndEffectorSensors}},
       "C6 (paper 003 section III): dual closed-loop impedance control of the wmm. Outer loop M_i dx'' + C_i dx' + "
       "K_i dx = F_d - F_f corrects the end-effector reference (compliant directions), inner loop the sliding-mode "
       "law (boundary layer by default) on the corrected joint reference, fed by an extended Kalman filter over "
-      "encoders, rates, an end-effector accelerometer and a force sensor, with the estimated force compensated.";
-  entry.schema = WmmImpedanceController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<WmmImpedanceController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "encoders, rates, an end-effector accelerometer and a force sensor, with the estimated force compensated.");
 }
 
 }  // namespace wmrlab

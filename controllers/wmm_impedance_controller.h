@@ -71,4 +71,7 @@ class WmmImpedanceController final : public SchemaTunedController {
   bool first_tick_ = true;
 };
 
+// `dcic` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry WmmImpedanceEntry();
+
 }  // namespace wmrlab

@@ -19,7 +19,7 @@ const ParameterSchema& WmmPidController::Schema() {
 }
 
 WmmPidController::WmmPidController(const nlohmann::json& params, const ControllerContext& context)
-    : SchemaTunedController(Schema(), params), model_(RequireWmm(context, "pid")), period_(params.at("period").get<double>()) {
+    : SchemaTunedController(Schema(), params), model_(WmmGeometryOf(context.plant)), period_(params.at("period").get<double>()) {
   step_ = period_ > 0 ? period_ : context.dt;
   reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(), step_);
   gravity_compensation_ = params.at("gravity_compensation").get<bool>();
@@ -35,25 +35,15 @@ void WmmPidController::ReadTunables() {
 std::vector<std::string> WmmPidController::diagnostic_names() const { return WmmReferenceDiagnosticNames(); }
 
 void WmmPidController::Reset(const Observation& first, const ReferencePoint&) {
-  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
-  ReadJointState(first, q, rate);
-  reference_.Reset(first.pose.z(), q[0], q[1]);
+  ResetJointReference(first, reference_);
   integral_.setZero();
 }
 
 void WmmPidController::Compute(const ControllerInput& in, ControllerOutput& out) {
   Vector4 q, rate;
-  if (!ReadJointState(in.observation, q, rate)) {
-    out.failed = true;
-    out.failure_message = "pid: the observation carries no joint state (plant wmm required)";
-    return;
-  }
-  const JointReference& r = reference_.Update(in.reference);
-  if (!r.valid) {
-    out.failed = true;
-    out.failure_message = "pid: the reference has no end-effector target (use involute-helix)";
-    return;
-  }
+  const JointReference* tick = StartWmmTick("pid", in, reference_, q, rate, out);
+  if (!tick) return;
+  const JointReference& r = *tick;
   const Vector4 error = r.q - q, error_rate = r.rate - rate;
   integral_ += step_ * error;
   Vector4 torque = kp_ * error + ki_ * integral_ + kd_ * error_rate;
@@ -66,18 +56,12 @@ void WmmPidController::Compute(const ControllerInput& in, ControllerOutput& out)
   WriteReferenceDiagnostics(r, q, out.diagnostics);
 }
 
-void RegisterWmmPidController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "pid";
-  entry.description =
+ControllerCatalog::Entry WmmPidEntry() {
+  return ControllerEntry<WmmPidController>(
+      "pid", {.plants = {"wmm"}, .commands = {kJointTorques}, .measures = {kJointStateSignal}},
       "C6 (paper 003, section IV baseline): joint-space PID tau = kp e + ki int(e) + kd e' on q = [theta_R, "
       "theta_L, theta_1, theta_2] of the wmm, q_r from the inverse kinematics of the end-effector reference "
-      "(joint 1 held at joint1_target, joint 2 from the height, the platform carries the horizontal path).";
-  entry.schema = WmmPidController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<WmmPidController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "(joint 1 held at joint1_target, joint 2 from the height, the platform carries the horizontal path).");
 }
 
 }  // namespace wmrlab

@@ -46,4 +46,7 @@ class WmmPidController final : public SchemaTunedController {
   Vector4 integral_ = Vector4::Zero();
 };
 
+// `pid` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry WmmPidEntry();
+
 }  // namespace wmrlab

@@ -59,7 +59,7 @@ const ParameterSchema& WmmSlidingModeController::Schema() {
 
 WmmSlidingModeController::WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context)
     : SchemaTunedController(Schema(), params),
-      model_(RequireWmm(context, "smc")),
+      model_(WmmGeometryOf(context.plant)),
       period_(params.at("period").get<double>()),
       model_scale_(params.at("model_scale").get<double>()),
       gains_(ReadSlidingModeGains(params)) {
@@ -74,24 +74,14 @@ std::vector<std::string> WmmSlidingModeController::diagnostic_names() const {
 }
 
 void WmmSlidingModeController::Reset(const Observation& first, const ReferencePoint&) {
-  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
-  ReadJointState(first, q, rate);
-  reference_.Reset(first.pose.z(), q[0], q[1]);
+  ResetJointReference(first, reference_);
 }
 
 void WmmSlidingModeController::Compute(const ControllerInput& in, ControllerOutput& out) {
   Vector4 q, rate;
-  if (!ReadJointState(in.observation, q, rate)) {
-    out.failed = true;
-    out.failure_message = "smc: the observation carries no joint state (plant wmm required)";
-    return;
-  }
-  const JointReference& r = reference_.Update(in.reference);
-  if (!r.valid) {
-    out.failed = true;
-    out.failure_message = "smc: the reference has no end-effector target (use involute-helix)";
-    return;
-  }
+  const JointReference* tick = StartWmmTick("smc", in, reference_, q, rate, out);
+  if (!tick) return;
+  const JointReference& r = *tick;
   WmmTerms terms;
   model_.Evaluate(in.observation.pose, q[2], q[3], rate, terms);
   Vector4 surface;
@@ -102,18 +92,12 @@ void WmmSlidingModeController::Compute(const ControllerInput& in, ControllerOutp
 
 void WmmSlidingModeController::ReadTunables() { gains_ = ReadSlidingModeGains(params_); }
 
-void RegisterWmmSlidingModeController(ControllerRegistry& registry) {
-  ControllerRegistry::Entry entry;
-  entry.name = "smc";
-  entry.description =
+ControllerCatalog::Entry WmmSlidingModeEntry() {
+  return ControllerEntry<WmmSlidingModeController>(
+      "smc", {.plants = {"wmm"}, .commands = {kJointTorques}, .measures = {kJointStateSignal}},
       "C6 (paper 003 eqs. 15-17): joint-space sliding mode on the wmm, s = Lambda1 e' + Lambda2 e, tau = M~ q_s'' + "
       "C~ q_s' + G~ + R sgn(s) (R = diag(150, 150, 50, 50)), or sat(s/phi) with a boundary layer; q_r from the "
-      "inverse kinematics of the end-effector reference.";
-  entry.schema = WmmSlidingModeController::Schema();
-  entry.make = [](const nlohmann::json& params, const ControllerContext& context) -> std::unique_ptr<Controller> {
-    return std::make_unique<WmmSlidingModeController>(params, context);
-  };
-  registry.Add(std::move(entry));
+      "inverse kinematics of the end-effector reference.");
 }
 
 }  // namespace wmrlab

@@ -67,4 +67,7 @@ class WmmSlidingModeController final : public SchemaTunedController {
   WmmJointReference reference_;
 };
 
+// `smc` in the controller catalog (controllers/controller_catalog.cc).
+ControllerCatalog::Entry WmmSlidingModeEntry();
+
 }  // namespace wmrlab

@@ -77,6 +77,12 @@ void DiffDrivePlant::SaturateInput(Eigen::VectorXd& u) const {
   }
 }
 
+PlantPorts DiffDrivePlant::ports() const {
+  PlantPorts ports{params_.model.motors ? kMotorVoltages : kWheelTorques, {kPoseSignal}};
+  if (params_.measure_velocity) ports.measured.push_back(kVelocitySignal);
+  return ports;
+}
+
 void DiffDrivePlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
                              Observation& out) const {
   ObservePoseAndVelocity(t, x, params_.measure_velocity, noise, index, out);
@@ -114,8 +120,8 @@ DiffDriveModel ReadDiffDriveModel(const nlohmann::json& p) {
   return m;
 }
 
-void RegisterDiffDrivePlant(PlantRegistry& registry) {
-  PlantRegistry::Entry entry;
+PlantCatalog::Entry DiffDrivePlantEntry() {
+  PlantCatalog::Entry entry;
   entry.name = "diffdrive";
   entry.description =
       "P2: dynamic differential drive, M nu' + C(nu) nu + F(nu) = B (tau - tau_d), q' = S(q) nu; input wheel "
@@ -158,7 +164,7 @@ void RegisterDiffDrivePlant(PlantRegistry& registry) {
     params.measure_velocity = p.at("measure_velocity").get<bool>();
     return std::make_unique<DiffDrivePlant>(params, p);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

@@ -24,6 +24,7 @@
 
 #include <Eigen/Core>
 
+#include "sim/catalog.h"
 #include "sim/plant.h"
 
 namespace wmrlab {
@@ -100,6 +101,7 @@ class DiffDrivePlant final : public Plant {
   const std::vector<std::string>& state_names() const override;
   const std::vector<std::string>& input_names() const override;
   const nlohmann::json& parameters() const override { return resolved_params_; }
+  PlantPorts ports() const override;  // wheel torques or motor voltages; pose (and velocity)
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -125,5 +127,8 @@ class DiffDrivePlant final : public Plant {
 // The model from the plant's resolved parameters (the schema's names), for the plant and for the
 // controllers' nominal models of it.
 DiffDriveModel ReadDiffDriveModel(const nlohmann::json& params);
+
+// P2 `diffdrive` in the plant catalog (sim/plant_catalog.cc).
+PlantCatalog::Entry DiffDrivePlantEntry();
 
 }  // namespace wmrlab

@@ -257,84 +257,77 @@ std::function<json(const json&, const std::string&, ValidationIssues&)> RoutingR
 }
 
 template <typename Signal>
-void AddRouted(DisturbanceRegistry& registry, std::string name, std::string description,
-               std::vector<ParameterSpec> specific) {
-  DisturbanceRegistry::Entry entry;
-  entry.name = name;
-  entry.description = std::move(description);
-  entry.schema = SchemaWith(std::move(specific));
-  entry.resolve = RoutingResolve(entry.schema);
-  entry.make = [name](const json& params, std::uint64_t, int) -> std::unique_ptr<Disturbance> {
-    return std::make_unique<RoutedDisturbance<Signal>>(name, params);
-  };
-  registry.Add(std::move(entry));
+DisturbanceCatalog::Entry RoutedEntry(std::string name, std::string description, std::vector<ParameterSpec> specific) {
+  ParameterSchema schema = SchemaWith(std::move(specific));
+  DisturbanceCatalog::Resolve resolve = RoutingResolve(schema);
+  return {name, std::move(description), std::move(schema),
+          [name](const json& params, std::uint64_t, int) -> std::unique_ptr<Disturbance> {
+            return std::make_unique<RoutedDisturbance<Signal>>(name, params);
+          },
+          std::move(resolve)};
 }
 
 }  // namespace
 
-void RegisterDisturbances(DisturbanceRegistry& registry) {
-  AddRouted<SineSignal>(registry, "sine", "A sinusoid offset + amplitude · sin(frequency · t + phase) on the chosen target.",
-                        {Real("amplitude", 1.0, "N·m, m/s or rad/s (by target)", "amplitude of the sinusoid"),
-                         Real("frequency", 1.0, "rad/s", "angular frequency"),
-                         Real("phase", 0.0, "rad", "phase at t = 0"),
-                         Real("offset", 0.0, "N·m, m/s or rad/s (by target)", "constant added to the sinusoid")});
-  AddRouted<StepSignal>(registry, "step", "A step: `before` for t < time, `after` from t = time on.",
-                        {AtLeast(Real("time", 1.0, "s", "time of the step"), 0.0),
-                         Real("before", 0.0, "N·m, m/s or rad/s (by target)", "value before the step"),
-                         Real("after", 1.0, "N·m, m/s or rad/s (by target)", "value from the step on")});
-  AddRouted<ConstantSignal>(registry, "constant", "A constant bias on the chosen target.",
-                            {Real("value", 0.0, "N·m, m/s or rad/s (by target)", "the constant value")});
+DisturbanceCatalog::Entry SineDisturbanceEntry() {
+  return RoutedEntry<SineSignal>("sine", "A sinusoid offset + amplitude · sin(frequency · t + phase) on the chosen target.",
+                                 {Real("amplitude", 1.0, "N·m, m/s or rad/s (by target)", "amplitude of the sinusoid"),
+                                  Real("frequency", 1.0, "rad/s", "angular frequency"),
+                                  Real("phase", 0.0, "rad", "phase at t = 0"),
+                                  Real("offset", 0.0, "N·m, m/s or rad/s (by target)", "constant added to the sinusoid")});
+}
 
-  {
-    DisturbanceRegistry::Entry entry;
-    entry.name = "gaussian";
-    entry.description =
-        "Sample-and-hold Gaussian noise mean + std · N(0, 1): a fresh independent draw every `hold` "
-        "seconds on each channel, from a counter-based stream of the run's seed and this entry's list "
-        "position, so it is a pure function of t and reproducible.";
-    entry.schema = SchemaWith({Real("mean", 0.0, "N·m, m/s or rad/s (by target)", "mean of the noise"),
-                               AtLeast(Real("std", 0.1, "N·m, m/s or rad/s (by target)", "standard deviation"), 0.0),
-                               Positive(Real("hold", 0.01, "s", "how long each draw is held (correlation time)"))});
-    entry.resolve = RoutingResolve(entry.schema);
-    entry.make = [](const json& params, std::uint64_t seed, int index) -> std::unique_ptr<Disturbance> {
-      return std::make_unique<GaussianDisturbance>(params, seed, index);
-    };
-    registry.Add(std::move(entry));
-  }
-  {
-    DisturbanceRegistry::Entry entry;
-    entry.name = "random-walk";
-    entry.description =
-        "A seeded random walk, continuous in time: knots every `hold` seconds, w_k = clamp(w_{k-1} + "
-        "intensity · sqrt(hold) · N(0, 1), ±limit) from w_0 = start, linear in between; an independent walk "
-        "per channel from the run's seed and this entry's list position, reproducible and a pure function of "
-        "t. Paper 004's slowly varying wheel slip (target slip).";
-    entry.schema = SchemaWith({Real("start", 0.0, "N·m, m/s or rad/s (by target)", "value at t = 0"),
-                               AtLeast(Real("intensity", 0.01, "(by target)/sqrt(s)",
-                                            "diffusion: the walk's standard deviation grows as intensity · sqrt(t)"),
-                                       0.0),
-                               Positive(Real("hold", 0.5, "s", "time between knots")),
-                               AtLeast(Real("limit", 0.0, "N·m, m/s or rad/s (by target)",
-                                            "the walk is clamped to ±limit; 0 = unbounded"),
-                                       0.0)});
-    entry.resolve = RoutingResolve(entry.schema);
-    entry.make = [](const json& params, std::uint64_t seed, int index) -> std::unique_ptr<Disturbance> {
-      return std::make_unique<RandomWalkDisturbance>(params, seed, index);
-    };
-    registry.Add(std::move(entry));
-  }
-  {
-    DisturbanceRegistry::Entry entry;
-    entry.name = "paper000-torque";
-    entry.description =
-        "Paper 000's wheel torque disturbance τ_d = scale · [sin(t/20), 2 sin(t/20)] N·m on the [right, "
-        "left] wheels (Sect. 4).";
-    entry.schema = ParameterSchema{Real("scale", 1.0, "", "multiplies the paper's disturbance")};
-    entry.make = [](const json& params, std::uint64_t, int) -> std::unique_ptr<Disturbance> {
-      return std::make_unique<Paper000TorqueDisturbance>(params);
-    };
-    registry.Add(std::move(entry));
-  }
+DisturbanceCatalog::Entry StepDisturbanceEntry() {
+  return RoutedEntry<StepSignal>("step", "A step: `before` for t < time, `after` from t = time on.",
+                                 {AtLeast(Real("time", 1.0, "s", "time of the step"), 0.0),
+                                  Real("before", 0.0, "N·m, m/s or rad/s (by target)", "value before the step"),
+                                  Real("after", 1.0, "N·m, m/s or rad/s (by target)", "value from the step on")});
+}
+
+DisturbanceCatalog::Entry ConstantDisturbanceEntry() {
+  return RoutedEntry<ConstantSignal>("constant", "A constant bias on the chosen target.",
+                                     {Real("value", 0.0, "N·m, m/s or rad/s (by target)", "the constant value")});
+}
+
+DisturbanceCatalog::Entry GaussianDisturbanceEntry() {
+  ParameterSchema schema =
+      SchemaWith({Real("mean", 0.0, "N·m, m/s or rad/s (by target)", "mean of the noise"),
+                  AtLeast(Real("std", 0.1, "N·m, m/s or rad/s (by target)", "standard deviation"), 0.0),
+                  Positive(Real("hold", 0.01, "s", "how long each draw is held (correlation time)"))});
+  DisturbanceCatalog::Resolve resolve = RoutingResolve(schema);
+  return {"gaussian",
+          "Sample-and-hold Gaussian noise mean + std · N(0, 1): a fresh independent draw every `hold` "
+          "seconds on each channel, from a counter-based stream of the run's seed and this entry's list "
+          "position, so it is a pure function of t and reproducible.",
+          std::move(schema), DisturbanceCatalog::Constructor<GaussianDisturbance>(), std::move(resolve)};
+}
+
+DisturbanceCatalog::Entry RandomWalkDisturbanceEntry() {
+  ParameterSchema schema = SchemaWith(
+      {Real("start", 0.0, "N·m, m/s or rad/s (by target)", "value at t = 0"),
+       AtLeast(Real("intensity", 0.01, "(by target)/sqrt(s)",
+                    "diffusion: the walk's standard deviation grows as intensity · sqrt(t)"),
+               0.0),
+       Positive(Real("hold", 0.5, "s", "time between knots")),
+       AtLeast(Real("limit", 0.0, "N·m, m/s or rad/s (by target)", "the walk is clamped to ±limit; 0 = unbounded"),
+               0.0)});
+  DisturbanceCatalog::Resolve resolve = RoutingResolve(schema);
+  return {"random-walk",
+          "A seeded random walk, continuous in time: knots every `hold` seconds, w_k = clamp(w_{k-1} + "
+          "intensity · sqrt(hold) · N(0, 1), ±limit) from w_0 = start, linear in between; an independent walk "
+          "per channel from the run's seed and this entry's list position, reproducible and a pure function of "
+          "t. Paper 004's slowly varying wheel slip (target slip).",
+          std::move(schema), DisturbanceCatalog::Constructor<RandomWalkDisturbance>(), std::move(resolve)};
+}
+
+DisturbanceCatalog::Entry Paper000TorqueDisturbanceEntry() {
+  return {"paper000-torque",
+          "Paper 000's wheel torque disturbance τ_d = scale · [sin(t/20), 2 sin(t/20)] N·m on the [right, "
+          "left] wheels (Sect. 4).",
+          ParameterSchema{Real("scale", 1.0, "", "multiplies the paper's disturbance")},
+          [](const json& params, std::uint64_t, int) -> std::unique_ptr<Disturbance> {
+            return std::make_unique<Paper000TorqueDisturbance>(params);
+          }};
 }
 
 }  // namespace wmrlab

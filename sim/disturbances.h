@@ -1,5 +1,5 @@
 #pragma once
-// The built-in disturbances (registered by RegisterDisturbances, sim/catalog.h).
+// The built-in disturbances (listed in sim/disturbance_catalog.cc).
 //
 // Each is a scalar signal s(t) routed into one field of PlantDisturbance:
 //   target "torque"    -> τ_d [right, left] wheel torques [N·m]   (2 channels)
@@ -22,6 +22,8 @@
 
 #include <cstdint>
 
+#include "sim/catalog.h"
+
 namespace wmrlab {
 
 // The noise stream of a gaussian disturbance: list position `index` in the scenario and
@@ -29,5 +31,13 @@ namespace wmrlab {
 inline std::uint64_t GaussianDisturbanceStream(int index, int channel) {
   return 0xD15700000000ULL + static_cast<std::uint64_t>(index) * 16U + static_cast<std::uint64_t>(channel);
 }
+
+// The entries of the disturbance catalog (sim/disturbance_catalog.cc), one per signal above.
+DisturbanceCatalog::Entry SineDisturbanceEntry();
+DisturbanceCatalog::Entry StepDisturbanceEntry();
+DisturbanceCatalog::Entry ConstantDisturbanceEntry();
+DisturbanceCatalog::Entry GaussianDisturbanceEntry();
+DisturbanceCatalog::Entry RandomWalkDisturbanceEntry();
+DisturbanceCatalog::Entry Paper000TorqueDisturbanceEntry();
 
 }  // namespace wmrlab

@@ -1,12 +1,17 @@
 #pragma once
-// Name -> factory tables with each entry's parameter declaration. Plants, references and
-// disturbances register in sim/catalog.cc, controllers in controllers/controller_catalog.cc; the catalog
-// the dashboard builds its forms from is these tables serialised.
+// Name -> factory tables with each entry's parameter declaration: the catalogs of plants,
+// references and disturbances (sim/catalog.h) and of controllers (controllers/controller_catalog.h).
+// The catalog the dashboard builds its forms from is these tables serialised.
+//
+// A module contributes entries by value (e.g. `PlantCatalog::Entry UnicyclePlantEntry()` in
+// sim/unicycle_plant.h); the catalog's .cc lists them, one line each.
 
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -15,21 +20,48 @@
 
 namespace wmrlab {
 
-template <typename Product, typename... Context>
-class Registry {
+// The Declaration of a table whose entries declare nothing beyond their parameters.
+struct NothingDeclared {
+  nlohmann::json ToJson() const { return nullptr; }
+};
+
+template <typename Product, typename Declaration, typename... Context>
+class FactoryTable {
  public:
+  // Builds from parameters that the entry's resolve returned (already checked).
+  using Make = std::function<std::unique_ptr<Product>(const nlohmann::json& params, Context... context)>;
+  // Checks the raw params beyond the schema (nested objects, cross-field rules) and returns them
+  // resolved.
+  using Resolve = std::function<nlohmann::json(const nlohmann::json& params, const std::string& pointer,
+                                               ValidationIssues& issues)>;
+
   struct Entry {
+    Entry() = default;
+    Entry(std::string entry_name, std::string entry_description, ParameterSchema entry_schema, Make entry_make,
+          Resolve entry_resolve = nullptr, Declaration entry_declares = {})
+        : name(std::move(entry_name)), description(std::move(entry_description)), schema(std::move(entry_schema)),
+          make(std::move(entry_make)), resolve(std::move(entry_resolve)), declares(std::move(entry_declares)) {}
+
     std::string name;
     std::string description;  // one paragraph: what it is, which paper and equation
     ParameterSchema schema;
-    // Builds from parameters that Resolve() returned (already checked).
-    std::function<std::unique_ptr<Product>(const nlohmann::json& params, Context... context)> make;
-    // Optional: checks the raw params beyond the schema (nested objects, cross-field rules) and
-    // returns them resolved. Defaults to schema.Resolve.
-    std::function<nlohmann::json(const nlohmann::json& params, const std::string& pointer,
-                                 ValidationIssues& issues)>
-        resolve;
+    Make make;
+    Resolve resolve;  // optional; null means schema.Resolve
+    Declaration declares;  // what the table's checks read about the entry (controllers: their needs)
   };
+
+  // The Make of a type constructed as T(params, context...).
+  template <typename T>
+  static Make Constructor() {
+    return [](const nlohmann::json& params, Context... context) -> std::unique_ptr<Product> {
+      return std::make_unique<T>(params, context...);
+    };
+  }
+
+  FactoryTable() = default;
+  explicit FactoryTable(std::vector<Entry> entries) {
+    for (auto& entry : entries) Add(std::move(entry));
+  }
 
   void Add(Entry entry) {
     std::string name = entry.name;
@@ -79,10 +111,15 @@ class Registry {
     return {{"type", entry->name}, {"params", std::move(resolved)}};
   }
 
+  // [{name, description, parameters}, ...], with "needs" where the entry declares any.
   nlohmann::json CatalogJson() const {
     nlohmann::json out = nlohmann::json::array();
-    for (const auto& [name, entry] : entries_)
-      out.push_back({{"name", name}, {"description", entry.description}, {"parameters", entry.schema.ToJson()}});
+    for (const auto& [name, entry] : entries_) {
+      nlohmann::json item = {{"name", name}, {"description", entry.description}, {"parameters", entry.schema.ToJson()}};
+      nlohmann::json declared = entry.declares.ToJson();
+      if (!declared.is_null()) item["needs"] = std::move(declared);
+      out.push_back(std::move(item));
+    }
     return out;
   }
 

@@ -158,6 +158,29 @@ void GroupPlant::SaturateInput(Eigen::VectorXd& u) const {
   }
 }
 
+std::vector<FormationLink> ReadFormationLinks(const nlohmann::json& params) {
+  std::vector<FormationLink> links;
+  for (const auto& robot : params.at("robots")) {
+    FormationLink link;
+    if (robot.contains("leader")) {
+      link.leader = robot.at("leader").get<int>();
+      link.distance = robot.at("distance").get<double>();
+      link.bearing = robot.at("bearing").get<double>();
+    }
+    links.push_back(link);
+  }
+  return links;
+}
+
+PlantPorts GroupPlant::ports() const {
+  PlantPorts ports = robot(0).ports();
+  for (int k = 1; k < robot_count(); ++k)
+    if (robot(k).ports().command != ports.command) ports.command = "mixed inputs";
+  ports.command += " per robot";
+  ports.measured.push_back(kRobotPosesSignal);
+  return ports;
+}
+
 void GroupPlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
                          Observation& out) const {
   const int n = robot_count();
@@ -217,8 +240,8 @@ void GroupPlant::Outputs(double t, const Eigen::VectorXd& x, std::span<double> o
   out[next] = MinimumDistance(poses_);
 }
 
-void RegisterGroupPlant(PlantRegistry& registry) {
-  PlantRegistry::Entry entry;
+PlantCatalog::Entry GroupPlantEntry() {
+  PlantCatalog::Entry entry;
   entry.name = "group";
   entry.description =
       "P5: a group of robots (paper 001): robot 0 follows the reference, every other robot keeps a distance L and a "
@@ -229,21 +252,13 @@ void RegisterGroupPlant(PlantRegistry& registry) {
   entry.resolve = &Resolve;
   entry.make = [](const nlohmann::json& p) -> std::unique_ptr<Plant> {
     std::vector<std::unique_ptr<Plant>> robots;
-    std::vector<FormationLink> links;
     for (const auto& robot : p.at("robots")) {
       const auto& spec = robot.at("plant");
       robots.push_back(Plants().Find(spec.at("type").get<std::string>())->make(spec.at("params")));
-      FormationLink link;
-      if (robot.contains("leader")) {
-        link.leader = robot.at("leader").get<int>();
-        link.distance = robot.at("distance").get<double>();
-        link.bearing = robot.at("bearing").get<double>();
-      }
-      links.push_back(link);
     }
-    return std::make_unique<GroupPlant>(std::move(robots), std::move(links), p);
+    return std::make_unique<GroupPlant>(std::move(robots), ReadFormationLinks(p), p);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

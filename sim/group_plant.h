@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/catalog.h"
 #include "sim/plant.h"
 
 namespace wmrlab {
@@ -34,6 +35,10 @@ struct FormationLink {
   double distance = 0.0;  // L [m]
   double bearing = 0.0;   // ψ [rad], from the leader's heading, counter-clockwise
 };
+
+// The links of a group's resolved parameters, robot by robot (also what formation controllers
+// read, controllers/models/plant_models.h).
+std::vector<FormationLink> ReadFormationLinks(const nlohmann::json& params);
 
 // The slot of a follower of `leader_pose` (see above).
 Eigen::Vector3d FormationSlot(const Eigen::Vector3d& leader_pose, const FormationLink& link);
@@ -49,6 +54,8 @@ class GroupPlant final : public Plant {
   const std::vector<std::string>& state_names() const override { return state_names_; }
   const std::vector<std::string>& input_names() const override { return input_names_; }
   const nlohmann::json& parameters() const override { return resolved_params_; }
+  // Each member's command kind + " per robot" when all agree; the lead's signals and robot poses.
+  PlantPorts ports() const override;
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -85,5 +92,8 @@ class GroupPlant final : public Plant {
   mutable std::vector<Observation> member_observation_;
   mutable Eigen::VectorXd poses_;
 };
+
+// P5 `group` in the plant catalog (sim/plant_catalog.cc).
+PlantCatalog::Entry GroupPlantEntry();
 
 }  // namespace wmrlab

@@ -45,9 +45,9 @@ ReferencePoint InvoluteHelixReference::At(double t) const {
   return point;
 }
 
-void RegisterInvoluteHelixReference(ReferenceRegistry& registry) {
+ReferenceCatalog::Entry InvoluteHelixReferenceEntry() {
   const InvoluteHelixParams d;
-  ReferenceRegistry::Entry entry;
+  ReferenceCatalog::Entry entry;
   entry.name = "involute-helix";
   entry.description =
       "An involute of a circle rising along z (paper 003 Fig. 3), for an end effector: p_h = p_0 + a R(psi_0 - u_0) "
@@ -75,7 +75,7 @@ void RegisterInvoluteHelixReference(ReferenceRegistry& registry) {
     params.ramp_time = p.at("ramp_time").get<double>();
     return std::make_unique<InvoluteHelixReference>(params);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "sim/catalog.h"
 #include "sim/reference.h"
 
 namespace wmrlab {
@@ -40,5 +41,8 @@ class InvoluteHelixReference final : public Reference {
  private:
   InvoluteHelixParams p_;
 };
+
+// `involute-helix` in the reference catalog (sim/reference_catalog.cc).
+ReferenceCatalog::Entry InvoluteHelixReferenceEntry();
 
 }  // namespace wmrlab

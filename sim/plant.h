@@ -25,6 +25,26 @@ struct SensorNoise {
   bool active() const { return position_std > 0 || heading_std > 0 || velocity_std > 0; }
 };
 
+// What a controller can rely on about a plant: what its input vector is and which signals each
+// Observation carries. Controllers declare what they need in the same words (ControllerNeeds,
+// controllers/controller_catalog.h); one check compares the two before a controller is built.
+struct PlantPorts {
+  std::string command;                // one of the kinds below
+  std::vector<std::string> measured;  // some of the signals below
+};
+
+// The words of PlantPorts. Command kinds:
+inline constexpr const char* kBodyVelocities = "body velocities";  // [v, ω] (unicycle; velcmd's references)
+inline constexpr const char* kWheelTorques = "wheel torques";      // [τ_R, τ_L] (diffdrive)
+inline constexpr const char* kMotorVoltages = "motor voltages";    // [u_R, u_L] armature voltages (diffdrive, motors)
+inline constexpr const char* kJointTorques = "joint torques";      // [τ_R, τ_L, τ_1, τ_2] (wmm)
+// Signals:
+inline constexpr const char* kPoseSignal = "pose";                 // Observation::pose
+inline constexpr const char* kVelocitySignal = "velocity";         // Observation::velocity = [v, ω]
+inline constexpr const char* kJointStateSignal = "joint state";    // the wmm's q, q̇ in Observation::extra
+inline constexpr const char* kEndEffectorSensors = "end-effector sensors";  // the wmm's accelerometer, force
+inline constexpr const char* kRobotPosesSignal = "robot poses";    // a group's poses in Observation::extra
+
 class Plant {
  public:
   virtual ~Plant() = default;
@@ -35,8 +55,12 @@ class Plant {
   // Channel names for the state and the input, e.g. {"x","y","theta","v","omega"}, {"u0","u1"}.
   virtual const std::vector<std::string>& state_names() const = 0;
   virtual const std::vector<std::string>& input_names() const = 0;
-  // The resolved parameters (defaults filled in), as the run stores them.
+  // The resolved parameters (defaults filled in), as the run stores them; also what model-based
+  // controllers read the plant's nominal model from (controllers/models/plant_models.h).
   virtual const nlohmann::json& parameters() const = 0;
+  // What the input is and what the sensors report (see PlantPorts); a plant that declares
+  // nothing fits only controllers that ask for nothing.
+  virtual PlantPorts ports() const { return {}; }
 
   virtual Eigen::VectorXd InitialState() const = 0;
 

@@ -384,11 +384,6 @@ class WaypointsReference final : public Reference {
 
 using ResolveFunction = std::function<json(const json&, const std::string&, ValidationIssues&)>;
 
-template <typename Concrete>
-std::function<std::unique_ptr<Reference>(const json&)> Maker() {
-  return [](const json& params) -> std::unique_ptr<Reference> { return std::make_unique<Concrete>(params); };
-}
-
 // Resolves with the schema, then runs `check` on the resolved parameters if every key it needs
 // survived (a key that failed the schema is already reported; cross-field rules would only repeat it).
 ResolveFunction ResolveThen(ParameterSchema schema, std::vector<std::string> needed,
@@ -403,8 +398,10 @@ ResolveFunction ResolveThen(ParameterSchema schema, std::vector<std::string> nee
   };
 }
 
-void RegisterUnicycle(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+}  // namespace
+
+ReferenceCatalog::Entry UnicycleReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "unicycle";
   entry.description =
       "The path of a unicycle driven by constant speed v and turn rate ω from initial_pose (a circle of "
@@ -416,12 +413,12 @@ void RegisterUnicycle(ReferenceRegistry& registry) {
       Real("v", 0.015, "m/s", "constant forward speed v_r"),
       Real("omega", 0.04, "rad/s", "constant turn rate ω_r (counter-clockwise positive)"),
   };
-  entry.make = Maker<UnicycleReference>();
-  registry.Add(std::move(entry));
+  entry.make = ReferenceCatalog::Constructor<UnicycleReference>();
+  return entry;
 }
 
-void RegisterLine(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry LineReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "line";
   entry.description = "A straight line from `start` along `heading` at constant `speed` (0 = a fixed pose).";
   entry.schema = ParameterSchema{
@@ -429,12 +426,12 @@ void RegisterLine(ReferenceRegistry& registry) {
       Real("heading", 0.0, "rad", "direction of travel from the x axis"),
       AtLeast(Real("speed", 0.2, "m/s", "constant speed along the line"), 0.0),
   };
-  entry.make = Maker<LineReference>();
-  registry.Add(std::move(entry));
+  entry.make = ReferenceCatalog::Constructor<LineReference>();
+  return entry;
 }
 
-void RegisterCircle(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry CircleReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "circle";
   entry.description =
       "A circle [c_x + R cos(ω t + φ), c_y + R sin(ω t + φ)] at constant angular rate ω (> 0 counter-"
@@ -449,12 +446,12 @@ void RegisterCircle(ReferenceRegistry& registry) {
     if (p["rate"].get<double>() == 0.0)
       issues.Add(pointer + "/rate", "must be non-zero (a circle needs motion to have a heading)", &p["rate"]);
   });
-  entry.make = Maker<CircleReference>();
-  registry.Add(std::move(entry));
+  entry.make = ReferenceCatalog::Constructor<CircleReference>();
+  return entry;
 }
 
-void RegisterSine(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry SineReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "sine";
   entry.description =
       "A sine wave along x: x = x0 + v t, y = y0 + A sin(ω t). Paper 000's two-time-scale reference "
@@ -465,12 +462,12 @@ void RegisterSine(ReferenceRegistry& registry) {
       Real("amplitude", 1.0, "m", "amplitude A of the y oscillation"),
       Real("frequency", M_PI / 180.0, "rad/s", "angular frequency ω of the y oscillation"),
   };
-  entry.make = Maker<SineReference>();
-  registry.Add(std::move(entry));
+  entry.make = ReferenceCatalog::Constructor<SineReference>();
+  return entry;
 }
 
-void RegisterRectangle(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry RectangleReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "rectangle";
   entry.description =
       "Laps of a rectangle at constant speed, its corners rounded by quarter circles of corner_radius, "
@@ -493,12 +490,12 @@ void RegisterRectangle(ReferenceRegistry& registry) {
                                              "must be <= half the shorter side (" + std::to_string(limit) + " m)",
                                              &p["corner_radius"]);
                               });
-  entry.make = Maker<RectangleReference>();
-  registry.Add(std::move(entry));
+  entry.make = ReferenceCatalog::Constructor<RectangleReference>();
+  return entry;
 }
 
-void RegisterFigureEight(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry FigureEightReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "figure-eight";
   entry.description =
       "A lemniscate of Gerono x = c_x + a sin φ, y = c_y + (a/2) sin 2φ with φ = 2π t / period: a figure "
@@ -509,12 +506,12 @@ void RegisterFigureEight(ReferenceRegistry& registry) {
       Positive(Real("size", 1.0, "m", "half-width a: the curve spans [−a, a] in x and [−a/2, a/2] in y")),
       Positive(Real("period", 60.0, "s", "time for one full figure eight")),
   };
-  entry.make = Maker<FigureEightReference>();
-  registry.Add(std::move(entry));
+  entry.make = ReferenceCatalog::Constructor<FigureEightReference>();
+  return entry;
 }
 
-void RegisterWaypoints(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry WaypointsReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "waypoints";
   entry.description =
       "Straight legs through a list of points at constant speed, each corner rounded by a circular "
@@ -564,21 +561,8 @@ void RegisterWaypoints(ReferenceRegistry& registry) {
                        "must not make the path turn back on itself (turn must be < 179 degrees)", &points[i]);
         }
       });
-  entry.make = Maker<WaypointsReference>();
-  registry.Add(std::move(entry));
-}
-
-}  // namespace
-
-void RegisterReferences(ReferenceRegistry& registry) {
-  RegisterUnicycle(registry);
-  RegisterLine(registry);
-  RegisterCircle(registry);
-  RegisterSine(registry);
-  RegisterRectangle(registry);
-  RegisterFigureEight(registry);
-  RegisterWaypoints(registry);
-  RegisterSequenceReference(registry);
+  entry.make = ReferenceCatalog::Constructor<WaypointsReference>();
+  return entry;
 }
 
 }  // namespace wmrlab

@@ -1,11 +1,11 @@
 #pragma once
-// The built-in reference trajectories (registered by RegisterReferences, sim/catalog.h).
+// The built-in reference trajectories (listed in sim/reference_catalog.cc).
 //
 // Every reference is valid for all t ≥ 0 and reports, consistently with its pose,
 //   ṙ = [ẋ_r, ẏ_r], r̈ = [ẍ_r, ÿ_r], v_r = ‖ṙ‖, θ_r = atan2(ẏ_r, ẋ_r) (unwrapped: continuous in t),
 //   ω_r = (ẋ_r ÿ_r − ẏ_r ẍ_r) / v_r²,  v̇_r = ṙ·r̈ / v_r,  ω̇_r = (ẋ_r y⃛_r − ẏ_r x⃛_r) / v_r² − 2 ω_r v̇_r / v_r.
 // (`unicycle` and `line` may run backwards or stand still; there θ_r is the vehicle heading, see
-// below.) The types, one paragraph each in the registry description:
+// below.) The types, one paragraph each in the catalog description:
 //   unicycle      constant v, ω from an initial pose (paper 000's RMPC reference), closed form
 //   line          straight line at constant speed
 //   circle        centre, radius, signed angular rate, phase (paper 002's circle)
@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 
+#include "sim/catalog.h"
 #include "sim/types.h"
 
 namespace wmrlab {
@@ -75,5 +76,16 @@ class LineArcPath {
 // ω_r = speed·κ, v̇_r = ω̇_r = 0 (ω̇_r is a Dirac impulse at each curvature jump and is not reported).
 ReferencePoint PathReferencePoint(double t, const LineArcPath& path, double s, double speed,
                                   double heading_offset = 0.0);
+
+// The path references in the reference catalog (sim/reference_catalog.cc), defined in
+// sim/references.cc except `sequence` (sim/sequence_reference.cc).
+ReferenceCatalog::Entry UnicycleReferenceEntry();
+ReferenceCatalog::Entry LineReferenceEntry();
+ReferenceCatalog::Entry CircleReferenceEntry();
+ReferenceCatalog::Entry SineReferenceEntry();
+ReferenceCatalog::Entry RectangleReferenceEntry();
+ReferenceCatalog::Entry FigureEightReferenceEntry();
+ReferenceCatalog::Entry WaypointsReferenceEntry();
+ReferenceCatalog::Entry SequenceReferenceEntry();
 
 }  // namespace wmrlab

@@ -254,7 +254,7 @@ void ReadComponent(const json& root, const char* key, const RegistryType& regist
   out = ToComponent(registry.ResolveSpec(*it, pointer, issues));
 }
 
-void ReadDisturbances(const json& root, const DisturbanceRegistry& registry, std::vector<ComponentSpec>& out,
+void ReadDisturbances(const json& root, const DisturbanceCatalog& registry, std::vector<ComponentSpec>& out,
                       ValidationIssues& issues) {
   auto it = root.find("disturbances");
   if (it == root.end()) return;

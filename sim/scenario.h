@@ -90,16 +90,16 @@ struct ScenarioLimits {
 };
 
 // Resolves {"type", "params"} of the controller at `pointer`, recording issues; returns the
-// resolved {"type", "params"} or null when it could not (ControllerRegistry::ResolveSpec fits).
+// resolved {"type", "params"} or null when it could not (ControllerCatalog::ResolveSpec fits).
 using ControllerSpecResolver =
     std::function<nlohmann::json(const nlohmann::json& spec, const std::string& pointer, ValidationIssues& issues)>;
 
 // The registries a scenario's names are looked up in. Production code passes the built-in
 // ones (Plants(), References(), Disturbances()); tests may pass registries of their own.
 struct ScenarioCatalog {
-  const PlantRegistry& plants;
-  const ReferenceRegistry& references;
-  const DisturbanceRegistry& disturbances;
+  const PlantCatalog& plants;
+  const ReferenceCatalog& references;
+  const DisturbanceCatalog& disturbances;
   ControllerSpecResolver resolve_controller;
 };
 

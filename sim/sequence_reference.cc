@@ -15,6 +15,7 @@
 
 #include "sim/catalog.h"
 #include "sim/parameters.h"
+#include "sim/references.h"
 
 namespace wmrlab {
 
@@ -118,8 +119,8 @@ json ResolveSegments(const json& segments, const std::string& pointer, Validatio
 
 }  // namespace
 
-void RegisterSequenceReference(ReferenceRegistry& registry) {
-  ReferenceRegistry::Entry entry;
+ReferenceCatalog::Entry SequenceReferenceEntry() {
+  ReferenceCatalog::Entry entry;
   entry.name = "sequence";
   entry.description =
       "A reference that changes shape mid-run (paper 004): segments of other reference types, one after "
@@ -150,7 +151,7 @@ void RegisterSequenceReference(ReferenceRegistry& registry) {
   entry.make = [](const json& params) -> std::unique_ptr<Reference> {
     return std::make_unique<SequenceReference>(params);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

@@ -48,8 +48,8 @@ void UnicyclePlant::Observe(double t, const Eigen::VectorXd& x, const SensorNois
   out.velocity.resize(0);
 }
 
-void RegisterUnicyclePlant(PlantRegistry& registry) {
-  PlantRegistry::Entry entry;
+PlantCatalog::Entry UnicyclePlantEntry() {
+  PlantCatalog::Entry entry;
   entry.name = "unicycle";
   entry.description =
       "P1: kinematic unicycle x' = v cos(theta), y' = v sin(theta), theta' = omega; input [v, omega]. "
@@ -67,7 +67,7 @@ void RegisterUnicyclePlant(PlantRegistry& registry) {
     params.max_turn_rate = p.at("max_turn_rate").get<double>();
     return std::make_unique<UnicyclePlant>(params, p);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/catalog.h"
 #include "sim/plant.h"
 
 namespace wmrlab {
@@ -27,6 +28,7 @@ class UnicyclePlant final : public Plant {
   const std::vector<std::string>& state_names() const override;
   const std::vector<std::string>& input_names() const override;
   const nlohmann::json& parameters() const override { return resolved_params_; }
+  PlantPorts ports() const override { return {kBodyVelocities, {kPoseSignal}}; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -39,5 +41,8 @@ class UnicyclePlant final : public Plant {
   UnicycleParams params_;
   nlohmann::json resolved_params_;
 };
+
+// P1 `unicycle` in the plant catalog (sim/plant_catalog.cc).
+PlantCatalog::Entry UnicyclePlantEntry();
 
 }  // namespace wmrlab

@@ -82,6 +82,12 @@ void VelcmdPlant::SaturateInput(Eigen::VectorXd& u) const {
     if (params_.max_command[i] > 0) u[i] = std::clamp(u[i], -params_.max_command[i], params_.max_command[i]);
 }
 
+PlantPorts VelcmdPlant::ports() const {
+  PlantPorts ports{kBodyVelocities, {kPoseSignal}};
+  if (params_.measure_velocity) ports.measured.push_back(kVelocitySignal);
+  return ports;
+}
+
 void VelcmdPlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
                           Observation& out) const {
   ObservePoseAndVelocity(t, x, params_.measure_velocity, noise, index, out);
@@ -147,8 +153,8 @@ nlohmann::json ResolveVelcmd(const ParameterSchema& schema, const nlohmann::json
 
 }  // namespace
 
-void RegisterVelcmdPlant(PlantRegistry& registry) {
-  PlantRegistry::Entry entry;
+PlantCatalog::Entry VelcmdPlantEntry() {
+  PlantCatalog::Entry entry;
   entry.name = "velcmd";
   entry.description =
       "P3: velocity-commanded dynamic robot (paper 002 eq. 56): x' = v1 cos(phi), y' = v1 sin(phi), phi' = v2, "
@@ -192,7 +198,7 @@ void RegisterVelcmdPlant(PlantRegistry& registry) {
     params.measure_velocity = p.at("measure_velocity").get<bool>();
     return std::make_unique<VelcmdPlant>(params, p);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

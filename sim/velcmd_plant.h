@@ -33,6 +33,7 @@
 
 #include <Eigen/Core>
 
+#include "sim/catalog.h"
 #include "sim/plant.h"
 
 namespace wmrlab {
@@ -76,6 +77,7 @@ class VelcmdPlant final : public Plant {
   const std::vector<std::string>& state_names() const override;
   const std::vector<std::string>& input_names() const override;
   const nlohmann::json& parameters() const override { return resolved_params_; }
+  PlantPorts ports() const override;  // body velocities; pose (and velocity)
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -95,5 +97,8 @@ class VelcmdPlant final : public Plant {
   std::vector<VelcmdDynamics> step_dynamics_;  // dynamics after each payload step
   nlohmann::json resolved_params_;
 };
+
+// P3 `velcmd` in the plant catalog (sim/plant_catalog.cc).
+PlantCatalog::Entry VelcmdPlantEntry();
 
 }  // namespace wmrlab

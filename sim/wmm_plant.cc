@@ -256,8 +256,8 @@ WmmGeometry ReadWmmGeometry(const nlohmann::json& p) {
   return g;
 }
 
-void RegisterWmmPlant(PlantRegistry& registry) {
-  PlantRegistry::Entry entry;
+PlantCatalog::Entry WmmPlantEntry() {
+  PlantCatalog::Entry entry;
   entry.name = "wmm";
   entry.description =
       "P4: wheeled mobile manipulator (paper 003): differential-drive platform with a 2-link arm (joint 1 about "
@@ -292,7 +292,7 @@ void RegisterWmmPlant(PlantRegistry& registry) {
     params.force_noise_std = p.at("force_noise_std").get<double>();
     return std::make_unique<WmmPlant>(std::move(params), p);
   };
-  registry.Add(std::move(entry));
+  return entry;
 }
 
 }  // namespace wmrlab

@@ -45,6 +45,7 @@
 
 #include <Eigen/Core>
 
+#include "sim/catalog.h"
 #include "sim/plant.h"
 #include "sim/wmm_model.h"
 
@@ -87,6 +88,7 @@ class WmmPlant final : public Plant {
   const std::vector<std::string>& state_names() const override;
   const std::vector<std::string>& input_names() const override;
   const nlohmann::json& parameters() const override { return resolved_params_; }
+  PlantPorts ports() const override { return {kJointTorques, {kPoseSignal, kJointStateSignal, kEndEffectorSensors}}; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -123,5 +125,8 @@ class WmmPlant final : public Plant {
 // The geometry and inertias from the plant's resolved parameters (the schema's names), for the
 // plant and for the controllers' models of it.
 WmmGeometry ReadWmmGeometry(const nlohmann::json& params);
+
+// P4 `wmm` in the plant catalog (sim/plant_catalog.cc).
+PlantCatalog::Entry WmmPlantEntry();
 
 }  // namespace wmrlab

@@ -13,7 +13,7 @@ namespace {
 using nlohmann::json;
 
 ScenarioCatalog SimSideCatalog(const SimulationCatalogs& catalogs) {
-  const ControllerRegistry* controllers = &catalogs.controllers;
+  const ControllerCatalog* controllers = &catalogs.controllers;
   return {catalogs.plants, catalogs.references, catalogs.disturbances,
           [controllers](const json& spec, const std::string& pointer, ValidationIssues& issues) {
             return controllers->ResolveSpec(spec, pointer, issues);
@@ -90,7 +90,7 @@ Components MakeComponents(const Scenario& scenario, const SimulationCatalogs& ca
   if (controller_entry && parts.plant) {
     const ControllerContext context{*parts.plant, scenario.dt, scenario.seed};
     parts.controller = MakeOrRecord(
-        "/controller", [&] { return controller_entry->make(scenario.controller.params, context); }, issues);
+        "/controller", [&] { return MakeController(*controller_entry, scenario.controller.params, context); }, issues);
   }
   for (std::size_t i = 0; i < scenario.disturbances.size(); ++i) {
     const auto& spec = scenario.disturbances[i];

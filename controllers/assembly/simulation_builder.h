@@ -25,10 +25,10 @@ namespace wmrlab {
 
 // The registries a scenario is looked up in; BuiltInCatalogs() gives the production ones.
 struct SimulationCatalogs {
-  const PlantRegistry& plants;
-  const ReferenceRegistry& references;
-  const DisturbanceRegistry& disturbances;
-  const ControllerRegistry& controllers;
+  const PlantCatalog& plants;
+  const ReferenceCatalog& references;
+  const DisturbanceCatalog& disturbances;
+  const ControllerCatalog& controllers;
 };
 SimulationCatalogs BuiltInCatalogs();
 

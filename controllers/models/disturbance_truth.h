@@ -8,6 +8,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -47,6 +48,19 @@ class DisturbanceTruth {
     value_.Clear();
     disturbance_->AddTo(t, value_);
     return value_.torque;
+  }
+
+  // The diagnostics it records, last in the controller's list: tau_d_true_right, tau_d_true_left
+  // when present, none otherwise.
+  void AppendNames(std::vector<std::string>& names) const {
+    if (present()) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
+  }
+  // Writes τ_d at time t to out[k], out[k + 1] when present (the slots AppendNames named).
+  void Write(double t, Eigen::VectorXd& out, Eigen::Index k) {
+    if (!present()) return;
+    const Eigen::Vector2d truth = TorqueAt(t);
+    out[k] = truth[0];
+    out[k + 1] = truth[1];
   }
 
  private:

@@ -1,13 +1,27 @@
 #include "controllers/models/plant_models.h"
 
+#include <initializer_list>
+#include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "sim/parameters.h"
 
 namespace wmrlab {
 
-std::optional<DiffDriveModel> DiffDriveModelOf(const Plant& plant) {
-  if (plant.type() != "diffdrive") return std::nullopt;
+namespace {
+
+void RequireType(const Plant& plant, std::initializer_list<std::string_view> types, const char* reader) {
+  for (std::string_view type : types)
+    if (plant.type() == type) return;
+  throw std::invalid_argument(std::string(reader) + ": the plant is " + plant.type() +
+                              " (the controller's ControllerNeeds should have excluded it)");
+}
+
+}  // namespace
+
+DiffDriveModel DiffDriveModelOf(const Plant& plant) {
+  RequireType(plant, {"diffdrive"}, "DiffDriveModelOf");
   return ReadDiffDriveModel(plant.parameters());
 }
 
@@ -27,7 +41,8 @@ VelocityParameters VelocityParametersOf(const DiffDriveModel& model) {
   return p;
 }
 
-std::optional<VelocityLevelModel> VelocityLevelModelOf(const Plant& plant) {
+VelocityLevelModel VelocityLevelModelOf(const Plant& plant) {
+  RequireType(plant, {"velcmd", "diffdrive"}, "VelocityLevelModelOf");
   VelocityLevelModel model;
   if (plant.type() == "velcmd") {
     const nlohmann::json& p = plant.parameters();
@@ -35,12 +50,14 @@ std::optional<VelocityLevelModel> VelocityLevelModelOf(const Plant& plant) {
     for (const char* name : {"theta1", "theta2", "p1", "p2", "p3", "p4"}) model.parameters[i++] = p.at(name).get<double>();
     return model;
   }
-  if (const auto diffdrive = DiffDriveModelOf(plant)) {
-    model.mixing << 1.0, 1.0, 1.0, -1.0;
-    model.parameters = VelocityParametersOf(*diffdrive);
-    return model;
-  }
-  return std::nullopt;
+  model.mixing << 1.0, 1.0, 1.0, -1.0;
+  model.parameters = VelocityParametersOf(DiffDriveModelOf(plant));
+  return model;
+}
+
+std::vector<FormationLink> FormationLinksOf(const Plant& plant) {
+  RequireType(plant, {"group"}, "FormationLinksOf");
+  return ReadFormationLinks(plant.parameters());
 }
 
 }  // namespace wmrlab

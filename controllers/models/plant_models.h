@@ -17,12 +17,13 @@
 //     both:     p1 = m_c d/m̄,  p3 = m_c d/Ī
 // (derivation: m̄ v̇ = (τ_R + τ_L)/r + m_c d ω² − F_v,1 v, Ī ω̇ = b(τ_R − τ_L)/r − m_c d ω v − F_v,2 ω).
 
-#include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
 #include "sim/diffdrive_plant.h"
+#include "sim/group_plant.h"
 #include "sim/plant.h"
 
 namespace wmrlab {
@@ -35,10 +36,16 @@ struct VelocityLevelModel {
   VelocityParameters parameters = VelocityParameters::Zero();
 };
 
-// The DiffDriveModel of a plant of type "diffdrive", read from its parameters; nullopt otherwise.
-std::optional<DiffDriveModel> DiffDriveModelOf(const Plant& plant);
-// The velocity-level model of a velcmd or diffdrive plant; nullopt for other plants.
-std::optional<VelocityLevelModel> VelocityLevelModelOf(const Plant& plant);
+// The readers below are for controllers that declared the plant types they drive (ControllerNeeds,
+// controllers/controller_catalog.h), so the catalog has checked the type before the controller is
+// built; another plant is a programming error (std::invalid_argument).
+//
+// The DiffDriveModel of a plant of type "diffdrive", read from its parameters.
+DiffDriveModel DiffDriveModelOf(const Plant& plant);
+// The velocity-level model of a velcmd or diffdrive plant.
+VelocityLevelModel VelocityLevelModelOf(const Plant& plant);
+// Robot k's place in the formation of a plant of type "group" (link 0 is the lead's, leader -1).
+std::vector<FormationLink> FormationLinksOf(const Plant& plant);
 // The velocity-level parameters of a diffdrive model (see above).
 VelocityParameters VelocityParametersOf(const DiffDriveModel& model);
 

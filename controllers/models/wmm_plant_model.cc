@@ -1,22 +1,17 @@
 #include "controllers/models/wmm_plant_model.h"
 
+#include <stdexcept>
+
 #include "sim/parameters.h"
 #include "sim/wmm_plant.h"
 
 namespace wmrlab {
 
-std::optional<WmmGeometry> WmmGeometryOf(const Plant& plant) {
-  if (plant.type() != "wmm") return std::nullopt;
+WmmGeometry WmmGeometryOf(const Plant& plant) {
+  if (plant.type() != "wmm")
+    throw std::invalid_argument("WmmGeometryOf: the plant is " + plant.type() +
+                                " (the controller's ControllerNeeds should have excluded it)");
   return ReadWmmGeometry(plant.parameters());
-}
-
-WmmGeometry RequireWmm(const ControllerContext& context, const std::string& controller) {
-  const auto geometry = WmmGeometryOf(context.plant);
-  if (!geometry) {
-    const nlohmann::json type = context.plant.type();
-    throw ValidationError("/plant/type", "must be wmm for controller " + controller + " (paper 003's manipulator)", &type);
-  }
-  return *geometry;
 }
 
 bool ReadJointState(const Observation& observation, Vector4& q, Vector4& rate) {
@@ -24,6 +19,28 @@ bool ReadJointState(const Observation& observation, Vector4& q, Vector4& rate) {
   q = observation.extra.segment<4>(kObservationQ);
   rate = observation.extra.segment<4>(kObservationRates);
   return true;
+}
+
+void ResetJointReference(const Observation& first, WmmJointReference& reference) {
+  Vector4 q = Vector4::Zero(), rate = Vector4::Zero();
+  ReadJointState(first, q, rate);
+  reference.Reset(first.pose.z(), q[0], q[1]);
+}
+
+const JointReference* StartWmmTick(const char* controller, const ControllerInput& in, WmmJointReference& reference,
+                                   Vector4& q, Vector4& rate, ControllerOutput& out) {
+  if (!ReadJointState(in.observation, q, rate)) {
+    out.failed = true;
+    out.failure_message = std::string(controller) + ": the observation carries no joint state (plant wmm required)";
+    return nullptr;
+  }
+  const JointReference& r = reference.Update(in.reference);
+  if (!r.valid) {
+    out.failed = true;
+    out.failure_message = std::string(controller) + ": the reference has no end-effector target (use involute-helix)";
+    return nullptr;
+  }
+  return &r;
 }
 
 const std::vector<std::string>& WmmReferenceDiagnosticNames() {

@@ -4,7 +4,6 @@
 // an observation, and the reference diagnostics they all record.
 
 #include <algorithm>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,13 +16,23 @@
 
 namespace wmrlab {
 
-// The geometry of a plant of type "wmm"; nullopt for other plants.
-std::optional<WmmGeometry> WmmGeometryOf(const Plant& plant);
-// As above, or a ValidationError at /plant/type naming `controller`.
-WmmGeometry RequireWmm(const ControllerContext& context, const std::string& controller);
+// The geometry of a plant of type "wmm", read from its parameters. The wmm controllers declare
+// the plant type (ControllerNeeds), so the catalog has checked it; another plant is a
+// programming error (std::invalid_argument).
+WmmGeometry WmmGeometryOf(const Plant& plant);
 
 // q and q̇ from Observation::extra (sim/wmm_plant.h); false when the observation has none.
 bool ReadJointState(const Observation& observation, Vector4& q, Vector4& rate);
+
+// What every wmm controller does at Reset: restart the joint reference from the first
+// observation's heading and wheel angles.
+void ResetJointReference(const Observation& first, WmmJointReference& reference);
+
+// What every wmm controller does first in Compute: read q, q̇ and this tick's joint reference.
+// Null, with out.failed and a message naming `controller`, when the observation has no joint
+// state or the reference no end-effector target.
+const JointReference* StartWmmTick(const char* controller, const ControllerInput& in, WmmJointReference& reference,
+                                   Vector4& q, Vector4& rate, ControllerOutput& out);
 
 // Diagnostics every wmm controller records first: the joint reference, the platform reference
 // pose and the joint errors q_r − q.

@@ -91,16 +91,17 @@ class PoisonedVelocityPlant final : public Plant {
     out.velocity = Eigen::VectorXd::Constant(2, std::numeric_limits<double>::quiet_NaN());
   }
   bool WithinBounds(const Eigen::VectorXd& x) const override { return inner_->WithinBounds(x); }
+  PlantPorts ports() const override { return inner_->ports(); }
 
  private:
   std::unique_ptr<Plant> inner_;
 };
 
-// The registry entry of `name` (the scenario parser already checked it exists).
-template <typename Registry>
-const typename Registry::Entry& EntryOf(const Registry& registry, const std::string& name) {
+// The catalog entry of `name` (the scenario parser already checked it exists).
+template <typename Catalog>
+const typename Catalog::Entry& EntryOf(const Catalog& registry, const std::string& name) {
   const auto* entry = registry.Find(name);
-  if (!entry) throw std::runtime_error("no registry entry " + name);
+  if (!entry) throw std::runtime_error("no catalog entry " + name);
   return *entry;
 }
 
@@ -439,24 +440,13 @@ TEST(BacksteppingObserver, WithoutTheDisturbanceEstimateTheSameGainsLoseTheCircl
 }
 
 TEST(BacksteppingObserver, RefusesWhatItCannotDrive) {
-  const auto unicycle = MakePlant({{"type", "unicycle"}, {"params", json::object()}});
-  try {
-    MakeController({{"type", "backstepping-observer"}, {"params", json::object()}}, *unicycle);
-    FAIL();
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/type: must be diffdrive for controller backstepping-observer (its observer and law use the "
-                 "dynamic model), got \"unicycle\"");
-  }
-  const auto motors = MakePlant({{"type", "diffdrive"}, {"params", {{"motors", true}}}});
-  try {
-    MakeController({{"type", "backstepping-observer"}, {"params", json::object()}}, *motors);
-    FAIL();
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/params/motors: must be false for controller backstepping-observer (its law and proof are "
-                 "written for torque input), got true");
-  }
+  const json spec = {{"type", "backstepping-observer"}, {"params", json::object()}};
+  EXPECT_EQ(testing::Refusal(spec, {{"type", "unicycle"}}),
+            "/controller/type: must fit the scenario's plant (backstepping-observer drives plants diffdrive; the "
+            "plant is \"unicycle\"), got \"backstepping-observer\"");
+  EXPECT_EQ(testing::Refusal(spec, {{"type", "diffdrive"}, {"params", {{"motors", true}}}}),
+            "/controller/type: must fit the scenario's plant (backstepping-observer commands wheel torques; the "
+            "plant \"diffdrive\" takes motor voltages), got \"backstepping-observer\"");
   ValidationIssues issues;
   Controllers().ResolveSpec(
       {{"type", "backstepping-observer"},

@@ -141,19 +141,20 @@ TEST(Cascade, ConstructionProblemsOfThePartsAreReportedTogether) {
             "/controller/params/inner/params/commands/0: must have 3 numbers [t, then one per input of plant "
             "diffdrive], got [0.0,1.0,2.0,3.0]");
   EXPECT_EQ(ConstructionProblems(Cascade(), {{"type", "unicycle"}, {"params", json::object()}}),
-            "/plant/type: must be diffdrive for controller computed-torque (it inverts its dynamics), got \"unicycle\"");
+            "/controller/params/inner/type: must fit the scenario's plant (computed-torque drives plants diffdrive; "
+            "the plant is \"unicycle\"), got \"computed-torque\"");
 }
 
 TEST(Cascade, PartsInTheWrongRoleAreRefused) {
   // Computed torque needs the dynamic plant; the outer only sees a unicycle.
   EXPECT_EQ(ConstructionProblems(Cascade({{"outer", {{"type", "computed-torque"}, {"params", json::object()}}}}), kPlatform),
             "/controller/params/outer/type: must be a kinematic controller commanding [v, ω] (a cascade's outer sees "
-            "the robot as a unicycle; it said: /plant/type: must be diffdrive for controller computed-torque (it "
-            "inverts its dynamics), got \"unicycle\"), got \"computed-torque\"");
+            "the robot as a unicycle; it said: must fit the scenario's plant (computed-torque drives plants diffdrive; "
+            "the plant is \"unicycle\")), got \"computed-torque\"");
   // Kanayama as the inner would feed [v, ω] to the wheels as torques.
   EXPECT_EQ(ConstructionProblems(Cascade({{"inner", {{"type", "kanayama"}, {"params", json::object()}}}}), kPlatform),
-            "/controller/params/inner/type: must command the plant's inputs: kanayama commands [v, ω] but diffdrive "
-            "takes wheel torques (use kanayama as the outer of a cascade), got \"kanayama\"");
+            "/controller/params/inner/type: must fit the scenario's plant (kanayama drives plants unicycle, velcmd; "
+            "the plant is \"diffdrive\"), got \"kanayama\"");
 }
 
 TEST(Cascade, LiveChangesRouteToTheParts) {

@@ -1,5 +1,5 @@
 #pragma once
-// Test helper: builds a run from registry specs (as a scenario would) and records every sample.
+// Test helper: builds a run from catalog specs (as a scenario would) and records every sample.
 
 #include <fstream>
 #include <memory>
@@ -71,7 +71,7 @@ inline std::unique_ptr<Controller> MakeController(const nlohmann::json& spec, co
   ValidationIssues issues;
   const nlohmann::json resolved = Controllers().ResolveSpec(spec, "/controller", issues);
   issues.ThrowIfAny();
-  return Controllers().Find(resolved["type"])->make(resolved["params"], ControllerContext{plant, dt, seed});
+  return MakeController(*Controllers().Find(resolved["type"]), resolved["params"], ControllerContext{plant, dt, seed});
 }
 
 inline std::unique_ptr<Plant> MakePlant(const nlohmann::json& spec) {
@@ -79,6 +79,18 @@ inline std::unique_ptr<Plant> MakePlant(const nlohmann::json& spec) {
   const nlohmann::json resolved = Plants().ResolveSpec(spec, "/plant", issues);
   issues.ThrowIfAny();
   return Plants().Find(resolved["type"])->make(resolved["params"]);
+}
+
+// The ValidationError message of building `controller_spec` for the plant `plant_spec` (its
+// issues one per line), or "" when it builds: for the tests of what a controller refuses.
+inline std::string Refusal(const nlohmann::json& controller_spec, const nlohmann::json& plant_spec) {
+  const auto plant = MakePlant(plant_spec);
+  try {
+    MakeController(controller_spec, *plant);
+  } catch (const ValidationError& error) {
+    return error.what();
+  }
+  return "";
 }
 
 inline RecordedRun RunClosedLoop(const nlohmann::json& plant_spec, const nlohmann::json& reference_spec,

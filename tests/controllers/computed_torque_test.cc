@@ -104,23 +104,12 @@ TEST(ComputedTorque, ComputesTheLawFromTheNominalModel) {
 }
 
 TEST(ComputedTorque, RefusesPlantsItCannotInvert) {
-  const auto unicycle = testing::MakePlant({{"type", "unicycle"}, {"params", json::object()}});
-  try {
-    testing::MakeController(kComputedTorque, *unicycle);
-    FAIL() << "accepted a unicycle";
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/type: must be diffdrive for controller computed-torque (it inverts its dynamics), got \"unicycle\"");
-  }
-  const auto blind = testing::MakePlant({{"type", "diffdrive"}, {"params", {{"measure_velocity", false}}}});
-  try {
-    testing::MakeController(kComputedTorque, *blind);
-    FAIL() << "accepted a plant without velocity sensing";
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/params/measure_velocity: must be true for controller computed-torque (it feeds back the "
-                 "measured [v, ω]), got false");
-  }
+  EXPECT_EQ(testing::Refusal(kComputedTorque, {{"type", "unicycle"}, {"params", json::object()}}),
+            "/controller/type: must fit the scenario's plant (computed-torque drives plants diffdrive; the plant "
+            "is \"unicycle\"), got \"computed-torque\"");
+  EXPECT_EQ(testing::Refusal(kComputedTorque, {{"type", "diffdrive"}, {"params", {{"measure_velocity", false}}}}),
+            "/controller/type: must fit the scenario's plant (computed-torque reads velocity; the plant "
+            "\"diffdrive\" measures pose), got \"computed-torque\"");
 }
 
 TEST(ComputedTorque, ResetClearsTheIntegral) {

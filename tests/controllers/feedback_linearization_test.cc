@@ -180,24 +180,13 @@ TEST(FeedbackLinearization, AdaptiveLawsFollowSigmaModificationAndResetRestoresT
 }
 
 TEST(FeedbackLinearization, RefusesPlantsItCannotLinearize) {
-  const auto unicycle = MakePlant({{"type", "unicycle"}, {"params", json::object()}});
-  try {
-    MakeController({{"type", "arfl-pid"}, {"params", json::object()}}, *unicycle);
-    FAIL() << "accepted a unicycle";
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/type: must be velcmd or diffdrive for controller arfl-pid (it linearises their velocity-level "
-                 "dynamics), got \"unicycle\"");
-  }
-  const auto blind = MakePlant({{"type", "velcmd"}, {"params", {{"measure_velocity", false}}}});
-  try {
-    MakeController({{"type", "fl"}, {"params", json::object()}}, *blind);
-    FAIL() << "accepted a plant without velocity sensing";
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/params/measure_velocity: must be true for controller fl (feedback linearisation needs the "
-                 "measured [v, ω]: paper 002's Assumption 1), got false");
-  }
+  EXPECT_EQ(testing::Refusal({{"type", "arfl-pid"}, {"params", json::object()}}, {{"type", "unicycle"}}),
+            "/controller/type: must fit the scenario's plant (arfl-pid drives plants velcmd, diffdrive; the plant "
+            "is \"unicycle\"), got \"arfl-pid\"");
+  EXPECT_EQ(testing::Refusal({{"type", "fl"}, {"params", json::object()}},
+                             {{"type", "velcmd"}, {"params", {{"measure_velocity", false}}}}),
+            "/controller/type: must fit the scenario's plant (fl reads velocity; the plant \"velcmd\" measures "
+            "pose), got \"fl\"");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -359,7 +359,7 @@ TEST(FormationDmpc, RefusesPlantsItCannotDrive) {
     FAIL() << "formation-dmpc on a diffdrive robot was accepted";
   } catch (const ValidationError& error) {
     EXPECT_EQ(error.issues().at(0).pointer, "/controller/type") << error.what();
-    EXPECT_NE(std::string(error.what()).find("robot 1 of type diffdrive"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("commands body velocities per robot; the plant \"group\" takes mixed inputs per robot"), std::string::npos) << error.what();
   }
 }
 

@@ -92,8 +92,8 @@ TEST(Kanayama, RefusesToDriveWheelTorquesDirectly) {
     FAIL() << "kanayama accepted the diffdrive";
   } catch (const ValidationError& error) {
     EXPECT_STREQ(error.what(),
-                 "/controller/type: must command the plant's inputs: kanayama commands [v, ω] but diffdrive takes "
-                 "wheel torques (use kanayama as the outer of a cascade), got \"kanayama\"");
+                 "/controller/type: must fit the scenario's plant (kanayama drives plants unicycle, velcmd; the plant "
+                 "is \"diffdrive\"), got \"kanayama\"");
   }
 }
 

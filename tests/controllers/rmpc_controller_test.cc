@@ -24,7 +24,7 @@ constexpr double kTube = 0.0542;  // paper 000's Ω_tube: |x_e| + |y_e| < 0.0542
 constexpr double kLambda = 0.6636;
 const Eigen::Vector3d kRobotStart(0.4, -0.2, -M_PI / 2);
 
-// Paper 000's reference through the production registry: a unicycle driving v_r = 0.015 m/s,
+// Paper 000's reference through the production catalog: a unicycle driving v_r = 0.015 m/s,
 // ω_r = 0.04 rad/s from [0, 0, π/3].
 std::unique_ptr<Reference> PaperReference() {
   ValidationIssues issues;

@@ -180,23 +180,13 @@ TEST(TwoTimeScale, SinePresetsTrackAndTheFilterLowersChattering) {
 }
 
 TEST(TwoTimeScale, RefusesWhatItCannotRun) {
-  const auto unicycle = MakePlant({{"type", "unicycle"}, {"params", json::object()}});
-  try {
-    MakeController({{"type", "two-time-scale"}, {"params", json::object()}}, *unicycle);
-    FAIL();
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/type: must be diffdrive for controller two-time-scale (it inverts its dynamics), got \"unicycle\"");
-  }
-  const auto blind = MakePlant({{"type", "diffdrive"}, {"params", {{"measure_velocity", false}}}});
-  try {
-    MakeController({{"type", "two-time-scale"}, {"params", json::object()}}, *blind);
-    FAIL();
-  } catch (const ValidationError& error) {
-    EXPECT_STREQ(error.what(),
-                 "/plant/params/measure_velocity: must be true for controller two-time-scale (its estimator compares "
-                 "z = [v, ω] with ẑ), got false");
-  }
+  const json spec = {{"type", "two-time-scale"}, {"params", json::object()}};
+  EXPECT_EQ(testing::Refusal(spec, {{"type", "unicycle"}}),
+            "/controller/type: must fit the scenario's plant (two-time-scale drives plants diffdrive; the plant is "
+            "\"unicycle\"), got \"two-time-scale\"");
+  EXPECT_EQ(testing::Refusal(spec, {{"type", "diffdrive"}, {"params", {{"measure_velocity", false}}}}),
+            "/controller/type: must fit the scenario's plant (two-time-scale reads velocity; the plant "
+            "\"diffdrive\" measures pose), got \"two-time-scale\"");
   const auto plant = MakePlant({{"type", "diffdrive"}, {"params", json::object()}});
   try {
     MakeController({{"type", "two-time-scale"}, {"params", {{"epsilon", 0.004}, {"period", 0.01}}}}, *plant);

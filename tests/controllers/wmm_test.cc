@@ -105,7 +105,7 @@ TEST(WmmControllers, RefuseAPlantThatIsNotAWmm) {
       ParseScenario(scenario);
       ADD_FAILURE() << controller << " accepted a velcmd plant";
     } catch (const ValidationError& e) {
-      EXPECT_NE(std::string(e.what()).find("must be wmm"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("drives plants wmm; the plant is \"velcmd\""), std::string::npos) << e.what();
     }
   }
   EXPECT_EQ(preset["plant"]["type"], "wmm");

@@ -23,10 +23,10 @@ using ::testing::UnorderedElementsAreArray;
 // Registries with a few entries whose schemas exercise every kind of check. The factories are
 // never called: parsing only resolves parameters.
 struct TestCatalog {
-  PlantRegistry plants;
-  ReferenceRegistry references;
-  DisturbanceRegistry disturbances;
-  Registry<Controller> controllers;
+  PlantCatalog plants;
+  ReferenceCatalog references;
+  DisturbanceCatalog disturbances;
+  FactoryTable<Controller, NothingDeclared> controllers;
 
   TestCatalog() {
     plants.Add({"unicycle", "kinematic test plant",

@@ -95,9 +95,9 @@ class TestController final : public Controller {
 };
 
 struct TestCatalogs {
-  ReferenceRegistry references;
-  DisturbanceRegistry disturbances;
-  ControllerRegistry controllers;
+  ReferenceCatalog references;
+  DisturbanceCatalog disturbances;
+  ControllerCatalog controllers;
 
   TestCatalogs() {
     references.Add({"line", "straight line along x", ParameterSchema{Real("speed", 0.5, "m/s", "")},
