@@ -1,3 +1,4 @@
+// Over 500 lines: the seven path references share the line-arc path code, and each entry sits next to its class.
 #include "sim/references.h"
 
 #include <algorithm>
