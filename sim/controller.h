@@ -59,6 +59,9 @@ class Controller {
   virtual int command_size() const = 0;
   // Names of the extra values written to ControllerOutput::diagnostics, e.g. "mpc_cost".
   virtual std::vector<std::string> diagnostic_names() const { return {}; }
+  // The SI unit of each diagnostic, same order ("1" dimensionless); a list shorter than the
+  // names (the default: empty) leaves the rest "" (unknown). Read once, for the channel layout.
+  virtual std::vector<std::string> diagnostic_units() const { return {}; }
   // True for controllers that solve an optimisation problem each tick and fill
   // ControllerOutput::solver; the loop then records the solver channels and metrics.
   virtual bool reports_solver() const { return false; }

@@ -16,24 +16,24 @@ Eigen::Vector2d DiffDriveModel::Friction(const Eigen::Vector2d& nu) const {
                          coulomb_friction[1] * std::tanh(nu[1] / kSmoothing));
 }
 
+namespace {
+// The wheel torques [τ_right, τ_left], or the armature voltages with motors.
+DeclaredPlant::Channels DiffDriveChannels(bool motors) {
+  const std::string input_unit = motors ? "V" : "N·m";
+  return {.state = {{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
+          .input = {{"u0", input_unit}, {"u1", input_unit}}};
+}
+}  // namespace
+
 DiffDrivePlant::DiffDrivePlant(DiffDriveParams params, nlohmann::json resolved_params)
-    : params_(std::move(params)), resolved_params_(std::move(resolved_params)) {
+    : DeclaredPlant("diffdrive", DiffDriveChannels(params.model.motors), std::move(resolved_params)),
+      params_(std::move(params)) {
   const DiffDriveModel& m = params_.model;
   inverse_inertia_ = m.Inertia().cwiseInverse();
   inverse_radius_ = 1.0 / m.r;
   half_track_over_radius_ = m.b / m.r;
   coriolis_coefficient_ = m.m_c * m.d;
   has_friction_ = !m.viscous_friction.isZero() || !m.coulomb_friction.isZero();
-}
-
-const std::vector<std::string>& DiffDrivePlant::state_names() const {
-  static const std::vector<std::string> names = {"x", "y", "theta", "v", "omega"};
-  return names;
-}
-
-const std::vector<std::string>& DiffDrivePlant::input_names() const {
-  static const std::vector<std::string> names = {"u0", "u1"};
-  return names;
 }
 
 Eigen::VectorXd DiffDrivePlant::InitialState() const {

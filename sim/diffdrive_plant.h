@@ -91,15 +91,9 @@ struct DiffDriveParams {
   bool measure_velocity = true;
 };
 
-class DiffDrivePlant final : public Plant {
+class DiffDrivePlant final : public DeclaredPlant {
  public:
   DiffDrivePlant(DiffDriveParams params, nlohmann::json resolved_params);
-  std::string type() const override { return "diffdrive"; }
-  int state_size() const override { return 5; }
-  int input_size() const override { return 2; }
-  const std::vector<std::string>& state_names() const override;
-  const std::vector<std::string>& input_names() const override;
-  const nlohmann::json& parameters() const override { return resolved_params_; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -114,7 +108,6 @@ class DiffDrivePlant final : public Plant {
 
  private:
   DiffDriveParams params_;
-  nlohmann::json resolved_params_;
   // Derivative() is the innermost loop (four calls per RK4 step): constants of the model are
   // computed once here instead of on every call.
   Eigen::Vector2d inverse_inertia_;

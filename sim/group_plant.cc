@@ -100,6 +100,25 @@ nlohmann::json Resolve(const nlohmann::json& params, const std::string& pointer,
   return resolved;
 }
 
+// The members' channels, each prefixed with its robot (the lead keeps the bare names), then
+// the formation errors of the followers and the smallest distance between two robots.
+DeclaredPlant::Channels GroupChannels(const std::vector<std::unique_ptr<Plant>>& robots) {
+  DeclaredPlant::Channels channels;
+  const auto add = [](const std::string& prefix, const std::vector<std::string>& names,
+                      const std::vector<std::string>& units, std::vector<PlantChannel>& out) {
+    for (std::size_t i = 0; i < names.size(); ++i) out.push_back({prefix + names[i], i < units.size() ? units[i] : ""});
+  };
+  for (std::size_t k = 0; k < robots.size(); ++k) {
+    const Plant& member = *robots[k];
+    const PlantChannelLists units = member.channel_units();
+    add(Prefix(static_cast<int>(k)), member.state_names(), units.state, channels.state);
+    add(Prefix(static_cast<int>(k)), member.input_names(), units.input, channels.input);
+    if (k > 0) channels.output.push_back({"formation_error_r" + std::to_string(k), "m"});
+  }
+  channels.output.push_back({"min_distance", "m"});
+  return channels;
+}
+
 }  // namespace
 
 Eigen::Vector3d FormationSlot(const Eigen::Vector3d& leader_pose, const FormationLink& link) {
@@ -110,28 +129,27 @@ Eigen::Vector3d FormationSlot(const Eigen::Vector3d& leader_pose, const Formatio
 
 GroupPlant::GroupPlant(std::vector<std::unique_ptr<Plant>> robots, std::vector<FormationLink> links,
                        nlohmann::json resolved_params)
-    : robots_(std::move(robots)), links_(std::move(links)), resolved_params_(std::move(resolved_params)) {
+    : DeclaredPlant("group", GroupChannels(robots), std::move(resolved_params)),
+      robots_(std::move(robots)),
+      links_(std::move(links)) {
   const int n = robot_count();
+  int state_offset = 0, input_offset = 0;
   for (int k = 0; k < n; ++k) {
     const Plant& member = robot(k);
-    state_offsets_.push_back(state_size_);
-    input_offsets_.push_back(input_size_);
-    state_size_ += member.state_size();
-    input_size_ += member.input_size();
-    for (const auto& name : member.state_names()) state_names_.push_back(Prefix(k) + name);
-    for (const auto& name : member.input_names()) input_names_.push_back(Prefix(k) + name);
-    if (k > 0) output_names_.push_back("formation_error_r" + std::to_string(k));
+    state_offsets_.push_back(state_offset);
+    input_offsets_.push_back(input_offset);
+    state_offset += member.state_size();
+    input_offset += member.input_size();
     member_state_.emplace_back(Eigen::VectorXd::Zero(member.state_size()));
     member_input_.emplace_back(Eigen::VectorXd::Zero(member.input_size()));
     member_derivative_.emplace_back(Eigen::VectorXd::Zero(member.state_size()));
     member_observation_.emplace_back();
   }
-  output_names_.push_back("min_distance");
   poses_.setZero(3 * n);
 }
 
 Eigen::VectorXd GroupPlant::InitialState() const {
-  Eigen::VectorXd x(state_size_);
+  Eigen::VectorXd x(state_size());
   for (int k = 0; k < robot_count(); ++k) x.segment(state_offset(k), robot(k).state_size()) = robot(k).InitialState();
   return x;
 }

@@ -38,17 +38,11 @@ struct FormationLink {
 // The slot of a follower of `leader_pose` (see above).
 Eigen::Vector3d FormationSlot(const Eigen::Vector3d& leader_pose, const FormationLink& link);
 
-class GroupPlant final : public Plant {
+class GroupPlant final : public DeclaredPlant {
  public:
   GroupPlant(std::vector<std::unique_ptr<Plant>> robots, std::vector<FormationLink> links,
              nlohmann::json resolved_params);
 
-  std::string type() const override { return "group"; }
-  int state_size() const override { return state_size_; }
-  int input_size() const override { return input_size_; }
-  const std::vector<std::string>& state_names() const override { return state_names_; }
-  const std::vector<std::string>& input_names() const override { return input_names_; }
-  const nlohmann::json& parameters() const override { return resolved_params_; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -58,7 +52,6 @@ class GroupPlant final : public Plant {
   Eigen::Vector3d Pose(const Eigen::VectorXd& x) const override { return RobotPose(x, 0); }
   bool WithinBounds(const Eigen::VectorXd& x) const override;
   double KineticEnergy(const Eigen::VectorXd& x) const override;
-  const std::vector<std::string>& output_names() const override { return output_names_; }
   void Outputs(double t, const Eigen::VectorXd& x, std::span<double> out) const override;
 
   int robot_count() const { return static_cast<int>(robots_.size()); }
@@ -76,10 +69,7 @@ class GroupPlant final : public Plant {
  private:
   std::vector<std::unique_ptr<Plant>> robots_;
   std::vector<FormationLink> links_;
-  nlohmann::json resolved_params_;
-  int state_size_ = 0, input_size_ = 0;
   std::vector<int> state_offsets_, input_offsets_;
-  std::vector<std::string> state_names_, input_names_, output_names_;
   // Scratch for the members' whole-vector interfaces (see the header comment).
   mutable std::vector<Eigen::VectorXd> member_state_, member_input_, member_derivative_;
   mutable std::vector<Observation> member_observation_;

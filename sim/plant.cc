@@ -1,6 +1,7 @@
 #include "sim/plant.h"
 
 #include <cmath>
+#include <utility>
 
 namespace wmrlab {
 
@@ -29,6 +30,24 @@ void ObservePoseAndVelocity(double t, const Eigen::VectorXd& x, bool measure_vel
       out.velocity[1] += noise.velocity_std * noise.stream.Gaussian(5 * index + 4);
     }
   }
+}
+
+namespace {
+void Split(const std::vector<PlantChannel>& channels, std::vector<std::string>& names, std::vector<std::string>& units) {
+  for (const auto& channel : channels) {
+    names.push_back(channel.name);
+    units.push_back(channel.unit);
+  }
+}
+}  // namespace
+
+DeclaredPlant::DeclaredPlant(std::string type, const Channels& channels, nlohmann::json resolved_params)
+    : type_(std::move(type)), resolved_params_(std::move(resolved_params)) {
+  Split(channels.state, names_.state, units_.state);
+  Split(channels.input, names_.input, units_.input);
+  Split(channels.tracking_error, names_.tracking_error, units_.tracking_error);
+  Split(channels.tracking_reference, names_.tracking_reference, units_.tracking_reference);
+  Split(channels.output, names_.output, units_.output);
 }
 
 const std::vector<std::string>& Plant::tracking_error_names() const {

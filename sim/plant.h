@@ -25,6 +25,13 @@ struct SensorNoise {
   bool active() const { return position_std > 0 || heading_std > 0 || velocity_std > 0; }
 };
 
+// One list per kind of channel a plant records: the state, the input, the tracking errors, the
+// tracking reference values, the outputs (each described at its accessor below). Holds names,
+// or the units that go with them.
+struct PlantChannelLists {
+  std::vector<std::string> state, input, tracking_error, tracking_reference, output;
+};
+
 class Plant {
  public:
   virtual ~Plant() = default;
@@ -85,11 +92,51 @@ class Plant {
     (void)t, (void)x, (void)reference, (void)out;
   }
 
+  // The SI unit of each channel named above, list by list in the same order ("1" for a
+  // dimensionless value); a list shorter than its names leaves the rest "" (unknown). Read once,
+  // when a simulation lays out its channels. Default: all unknown.
+  virtual PlantChannelLists channel_units() const { return {}; }
+
   // Kinetic energy, where the plant has one (tests and diagnostics); NaN otherwise.
   virtual double KineticEnergy(const Eigen::VectorXd& x) const {
     (void)x;
     return std::nan("");
   }
+};
+
+// One channel a plant declares: its name and its SI unit.
+struct PlantChannel {
+  std::string name;
+  std::string unit;
+};
+
+// A plant whose channels and resolved parameters are fixed at construction: it declares each
+// channel once, name with unit, and this base answers type, sizes, names, units and parameters.
+// The concrete plants (sim/unicycle_plant.h, ...) derive from it and keep only their dynamics.
+class DeclaredPlant : public Plant {
+ public:
+  struct Channels {
+    std::vector<PlantChannel> state, input, tracking_error, tracking_reference, output;
+  };
+
+  std::string type() const final { return type_; }
+  int state_size() const final { return static_cast<int>(names_.state.size()); }
+  int input_size() const final { return static_cast<int>(names_.input.size()); }
+  const std::vector<std::string>& state_names() const final { return names_.state; }
+  const std::vector<std::string>& input_names() const final { return names_.input; }
+  const std::vector<std::string>& tracking_error_names() const final { return names_.tracking_error; }
+  const std::vector<std::string>& tracking_reference_names() const final { return names_.tracking_reference; }
+  const std::vector<std::string>& output_names() const final { return names_.output; }
+  PlantChannelLists channel_units() const final { return units_; }
+  const nlohmann::json& parameters() const final { return resolved_params_; }
+
+ protected:
+  DeclaredPlant(std::string type, const Channels& channels, nlohmann::json resolved_params);
+
+ private:
+  std::string type_;
+  PlantChannelLists names_, units_;
+  nlohmann::json resolved_params_;
 };
 
 // Shared bound check: every element finite and |position| below `position_bound` metres.

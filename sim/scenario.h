@@ -9,14 +9,16 @@
 //    "disturbances": [{"type": "sine", "params": {...}}, ...],
 //    "sensor_noise": {"position_std": 0, "heading_std": 0, "velocity_std": 0},
 //    "duration": 30, "dt": 0.001, "seed": 1, "realtime_factor": 0,
-//    "record": {"rate": 0, "channels": []}}
+//    "record": {"rate": 0, "channels": []}, "settling_bands": [0.05, 0.05, 0.05, 0.05]}
 //
 // plant, reference and controller are required; every other key has the default below.
+// Each key is one row of the field table in sim/scenario.cc, which the known-key list, the
+// reads with their rules and ToJson all come from; DescribeScenarioFields lists the rows.
 // Parsing checks everything and lists every problem at once, each naming the JSON Pointer of the
 // field, the rule and the value ("/duration: must be in (0, 86400] s, got -1"). Unknown keys are
 // errors everywhere, and types are checked before any conversion. The caps keep one request
 // from tying up a server: at most a day of simulated time, 2e8 integration steps, 64
-// disturbances.
+// disturbances, 16 settling bands.
 //
 // sim/ cannot see controllers/, so the controller spec is resolved by a callback
 // (controllers/assembly/simulation_builder.h supplies the controller registry's); the checks that need
@@ -31,6 +33,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/catalog.h"
+#include "sim/run_settings.h"
 #include "sim/validation.h"
 
 namespace wmrlab {
@@ -52,13 +55,9 @@ struct SensorNoiseSpec {
   bool operator==(const SensorNoiseSpec&) const = default;
 };
 
-struct RecordSpec {
-  double rate = 0.0;                  // Hz; 0 = one sample per control tick
-  std::vector<std::string> channels;  // empty = every channel of the layout
-  bool operator==(const RecordSpec&) const = default;
-};
-
-struct Scenario {
+// The run settings (duration, dt, seed, realtime_factor, record, settling_bands) are the
+// RunSettings base, which the Simulation takes as they are.
+struct Scenario : RunSettings {
   std::string name = "untitled";
   std::string description;
   ComponentSpec plant;
@@ -66,11 +65,6 @@ struct Scenario {
   ComponentSpec controller;
   std::vector<ComponentSpec> disturbances;
   SensorNoiseSpec sensor_noise;
-  double duration = 30.0;        // simulated seconds
-  double dt = 1e-3;              // integration step, s
-  std::uint64_t seed = 1;        // drives every noise stream of the run
-  double realtime_factor = 0.0;  // simulated s per wall s; 0 = as fast as possible
-  RecordSpec record;
 
   bool operator==(const Scenario&) const = default;
 };
@@ -87,6 +81,7 @@ struct ScenarioLimits {
   static constexpr std::size_t kMaxDescriptionLength = 4000;  // characters (code points)
   static constexpr std::size_t kMaxDisturbances = 64;
   static constexpr std::size_t kMaxRecordChannels = 256;
+  static constexpr std::size_t kMaxSettlingBands = 16;  // one per error channel
 };
 
 // Resolves {"type", "params"} of the controller at `pointer`, recording issues; returns the
@@ -110,5 +105,10 @@ ValidationIssues ParseScenario(const nlohmann::json& json, const ScenarioCatalog
 // The canonical JSON form: every key present, components resolved, defaults filled, so that
 // parsing it gives back an equal Scenario.
 nlohmann::json ToJson(const Scenario& scenario);
+
+// The field table as data, one entry per top-level key in table order:
+// {"key", "rule", "default" (null for a required key), "doc"}; nested objects (sensor_noise,
+// record) list their own keys under "fields". For documentation and tests.
+nlohmann::json DescribeScenarioFields();
 
 }  // namespace wmrlab

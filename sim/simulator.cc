@@ -9,65 +9,116 @@
 namespace wmrlab {
 
 namespace {
-constexpr const char* kSolverChannels[] = {"solve_us",        "solver_iterations", "solver_status",
-                                           "solver_cost",     "solver_violation",  "solver_failed"};
-constexpr std::size_t kErrorChannels = 4;  // x_e, y_e, θ_e, ‖[x_e, y_e]‖
+constexpr std::size_t kErrorChannels = 4;  // x_e, y_e, θ_e, ‖[x_e, y_e]‖, before the plant's tracking errors
 
 std::vector<std::string> ErrorNames() { return {"x_e", "y_e", "theta_e", "position_error"}; }
+
+template <typename Vector>
+void CopyInto(const Vector& values, std::span<double> out) {
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = values[static_cast<decltype(values.size())>(i)];
+}
+
+std::vector<std::string> Concatenated(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// `units` padded with "" (unknown) to one per name.
+std::vector<std::string> UnitsFor(const std::vector<std::string>& names, std::vector<std::string> units) {
+  units.resize(names.size());
+  return units;
+}
 }  // namespace
 
 Simulation::Simulation(std::unique_ptr<Plant> plant, std::unique_ptr<Reference> reference,
                        std::unique_ptr<Controller> controller, std::vector<std::unique_ptr<Disturbance>> disturbances,
-                       SensorNoise sensor_noise, SimulationConfig config)
+                       SensorNoise sensor_noise, RunSettings settings)
     : plant_(std::move(plant)),
       reference_(std::move(reference)),
       controller_(std::move(controller)),
       disturbances_(std::move(disturbances)),
       sensor_noise_(sensor_noise),
-      config_(std::move(config)) {
+      settings_(std::move(settings)) {
+  BuildChannelTable();
   BuildLayout();
 }
 
 Simulation::~Simulation() = default;
 
+// The one list of what a sample holds. Each row reads the loop state of the current step
+// (t_, x_, u_, reference_point_, step_errors_, tracking_, output_, outputs_), all filled before
+// a sample is recorded.
+void Simulation::BuildChannelTable() {
+  const PlantChannelLists plant_units = plant_->channel_units();
+  channels_.clear();
+  const auto add = [this](std::vector<std::string> names, std::vector<std::string> units,
+                          std::function<void(std::span<double>)> fill) {
+    units = UnitsFor(names, std::move(units));
+    channels_.push_back({std::move(names), std::move(units), std::move(fill)});
+  };
+  add({"t"}, {"s"}, [this](std::span<double> out) { out[0] = t_; });
+  add(plant_->state_names(), plant_units.state, [this](std::span<double> out) { CopyInto(x_, out); });
+  add(plant_->input_names(), plant_units.input, [this](std::span<double> out) { CopyInto(u_, out); });
+  add({"x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref"}, {"m", "m", "rad", "m/s", "rad/s"},
+      [this](std::span<double> out) {
+        out[0] = reference_point_.pose.x();
+        out[1] = reference_point_.pose.y();
+        out[2] = reference_point_.pose.z();
+        out[3] = reference_point_.v;
+        out[4] = reference_point_.omega;
+      });
+  // The pose errors of this step as the metrics saw them (position_error is a metric only).
+  add({"x_e", "y_e", "theta_e"}, {"m", "m", "rad"}, [this](std::span<double> out) { CopyInto(step_errors_, out); });
+  add(Concatenated(plant_->tracking_error_names(), plant_->tracking_reference_names()),
+      Concatenated(UnitsFor(plant_->tracking_error_names(), plant_units.tracking_error), plant_units.tracking_reference),
+      [this](std::span<double> out) { CopyInto(tracking_, out); });
+  add(controller_->diagnostic_names(), controller_->diagnostic_units(),
+      [this](std::span<double> out) { CopyInto(output_.diagnostics, out); });
+  if (controller_->reports_solver()) {
+    // Cost and violation are in the controller's own (mixed) units.
+    add({"solve_us", "solver_iterations", "solver_status", "solver_cost", "solver_violation", "solver_failed"},
+        {"µs", "1", "1", "", "", "1"}, [this](std::span<double> out) {
+          const SolverReport& s = output_.solver;
+          out[0] = s.solve_time_us;
+          out[1] = s.iterations;
+          out[2] = s.status;
+          out[3] = s.cost;
+          out[4] = s.violation;
+          out[5] = s.failed ? 1.0 : 0.0;
+        });
+  }
+  add(plant_->output_names(), plant_units.output, [this](std::span<double> out) { CopyInto(outputs_, out); });
+}
+
 void Simulation::BuildLayout() {
-  all_names_.clear();
-  all_names_.push_back("t");
-  for (const auto& name : plant_->state_names()) all_names_.push_back(name);
-  for (const auto& name : plant_->input_names()) all_names_.push_back(name);
-  for (const char* name : {"x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref"}) all_names_.push_back(name);
-  for (const auto& name : ErrorNames())
-    if (name != "position_error") all_names_.push_back(name);
-  for (const auto& name : plant_->tracking_error_names()) all_names_.push_back(name);
-  for (const auto& name : plant_->tracking_reference_names()) all_names_.push_back(name);
   tracking_.assign(plant_->tracking_error_names().size() + plant_->tracking_reference_names().size(), 0.0);
   step_errors_.assign(kErrorChannels + plant_->tracking_error_names().size(), 0.0);
-  for (const auto& name : controller_->diagnostic_names()) all_names_.push_back(name);
-  if (controller_->reports_solver())
-    for (const char* name : kSolverChannels) all_names_.push_back(name);
-  for (const auto& name : plant_->output_names()) all_names_.push_back(name);
   outputs_.assign(plant_->output_names().size(), 0.0);
   metric_outputs_.assign(outputs_.size() + controller_->diagnostic_names().size(), 0.0);
-  all_values_.assign(all_names_.size(), 0.0);
 
-  layout_.names.clear();
+  ChannelLayout all;
+  for (const ChannelGroup& group : channels_) {
+    all.names.insert(all.names.end(), group.names.begin(), group.names.end());
+    all.units.insert(all.units.end(), group.units.begin(), group.units.end());
+  }
+  all_values_.assign(all.names.size(), 0.0);
+
+  layout_ = {};
   recorded_index_.clear();
-  if (config_.record_channels.empty()) {
-    layout_.names = all_names_;
-    for (std::size_t i = 0; i < all_names_.size(); ++i) recorded_index_.push_back(static_cast<int>(i));
+  const auto keep = [&](std::size_t i) {
+    layout_.names.push_back(all.names[i]);
+    layout_.units.push_back(all.units[i]);
+    recorded_index_.push_back(static_cast<int>(i));
+  };
+  if (settings_.record.channels.empty()) {
+    for (std::size_t i = 0; i < all.names.size(); ++i) keep(i);
   } else {
     // Time always comes first so every sample can be placed on the time axis.
-    layout_.names.push_back("t");
-    recorded_index_.push_back(0);
-    for (const auto& wanted : config_.record_channels) {
+    keep(0);
+    for (const auto& wanted : settings_.record.channels) {
       if (wanted == "t") continue;
-      for (std::size_t i = 0; i < all_names_.size(); ++i) {
-        if (all_names_[i] == wanted) {
-          layout_.names.push_back(wanted);
-          recorded_index_.push_back(static_cast<int>(i));
-          break;
-        }
-      }
+      const int index = all.IndexOf(wanted);
+      if (index >= 0) keep(static_cast<std::size_t>(index));
     }
   }
   recorded_values_.assign(layout_.names.size(), 0.0);
@@ -111,191 +162,209 @@ void Simulation::Integrate(double t, double dt) {
   Rk4Step(derivative, t, dt, x_, rk4_);
 }
 
-void Simulation::FillChannels(double t) {
+void Simulation::FillChannels() {
+  std::span<double> values(all_values_);
   std::size_t k = 0;
-  all_values_[k++] = t;
-  for (Eigen::Index i = 0; i < x_.size(); ++i) all_values_[k++] = x_[i];
-  for (Eigen::Index i = 0; i < u_.size(); ++i) all_values_[k++] = u_[i];
-  all_values_[k++] = reference_point_.pose.x();
-  all_values_[k++] = reference_point_.pose.y();
-  all_values_[k++] = reference_point_.pose.z();
-  all_values_[k++] = reference_point_.v;
-  all_values_[k++] = reference_point_.omega;
-  const Eigen::Vector3d error = TrackingError(plant_->Pose(x_), reference_point_.pose);
-  all_values_[k++] = error.x();
-  all_values_[k++] = error.y();
-  all_values_[k++] = error.z();
-  for (double value : tracking_) all_values_[k++] = value;  // computed for this step by Run
-  for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i) all_values_[k++] = output_.diagnostics[i];
-  if (controller_->reports_solver()) {
-    const SolverReport& s = output_.solver;
-    all_values_[k++] = s.solve_time_us;
-    all_values_[k++] = s.iterations;
-    all_values_[k++] = s.status;
-    all_values_[k++] = s.cost;
-    all_values_[k++] = s.violation;
-    all_values_[k++] = s.failed ? 1.0 : 0.0;
+  for (const ChannelGroup& group : channels_) {
+    group.fill(values.subspan(k, group.names.size()));
+    k += group.names.size();
   }
-  for (double value : outputs_) all_values_[k++] = value;
   for (std::size_t i = 0; i < recorded_index_.size(); ++i) recorded_values_[i] = all_values_[recorded_index_[i]];
 }
 
-RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
-  RunOutcome outcome;
+// What one Run carries from step to step.
+struct Simulation::Loop {
+  std::span<SampleSink* const> sinks;
+  std::chrono::steady_clock::time_point wall_start;
+  double dt = 0;
+  std::uint64_t total_steps = 0;
+  std::uint64_t control_every = 1;  // integration steps per control tick
+  std::uint64_t record_every = 1;   // integration steps per recorded sample
+  MetricsAccumulator metrics;
+  std::uint64_t step = 0;
+  double t = 0.0;
+  std::uint64_t observation_index = 0;
+  bool solver_was_failing = false;
+
+  void Emit(const RunEvent& event) const {
+    for (SampleSink* sink : sinks) sink->OnEvent(event);
+  }
+};
+
+bool Simulation::CanStart(RunOutcome& outcome) {
   if (ran_) {
     outcome.status = RunStatus::kControllerFailed;
     outcome.message = "a Simulation runs once; build a new one to run again";
-    return outcome;
+    return false;
   }
   ran_ = true;
   if (controller_->command_size() != plant_->input_size()) {
     outcome.status = RunStatus::kControllerFailed;
     outcome.message = "controller '" + controller_->type() + "' commands " + std::to_string(controller_->command_size()) +
                       " inputs but plant '" + plant_->type() + "' takes " + std::to_string(plant_->input_size());
-    return outcome;
+    return false;
   }
-  const auto wall_start = std::chrono::steady_clock::now();
+  return true;
+}
 
-  const double dt = config_.dt;
-  const auto total_steps = static_cast<std::uint64_t>(std::llround(config_.duration / dt));
+Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const double dt = settings_.dt;
+  const auto total_steps = static_cast<std::uint64_t>(std::llround(settings_.duration / dt));
   const double period = controller_->period();
   // The controller runs every `control_every` integration steps; a period that is not a
   // multiple of dt is rounded to the nearest one (scenario validation keeps period >= dt).
   const std::uint64_t control_every =
       period <= 0 ? 1 : std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(period / dt)));
   const std::uint64_t record_every =
-      config_.record_rate <= 0
+      settings_.record.rate <= 0
           ? control_every
-          : std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(1.0 / (config_.record_rate * dt))));
+          : std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(1.0 / (settings_.record.rate * dt))));
 
   x_ = plant_->InitialState();
   u_ = Eigen::VectorXd::Zero(plant_->input_size());
   rk4_.Resize(x_.size());
   output_.command = Eigen::VectorXd::Zero(controller_->command_size());
   output_.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller_->diagnostic_names().size()));
-  std::vector<std::string> error_names = ErrorNames();
-  for (const auto& name : plant_->tracking_error_names()) error_names.push_back(name);
-  MetricsAccumulator metrics(std::move(error_names), plant_->input_names(), config_.settling_bands);
-  {
-    std::vector<std::string> output_names = plant_->output_names();
-    for (const auto& name : controller_->diagnostic_names()) output_names.push_back(name);
-    if (!output_names.empty()) metrics.DeclareOutputs(std::move(output_names));
-  }
+  MetricsAccumulator metrics(Concatenated(ErrorNames(), plant_->tracking_error_names()), plant_->input_names(),
+                             settings_.settling_bands);
+  std::vector<std::string> output_names = Concatenated(plant_->output_names(), controller_->diagnostic_names());
+  if (!output_names.empty()) metrics.DeclareOutputs(std::move(output_names));
 
   for (SampleSink* sink : sinks) sink->OnStart(layout_);
-  auto emit_event = [&](RunEvent event) {
-    for (SampleSink* sink : sinks) sink->OnEvent(event);
-  };
 
-  std::uint64_t observation_index = 0;
   reference_point_ = reference_->At(0.0);
-  plant_->Observe(0.0, x_, sensor_noise_, observation_index, observation_);
+  plant_->Observe(0.0, x_, sensor_noise_, 0, observation_);
   controller_->Reset(observation_, reference_point_);
+  return Loop{.sinks = sinks,
+              .wall_start = wall_start,
+              .dt = dt,
+              .total_steps = total_steps,
+              .control_every = control_every,
+              .record_every = record_every,
+              .metrics = std::move(metrics)};
+}
 
-  bool solver_was_failing = false;
-  std::uint64_t step = 0;
-  double t = 0.0;
+// The scheduled changes due by now, then the live ones, each applied and recorded as an event.
+void Simulation::ApplyParameterChanges(const Loop& loop) {
+  const auto apply = [&](const nlohmann::json& change) {
+    controller_->ApplyChanges(change);
+    loop.Emit({loop.t, "params_changed", {{"params", change}, {"parameters", controller_->parameters()}}});
+  };
+  while (next_scheduled_ < scheduled_changes_.size() &&
+         scheduled_changes_[next_scheduled_].t <= loop.t + 0.5 * loop.dt)
+    apply(scheduled_changes_[next_scheduled_++].params);
+  if (!has_pending_.load(std::memory_order_acquire)) return;
+  std::vector<nlohmann::json> changes;
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    changes.swap(pending_changes_);
+    has_pending_.store(false, std::memory_order_release);
+  }
+  for (const auto& change : changes) apply(change);
+}
+
+bool Simulation::ControlTick(Loop& loop, RunOutcome& outcome) {
+  ApplyParameterChanges(loop);
+  if (loop.step > 0) plant_->Observe(loop.t, x_, sensor_noise_, ++loop.observation_index, observation_);
+  const ControllerInput input{observation_, reference_point_};
+  output_.failed = false;
+  controller_->Compute(input, output_);
+  if (output_.failed) {
+    outcome.status = RunStatus::kControllerFailed;
+    outcome.message = output_.failure_message.empty() ? "controller failed" : output_.failure_message;
+    return false;
+  }
+  if (output_.solver.present) {
+    loop.metrics.AddSolve(output_.solver);
+    if (output_.solver.failed != loop.solver_was_failing) {
+      loop.Emit({loop.t, output_.solver.failed ? "solver_failed" : "solver_recovered",
+                 {{"status", output_.solver.status}, {"violation", output_.solver.violation}}});
+      loop.solver_was_failing = output_.solver.failed;
+    }
+  }
+  u_ = output_.command.head(u_.size());
+  plant_->SaturateInput(u_);
+  return true;
+}
+
+// The errors, tracking values and outputs of this step, into the metrics (every step) and the
+// loop state the channel table reads.
+void Simulation::AccumulateMetrics(Loop& loop) {
+  const double weight = loop.step < loop.total_steps ? loop.dt : 0.0;
+  const Eigen::Vector3d error = TrackingError(plant_->Pose(x_), reference_point_.pose);
+  step_errors_[0] = error.x();
+  step_errors_[1] = error.y();
+  step_errors_[2] = error.z();
+  step_errors_[3] = std::hypot(error.x(), error.y());
+  if (!tracking_.empty()) {
+    plant_->Tracking(loop.t, x_, reference_point_, tracking_);
+    for (std::size_t i = kErrorChannels; i < step_errors_.size(); ++i) step_errors_[i] = tracking_[i - kErrorChannels];
+  }
+  loop.metrics.AddStep(loop.t, weight, step_errors_, std::span<const double>(u_.data(), u_.size()));
+  if (!metric_outputs_.empty()) {
+    plant_->Outputs(loop.t, x_, outputs_);
+    std::copy(outputs_.begin(), outputs_.end(), metric_outputs_.begin());
+    for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i)
+      metric_outputs_[outputs_.size() + static_cast<std::size_t>(i)] = output_.diagnostics[i];
+    loop.metrics.AddOutputs(weight, metric_outputs_);
+  }
+}
+
+void Simulation::RecordSample(const Loop& loop, RunOutcome& outcome) {
+  FillChannels();
+  Sample sample;
+  sample.seq = outcome.samples++;
+  sample.t = loop.t;
+  sample.values = recorded_values_;
+  sample.predicted_poses = output_.predicted_poses;
+  for (SampleSink* sink : loop.sinks) sink->OnSample(sample);
+}
+
+bool Simulation::Advance(Loop& loop, RunOutcome& outcome) {
+  Integrate(loop.t, loop.dt);
+  if (plant_->WithinBounds(x_)) return true;
+  // Keep what came before: the state that left the bounds is not recorded.
+  outcome.status = RunStatus::kDiverged;
+  outcome.message =
+      "state left the plant's bounds or became non-finite at t = " + std::to_string(loop.t + loop.dt) + " s";
+  loop.t += loop.dt;
+  return false;
+}
+
+void Simulation::Pace(const Loop& loop) const {
+  if (settings_.realtime_factor <= 0 || loop.step % 16 != 0) return;
+  const auto due = loop.wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                         std::chrono::duration<double>(loop.t / settings_.realtime_factor));
+  std::this_thread::sleep_until(due);
+}
+
+RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
+  RunOutcome outcome;
+  if (!CanStart(outcome)) return outcome;
+  Loop loop = StartLoop(sinks);
   outcome.status = RunStatus::kFinished;
-  for (;; ++step) {
-    t = static_cast<double>(step) * dt;  // no accumulated rounding over millions of steps
-    reference_point_ = reference_->At(t);
-
-    if (step % control_every == 0) {
-      while (next_scheduled_ < scheduled_changes_.size() && scheduled_changes_[next_scheduled_].t <= t + 0.5 * dt) {
-        const nlohmann::json& change = scheduled_changes_[next_scheduled_++].params;
-        controller_->ApplyChanges(change);
-        emit_event({t, "params_changed", {{"params", change}, {"parameters", controller_->parameters()}}});
-      }
-      if (has_pending_.load(std::memory_order_acquire)) {
-        std::vector<nlohmann::json> changes;
-        {
-          std::lock_guard<std::mutex> lock(pending_mutex_);
-          changes.swap(pending_changes_);
-          has_pending_.store(false, std::memory_order_release);
-        }
-        for (auto& change : changes) {
-          controller_->ApplyChanges(change);
-          emit_event({t, "params_changed", {{"params", change}, {"parameters", controller_->parameters()}}});
-        }
-      }
-      if (step > 0) plant_->Observe(t, x_, sensor_noise_, ++observation_index, observation_);
-      const ControllerInput input{observation_, reference_point_};
-      output_.failed = false;
-      controller_->Compute(input, output_);
-      if (output_.failed) {
-        outcome.status = RunStatus::kControllerFailed;
-        outcome.message = output_.failure_message.empty() ? "controller failed" : output_.failure_message;
-        break;
-      }
-      if (output_.solver.present) {
-        metrics.AddSolve(output_.solver);
-        if (output_.solver.failed != solver_was_failing) {
-          emit_event({t, output_.solver.failed ? "solver_failed" : "solver_recovered",
-                      {{"status", output_.solver.status}, {"violation", output_.solver.violation}}});
-          solver_was_failing = output_.solver.failed;
-        }
-      }
-      u_ = output_.command.head(u_.size());
-      plant_->SaturateInput(u_);
-    }
-
-    const Eigen::Vector3d error = TrackingError(plant_->Pose(x_), reference_point_.pose);
-    step_errors_[0] = error.x();
-    step_errors_[1] = error.y();
-    step_errors_[2] = error.z();
-    step_errors_[3] = std::hypot(error.x(), error.y());
-    if (!tracking_.empty()) {
-      plant_->Tracking(t, x_, reference_point_, tracking_);
-      for (std::size_t i = kErrorChannels; i < step_errors_.size(); ++i) step_errors_[i] = tracking_[i - kErrorChannels];
-    }
-    metrics.AddStep(t, step < total_steps ? dt : 0.0, step_errors_, std::span<const double>(u_.data(), u_.size()));
-    if (!metric_outputs_.empty()) {
-      plant_->Outputs(t, x_, outputs_);
-      std::copy(outputs_.begin(), outputs_.end(), metric_outputs_.begin());
-      for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i)
-        metric_outputs_[outputs_.size() + static_cast<std::size_t>(i)] = output_.diagnostics[i];
-      metrics.AddOutputs(step < total_steps ? dt : 0.0, metric_outputs_);
-    }
-
-    if (step % record_every == 0 || step == total_steps) {
-      FillChannels(t);
-      Sample sample;
-      sample.seq = outcome.samples++;
-      sample.t = t;
-      sample.values = recorded_values_;
-      sample.predicted_poses = output_.predicted_poses;
-      for (SampleSink* sink : sinks) sink->OnSample(sample);
-    }
-
-    progress_time_.store(t, std::memory_order_relaxed);
-    if (step >= total_steps) break;
+  for (;; ++loop.step) {
+    loop.t = static_cast<double>(loop.step) * loop.dt;  // no accumulated rounding over millions of steps
+    t_ = loop.t;
+    reference_point_ = reference_->At(loop.t);
+    if (loop.step % loop.control_every == 0 && !ControlTick(loop, outcome)) break;
+    AccumulateMetrics(loop);
+    if (loop.step % loop.record_every == 0 || loop.step == loop.total_steps) RecordSample(loop, outcome);
+    progress_time_.store(loop.t, std::memory_order_relaxed);
+    if (loop.step >= loop.total_steps) break;
     if (stop_requested_.load(std::memory_order_relaxed)) {
       outcome.status = RunStatus::kStopped;
       outcome.message = "stop requested";
       break;
     }
-
-    Integrate(t, dt);
-    if (!plant_->WithinBounds(x_)) {
-      // Keep what came before: the state that left the bounds is not recorded.
-      outcome.status = RunStatus::kDiverged;
-      outcome.message = "state left the plant's bounds or became non-finite at t = " +
-                        std::to_string(t + dt) + " s";
-      t += dt;
-      break;
-    }
-
-    if (config_.realtime_factor > 0 && step % 16 == 0) {
-      const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                        std::chrono::duration<double>(t / config_.realtime_factor));
-      std::this_thread::sleep_until(due);
-    }
+    if (!Advance(loop, outcome)) break;
+    Pace(loop);
   }
-
-  outcome.end_time = t;
-  outcome.steps = step;
-  outcome.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  outcome.metrics = metrics.Finish();
+  outcome.end_time = loop.t;
+  outcome.steps = loop.step;
+  outcome.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop.wall_start).count();
+  outcome.metrics = loop.metrics.Finish();
   for (SampleSink* sink : sinks) sink->OnFinish(outcome);
   return outcome;
 }

@@ -2,10 +2,13 @@
 // The simulation loop: integrates the plant with fixed-step RK4 at dt, calls the controller at
 // its own period with a zero-order hold between calls, paces to a real-time factor (0 = as fast
 // as possible), hands every recorded Sample to the sinks, and ends with a RunStatus. One loop
-// serves live viewing (paced) and batch runs.
+// serves live viewing (paced) and batch runs. It reads its settings from RunSettings, the
+// struct a Scenario carries (sim/run_settings.h), and lays out its channels from one table
+// (name, unit, source), so the names and the values of a sample cannot drift apart.
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -21,25 +24,16 @@
 #include "sim/metrics.h"
 #include "sim/plant.h"
 #include "sim/reference.h"
+#include "sim/run_settings.h"
 #include "sim/sink.h"
 
 namespace wmrlab {
-
-struct SimulationConfig {
-  double duration = 10.0;        // s
-  double dt = 1e-3;              // integration step, s
-  std::uint64_t seed = 0;
-  double realtime_factor = 0.0;  // simulated s per wall s; 0 = as fast as possible
-  double record_rate = 0.0;      // Hz; 0 = every control tick of the controller
-  std::vector<std::string> record_channels;  // empty = all channels
-  std::vector<double> settling_bands = {0.05, 0.05, 0.05, 0.05};  // x_e, y_e, θ_e, position [m, m, rad, m]
-};
 
 class Simulation {
  public:
   Simulation(std::unique_ptr<Plant> plant, std::unique_ptr<Reference> reference,
              std::unique_ptr<Controller> controller, std::vector<std::unique_ptr<Disturbance>> disturbances,
-             SensorNoise sensor_noise, SimulationConfig config);
+             SensorNoise sensor_noise, RunSettings settings);
   ~Simulation();
 
   // Channel names of the recorded samples: t, the plant state, the inputs u0.., the reference
@@ -47,11 +41,12 @@ class Simulation {
   // tracking errors and reference values (Plant::tracking_error_names, tracking_reference_names),
   // the controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
   // solver_status, solver_cost, solver_violation, solver_failed, then the plant's outputs
-  // (Plant::output_names). Filtered by record_channels.
+  // (Plant::output_names). Filtered by record.channels. Each name comes with its unit
+  // (Plant::channel_units, Controller::diagnostic_units; "" where they say none).
   const ChannelLayout& layout() const { return layout_; }
   const Plant& plant() const { return *plant_; }
   const Controller& controller() const { return *controller_; }
-  const SimulationConfig& config() const { return config_; }
+  const RunSettings& settings() const { return settings_; }
 
   // Runs to the end (or stop, or divergence). Call once.
   RunOutcome Run(std::span<SampleSink* const> sinks);
@@ -78,21 +73,39 @@ class Simulation {
   double progress_time() const { return progress_time_.load(std::memory_order_relaxed); }
 
  private:
+  // One row of the channel table: channels with their units and the source of their values,
+  // which `fill` writes for the current step into `out` (one value per name).
+  struct ChannelGroup {
+    std::vector<std::string> names;
+    std::vector<std::string> units;
+    std::function<void(std::span<double> out)> fill;
+  };
+  struct Loop;  // the state of one Run: its cadences, metrics, step and time
+
+  void BuildChannelTable();
   void BuildLayout();
+  bool CanStart(RunOutcome& outcome);
+  Loop StartLoop(std::span<SampleSink* const> sinks);
+  void ApplyParameterChanges(const Loop& loop);
+  bool ControlTick(Loop& loop, RunOutcome& outcome);  // false: the controller failed
+  void AccumulateMetrics(Loop& loop);
+  void RecordSample(const Loop& loop, RunOutcome& outcome);
+  bool Advance(Loop& loop, RunOutcome& outcome);  // false: the state diverged
+  void Pace(const Loop& loop) const;
   void Integrate(double t, double dt);
-  void FillChannels(double t);
+  void FillChannels();
 
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<Reference> reference_;
   std::unique_ptr<Controller> controller_;
   std::vector<std::unique_ptr<Disturbance>> disturbances_;
   SensorNoise sensor_noise_;
-  SimulationConfig config_;
+  RunSettings settings_;
 
+  std::vector<ChannelGroup> channels_;  // the channel table, in layout order
   ChannelLayout layout_;
   std::vector<int> recorded_index_;  // layout position -> index into all_values_
-  std::vector<std::string> all_names_;
-  std::vector<double> all_values_;
+  std::vector<double> all_values_;   // every channel of the table, in table order
   std::vector<double> recorded_values_;
   std::vector<double> tracking_;     // Plant::Tracking of the current step: its errors, then its reference values
   std::vector<double> step_errors_;  // the pose errors, then the plant's tracking errors, for the metrics
@@ -100,6 +113,7 @@ class Simulation {
   std::vector<double> metric_outputs_;  // outputs_ then the controller's diagnostics, for the metrics
 
   // Loop state, preallocated.
+  double t_ = 0.0;  // time of the current step, s
   Eigen::VectorXd x_, u_;
   Rk4Workspace rk4_;
   PlantDisturbance disturbance_;

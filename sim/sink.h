@@ -15,9 +15,12 @@
 
 namespace wmrlab {
 
-// Names of the recorded channels, in the order of Sample::values.
+// Names of the recorded channels, in the order of Sample::values, with their SI units ("m",
+// "rad", "m/s", "rad/s", "N·m", "N", "s", "1" for a dimensionless value, "" where unknown).
+// A layout made without units (units empty) is read as all unknown.
 struct ChannelLayout {
   std::vector<std::string> names;
+  std::vector<std::string> units;  // one per name, or empty
   int IndexOf(const std::string& name) const {
     for (std::size_t i = 0; i < names.size(); ++i)
       if (names[i] == name) return static_cast<int>(i);

@@ -8,17 +8,11 @@
 namespace wmrlab {
 
 UnicyclePlant::UnicyclePlant(UnicycleParams params, nlohmann::json resolved_params)
-    : params_(std::move(params)), resolved_params_(std::move(resolved_params)) {}
-
-const std::vector<std::string>& UnicyclePlant::state_names() const {
-  static const std::vector<std::string> names = {"x", "y", "theta"};
-  return names;
-}
-
-const std::vector<std::string>& UnicyclePlant::input_names() const {
-  static const std::vector<std::string> names = {"u0", "u1"};
-  return names;
-}
+    : DeclaredPlant("unicycle",
+                    {.state = {{"x", "m"}, {"y", "m"}, {"theta", "rad"}},
+                     .input = {{"u0", "m/s"}, {"u1", "rad/s"}}},
+                    std::move(resolved_params)),
+      params_(std::move(params)) {}
 
 Eigen::VectorXd UnicyclePlant::InitialState() const { return params_.initial_pose; }
 

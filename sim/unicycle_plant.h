@@ -18,15 +18,9 @@ struct UnicycleParams {
   double max_turn_rate = 0.0;  // rad/s, 0 = unlimited
 };
 
-class UnicyclePlant final : public Plant {
+class UnicyclePlant final : public DeclaredPlant {
  public:
   UnicyclePlant(UnicycleParams params, nlohmann::json resolved_params);
-  std::string type() const override { return "unicycle"; }
-  int state_size() const override { return 3; }
-  int input_size() const override { return 2; }
-  const std::vector<std::string>& state_names() const override;
-  const std::vector<std::string>& input_names() const override;
-  const nlohmann::json& parameters() const override { return resolved_params_; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -37,7 +31,6 @@ class UnicyclePlant final : public Plant {
 
  private:
   UnicycleParams params_;
-  nlohmann::json resolved_params_;
 };
 
 }  // namespace wmrlab

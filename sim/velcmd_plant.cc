@@ -23,7 +23,11 @@ std::string FormatSeconds(double value) {
 }  // namespace
 
 VelcmdPlant::VelcmdPlant(VelcmdParams params, nlohmann::json resolved_params)
-    : params_(std::move(params)), resolved_params_(std::move(resolved_params)) {
+    : DeclaredPlant("velcmd",
+                    {.state = {{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
+                     .input = {{"u0", "m/s"}, {"u1", "rad/s"}}},
+                    std::move(resolved_params)),
+      params_(std::move(params)) {
   VelcmdDynamics current = params_.dynamics;
   for (const auto& step : params_.payload_steps) {
     current.theta1 = step.theta1;
@@ -32,16 +36,6 @@ VelcmdPlant::VelcmdPlant(VelcmdParams params, nlohmann::json resolved_params)
     current.p4 = step.p4;
     step_dynamics_.push_back(current);
   }
-}
-
-const std::vector<std::string>& VelcmdPlant::state_names() const {
-  static const std::vector<std::string> names = {"x", "y", "theta", "v", "omega"};
-  return names;
-}
-
-const std::vector<std::string>& VelcmdPlant::input_names() const {
-  static const std::vector<std::string> names = {"u0", "u1"};
-  return names;
 }
 
 Eigen::VectorXd VelcmdPlant::InitialState() const {

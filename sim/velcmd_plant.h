@@ -64,18 +64,12 @@ struct VelcmdParams {
   bool measure_velocity = true;
 };
 
-class VelcmdPlant final : public Plant {
+class VelcmdPlant final : public DeclaredPlant {
  public:
   VelcmdPlant(VelcmdParams params, nlohmann::json resolved_params);
-  std::string type() const override { return "velcmd"; }
-  int state_size() const override { return 5; }
-  int input_size() const override { return 2; }
-  // {"x", "y", "theta", "v", "omega"}: the same channel names as diffdrive so charts, the
-  // canvas and the observer-versus-truth comparisons read both plants alike (theta is φ,
+  // State channels {"x", "y", "theta", "v", "omega"}: the same names as diffdrive so charts,
+  // the canvas and the observer-versus-truth comparisons read both plants alike (theta is φ,
   // v and omega are v1 and v2).
-  const std::vector<std::string>& state_names() const override;
-  const std::vector<std::string>& input_names() const override;
-  const nlohmann::json& parameters() const override { return resolved_params_; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -93,7 +87,6 @@ class VelcmdPlant final : public Plant {
  private:
   VelcmdParams params_;
   std::vector<VelcmdDynamics> step_dynamics_;  // dynamics after each payload step
-  nlohmann::json resolved_params_;
 };
 
 }  // namespace wmrlab

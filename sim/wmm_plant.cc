@@ -13,39 +13,43 @@ namespace {
 constexpr int kPose = 0, kQ = 3, kRates = 7, kAccelerometer = 11, kForceSensor = 14;
 // Noise indices per observation: 3 pose (SensorNoise), 4 + 4 joint, 3 + 3 sensors.
 constexpr std::uint64_t kNoisePerObservation = 17;
+
+DeclaredPlant::Channels WmmChannels() {
+  return {.state = {{"x", "m"},
+                    {"y", "m"},
+                    {"theta", "rad"},
+                    {"theta_r", "rad"},
+                    {"theta_l", "rad"},
+                    {"theta_1", "rad"},
+                    {"theta_2", "rad"},
+                    {"theta_r_dot", "rad/s"},
+                    {"theta_l_dot", "rad/s"},
+                    {"theta_1_dot", "rad/s"},
+                    {"theta_2_dot", "rad/s"},
+                    {"accelerometer_x", "m/s²"},
+                    {"accelerometer_y", "m/s²"},
+                    {"accelerometer_z", "m/s²"},
+                    {"force_sensor_x", "N"},
+                    {"force_sensor_y", "N"},
+                    {"force_sensor_z", "N"}},
+          .input = {{"u0", "N·m"}, {"u1", "N·m"}, {"u2", "N·m"}, {"u3", "N·m"}},
+          .tracking_error = {{"ee_x_e", "m"}, {"ee_y_e", "m"}, {"ee_z_e", "m"}},
+          .tracking_reference = {{"ee_x_ref", "m"}, {"ee_y_ref", "m"}, {"ee_z_ref", "m"}},
+          .output = {{"ee_x", "m"},
+                     {"ee_y", "m"},
+                     {"ee_z", "m"},
+                     {"wall_force", "N"},
+                     {"penetration", "m"},
+                     {"force_x", "N"},
+                     {"force_y", "N"},
+                     {"force_z", "N"}}};
+}
 }  // namespace
 
 WmmPlant::WmmPlant(WmmParams params, nlohmann::json resolved_params)
-    : params_(std::move(params)), model_(params_.geometry), resolved_params_(std::move(resolved_params)) {}
-
-const std::vector<std::string>& WmmPlant::state_names() const {
-  static const std::vector<std::string> names = {
-      "x",           "y",           "theta",       "theta_r",     "theta_l",     "theta_1",
-      "theta_2",     "theta_r_dot", "theta_l_dot", "theta_1_dot", "theta_2_dot", "accelerometer_x",
-      "accelerometer_y", "accelerometer_z", "force_sensor_x", "force_sensor_y", "force_sensor_z"};
-  return names;
-}
-
-const std::vector<std::string>& WmmPlant::input_names() const {
-  static const std::vector<std::string> names = {"u0", "u1", "u2", "u3"};
-  return names;
-}
-
-const std::vector<std::string>& WmmPlant::tracking_error_names() const {
-  static const std::vector<std::string> names = {"ee_x_e", "ee_y_e", "ee_z_e"};
-  return names;
-}
-
-const std::vector<std::string>& WmmPlant::tracking_reference_names() const {
-  static const std::vector<std::string> names = {"ee_x_ref", "ee_y_ref", "ee_z_ref"};
-  return names;
-}
-
-const std::vector<std::string>& WmmPlant::output_names() const {
-  static const std::vector<std::string> names = {"ee_x",        "ee_y",    "ee_z",    "wall_force",
-                                                 "penetration", "force_x", "force_y", "force_z"};
-  return names;
-}
+    : DeclaredPlant("wmm", WmmChannels(), std::move(resolved_params)),
+      params_(std::move(params)),
+      model_(params_.geometry) {}
 
 Eigen::VectorXd WmmPlant::InitialState() const {
   Eigen::VectorXd x = Eigen::VectorXd::Zero(17);

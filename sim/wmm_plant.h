@@ -78,15 +78,9 @@ struct WmmContact {
   Eigen::Vector3d force = Eigen::Vector3d::Zero();  // without the wall's inertial part
 };
 
-class WmmPlant final : public Plant {
+class WmmPlant final : public DeclaredPlant {
  public:
   WmmPlant(WmmParams params, nlohmann::json resolved_params);
-  std::string type() const override { return "wmm"; }
-  int state_size() const override { return 17; }
-  int input_size() const override { return 4; }
-  const std::vector<std::string>& state_names() const override;
-  const std::vector<std::string>& input_names() const override;
-  const nlohmann::json& parameters() const override { return resolved_params_; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
@@ -99,10 +93,7 @@ class WmmPlant final : public Plant {
   // simulator's x_e, y_e and position_error are the end effector's horizontal tracking error
   // (in the platform frame) against the involute-helix reference's planar path.
   Eigen::Vector3d Pose(const Eigen::VectorXd& x) const override;
-  const std::vector<std::string>& tracking_error_names() const override;
-  const std::vector<std::string>& tracking_reference_names() const override;
   void Tracking(double t, const Eigen::VectorXd& x, const ReferencePoint& reference, std::span<double> out) const override;
-  const std::vector<std::string>& output_names() const override;
   void Outputs(double t, const Eigen::VectorXd& x, std::span<double> out) const override;
 
   const WmmModel& model() const { return model_; }
@@ -117,7 +108,6 @@ class WmmPlant final : public Plant {
  private:
   WmmParams params_;
   WmmModel model_;
-  nlohmann::json resolved_params_;
 };
 
 // The geometry and inertias from the plant's resolved parameters (the schema's names), for the

@@ -123,17 +123,6 @@ void CheckControllerPeriod(const Controller& controller, const Scenario& scenari
   issues.AddRendered(pointer, rule.str(), got.str());
 }
 
-SimulationConfig ConfigOf(const Scenario& scenario) {
-  SimulationConfig config;
-  config.duration = scenario.duration;
-  config.dt = scenario.dt;
-  config.seed = scenario.seed;
-  config.realtime_factor = scenario.realtime_factor;
-  config.record_rate = scenario.record.rate;
-  config.record_channels = scenario.record.channels;
-  return config;
-}
-
 SensorNoise SensorNoiseOf(const Scenario& scenario) {
   SensorNoise noise;
   noise.position_std = scenario.sensor_noise.position_std;
@@ -143,12 +132,12 @@ SensorNoise SensorNoiseOf(const Scenario& scenario) {
   return noise;
 }
 
-std::unique_ptr<Simulation> Assemble(Components parts, const Scenario& scenario, SimulationConfig config,
+std::unique_ptr<Simulation> Assemble(Components parts, const Scenario& scenario, RunSettings settings,
                                      ValidationIssues& issues) {
   try {
     return std::make_unique<Simulation>(std::move(parts.plant), std::move(parts.reference),
                                         std::move(parts.controller), std::move(parts.disturbances),
-                                        SensorNoiseOf(scenario), std::move(config));
+                                        SensorNoiseOf(scenario), std::move(settings));
   } catch (const ValidationError& error) {
     for (const auto& issue : error.issues()) issues.AddRendered(issue.pointer, issue.rule, issue.got);
   } catch (const std::exception& error) {
@@ -185,11 +174,10 @@ void CheckBuildable(const Scenario& scenario, const SimulationCatalogs& catalogs
   }
   if (dt_valid) CheckControllerPeriod(*parts.controller, scenario, issues);
   if (scenario.record.channels.empty()) return;
-  SimulationConfig probe_config = ConfigOf(scenario);
-  probe_config.record_channels.clear();
-  probe_config.record_rate = 0;
-  probe_config.realtime_factor = 0;
-  auto probe = Assemble(std::move(parts), scenario, std::move(probe_config), issues);
+  RunSettings probe_settings = scenario;
+  probe_settings.record = {};
+  probe_settings.realtime_factor = 0;
+  auto probe = Assemble(std::move(parts), scenario, std::move(probe_settings), issues);
   if (probe) CheckRecordChannels(*probe, scenario, issues);
 }
 
@@ -212,7 +200,7 @@ std::unique_ptr<Simulation> BuildSimulation(const Scenario& given, const Simulat
   ValidationIssues issues;
   Components parts = MakeComponents(scenario, catalogs, issues);
   issues.ThrowIfAny();
-  auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
+  auto simulation = Assemble(std::move(parts), scenario, scenario, issues);
   issues.ThrowIfAny();
   return simulation;
 }

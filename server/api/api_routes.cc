@@ -127,6 +127,7 @@ json RunToJson(const RunRecord& run, bool detail) {
   if (detail) {
     out["scenario"] = run.scenario;
     out["channels"] = run.channels;
+    out["channel_units"] = run.channel_units;
     out["metrics"] = run.metrics;
     out["event_count"] = run.event_count;
     out["manifest"] = run.manifest;

@@ -82,6 +82,7 @@ void SendStoredRun(const ApiContext& context, const std::shared_ptr<WebSocketSes
     for (std::size_t c = 0; c < series->channels.size(); ++c) values[series->channels[c]] = series->columns[c];
   }
   session->Send(SafeDump(json{{"type", "hello"}, {"run", RunToJson(*run, true)}, {"channels", run->channels},
+                              {"channel_units", run->channel_units},
                               {"history", {{"downsampled", downsampled}, {"values", std::move(values)}}}, {"live", false}}));
   session->Send(SafeDump(json{{"type", "status"}, {"status", run->status}, {"message", run->message},
                               {"end_time", run->end_time ? json(*run->end_time) : json(nullptr)}, {"metrics", run->metrics}}));

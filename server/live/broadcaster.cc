@@ -40,6 +40,7 @@ void RunBroadcaster::OnStart(const ChannelLayout& layout) {
 void RunBroadcaster::Greet(Viewer& viewer) {
   if (viewer.greeted) return;
   json hello = {{"type", "hello"}, {"run", std::move(viewer.run)}, {"channels", layout_.names},
+                {"channel_units", layout_.units},
                 {"history", HistoryJson()}, {"live", !finished_}};
   viewer.handle.send(std::make_shared<const std::string>(SafeDump(hello)));
   viewer.greeted = true;

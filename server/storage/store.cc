@@ -154,13 +154,17 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
           );
         )sql");
       },
+      // 2 -> 3: each channel's SI unit next to its name (sim/sink.h's ChannelLayout).
+      [](Database& db) {
+        db.Execute("ALTER TABLE runs ADD COLUMN channel_units TEXT NOT NULL DEFAULT '[]';  -- JSON array, as channels");
+      },
   };
   return migrations;
 }
 
 void Migrate(Database& db) {
   const auto& migrations = Migrations();
-  static_assert(kStoreSchemaVersion == 2, "add a migration when the schema version changes");
+  static_assert(kStoreSchemaVersion == 3, "add a migration when the schema version changes");
   while (true) {
     WriteTransaction transaction(db);  // re-read inside the lock: another process may migrate too
     const std::int64_t version = db.QueryInteger("PRAGMA user_version");
@@ -427,9 +431,14 @@ Statement& StoreWriteTransaction::Cached(std::optional<Statement>& slot, std::st
 }
 
 void StoreWriteTransaction::MarkRunning(std::int64_t run_id, const std::vector<std::string>& channels,
-                                        std::int64_t started_at_ms) {
-  Statement update(db_, "UPDATE runs SET status = 'running', started_at = ?2, channels = ?3 WHERE id = ?1");
-  update.Bind(1, run_id).Bind(2, started_at_ms).Bind(3, std::string_view(DumpForStorage(channels))).Run();
+                                        std::int64_t started_at_ms, const std::vector<std::string>& units) {
+  Statement update(db_,
+                   "UPDATE runs SET status = 'running', started_at = ?2, channels = ?3, channel_units = ?4 WHERE id = ?1");
+  update.Bind(1, run_id)
+      .Bind(2, started_at_ms)
+      .Bind(3, std::string_view(DumpForStorage(channels)))
+      .Bind(4, std::string_view(DumpForStorage(units)))
+      .Run();
   if (db_.Changes() != 1) throw StoreError("store: no run " + std::to_string(run_id) + " to mark running");
 }
 
@@ -548,7 +557,7 @@ std::optional<RunRecord> Store::GetRun(std::int64_t id) {
   auto lease = AcquireReader();
   Database& db = *lease;
   ReadTransaction snapshot(db);
-  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + ", scenario, channels, manifest FROM runs WHERE id = ?1");
+  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + ", scenario, channels, manifest, channel_units FROM runs WHERE id = ?1");
   select.Bind(1, id);
   if (!select.Step()) return std::nullopt;
   RunRecord run = ReadRunSummary(select);
@@ -558,6 +567,9 @@ std::optional<RunRecord> Store::GetRun(std::int64_t id) {
   if (channels.is_array())
     for (const auto& name : channels)
       if (name.is_string()) run.channels.push_back(name.get<std::string>());
+  const json units = ParseStored(select.OptionalText(18));
+  if (units.is_array())
+    for (const auto& unit : units) run.channel_units.push_back(unit.is_string() ? unit.get<std::string>() : "");
 
   Statement metrics(db, "SELECT data FROM metrics WHERE run_id = ?1");
   metrics.Bind(1, id);

@@ -76,7 +76,7 @@ class UnknownChannelError : public StoreError {
 };
 
 inline constexpr std::size_t kSamplesPerChunk = 1000;
-inline constexpr int kStoreSchemaVersion = 2;
+inline constexpr int kStoreSchemaVersion = 3;
 inline constexpr int kStoreBusyTimeoutMs = 5000;
 inline constexpr std::int64_t kDefaultMaxStoreBytes = std::int64_t{8} << 30;  // 8 GiB
 // Free space a full file system must show again before the store probes it as writable: room
@@ -124,6 +124,7 @@ struct RunRecord {
   // Filled by GetRun only (ListRuns leaves them empty/null to stay light).
   nlohmann::json scenario;
   std::vector<std::string> channels;
+  std::vector<std::string> channel_units;  // one per channel ("" unknown); empty for runs before schema 3
   nlohmann::json metrics;  // null when none stored
   std::int64_t event_count = 0;
   nlohmann::json manifest;  // null for runs stored before schema version 2
@@ -204,7 +205,9 @@ class StoreWriteTransaction {
   StoreWriteTransaction(StoreWriteTransaction&&) = delete;
   ~StoreWriteTransaction();
 
-  void MarkRunning(std::int64_t run_id, const std::vector<std::string>& channels, std::int64_t started_at_ms);
+  // `units`: one per channel (sim/sink.h's ChannelLayout::units), or empty.
+  void MarkRunning(std::int64_t run_id, const std::vector<std::string>& channels, std::int64_t started_at_ms,
+                   const std::vector<std::string>& units = {});
   // Inserts or replaces one chunk; a partial chunk is rewritten as it grows.
   void PutChunk(std::int64_t run_id, const ChunkData& chunk);
   void SetSampleCount(std::int64_t run_id, std::int64_t sample_count, std::int64_t samples_dropped);

@@ -41,7 +41,7 @@ void StoreWriter::Enqueue(Message message, std::size_t weight, bool urgent) {
 }
 
 void StoreWriter::RunStarted(std::int64_t run_id, const ChannelLayout& layout) {
-  Enqueue(Start{run_id, layout.names, UnixMillisNow()}, 0, /*urgent=*/true);
+  Enqueue(Start{run_id, layout.names, layout.units, UnixMillisNow()}, 0, /*urgent=*/true);
 }
 
 bool StoreWriter::PushSamples(std::int64_t run_id, SampleBatch&& batch) {
@@ -269,7 +269,7 @@ void StoreWriter::RetryPending() {
 
 void StoreWriter::Apply(StoreWriteTransaction& tx, Message& message) {
   if (auto* start = std::get_if<Start>(&message)) {
-    tx.MarkRunning(start->run_id, start->channels, start->started_at_ms);
+    tx.MarkRunning(start->run_id, start->channels, start->started_at_ms, start->units);
     RunState run;
     run.width = start->channels.size();
     run.chunk.resize(run.width);

@@ -98,6 +98,7 @@ class StoreWriter {
   struct Start {
     std::int64_t run_id;
     std::vector<std::string> channels;
+    std::vector<std::string> units;
     std::int64_t started_at_ms;
   };
   struct Samples {

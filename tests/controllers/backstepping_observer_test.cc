@@ -120,11 +120,11 @@ RecordedRun RunWithPlant(const json& scenario_json, bool poison) {
   noise.heading_std = scenario.sensor_noise.heading_std;
   noise.velocity_std = scenario.sensor_noise.velocity_std;
   noise.stream = NoiseStream(scenario.seed, kSensorNoiseStream);
-  SimulationConfig config;
+  RunSettings config;
   config.duration = scenario.duration;
   config.dt = scenario.dt;
   config.seed = scenario.seed;
-  config.record_rate = scenario.record.rate;
+  config.record.rate = scenario.record.rate;
   Simulation simulation(std::move(plant), EntryOf(References(), scenario.reference.type).make(scenario.reference.params),
                         std::move(controller), std::move(disturbances), noise, config);
   RecordedRun run;

@@ -96,11 +96,11 @@ inline RecordedRun RunClosedLoop(const nlohmann::json& plant_spec, const nlohman
   }
   issues.ThrowIfAny();
   auto controller = MakeController(controller_spec, *plant, dt, seed);
-  SimulationConfig config;
+  RunSettings config;
   config.duration = duration;
   config.dt = dt;
   config.seed = seed;
-  config.record_rate = record_rate;
+  config.record.rate = record_rate;
   Simulation simulation(std::move(plant), References().Find(reference["type"])->make(reference["params"]),
                         std::move(controller), std::move(disturbances), SensorNoise{}, config);
   RecordedRun run;

@@ -83,10 +83,10 @@ class ConstantCommand final : public Controller {
 };
 
 TEST(PlantTracking, AreRecordedAfterThePoseErrorsAndGetErrorMetrics) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 1.0;
   config.dt = 1e-3;
-  config.record_rate = 10;
+  config.record.rate = 10;
   Simulation simulation(std::make_unique<LinePlant>(), std::make_unique<TargetReference>(),
                         std::make_unique<ConstantCommand>(), {}, SensorNoise{}, config);
   const auto& names = simulation.layout().names;

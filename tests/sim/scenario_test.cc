@@ -131,7 +131,7 @@ TEST_F(ScenarioTest, CanonicalJsonRoundTrips) {
   const json canonical = ToJson(s);
   // Every key is present in the canonical form, defaults included.
   for (const char* key : {"name", "description", "plant", "reference", "controller", "disturbances", "sensor_noise",
-                          "duration", "dt", "seed", "realtime_factor", "record"})
+                          "duration", "dt", "seed", "realtime_factor", "record", "settling_bands"})
     EXPECT_TRUE(canonical.contains(key)) << key;
   EXPECT_EQ(canonical["controller"]["params"]["k2"], 1);
   EXPECT_EQ(canonical["sensor_noise"]["velocity_std"], 0.0);
@@ -173,7 +173,7 @@ TEST_F(ScenarioTest, RejectsNonObject) {
 TEST_F(ScenarioTest, RejectsUnknownTopLevelKey) {
   EXPECT_THAT(MessagesWith("/durration", 5),
               ElementsAre("/durration: is not a known key (known: name, description, plant, reference, controller, "
-                          "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record)"));
+                          "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record, settling_bands)"));
 }
 
 TEST_F(ScenarioTest, RejectsMissingComponents) {
@@ -275,6 +275,35 @@ TEST_F(ScenarioTest, RejectsBadSeeds) {
   EXPECT_THAT(MessagesWith("/seed", "3"), ElementsAre(rule + "\"3\""));
   EXPECT_THAT(MessagesWith("/seed", 9007199254740993ULL), ElementsAre(rule + "9007199254740993"));
   EXPECT_THAT(MessagesWith("/seed", 1e300), ElementsAre(rule + "1e+300"));
+}
+
+TEST_F(ScenarioTest, ReadsSettlingBandsAndBoundsEach) {
+  json input = ValidScenario();
+  input["settling_bands"] = {0.1, 0.2, 0.05};
+  EXPECT_EQ(Parse(input).settling_bands, (std::vector<double>{0.1, 0.2, 0.05}));
+  EXPECT_EQ(ToJson(Parse(input))["settling_bands"], input["settling_bands"]);
+  EXPECT_EQ(Parse(ValidScenario()).settling_bands, (std::vector<double>{0.05, 0.05, 0.05, 0.05}));
+  const std::string rule = "must be a finite number > 0 (m, or rad for theta_e), got ";
+  EXPECT_THAT(MessagesWith("/settling_bands", json::array({0.1, 0, -1, "x"})),
+              ElementsAre("/settling_bands/1: " + rule + "0", "/settling_bands/2: " + rule + "-1",
+                          "/settling_bands/3: " + rule + "\"x\""));
+  EXPECT_THAT(MessagesWith("/settling_bands", 0.1),
+              ElementsAre("/settling_bands: must be an array of band widths > 0, got 0.1"));
+  EXPECT_THAT(MessagesWith("/settling_bands", std::vector<double>(17, 0.1)),
+              ElementsAre("/settling_bands: must have at most 16 entries, got 17 entries"));
+}
+
+TEST_F(ScenarioTest, DescribesEveryFieldOfTheTableInOrder) {
+  const json rows = DescribeScenarioFields();
+  std::vector<std::string> keys;
+  for (const auto& row : rows) keys.push_back(row["key"]);
+  EXPECT_EQ(keys, (std::vector<std::string>{"name", "description", "plant", "reference", "controller", "disturbances",
+                                            "sensor_noise", "duration", "dt", "seed", "realtime_factor", "record",
+                                            "settling_bands"}));
+  EXPECT_TRUE(rows[2]["default"].is_null());  // plant is required
+  EXPECT_EQ(rows[7]["default"], 30.0);
+  EXPECT_EQ(rows[7]["rule"], "in (0, 86400] s");
+  EXPECT_EQ(rows[11]["fields"][0]["key"], "rate");
 }
 
 TEST_F(ScenarioTest, RejectsRealtimeFactorOutsideItsRange) {
@@ -387,7 +416,7 @@ TEST_F(ScenarioTest, ListsEveryProblemAtOnce) {
   EXPECT_THAT(Messages(input),
               UnorderedElementsAreArray({
                   "/colour: is not a known key (known: name, description, plant, reference, controller, "
-                  "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record)",
+                  "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record, settling_bands)",
                   "/name: must be a string, got 12",
                   "/plant/params/initial_pose/1: must be a finite number, got \"x\"",
                   "/plant/params/max_speed: must be >= 0, got -1",

@@ -87,7 +87,7 @@ struct Harness {
   std::unique_ptr<Simulation> simulation;
 };
 
-Harness Make(double period, SimulationConfig config, double gain = 1.0, int fail_at_call = -1,
+Harness Make(double period, RunSettings config, double gain = 1.0, int fail_at_call = -1,
              UnicycleParams plant_params = {}) {
   Harness h;
   auto controller = std::make_unique<RampController>(period, gain, fail_at_call);
@@ -105,10 +105,10 @@ RunOutcome RunWith(Simulation& simulation, CollectingSink& sink) {
 }
 
 TEST(Simulation, HoldsTheCommandBetweenControlTicks) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 1.0;
   config.dt = 0.01;
-  config.record_rate = 100;  // every integration step
+  config.record.rate = 100;  // every integration step
   Harness h = Make(0.1, config);
   CollectingSink sink;
   const RunOutcome outcome = RunWith(*h.simulation, sink);
@@ -126,19 +126,23 @@ TEST(Simulation, HoldsTheCommandBetweenControlTicks) {
 }
 
 TEST(Simulation, LayoutNamesPlantInputsReferenceErrorsAndDiagnostics) {
-  Harness h = Make(0.1, SimulationConfig{});
+  Harness h = Make(0.1, RunSettings{});
   const auto& names = h.simulation->layout().names;
   const std::vector<std::string> expected = {"t",   "x",     "y",     "theta", "u0",      "u1",   "x_ref", "y_ref",
                                              "theta_ref", "v_ref", "omega_ref", "x_e", "y_e", "theta_e", "calls"};
   EXPECT_EQ(names, expected);
+  // Each channel's unit from the same table; the test controller's diagnostic declares none.
+  const std::vector<std::string> units = {"s", "m", "m", "rad", "m/s", "rad/s", "m",  "m",
+                                          "rad", "m/s", "rad/s", "m", "m", "rad", ""};
+  EXPECT_EQ(h.simulation->layout().units, units);
 }
 
 TEST(Simulation, RecordsOnlyTheRequestedChannelsAtTheRequestedRate) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 2.0;
   config.dt = 0.001;
-  config.record_rate = 10;
-  config.record_channels = {"x", "u0"};
+  config.record.rate = 10;
+  config.record.channels = {"x", "u0"};
   Harness h = Make(0.01, config);
   CollectingSink sink;
   RunWith(*h.simulation, sink);
@@ -148,10 +152,10 @@ TEST(Simulation, RecordsOnlyTheRequestedChannelsAtTheRequestedRate) {
 }
 
 TEST(Simulation, StopsWithinOneStepOfTheRequest) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 100.0;
   config.dt = 0.01;
-  config.record_rate = 100;
+  config.record.rate = 100;
   Harness h = Make(0.01, config);
   CollectingSink sink;
   sink.stop_after = 50;
@@ -163,10 +167,10 @@ TEST(Simulation, StopsWithinOneStepOfTheRequest) {
 }
 
 TEST(Simulation, DetectsDivergenceAndKeepsWhatCameBefore) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 100.0;
   config.dt = 0.01;
-  config.record_rate = 100;
+  config.record.rate = 100;
   // v = 1e6·t leaves the 10 km bound after a fraction of a second.
   Harness h = Make(0.01, config, 1e6);
   CollectingSink sink;
@@ -185,7 +189,7 @@ TEST(Simulation, DetectsDivergenceAndKeepsWhatCameBefore) {
 }
 
 TEST(Simulation, ReportsControllerFailureAsAStatus) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 10.0;
   config.dt = 0.01;
   Harness h = Make(0.1, config, 1.0, 5);
@@ -197,10 +201,10 @@ TEST(Simulation, ReportsControllerFailureAsAStatus) {
 }
 
 TEST(Simulation, AppliesALiveParameterChangeAtTheNextTickAndRecordsIt) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 1.0;
   config.dt = 0.01;
-  config.record_rate = 100;
+  config.record.rate = 100;
   Harness h = Make(0.1, config);
   CollectingSink sink;
   sink.change_at = 25;  // after the sample at t = 0.24
@@ -214,10 +218,10 @@ TEST(Simulation, AppliesALiveParameterChangeAtTheNextTickAndRecordsIt) {
 }
 
 TEST(Simulation, AScheduledChangeReplaysALiveOneSampleForSample) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 1.0;
   config.dt = 0.01;
-  config.record_rate = 100;
+  config.record.rate = 100;
   Harness live = Make(0.1, config);
   CollectingSink live_sink;
   live_sink.change_at = 25;
@@ -237,7 +241,7 @@ TEST(Simulation, AScheduledChangeReplaysALiveOneSampleForSample) {
 }
 
 TEST(Simulation, RefusesAScheduledChangeNamingItsIndex) {
-  Harness h = Make(0.1, SimulationConfig{});
+  Harness h = Make(0.1, RunSettings{});
   const ValidationIssues issues = h.simulation->ScheduleParameterChanges({{0.5, {{"gain", 2.0}}}, {-1.0, {{"gain", -3.0}}}});
   ASSERT_EQ(issues.size(), 2u);
   EXPECT_EQ(issues.issues()[0].pointer, "/changes/1/t");
@@ -245,7 +249,7 @@ TEST(Simulation, RefusesAScheduledChangeNamingItsIndex) {
 }
 
 TEST(Simulation, RejectsAnInvalidLiveChangeWithTheField) {
-  Harness h = Make(0.1, SimulationConfig{});
+  Harness h = Make(0.1, RunSettings{});
   const ValidationIssues bad = h.simulation->RequestParameterChange({{"gain", -1.0}});
   ASSERT_EQ(bad.size(), 1u);
   EXPECT_EQ(bad.issues()[0].Message(), "/params/gain: must be > 0, got -1.0");
@@ -255,7 +259,7 @@ TEST(Simulation, RejectsAnInvalidLiveChangeWithTheField) {
 }
 
 TEST(Simulation, SameConfigurationGivesIdenticalSamples) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 3.0;
   config.dt = 0.001;
   UnicycleParams params;
@@ -269,7 +273,7 @@ TEST(Simulation, SameConfigurationGivesIdenticalSamples) {
 }
 
 TEST(Simulation, PacesToTheRealTimeFactor) {
-  SimulationConfig config;
+  RunSettings config;
   config.duration = 0.5;
   config.dt = 0.001;
   config.realtime_factor = 2.0;  // 0.5 s simulated in 0.25 s wall
@@ -293,7 +297,7 @@ TEST(Simulation, RefusesAControllerWhoseCommandDoesNotFitThePlant) {
   };
   Simulation simulation(std::make_unique<UnicyclePlant>(UnicycleParams{}, nlohmann::json::object()),
                         std::make_unique<FixedReference>(), std::make_unique<WideController>(), {}, SensorNoise{},
-                        SimulationConfig{});
+                        RunSettings{});
   const RunOutcome outcome = simulation.Run({});
   EXPECT_EQ(outcome.status, RunStatus::kControllerFailed);
   EXPECT_NE(outcome.message.find("commands 3 inputs"), std::string::npos);

@@ -48,7 +48,7 @@ TEST(ResearchStoreTest, MigratesAVersionOneStoreKeepingItsRuns) {
   const std::string path = (dir / "v1.db").string();
   CreateVersionOneStore(path);
   Store store(path);
-  EXPECT_EQ(store.schema_version(), 2);
+  EXPECT_EQ(store.schema_version(), kStoreSchemaVersion);
   EXPECT_EQ(store.IntegrityCheck(), "ok");
   auto run = store.GetRun(1);
   ASSERT_TRUE(run);
