@@ -20,8 +20,8 @@ namespace {
 // The wheel torques [τ_right, τ_left], or the armature voltages with motors.
 DeclaredPlant::Channels DiffDriveChannels(bool motors) {
   const std::string input_unit = motors ? "V" : "N·m";
-  return {.state = {{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
-          .input = {{"u0", input_unit}, {"u1", input_unit}}};
+  return {{{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
+          {{"u0", input_unit}, {"u1", input_unit}}};
 }
 }  // namespace
 

@@ -116,7 +116,7 @@ struct PlantChannel {
 class DeclaredPlant : public Plant {
  public:
   struct Channels {
-    std::vector<PlantChannel> state, input, tracking_error, tracking_reference, output;
+    std::vector<PlantChannel> state, input, tracking_error = {}, tracking_reference = {}, output = {};
   };
 
   std::string type() const final { return type_; }

@@ -174,6 +174,9 @@ void Simulation::FillChannels() {
 
 // What one Run carries from step to step.
 struct Simulation::Loop {
+  Loop(std::span<SampleSink* const> run_sinks, MetricsAccumulator run_metrics)
+      : sinks(run_sinks), metrics(std::move(run_metrics)) {}
+
   std::span<SampleSink* const> sinks;
   std::chrono::steady_clock::time_point wall_start;
   double dt = 0;
@@ -181,7 +184,7 @@ struct Simulation::Loop {
   std::uint64_t control_every = 1;  // integration steps per control tick
   std::uint64_t record_every = 1;   // integration steps per recorded sample
   MetricsAccumulator metrics;
-  std::uint64_t step = 0;
+  std::uint64_t step = 0;  // integration steps taken
   double t = 0.0;
   std::uint64_t observation_index = 0;
   bool solver_was_failing = false;
@@ -236,13 +239,13 @@ Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks) {
   reference_point_ = reference_->At(0.0);
   plant_->Observe(0.0, x_, sensor_noise_, 0, observation_);
   controller_->Reset(observation_, reference_point_);
-  return Loop{.sinks = sinks,
-              .wall_start = wall_start,
-              .dt = dt,
-              .total_steps = total_steps,
-              .control_every = control_every,
-              .record_every = record_every,
-              .metrics = std::move(metrics)};
+  Loop loop(sinks, std::move(metrics));
+  loop.wall_start = wall_start;
+  loop.dt = dt;
+  loop.total_steps = total_steps;
+  loop.control_every = control_every;
+  loop.record_every = record_every;
+  return loop;
 }
 
 // The scheduled changes due by now, then the live ones, each applied and recorded as an event.

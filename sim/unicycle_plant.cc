@@ -9,8 +9,7 @@ namespace wmrlab {
 
 UnicyclePlant::UnicyclePlant(UnicycleParams params, nlohmann::json resolved_params)
     : DeclaredPlant("unicycle",
-                    {.state = {{"x", "m"}, {"y", "m"}, {"theta", "rad"}},
-                     .input = {{"u0", "m/s"}, {"u1", "rad/s"}}},
+                    {{{"x", "m"}, {"y", "m"}, {"theta", "rad"}}, {{"u0", "m/s"}, {"u1", "rad/s"}}},
                     std::move(resolved_params)),
       params_(std::move(params)) {}
 

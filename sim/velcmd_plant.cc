@@ -24,8 +24,8 @@ std::string FormatSeconds(double value) {
 
 VelcmdPlant::VelcmdPlant(VelcmdParams params, nlohmann::json resolved_params)
     : DeclaredPlant("velcmd",
-                    {.state = {{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
-                     .input = {{"u0", "m/s"}, {"u1", "rad/s"}}},
+                    {{{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
+                     {{"u0", "m/s"}, {"u1", "rad/s"}}},
                     std::move(resolved_params)),
       params_(std::move(params)) {
   VelcmdDynamics current = params_.dynamics;

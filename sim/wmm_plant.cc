@@ -15,7 +15,8 @@ constexpr int kPose = 0, kQ = 3, kRates = 7, kAccelerometer = 11, kForceSensor =
 constexpr std::uint64_t kNoisePerObservation = 17;
 
 DeclaredPlant::Channels WmmChannels() {
-  return {.state = {{"x", "m"},
+  DeclaredPlant::Channels channels;
+  channels.state = {{"x", "m"},
                     {"y", "m"},
                     {"theta", "rad"},
                     {"theta_r", "rad"},
@@ -31,18 +32,19 @@ DeclaredPlant::Channels WmmChannels() {
                     {"accelerometer_z", "m/s²"},
                     {"force_sensor_x", "N"},
                     {"force_sensor_y", "N"},
-                    {"force_sensor_z", "N"}},
-          .input = {{"u0", "N·m"}, {"u1", "N·m"}, {"u2", "N·m"}, {"u3", "N·m"}},
-          .tracking_error = {{"ee_x_e", "m"}, {"ee_y_e", "m"}, {"ee_z_e", "m"}},
-          .tracking_reference = {{"ee_x_ref", "m"}, {"ee_y_ref", "m"}, {"ee_z_ref", "m"}},
-          .output = {{"ee_x", "m"},
+                    {"force_sensor_z", "N"}};
+  channels.input = {{"u0", "N·m"}, {"u1", "N·m"}, {"u2", "N·m"}, {"u3", "N·m"}};
+  channels.tracking_error = {{"ee_x_e", "m"}, {"ee_y_e", "m"}, {"ee_z_e", "m"}};
+  channels.tracking_reference = {{"ee_x_ref", "m"}, {"ee_y_ref", "m"}, {"ee_z_ref", "m"}};
+  channels.output = {{"ee_x", "m"},
                      {"ee_y", "m"},
                      {"ee_z", "m"},
                      {"wall_force", "N"},
                      {"penetration", "m"},
                      {"force_x", "N"},
                      {"force_y", "N"},
-                     {"force_z", "N"}}};
+                     {"force_z", "N"}};
+  return channels;
 }
 }  // namespace
 

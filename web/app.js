@@ -7,6 +7,7 @@ import { api, ApiError, isTerminal, withTokenDownload } from './js/api.js';
 import { RunSocket } from './js/ws_client.js';
 import { ScenarioForm, element } from './js/param_form.js';
 import { RunView } from './js/run_view.js';
+import { unitsByName } from './js/channel_groups.js';
 import { TuningPanel } from './js/tuning_panel.js';
 import { RunList } from './js/run_list.js';
 import { CompareView } from './js/compare_view.js';
@@ -190,7 +191,7 @@ function connect(id) {
       }
       state.reconnects = 0;
       state.run = run;
-      runView.reset(run, frame.channels);
+      runView.reset(run, frame.channels, unitsByName(frame.channels, frame.channel_units));
       const history = frame.history && frame.history.values;
       if (history && typeof history === 'object') runView.loadColumns(history);
       setRunHeader(run, frame.history && frame.history.downsampled ? 'history downsampled' : '');

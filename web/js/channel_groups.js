@@ -82,6 +82,28 @@ function titleOf(key, names) {
   return `${key}: ${names.join(', ')}`;
 }
 
+// {name: unit} from a run's channel_units (the server sends them next to channels, in the same
+// order; "" where unknown). Older runs have none: every unit is then unknown.
+export function unitsByName(channels, units) {
+  const out = {};
+  if (!Array.isArray(channels) || !Array.isArray(units)) return out;
+  channels.forEach((name, i) => {
+    if (typeof units[i] === 'string' && units[i]) out[name] = units[i];
+  });
+  return out;
+}
+
+// The unit every one of `channels` has, or '' when they differ or one is unknown.
+export function sharedUnit(channels, units) {
+  const seen = new Set(channels.map((name) => units[name] || ''));
+  return seen.size === 1 ? [...seen][0] : '';
+}
+
+// "tau_d" + "N·m" -> "tau_d [N·m]"; no unit, no brackets.
+export function withUnit(label, unit) {
+  return unit ? `${label} [${unit}]` : label;
+}
+
 // A DOM-safe id for a group's chart body.
 export function chartId(key) {
   return `chart-ch-${key.replace(/[^A-Za-z0-9_-]/g, (c) => (c === '*' ? 'any' : '-'))}`;

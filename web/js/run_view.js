@@ -9,7 +9,7 @@ import { TopView } from './canvas_view.js';
 import { TimeChart } from './charts.js';
 import { element } from './param_form.js';
 import { formatNumber, formatSeconds, plottable } from './format.js';
-import { chartId, groupChannels, SHOWN_ELSEWHERE } from './channel_groups.js';
+import { chartId, groupChannels, sharedUnit, SHOWN_ELSEWHERE, unitsByName, withUnit } from './channel_groups.js';
 import { scenesFor } from './scene_hooks.js';
 import './scenes/index.js';
 
@@ -89,11 +89,13 @@ export class RunView {
     this.lastT = NaN;
   }
 
-  // Sets up the views for a run: its channels decide which charts exist.
-  reset(run, channels) {
+  // Sets up the views for a run: its channels decide which charts exist; units ({name: unit},
+  // by default the stored run's channel_units) label the generic charts' axes.
+  reset(run, channels, units = unitsByName(run && run.channels, run && run.channel_units)) {
     this.clear();
     this.run = run;
     this.channels = channels;
+    this.units = units || {};
     this.index = Object.fromEntries(channels.map((name, i) => [name, i]));
     this.el.charts.replaceChildren();
     const box = (id, title) => {
@@ -187,7 +189,10 @@ export class RunView {
     };
     for (const spec of declared) make(spec.key, spec.title, spec, true);
     groups.forEach((group, i) =>
-      make(group.key, group.title, { series: group.channels.map((c) => ({ channel: c, label: c, scale: 'left' })), left: { label: group.key.startsWith('*_') ? group.title : group.key } }, i < DEFAULT_GROUPS),
+      make(group.key, group.title, {
+        series: group.channels.map((c) => ({ channel: c, label: withUnit(c, this.units[c]), scale: 'left' })),
+        left: { label: withUnit(group.key.startsWith('*_') ? group.title : group.key, sharedUnit(group.channels, this.units)) },
+      }, i < DEFAULT_GROUPS),
     );
     if (!groups.length) return;
     // The picker: one toggle per group, above the extra charts.
