@@ -10,6 +10,7 @@
 
 #include "sim/catalog.h"
 #include "sim/parameters.h"
+#include "sim/reference_families.h"
 
 namespace wmrlab {
 
@@ -38,356 +39,12 @@ ReferencePoint PlanarReferencePoint(double t, const Eigen::Vector2d& position, c
   return point;
 }
 
-// ---------------------------------------------------------------------------------------------
-// LineArcPath
-
-LineArcPath::LineArcPath(const Eigen::Vector2d& start, double start_heading)
-    : end_(start), start_heading_(start_heading), end_heading_(start_heading) {}
-
-void LineArcPath::AddLine(double length) { Append(length, 0.0); }
-
-void LineArcPath::AddArc(double radius, double angle) {
-  const double curvature = angle >= 0 ? 1.0 / radius : -1.0 / radius;
-  Append(std::fabs(angle) * radius, curvature);
-}
-
-void LineArcPath::Append(double length, double curvature) {
-  if (!(length > 0)) return;  // zero-length pieces add nothing and would break the search
-  Segment segment;
-  segment.s0 = length_;
-  segment.length = length;
-  segment.start = end_;
-  segment.heading = end_heading_;
-  segment.curvature = curvature;
-  segments_.push_back(segment);
-  length_ += length;
-  // The next segment starts where this one ends.
-  const Point end = At(length_);
-  end_ = end.position;
-  end_heading_ = end.heading;
-}
-
-LineArcPath::Point LineArcPath::At(double s) const {
-  Point point;
-  if (segments_.empty()) {
-    point.position = end_;
-    point.heading = end_heading_;
-    return point;
-  }
-  s = std::clamp(s, 0.0, length_);
-  // The last segment whose start is at or before s.
-  auto it = std::upper_bound(segments_.begin(), segments_.end(), s,
-                             [](double value, const Segment& segment) { return value < segment.s0; });
-  const Segment& segment = *(it == segments_.begin() ? it : std::prev(it));
-  const double along = std::min(s - segment.s0, segment.length);
-  point.curvature = segment.curvature;
-  point.heading = segment.heading + segment.curvature * along;
-  if (segment.curvature == 0.0) {
-    point.position = segment.start + along * Eigen::Vector2d(std::cos(segment.heading), std::sin(segment.heading));
-  } else {
-    point.position =
-        segment.start + (1.0 / segment.curvature) * Eigen::Vector2d(std::sin(point.heading) - std::sin(segment.heading),
-                                                                    std::cos(segment.heading) - std::cos(point.heading));
-  }
-  return point;
-}
-
-ReferencePoint PathReferencePoint(double t, const LineArcPath& path, double s, double speed, double heading_offset) {
-  const LineArcPath::Point p = path.At(s);
-  ReferencePoint point;
-  point.t = t;
-  const double heading = p.heading + heading_offset;
-  point.pose = {p.position.x(), p.position.y(), heading};
-  const Eigen::Vector2d direction(std::cos(heading), std::sin(heading));
-  const Eigen::Vector2d normal(-direction.y(), direction.x());
-  point.v = speed;
-  point.omega = speed * p.curvature;
-  point.velocity = speed * direction;
-  point.acceleration = speed * speed * p.curvature * normal;
-  return point;
-}
-
 namespace {
-
-Eigen::Vector2d ReadPoint(const json& value) {
-  const auto values = ReadRealArray(value);
-  return {values[0], values[1]};
-}
-
-Eigen::Vector3d ReadPose(const json& value) {
-  const auto values = ReadRealArray(value);
-  return {values[0], values[1], values[2]};
-}
-
-// ---------------------------------------------------------------------------------------------
-// unicycle: θ = θ0 + ω t, x and y integrated in closed form.
-
-class UnicycleReference final : public Reference {
- public:
-  explicit UnicycleReference(const json& params)
-      : start_(ReadPose(params["initial_pose"])), v_(params["v"].get<double>()),
-        omega_(params["omega"].get<double>()) {}
-  std::string type() const override { return "unicycle"; }
-
-  ReferencePoint At(double t) const override {
-    const double turned = omega_ * t;
-    const double heading = start_.z() + turned;
-    // x = x0 + v t [cos θ0 S − sin θ0 C], y = y0 + v t [sin θ0 S + cos θ0 C] with S = sin(a)/a and
-    // C = (1 − cos a)/a: the same as (v/ω)(sin θ − sin θ0) but exact as ω → 0 (series below 1e-4).
-    double sine_ratio, cosine_ratio;
-    if (std::fabs(turned) < 1e-4) {
-      const double a2 = turned * turned;
-      sine_ratio = 1.0 - a2 / 6.0 + a2 * a2 / 120.0;
-      cosine_ratio = turned * (0.5 - a2 / 24.0);
-    } else {
-      sine_ratio = std::sin(turned) / turned;
-      cosine_ratio = (1.0 - std::cos(turned)) / turned;
-    }
-    const double c0 = std::cos(start_.z()), s0 = std::sin(start_.z());
-    const double travelled = v_ * t;
-    ReferencePoint point;
-    point.t = t;
-    point.pose = {start_.x() + travelled * (c0 * sine_ratio - s0 * cosine_ratio),
-                  start_.y() + travelled * (s0 * sine_ratio + c0 * cosine_ratio), heading};
-    const Eigen::Vector2d direction(std::cos(heading), std::sin(heading));
-    point.v = v_;
-    point.omega = omega_;
-    point.velocity = v_ * direction;
-    point.acceleration = v_ * omega_ * Eigen::Vector2d(-direction.y(), direction.x());
-    return point;
-  }
-
- private:
-  Eigen::Vector3d start_;
-  double v_, omega_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// line
-
-class LineReference final : public Reference {
- public:
-  explicit LineReference(const json& params)
-      : start_(ReadPoint(params["start"])), heading_(params["heading"].get<double>()),
-        speed_(params["speed"].get<double>()) {}
-  std::string type() const override { return "line"; }
-
-  ReferencePoint At(double t) const override {
-    ReferencePoint point;
-    point.t = t;
-    const Eigen::Vector2d direction(std::cos(heading_), std::sin(heading_));
-    const Eigen::Vector2d position = start_ + speed_ * t * direction;
-    point.pose = {position.x(), position.y(), heading_};
-    point.v = speed_;
-    point.velocity = speed_ * direction;
-    return point;
-  }
-
- private:
-  Eigen::Vector2d start_;
-  double heading_, speed_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// circle: [c_x + R cos(ω t + φ), c_y + R sin(ω t + φ)], heading ω t + φ ± π/2.
-
-class CircleReference final : public Reference {
- public:
-  explicit CircleReference(const json& params)
-      : center_(ReadPoint(params["center"])), radius_(params["radius"].get<double>()),
-        rate_(params["rate"].get<double>()), phase_(params["phase"].get<double>()) {}
-  std::string type() const override { return "circle"; }
-
-  ReferencePoint At(double t) const override {
-    const double angle = rate_ * t + phase_;
-    const Eigen::Vector2d radial(std::cos(angle), std::sin(angle));
-    ReferencePoint point;
-    point.t = t;
-    const Eigen::Vector2d position = center_ + radius_ * radial;
-    point.pose = {position.x(), position.y(), angle + (rate_ > 0 ? M_PI_2 : -M_PI_2)};
-    point.v = radius_ * std::fabs(rate_);
-    point.omega = rate_;
-    point.velocity = radius_ * rate_ * Eigen::Vector2d(-radial.y(), radial.x());
-    point.acceleration = -radius_ * rate_ * rate_ * radial;
-    return point;
-  }
-
- private:
-  Eigen::Vector2d center_;
-  double radius_, rate_, phase_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// sine: x = x0 + v t, y = y0 + A sin(ω t). With v > 0 the heading stays in (−π/2, π/2), so
-// atan2 is already continuous.
-
-class SineReference final : public Reference {
- public:
-  explicit SineReference(const json& params)
-      : origin_(ReadPoint(params["origin"])), speed_(params["speed"].get<double>()),
-        amplitude_(params["amplitude"].get<double>()), frequency_(params["frequency"].get<double>()) {}
-  std::string type() const override { return "sine"; }
-
-  ReferencePoint At(double t) const override {
-    const double phase = frequency_ * t;
-    const double s = std::sin(phase), c = std::cos(phase);
-    const double w = frequency_;
-    const Eigen::Vector2d position(origin_.x() + speed_ * t, origin_.y() + amplitude_ * s);
-    const Eigen::Vector2d velocity(speed_, amplitude_ * w * c);
-    const Eigen::Vector2d acceleration(0.0, -amplitude_ * w * w * s);
-    const Eigen::Vector2d jerk(0.0, -amplitude_ * w * w * w * c);
-    return PlanarReferencePoint(t, position, velocity, acceleration, jerk, std::atan2(velocity.y(), velocity.x()));
-  }
-
- private:
-  Eigen::Vector2d origin_;
-  double speed_, amplitude_, frequency_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// figure-eight: lemniscate of Gerono x = c_x + a sin φ, y = c_y + (a/2) sin 2φ, φ = 2π t / T.
-// It starts at the centre heading π/4 (north-east), runs the right lobe clockwise and the left
-// lobe counter-clockwise. Its speed a φ̇ √(cos²φ + cos²2φ) never vanishes (cos φ = 0 forces
-// cos 2φ = −1), and its heading stays within ±3π/4 of −π/2 (it never points due north: there
-// ẋ = 0 and ẏ = −a φ̇ < 0), so θ = −π/2 + atan2(ẋ, −ẏ) — atan2 of the velocity turned by +π/2 —
-// is continuous for all t.
-
-class FigureEightReference final : public Reference {
- public:
-  explicit FigureEightReference(const json& params)
-      : center_(ReadPoint(params["center"])), size_(params["size"].get<double>()),
-        rate_(2.0 * M_PI / params["period"].get<double>()) {}
-  std::string type() const override { return "figure-eight"; }
-
-  ReferencePoint At(double t) const override {
-    const double phi = rate_ * t;
-    const double s1 = std::sin(phi), c1 = std::cos(phi), s2 = std::sin(2.0 * phi), c2 = std::cos(2.0 * phi);
-    const double a = size_, w = rate_;
-    const Eigen::Vector2d position(center_.x() + a * s1, center_.y() + 0.5 * a * s2);
-    const Eigen::Vector2d velocity(a * w * c1, a * w * c2);
-    const Eigen::Vector2d acceleration(-a * w * w * s1, -2.0 * a * w * w * s2);
-    const Eigen::Vector2d jerk(-a * w * w * w * c1, -4.0 * a * w * w * w * c2);
-    const double heading = -M_PI_2 + std::atan2(velocity.x(), -velocity.y());
-    return PlanarReferencePoint(t, position, velocity, acceleration, jerk, heading);
-  }
-
- private:
-  Eigen::Vector2d center_;
-  double size_, rate_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// rectangle: one lap of lines and quarter circles, repeated; the heading grows by ±2π per lap.
-
-LineArcPath RectangleLap(const json& params) {
-  const Eigen::Vector2d center = ReadPoint(params["center"]);
-  const double width = params["width"].get<double>(), height = params["height"].get<double>();
-  const double radius = params["corner_radius"].get<double>();
-  const bool clockwise = params["clockwise"].get<bool>();
-  const double turn = clockwise ? -M_PI_2 : M_PI_2;
-  // Start at the middle of the bottom side, heading along it in the direction of travel.
-  LineArcPath lap(center - Eigen::Vector2d(0.0, 0.5 * height), clockwise ? M_PI : 0.0);
-  const double straight_x = width - 2.0 * radius, straight_y = height - 2.0 * radius;
-  lap.AddLine(0.5 * straight_x);
-  lap.AddArc(radius, turn);
-  lap.AddLine(straight_y);
-  lap.AddArc(radius, turn);
-  lap.AddLine(straight_x);
-  lap.AddArc(radius, turn);
-  lap.AddLine(straight_y);
-  lap.AddArc(radius, turn);
-  lap.AddLine(0.5 * straight_x);
-  return lap;
-}
-
-class RectangleReference final : public Reference {
- public:
-  explicit RectangleReference(const json& params)
-      : lap_(RectangleLap(params)), speed_(params["speed"].get<double>()),
-        lap_turn_(params["clockwise"].get<bool>() ? -2.0 * M_PI : 2.0 * M_PI) {}
-  std::string type() const override { return "rectangle"; }
-
-  ReferencePoint At(double t) const override {
-    const double travelled = speed_ * std::max(t, 0.0);
-    const double laps = std::floor(travelled / lap_.length());
-    const double along = travelled - laps * lap_.length();
-    return PathReferencePoint(t, lap_, along, speed_, laps * lap_turn_);
-  }
-
- private:
-  LineArcPath lap_;
-  double speed_;
-  double lap_turn_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// waypoints: straight legs between the points, each interior corner rounded by a circular fillet
-// tangent to both legs. The fillet radius is `corner_radius`, reduced where the legs are too short
-// for it (each fillet may use at most half of each adjacent leg, so fillets never overlap).
-
-LineArcPath WaypointPath(const json& params) {
-  const auto rows = ReadTable(params["points"]);
-  const double corner_radius = params["corner_radius"].get<double>();
-  std::vector<Eigen::Vector2d> points;
-  for (const auto& row : rows) points.emplace_back(row[0], row[1]);
-  const std::size_t legs = points.size() - 1;
-  std::vector<double> leg_length(legs), leg_heading(legs);
-  for (std::size_t i = 0; i < legs; ++i) {
-    const Eigen::Vector2d d = points[i + 1] - points[i];
-    leg_length[i] = d.norm();
-    leg_heading[i] = std::atan2(d.y(), d.x());
-  }
-  // Corner i joins leg i−1 and leg i (1 ≤ i < legs).
-  std::vector<double> turn(points.size(), 0.0), radius(points.size(), 0.0), tangent(points.size(), 0.0);
-  for (std::size_t i = 1; i < legs; ++i) {
-    turn[i] = WrapAngle(leg_heading[i] - leg_heading[i - 1]);
-    const double half_tan = std::tan(0.5 * std::fabs(turn[i]));
-    if (half_tan < 1e-12) continue;  // collinear: no fillet needed
-    const double room = 0.5 * std::min(leg_length[i - 1], leg_length[i]);
-    radius[i] = std::min(corner_radius, room / half_tan);
-    tangent[i] = radius[i] * half_tan;
-  }
-  LineArcPath path(points[0], leg_heading[0]);
-  for (std::size_t i = 0; i < legs; ++i) {
-    path.AddLine(leg_length[i] - tangent[i] - tangent[i + 1]);
-    if (i + 1 < legs && radius[i + 1] > 0) path.AddArc(radius[i + 1], turn[i + 1]);
-  }
-  return path;
-}
-
-class WaypointsReference final : public Reference {
- public:
-  explicit WaypointsReference(const json& params)
-      : path_(WaypointPath(params)), speed_(params["speed"].get<double>()) {}
-  std::string type() const override { return "waypoints"; }
-
-  ReferencePoint At(double t) const override {
-    const double travelled = speed_ * std::max(t, 0.0);
-    if (travelled >= path_.length()) {
-      // Arrived: hold the last point, standing, with the last leg's heading.
-      const LineArcPath::Point end = path_.At(path_.length());
-      ReferencePoint point;
-      point.t = t;
-      point.pose = {end.position.x(), end.position.y(), end.heading};
-      return point;
-    }
-    return PathReferencePoint(t, path_, travelled, speed_);
-  }
-
- private:
-  LineArcPath path_;
-  double speed_;
-};
 
 // ---------------------------------------------------------------------------------------------
 // Registration
 
 using ResolveFunction = std::function<json(const json&, const std::string&, ValidationIssues&)>;
-
-template <typename Concrete>
-std::function<std::unique_ptr<Reference>(const json&)> Maker() {
-  return [](const json& params) -> std::unique_ptr<Reference> { return std::make_unique<Concrete>(params); };
-}
 
 // Resolves with the schema, then runs `check` on the resolved parameters if every key it needs
 // survived (a key that failed the schema is already reported; cross-field rules would only repeat it).
@@ -416,7 +73,7 @@ void RegisterUnicycle(ReferenceRegistry& registry) {
       Real("v", 0.015, "m/s", "constant forward speed v_r"),
       Real("omega", 0.04, "rad/s", "constant turn rate ω_r (counter-clockwise positive)"),
   };
-  entry.make = Maker<UnicycleReference>();
+  entry.make = MakeUnicycleReference;
   registry.Add(std::move(entry));
 }
 
@@ -429,7 +86,7 @@ void RegisterLine(ReferenceRegistry& registry) {
       Real("heading", 0.0, "rad", "direction of travel from the x axis"),
       AtLeast(Real("speed", 0.2, "m/s", "constant speed along the line"), 0.0),
   };
-  entry.make = Maker<LineReference>();
+  entry.make = MakeLineReference;
   registry.Add(std::move(entry));
 }
 
@@ -449,7 +106,7 @@ void RegisterCircle(ReferenceRegistry& registry) {
     if (p["rate"].get<double>() == 0.0)
       issues.Add(pointer + "/rate", "must be non-zero (a circle needs motion to have a heading)", &p["rate"]);
   });
-  entry.make = Maker<CircleReference>();
+  entry.make = MakeCircleReference;
   registry.Add(std::move(entry));
 }
 
@@ -465,7 +122,7 @@ void RegisterSine(ReferenceRegistry& registry) {
       Real("amplitude", 1.0, "m", "amplitude A of the y oscillation"),
       Real("frequency", M_PI / 180.0, "rad/s", "angular frequency ω of the y oscillation"),
   };
-  entry.make = Maker<SineReference>();
+  entry.make = MakeSineReference;
   registry.Add(std::move(entry));
 }
 
@@ -493,7 +150,7 @@ void RegisterRectangle(ReferenceRegistry& registry) {
                                              "must be <= half the shorter side (" + std::to_string(limit) + " m)",
                                              &p["corner_radius"]);
                               });
-  entry.make = Maker<RectangleReference>();
+  entry.make = MakeRectangleReference;
   registry.Add(std::move(entry));
 }
 
@@ -509,7 +166,7 @@ void RegisterFigureEight(ReferenceRegistry& registry) {
       Positive(Real("size", 1.0, "m", "half-width a: the curve spans [−a, a] in x and [−a/2, a/2] in y")),
       Positive(Real("period", 60.0, "s", "time for one full figure eight")),
   };
-  entry.make = Maker<FigureEightReference>();
+  entry.make = MakeFigureEightReference;
   registry.Add(std::move(entry));
 }
 
@@ -564,7 +221,7 @@ void RegisterWaypoints(ReferenceRegistry& registry) {
                        "must not make the path turn back on itself (turn must be < 179 degrees)", &points[i]);
         }
       });
-  entry.make = Maker<WaypointsReference>();
+  entry.make = MakeWaypointsReference;
   registry.Add(std::move(entry));
 }
 
