@@ -1,5 +1,6 @@
 #include "sim/parameters.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <utility>
@@ -176,10 +177,28 @@ bool CheckNumber(const ParameterSpec& spec, const nlohmann::json& value, const s
   return true;
 }
 
+// Records `rule` for `value` unless `holds`; returns `holds`. The kinds' shape checks.
+bool Require(bool holds, const nlohmann::json& value, const std::string& pointer, const std::string& rule,
+             ValidationIssues& issues) {
+  if (!holds) issues.Add(pointer, rule, &value);
+  return holds;
+}
+
+// Every element of the array `value` passes `check(element, its pointer)`; all are checked.
+template <typename Check>
+bool CheckEach(const nlohmann::json& value, const std::string& pointer, Check check) {
+  bool ok = true;
+  for (std::size_t i = 0; i < value.size(); ++i) ok = check(value[i], pointer + "/" + std::to_string(i)) && ok;
+  return ok;
+}
+
 }  // namespace
 
 bool CheckParameterValue(const ParameterSpec& spec, const nlohmann::json& value, const std::string& pointer,
                          ValidationIssues& issues) {
+  const auto number = [&](const nlohmann::json& element, const std::string& at) {
+    return CheckNumber(spec, element, at, issues);
+  };
   switch (spec.kind) {
     case ParameterKind::kReal:
       return CheckNumber(spec, value, pointer, issues);
@@ -188,93 +207,42 @@ bool CheckParameterValue(const ParameterSpec& spec, const nlohmann::json& value,
       bool whole = value.is_number_integer() ||
                    (value.is_number_float() && std::isfinite(value.get<double>()) &&
                     std::floor(value.get<double>()) == value.get<double>() && std::fabs(value.get<double>()) < 9e15);
-      if (!whole) {
-        issues.Add(pointer, "must be an integer", &value);
-        return false;
-      }
-      if (!InRange(spec, value.get<double>())) {
-        issues.Add(pointer, RangeRule(spec), &value);
-        return false;
-      }
-      return true;
+      return Require(whole, value, pointer, "must be an integer", issues) &&
+             Require(InRange(spec, value.get<double>()), value, pointer, RangeRule(spec), issues);
     }
     case ParameterKind::kBoolean:
-      if (!value.is_boolean()) {
-        issues.Add(pointer, "must be true or false", &value);
-        return false;
-      }
-      return true;
+      return Require(value.is_boolean(), value, pointer, "must be true or false", issues);
     case ParameterKind::kChoice: {
       std::string list;
       for (const auto& choice : spec.choices) list += (list.empty() ? "" : ", ") + choice;
-      if (!value.is_string()) {
-        issues.Add(pointer, "must be one of: " + list, &value);
-        return false;
-      }
-      for (const auto& choice : spec.choices)
-        if (value.get<std::string>() == choice) return true;
-      issues.Add(pointer, "must be one of: " + list, &value);
-      return false;
+      const bool known = value.is_string() && std::find(spec.choices.begin(), spec.choices.end(),
+                                                        value.get<std::string>()) != spec.choices.end();
+      return Require(known, value, pointer, "must be one of: " + list, issues);
     }
     case ParameterKind::kString:
-      if (!value.is_string()) {
-        issues.Add(pointer, "must be a string", &value);
-        return false;
-      }
-      return true;
-    case ParameterKind::kRealArray: {
-      if (!value.is_array()) {
-        issues.Add(pointer, spec.length > 0 ? "must be an array of " + std::to_string(spec.length) + " numbers"
-                                            : "must be an array of numbers",
-                   &value);
-        return false;
-      }
-      if (spec.length > 0 && value.size() != static_cast<std::size_t>(spec.length)) {
-        issues.Add(pointer, "must have exactly " + std::to_string(spec.length) + " elements", &value);
-        return false;
-      }
-      bool ok = true;
-      for (std::size_t i = 0; i < value.size(); ++i)
-        ok = CheckNumber(spec, value[i], pointer + "/" + std::to_string(i), issues) && ok;
-      return ok;
-    }
-    case ParameterKind::kTable: {
-      if (!value.is_array()) {
-        issues.Add(pointer, "must be an array of rows (arrays of numbers)", &value);
-        return false;
-      }
-      bool ok = true;
-      for (std::size_t i = 0; i < value.size(); ++i) {
-        const std::string row_pointer = pointer + "/" + std::to_string(i);
-        if (!value[i].is_array() || value[i].empty()) {
-          issues.Add(row_pointer, "must be a non-empty array of numbers", &value[i]);
-          ok = false;
-          continue;
-        }
-        for (std::size_t j = 0; j < value[i].size(); ++j)
-          ok = CheckNumber(spec, value[i][j], row_pointer + "/" + std::to_string(j), issues) && ok;
-      }
-      return ok;
-    }
+      return Require(value.is_string(), value, pointer, "must be a string", issues);
+    case ParameterKind::kRealArray:
+      return Require(value.is_array(), value, pointer,
+                     spec.length > 0 ? "must be an array of " + std::to_string(spec.length) + " numbers"
+                                     : "must be an array of numbers",
+                     issues) &&
+             Require(spec.length <= 0 || value.size() == static_cast<std::size_t>(spec.length), value, pointer,
+                     "must have exactly " + std::to_string(spec.length) + " elements", issues) &&
+             CheckEach(value, pointer, number);
+    case ParameterKind::kTable:
+      return Require(value.is_array(), value, pointer, "must be an array of rows (arrays of numbers)", issues) &&
+             CheckEach(value, pointer, [&](const nlohmann::json& row, const std::string& at) {
+               return Require(row.is_array() && !row.empty(), row, at, "must be a non-empty array of numbers",
+                              issues) &&
+                      CheckEach(row, at, number);
+             });
     case ParameterKind::kObject:
-      if (!value.is_object()) {
-        issues.Add(pointer, "must be an object", &value);
-        return false;
-      }
-      return true;
-    case ParameterKind::kObjectArray: {
-      if (!value.is_array()) {
-        issues.Add(pointer, "must be an array of objects", &value);
-        return false;
-      }
-      bool ok = true;
-      for (std::size_t i = 0; i < value.size(); ++i) {
-        if (value[i].is_object()) continue;
-        issues.Add(pointer + "/" + std::to_string(i), "must be an object", &value[i]);
-        ok = false;
-      }
-      return ok;
-    }
+      return Require(value.is_object(), value, pointer, "must be an object", issues);
+    case ParameterKind::kObjectArray:
+      return Require(value.is_array(), value, pointer, "must be an array of objects", issues) &&
+             CheckEach(value, pointer, [&](const nlohmann::json& element, const std::string& at) {
+               return Require(element.is_object(), element, at, "must be an object", issues);
+             });
   }
   return false;
 }
