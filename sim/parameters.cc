@@ -22,73 +22,54 @@ const char* ToString(ParameterKind kind) {
   return "unknown";
 }
 
-ParameterSpec Real(std::string name, double default_value, std::string unit, std::string description) {
+namespace {
+// What every declaration sets: its name, kind, default and description.
+ParameterSpec Declare(std::string name, ParameterKind kind, nlohmann::json default_value, std::string description,
+                      std::string unit = "") {
   ParameterSpec spec;
   spec.name = std::move(name);
-  spec.kind = ParameterKind::kReal;
-  spec.default_value = default_value;
+  spec.kind = kind;
+  spec.default_value = std::move(default_value);
   spec.unit = std::move(unit);
   spec.description = std::move(description);
   return spec;
 }
+}  // namespace
+
+ParameterSpec Real(std::string name, double default_value, std::string unit, std::string description) {
+  return Declare(std::move(name), ParameterKind::kReal, default_value, std::move(description), std::move(unit));
+}
 
 ParameterSpec Integer(std::string name, long long default_value, std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kInteger;
-  spec.default_value = default_value;
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kInteger, default_value, std::move(description));
 }
 
 ParameterSpec Boolean(std::string name, bool default_value, std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kBoolean;
-  spec.default_value = default_value;
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kBoolean, default_value, std::move(description));
 }
 
 ParameterSpec Choice(std::string name, std::string default_value, std::vector<std::string> choices,
                      std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kChoice;
-  spec.default_value = std::move(default_value);
+  ParameterSpec spec =
+      Declare(std::move(name), ParameterKind::kChoice, std::move(default_value), std::move(description));
   spec.choices = std::move(choices);
-  spec.description = std::move(description);
   return spec;
 }
 
 ParameterSpec RealArray(std::string name, std::vector<double> default_value, int length, std::string unit,
                         std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kRealArray;
-  spec.default_value = default_value;
+  ParameterSpec spec = Declare(std::move(name), ParameterKind::kRealArray, default_value, std::move(description),
+                               std::move(unit));
   spec.length = length;
-  spec.unit = std::move(unit);
-  spec.description = std::move(description);
   return spec;
 }
 
 ParameterSpec Table(std::string name, std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kTable;
-  spec.default_value = nlohmann::json::array();
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kTable, nlohmann::json::array(), std::move(description));
 }
 
 ParameterSpec Object(std::string name, std::string description, nlohmann::json default_value) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kObject;
-  spec.default_value = std::move(default_value);
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kObject, std::move(default_value), std::move(description));
 }
 
 ParameterSpec ObjectArray(std::string name, std::string description, nlohmann::json default_value) {
