@@ -20,7 +20,7 @@ namespace wmrlab {
 // A layout made without units (units empty) is read as all unknown.
 struct ChannelLayout {
   std::vector<std::string> names;
-  std::vector<std::string> units;  // one per name, or empty
+  std::vector<std::string> units = {};  // one per name, or empty
   int IndexOf(const std::string& name) const {
     for (std::size_t i = 0; i < names.size(); ++i)
       if (names[i] == name) return static_cast<int>(i);
