@@ -1,5 +1,6 @@
 #include "sim/parameters.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <utility>
@@ -21,73 +22,54 @@ const char* ToString(ParameterKind kind) {
   return "unknown";
 }
 
-ParameterSpec Real(std::string name, double default_value, std::string unit, std::string description) {
+namespace {
+// What every declaration sets: its name, kind, default and description.
+ParameterSpec Declare(std::string name, ParameterKind kind, nlohmann::json default_value, std::string description,
+                      std::string unit = "") {
   ParameterSpec spec;
   spec.name = std::move(name);
-  spec.kind = ParameterKind::kReal;
-  spec.default_value = default_value;
+  spec.kind = kind;
+  spec.default_value = std::move(default_value);
   spec.unit = std::move(unit);
   spec.description = std::move(description);
   return spec;
 }
+}  // namespace
+
+ParameterSpec Real(std::string name, double default_value, std::string unit, std::string description) {
+  return Declare(std::move(name), ParameterKind::kReal, default_value, std::move(description), std::move(unit));
+}
 
 ParameterSpec Integer(std::string name, long long default_value, std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kInteger;
-  spec.default_value = default_value;
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kInteger, default_value, std::move(description));
 }
 
 ParameterSpec Boolean(std::string name, bool default_value, std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kBoolean;
-  spec.default_value = default_value;
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kBoolean, default_value, std::move(description));
 }
 
 ParameterSpec Choice(std::string name, std::string default_value, std::vector<std::string> choices,
                      std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kChoice;
-  spec.default_value = std::move(default_value);
+  ParameterSpec spec =
+      Declare(std::move(name), ParameterKind::kChoice, std::move(default_value), std::move(description));
   spec.choices = std::move(choices);
-  spec.description = std::move(description);
   return spec;
 }
 
 ParameterSpec RealArray(std::string name, std::vector<double> default_value, int length, std::string unit,
                         std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kRealArray;
-  spec.default_value = default_value;
+  ParameterSpec spec = Declare(std::move(name), ParameterKind::kRealArray, default_value, std::move(description),
+                               std::move(unit));
   spec.length = length;
-  spec.unit = std::move(unit);
-  spec.description = std::move(description);
   return spec;
 }
 
 ParameterSpec Table(std::string name, std::string description) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kTable;
-  spec.default_value = nlohmann::json::array();
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kTable, nlohmann::json::array(), std::move(description));
 }
 
 ParameterSpec Object(std::string name, std::string description, nlohmann::json default_value) {
-  ParameterSpec spec;
-  spec.name = std::move(name);
-  spec.kind = ParameterKind::kObject;
-  spec.default_value = std::move(default_value);
-  spec.description = std::move(description);
-  return spec;
+  return Declare(std::move(name), ParameterKind::kObject, std::move(default_value), std::move(description));
 }
 
 ParameterSpec ObjectArray(std::string name, std::string description, nlohmann::json default_value) {
@@ -176,10 +158,28 @@ bool CheckNumber(const ParameterSpec& spec, const nlohmann::json& value, const s
   return true;
 }
 
+// Records `rule` for `value` unless `holds`; returns `holds`. The kinds' shape checks.
+bool Require(bool holds, const nlohmann::json& value, const std::string& pointer, const std::string& rule,
+             ValidationIssues& issues) {
+  if (!holds) issues.Add(pointer, rule, &value);
+  return holds;
+}
+
+// Every element of the array `value` passes `check(element, its pointer)`; all are checked.
+template <typename Check>
+bool CheckEach(const nlohmann::json& value, const std::string& pointer, Check check) {
+  bool ok = true;
+  for (std::size_t i = 0; i < value.size(); ++i) ok = check(value[i], pointer + "/" + std::to_string(i)) && ok;
+  return ok;
+}
+
 }  // namespace
 
 bool CheckParameterValue(const ParameterSpec& spec, const nlohmann::json& value, const std::string& pointer,
                          ValidationIssues& issues) {
+  const auto number = [&](const nlohmann::json& element, const std::string& at) {
+    return CheckNumber(spec, element, at, issues);
+  };
   switch (spec.kind) {
     case ParameterKind::kReal:
       return CheckNumber(spec, value, pointer, issues);
@@ -188,93 +188,42 @@ bool CheckParameterValue(const ParameterSpec& spec, const nlohmann::json& value,
       bool whole = value.is_number_integer() ||
                    (value.is_number_float() && std::isfinite(value.get<double>()) &&
                     std::floor(value.get<double>()) == value.get<double>() && std::fabs(value.get<double>()) < 9e15);
-      if (!whole) {
-        issues.Add(pointer, "must be an integer", &value);
-        return false;
-      }
-      if (!InRange(spec, value.get<double>())) {
-        issues.Add(pointer, RangeRule(spec), &value);
-        return false;
-      }
-      return true;
+      return Require(whole, value, pointer, "must be an integer", issues) &&
+             Require(InRange(spec, value.get<double>()), value, pointer, RangeRule(spec), issues);
     }
     case ParameterKind::kBoolean:
-      if (!value.is_boolean()) {
-        issues.Add(pointer, "must be true or false", &value);
-        return false;
-      }
-      return true;
+      return Require(value.is_boolean(), value, pointer, "must be true or false", issues);
     case ParameterKind::kChoice: {
       std::string list;
       for (const auto& choice : spec.choices) list += (list.empty() ? "" : ", ") + choice;
-      if (!value.is_string()) {
-        issues.Add(pointer, "must be one of: " + list, &value);
-        return false;
-      }
-      for (const auto& choice : spec.choices)
-        if (value.get<std::string>() == choice) return true;
-      issues.Add(pointer, "must be one of: " + list, &value);
-      return false;
+      const bool known = value.is_string() && std::find(spec.choices.begin(), spec.choices.end(),
+                                                        value.get<std::string>()) != spec.choices.end();
+      return Require(known, value, pointer, "must be one of: " + list, issues);
     }
     case ParameterKind::kString:
-      if (!value.is_string()) {
-        issues.Add(pointer, "must be a string", &value);
-        return false;
-      }
-      return true;
-    case ParameterKind::kRealArray: {
-      if (!value.is_array()) {
-        issues.Add(pointer, spec.length > 0 ? "must be an array of " + std::to_string(spec.length) + " numbers"
-                                            : "must be an array of numbers",
-                   &value);
-        return false;
-      }
-      if (spec.length > 0 && value.size() != static_cast<std::size_t>(spec.length)) {
-        issues.Add(pointer, "must have exactly " + std::to_string(spec.length) + " elements", &value);
-        return false;
-      }
-      bool ok = true;
-      for (std::size_t i = 0; i < value.size(); ++i)
-        ok = CheckNumber(spec, value[i], pointer + "/" + std::to_string(i), issues) && ok;
-      return ok;
-    }
-    case ParameterKind::kTable: {
-      if (!value.is_array()) {
-        issues.Add(pointer, "must be an array of rows (arrays of numbers)", &value);
-        return false;
-      }
-      bool ok = true;
-      for (std::size_t i = 0; i < value.size(); ++i) {
-        const std::string row_pointer = pointer + "/" + std::to_string(i);
-        if (!value[i].is_array() || value[i].empty()) {
-          issues.Add(row_pointer, "must be a non-empty array of numbers", &value[i]);
-          ok = false;
-          continue;
-        }
-        for (std::size_t j = 0; j < value[i].size(); ++j)
-          ok = CheckNumber(spec, value[i][j], row_pointer + "/" + std::to_string(j), issues) && ok;
-      }
-      return ok;
-    }
+      return Require(value.is_string(), value, pointer, "must be a string", issues);
+    case ParameterKind::kRealArray:
+      return Require(value.is_array(), value, pointer,
+                     spec.length > 0 ? "must be an array of " + std::to_string(spec.length) + " numbers"
+                                     : "must be an array of numbers",
+                     issues) &&
+             Require(spec.length <= 0 || value.size() == static_cast<std::size_t>(spec.length), value, pointer,
+                     "must have exactly " + std::to_string(spec.length) + " elements", issues) &&
+             CheckEach(value, pointer, number);
+    case ParameterKind::kTable:
+      return Require(value.is_array(), value, pointer, "must be an array of rows (arrays of numbers)", issues) &&
+             CheckEach(value, pointer, [&](const nlohmann::json& row, const std::string& at) {
+               return Require(row.is_array() && !row.empty(), row, at, "must be a non-empty array of numbers",
+                              issues) &&
+                      CheckEach(row, at, number);
+             });
     case ParameterKind::kObject:
-      if (!value.is_object()) {
-        issues.Add(pointer, "must be an object", &value);
-        return false;
-      }
-      return true;
-    case ParameterKind::kObjectArray: {
-      if (!value.is_array()) {
-        issues.Add(pointer, "must be an array of objects", &value);
-        return false;
-      }
-      bool ok = true;
-      for (std::size_t i = 0; i < value.size(); ++i) {
-        if (value[i].is_object()) continue;
-        issues.Add(pointer + "/" + std::to_string(i), "must be an object", &value[i]);
-        ok = false;
-      }
-      return ok;
-    }
+      return Require(value.is_object(), value, pointer, "must be an object", issues);
+    case ParameterKind::kObjectArray:
+      return Require(value.is_array(), value, pointer, "must be an array of objects", issues) &&
+             CheckEach(value, pointer, [&](const nlohmann::json& element, const std::string& at) {
+               return Require(element.is_object(), element, at, "must be an object", issues);
+             });
   }
   return false;
 }

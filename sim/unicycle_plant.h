@@ -19,15 +19,9 @@ struct UnicycleParams {
   double max_turn_rate = 0.0;  // rad/s, 0 = unlimited
 };
 
-class UnicyclePlant final : public Plant {
+class UnicyclePlant final : public DeclaredPlant {
  public:
   UnicyclePlant(UnicycleParams params, nlohmann::json resolved_params);
-  std::string type() const override { return "unicycle"; }
-  int state_size() const override { return 3; }
-  int input_size() const override { return 2; }
-  const std::vector<std::string>& state_names() const override;
-  const std::vector<std::string>& input_names() const override;
-  const nlohmann::json& parameters() const override { return resolved_params_; }
   PlantPorts ports() const override { return {kBodyVelocities, {kPoseSignal}}; }
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
@@ -39,7 +33,6 @@ class UnicyclePlant final : public Plant {
 
  private:
   UnicycleParams params_;
-  nlohmann::json resolved_params_;
 };
 
 // P1 `unicycle` in the plant catalog (sim/plant_catalog.cc).

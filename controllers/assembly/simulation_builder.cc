@@ -123,17 +123,6 @@ void CheckControllerPeriod(const Controller& controller, const Scenario& scenari
   issues.AddRendered(pointer, rule.str(), got.str());
 }
 
-SimulationConfig ConfigOf(const Scenario& scenario) {
-  SimulationConfig config;
-  config.duration = scenario.duration;
-  config.dt = scenario.dt;
-  config.seed = scenario.seed;
-  config.realtime_factor = scenario.realtime_factor;
-  config.record_rate = scenario.record.rate;
-  config.record_channels = scenario.record.channels;
-  return config;
-}
-
 SensorNoise SensorNoiseOf(const Scenario& scenario) {
   SensorNoise noise;
   noise.position_std = scenario.sensor_noise.position_std;
@@ -143,12 +132,12 @@ SensorNoise SensorNoiseOf(const Scenario& scenario) {
   return noise;
 }
 
-std::unique_ptr<Simulation> Assemble(Components parts, const Scenario& scenario, SimulationConfig config,
+std::unique_ptr<Simulation> Assemble(Components parts, const Scenario& scenario, RunSettings settings,
                                      ValidationIssues& issues) {
   try {
     return std::make_unique<Simulation>(std::move(parts.plant), std::move(parts.reference),
                                         std::move(parts.controller), std::move(parts.disturbances),
-                                        SensorNoiseOf(scenario), std::move(config));
+                                        SensorNoiseOf(scenario), std::move(settings));
   } catch (const ValidationError& error) {
     for (const auto& issue : error.issues()) issues.AddRendered(issue.pointer, issue.rule, issue.got);
   } catch (const std::exception& error) {
@@ -184,7 +173,6 @@ std::unique_ptr<Simulation> BuildChecked(const Scenario& scenario, const Simulat
                                          ValidationIssues& issues) {
   Components parts = MakeComponents(scenario, catalogs, issues);
   if (!parts.complete()) return nullptr;
-  // controller requirements are checked here
   const bool fits = parts.controller->command_size() == parts.plant->input_size();
   if (!fits) {
     // The loop would refuse to start; say so now, where the user can still fix the scenario.
@@ -196,14 +184,15 @@ std::unique_ptr<Simulation> BuildChecked(const Scenario& scenario, const Simulat
   }
   if (dt_valid) CheckControllerPeriod(*parts.controller, scenario, issues);
   if (!fits) return nullptr;  // no Simulation can be assembled from the two
-  auto simulation = Assemble(std::move(parts), scenario, ConfigOf(scenario), issues);
+  auto simulation = Assemble(std::move(parts), scenario, scenario, issues);
   if (!simulation || RecordsEveryRequestedChannel(*simulation, scenario)) return simulation;
   // Only a refused scenario pays for a second build: the message lists every channel, which
   // only a simulation recording all of them knows.
   ValidationIssues ignored;
-  SimulationConfig probe_config = ConfigOf(scenario);
-  probe_config.record_channels.clear();
-  auto probe = Assemble(MakeComponents(scenario, catalogs, ignored), scenario, std::move(probe_config), ignored);
+  RunSettings probe_settings = scenario;
+  probe_settings.record.channels.clear();
+  probe_settings.realtime_factor = 0;
+  auto probe = Assemble(MakeComponents(scenario, catalogs, ignored), scenario, std::move(probe_settings), ignored);
   if (probe) CheckRecordChannels(*probe, scenario, issues);
   return nullptr;
 }

@@ -124,6 +124,10 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
           );
         )sql");
       },
+      // 2 -> 3: each channel's SI unit next to its name (sim/sink.h's ChannelLayout).
+      [](Database& db) {
+        db.Execute("ALTER TABLE runs ADD COLUMN channel_units TEXT NOT NULL DEFAULT '[]';  -- JSON array, as channels");
+      },
   };
   return migrations;
 }
@@ -132,7 +136,7 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
 
 void MigrateStoreSchema(Database& db) {
   const auto& migrations = Migrations();
-  static_assert(kStoreSchemaVersion == 2, "add a migration when the schema version changes");
+  static_assert(kStoreSchemaVersion == 3, "add a migration when the schema version changes");
   while (true) {
     WriteTransaction transaction(db);  // re-read inside the lock: another process may migrate too
     const std::int64_t version = db.QueryInteger("PRAGMA user_version");

@@ -85,11 +85,11 @@ void RunDirectly(const json& input, Recorded& out) {
   noise.heading_std = noise_json.at("heading_std").get<double>();
   noise.velocity_std = noise_json.at("velocity_std").get<double>();
   noise.stream = NoiseStream(seed, kSensorNoiseStream);
-  SimulationConfig config;
+  RunSettings config;
   config.duration = input.at("duration").get<double>();
   config.dt = dt;
   config.seed = seed;
-  config.record_rate = input.at("record").at("rate").get<double>();
+  config.record.rate = input.at("record").at("rate").get<double>();
   Simulation simulation(std::move(plant), References().Find(reference["type"])->make(reference["params"]),
                         std::move(controller), std::move(disturbances), noise, config);
   SampleSink* sinks[] = {&out.samples};

@@ -62,10 +62,10 @@ struct CountingCatalogs {
     CountInto(built_in.disturbances, disturbances, counts.disturbances);
   }
   Counts counts;
-  PlantRegistry plants;
-  ReferenceRegistry references;
-  ControllerRegistry controllers;
-  DisturbanceRegistry disturbances;
+  PlantCatalog plants;
+  ReferenceCatalog references;
+  ControllerCatalog controllers;
+  DisturbanceCatalog disturbances;
   SimulationCatalogs view{plants, references, disturbances, controllers};
 };
 
