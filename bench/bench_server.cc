@@ -36,12 +36,12 @@
 
 #include "controllers/assembly/simulation_builder.h"
 #include "server/api/api_routes.h"
-#include "server/transport/beast.h"
-#include "server/transport/http_server.h"
-#include "server/scenarios/preset_directory.h"
+#include "server/common/beast.h"
 #include "server/live/run_manager.h"
+#include "server/scenarios/preset_directory.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
+#include "server/transport/http_server.h"
 #include "tests/server/transport/loopback_clients.h"
 
 namespace {

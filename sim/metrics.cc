@@ -7,7 +7,7 @@ namespace wmrlab {
 
 namespace {
 // A metric of a diverged run may be NaN or ±Inf: it stays that number here, and every writer of
-// JSON text (server/api/json_output.h) turns it into the string "NaN" / "Infinity" / "-Infinity",
+// JSON text (server/common/json_output.h) turns it into the string "NaN" / "Infinity" / "-Infinity",
 // so that a reader can tell "not finite" from "absent" (null would say neither).
 nlohmann::json MetricValue(double value) { return nlohmann::json(value); }
 

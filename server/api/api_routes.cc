@@ -8,9 +8,9 @@
 #include <cstring>
 #include <limits>
 
-#include "server/api/json_response.h"
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
+#include "server/common/json_response.h"
 #include "sim/validation.h"
 
 namespace wmrlab {

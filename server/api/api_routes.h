@@ -32,12 +32,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/api/json_response.h"
-#include "server/transport/router.h"
+#include "server/common/json_response.h"
 #include "server/live/run_manager.h"
 #include "server/scenarios/presets.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
+#include "server/transport/router.h"
 
 namespace wmrlab {
 

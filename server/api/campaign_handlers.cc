@@ -8,11 +8,11 @@
 
 #include "controllers/assembly/simulation_builder.h"
 #include "server/api/api_routes.h"
-#include "server/api/json_response.h"
 #include "server/api/queue_refusal.h"
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
 #include "server/api/writable_store.h"
+#include "server/common/json_response.h"
 #include "server/research/batch_manager.h"
 #include "server/research/compare.h"
 #include "server/research/golden_check.h"

@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 
 namespace wmrlab {
 

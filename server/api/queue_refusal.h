@@ -4,7 +4,7 @@
 // the server's estimate, in seconds, of when a place will be free. No field of the request is at
 // fault, so error.field is null.
 
-#include "server/transport/http_types.h"
+#include "server/common/http_types.h"
 #include "server/live/run_manager.h"
 
 namespace wmrlab {

@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "server/api/api_routes.h"
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 
 namespace wmrlab {
 

@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/transport/http_types.h"
+#include "server/common/http_types.h"
 #include "server/transport/router.h"
 
 namespace wmrlab {

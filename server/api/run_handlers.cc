@@ -5,13 +5,13 @@
 #include <set>
 
 #include "server/api/api_routes.h"
-#include "server/api/json_response.h"
-#include "server/api/request_parts.h"
 #include "server/api/queue_refusal.h"
-#include "server/storage/research_store.h"
+#include "server/api/request_parts.h"
 #include "server/api/writable_store.h"
-#include "server/scenarios/scenario_source.h"
+#include "server/common/json_response.h"
 #include "server/scenarios/json_file.h"
+#include "server/scenarios/scenario_source.h"
+#include "server/storage/research_store.h"
 
 namespace wmrlab {
 namespace {

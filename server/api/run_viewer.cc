@@ -16,10 +16,10 @@
 #include <cmath>
 
 #include "server/api/api_routes.h"
-#include "server/api/json_response.h"
 #include "server/api/request_parts.h"
-#include "server/transport/request_pool.h"
 #include "server/api/series_stream.h"
+#include "server/common/json_response.h"
+#include "server/transport/request_pool.h"
 #include "server/transport/websocket_session.h"
 
 namespace wmrlab {

@@ -11,8 +11,8 @@
 #include <span>
 
 #include "server/api/api_routes.h"
-#include "server/api/json_output.h"
-#include "server/api/json_response.h"
+#include "server/common/json_output.h"
+#include "server/common/json_response.h"
 
 namespace wmrlab {
 namespace {

@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "server/transport/http_types.h"
+#include "server/common/http_types.h"
 #include "server/storage/store.h"
 #include "server/transport/streamed_body.h"
 

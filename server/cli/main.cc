@@ -13,7 +13,7 @@
 #include "server/cli/batch_command.h"
 #include "server/cli/run_command.h"
 #include "server/cli/serve_command.h"
-#include "server/cli/version.h"
+#include "server/common/version.h"
 
 namespace {
 

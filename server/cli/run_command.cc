@@ -8,12 +8,12 @@
 #include <string_view>
 
 #include "controllers/assembly/simulation_builder.h"
-#include "server/api/json_output.h"
-#include "server/scenarios/preset_directory.h"
 #include "server/cli/sample_files.h"
-#include "server/scenarios/scenario_overrides.h"
+#include "server/common/json_output.h"
 #include "server/scenarios/json_file.h"
+#include "server/scenarios/preset_directory.h"
 #include "server/scenarios/presets.h"
+#include "server/scenarios/scenario_overrides.h"
 #include "sim/simulator.h"
 
 namespace wmrlab {

@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/api/csv_cell.h"
-#include "server/api/json_output.h"
+#include "server/common/csv_cell.h"
+#include "server/common/json_output.h"
 #include "server/scenarios/json_file.h"
 
 namespace wmrlab {

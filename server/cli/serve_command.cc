@@ -16,15 +16,15 @@
 
 #include "server/api/api_routes.h"
 #include "server/api/catalog_json.h"
-#include "server/transport/host_allowlist.h"
-#include "server/scenarios/preset_directory.h"
-#include "server/transport/request_pool.h"
+#include "server/common/version.h"
 #include "server/live/run_manager.h"
-#include "server/transport/router.h"
-#include "server/transport/static_files.h"
+#include "server/scenarios/preset_directory.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
-#include "server/cli/version.h"
+#include "server/transport/host_allowlist.h"
+#include "server/transport/request_pool.h"
+#include "server/transport/router.h"
+#include "server/transport/static_files.h"
 
 namespace wmrlab {
 namespace {

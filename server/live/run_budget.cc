@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 
 namespace wmrlab {
 namespace {

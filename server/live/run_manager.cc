@@ -7,10 +7,10 @@
 #include <sstream>
 
 #include "controllers/assembly/simulation_builder.h"
-#include "server/api/json_response.h"
-#include "server/storage/manifest.h"
+#include "server/common/json_response.h"
+#include "server/common/version.h"
 #include "server/live/run_budget.h"
-#include "server/cli/version.h"
+#include "server/storage/manifest.h"
 #include "sim/simulator.h"
 
 namespace wmrlab {

@@ -1,6 +1,6 @@
 #include "server/research/batch_plan.h"
 
-#include "server/api/json_fields.h"
+#include "server/common/json_fields.h"
 #include "server/scenarios/scenario_overrides.h"
 
 #include <algorithm>

@@ -6,8 +6,8 @@
 #include <map>
 #include <set>
 
-#include "server/api/csv_cell.h"
-#include "server/api/json_output.h"
+#include "server/common/csv_cell.h"
+#include "server/common/json_output.h"
 
 namespace wmrlab {
 namespace {
@@ -25,7 +25,7 @@ bool IsParameterPointer(const std::string& pointer) {
 bool IsNumber(const json& value) { return value.is_number() && std::isfinite(value.get<double>()); }
 
 // A metric's cell: the finite number, "NaN" / "Infinity" / "-Infinity" for a value that is not
-// finite (stored as such, server/api/json_output.h), null only when the run has no such metric.
+// finite (stored as such, server/common/json_output.h), null only when the run has no such metric.
 json MetricCell(const json& value) {
   const std::optional<double> number = StoredNumber(value);
   if (!number) return nullptr;

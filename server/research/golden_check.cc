@@ -4,7 +4,7 @@
 #include <cmath>
 #include <set>
 
-#include "server/api/json_output.h"
+#include "server/common/json_output.h"
 
 namespace wmrlab {
 namespace {
@@ -75,7 +75,7 @@ json CheckChannel(const std::string& name, const Tolerance& tolerance, const Ser
   auto violate = [&](double t, double value, double base, double allowed, const char* reason) {
     if (!report["first_violation"].is_null()) return;
     report["pass"] = false;
-    // A non-finite sample is written as "NaN" / "Infinity" / "-Infinity" (server/api/json_output.h).
+    // A non-finite sample is written as "NaN" / "Infinity" / "-Infinity" (server/common/json_output.h).
     const auto number = [](double x) { return std::isfinite(x) ? json(x) : json(std::string(NonFiniteText(x))); };
     report["first_violation"] = {{"reason", reason}, {"t", t}, {"value", number(value)}, {"baseline", number(base)},
                                  {"allowed", allowed}};

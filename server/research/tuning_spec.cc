@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "server/api/json_fields.h"
+#include "server/common/json_fields.h"
 #include "server/live/run_budget.h"
 #include "server/scenarios/scenario_overrides.h"
 

@@ -8,7 +8,7 @@
 #include <nlopt.h>
 #include <sqlite3.h>
 
-#include "server/cli/version.h"
+#include "server/common/version.h"
 
 namespace wmrlab {
 namespace {

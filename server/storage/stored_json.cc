@@ -1,6 +1,6 @@
 #include "server/storage/stored_json.h"
 
-#include "server/api/json_output.h"
+#include "server/common/json_output.h"
 
 namespace wmrlab {
 

@@ -3,7 +3,7 @@
 #include <array>
 #include <sstream>
 
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 #include "server/transport/http_session.h"
 
 namespace wmrlab {

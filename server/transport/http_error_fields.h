@@ -1,11 +1,11 @@
 #pragma once
-// The error.field of a request Beast could not parse (the rule is ApiError's, server/api/json_response.h):
+// The error.field of a request Beast could not parse (the rule is ApiError's, server/common/json_response.h):
 // the request line's part when the line is at fault, "headers" for the header section, "" for a
 // body whose framing (chunks) is broken.
 
 #include <string_view>
 
-#include "server/transport/beast.h"
+#include "server/common/beast.h"
 
 namespace wmrlab {
 

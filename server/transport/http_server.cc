@@ -8,7 +8,7 @@
 
 #include <sys/resource.h>
 
-#include "server/transport/beast.h"
+#include "server/common/beast.h"
 #include "server/transport/http_session.h"
 #include "server/transport/session_registry.h"
 

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <optional>
 
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 #include "server/transport/http_error_fields.h"
 #include "server/transport/streamed_body.h"
 #include "server/transport/websocket_session.h"

@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "server/transport/beast.h"
+#include "server/common/beast.h"
 #include "server/transport/http_server.h"
 #include "server/transport/request_pool.h"
 #include "server/transport/router.h"

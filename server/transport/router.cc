@@ -4,7 +4,7 @@
 #include <cctype>
 #include <exception>
 
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 #include "sim/validation.h"
 
 namespace wmrlab {

@@ -29,8 +29,8 @@
 #include <string_view>
 #include <vector>
 
+#include "server/common/http_types.h"
 #include "server/transport/host_allowlist.h"
-#include "server/transport/http_types.h"
 #include "server/transport/static_files.h"
 
 namespace wmrlab {

@@ -7,7 +7,7 @@
 #include <system_error>
 #include <utility>
 
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 
 namespace wmrlab {
 namespace {

@@ -14,7 +14,7 @@
 #include <string>
 #include <string_view>
 
-#include "server/transport/http_types.h"
+#include "server/common/http_types.h"
 
 namespace wmrlab {
 

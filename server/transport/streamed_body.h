@@ -18,7 +18,7 @@
 #include <optional>
 #include <string>
 
-#include "server/transport/http_types.h"
+#include "server/common/http_types.h"
 
 namespace wmrlab {
 

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <exception>
 
-#include "server/transport/beast.h"
+#include "server/common/beast.h"
 
 namespace wmrlab {
 

@@ -23,10 +23,10 @@
 #include <memory>
 #include <string>
 
-#include "server/transport/beast.h"
+#include "server/common/beast.h"
 
+#include "server/common/http_types.h"
 #include "server/transport/frame_queue.h"
-#include "server/transport/http_types.h"
 #include "server/transport/router.h"
 #include "server/transport/session_registry.h"
 

@@ -20,18 +20,18 @@
 #include <nlohmann/json.hpp>
 
 #include "server/api/api_routes.h"
-#include "server/research/batch_manager.h"
 #include "server/api/catalog_json.h"
-#include "server/transport/http_server.h"
-#include "server/scenarios/preset_directory.h"
-#include "server/storage/research_store.h"
-#include "server/transport/router.h"
+#include "server/common/version.h"
 #include "server/live/run_manager.h"
+#include "server/research/batch_manager.h"
+#include "server/research/tuning_manager.h"
+#include "server/scenarios/preset_directory.h"
 #include "server/scenarios/scenario_source.h"
+#include "server/storage/research_store.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
-#include "server/research/tuning_manager.h"
-#include "server/cli/version.h"
+#include "server/transport/http_server.h"
+#include "server/transport/router.h"
 
 namespace {
 

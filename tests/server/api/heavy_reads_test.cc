@@ -17,13 +17,13 @@
 #include <gtest/gtest.h>
 
 #include "server/api/api_routes.h"
-#include "server/transport/http_server.h"
-#include "server/api/json_response.h"
 #include "server/api/series_stream.h"
+#include "server/common/json_response.h"
 #include "server/storage/store.h"
-#include "tests/server/transport/loopback_clients.h"
+#include "server/transport/http_server.h"
 #include "tests/server/scratch_directory.h"
 #include "tests/server/server_fixture.h"
+#include "tests/server/transport/loopback_clients.h"
 
 namespace wmrlab {
 namespace {

@@ -318,7 +318,7 @@ std::string StoredDigest(Store& store, std::int64_t skip_id) {
   return digest;
 }
 
-// error.field's form (server/api/json_response.h, docs/research-api.md "Errors"): a JSON Pointer
+// error.field's form (server/common/json_response.h, docs/research-api.md "Errors"): a JSON Pointer
 // ("" or "/...") only for a request that has a body to point into; otherwise a query parameter
 // of the target (or the one a missing_parameter error asks for), a path parameter, a header's
 // name, "method" or "target".

@@ -1,5 +1,5 @@
 // Sample files written by `wmrlab run --samples` (server/cli/sample_files.h) and the JSON output
-// guard (server/api/json_output.h): exact file contents for small hand-made runs.
+// guard (server/common/json_output.h): exact file contents for small hand-made runs.
 
 #include "server/cli/sample_files.h"
 
@@ -15,7 +15,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "server/api/json_output.h"
+#include "server/common/json_output.h"
 #include "server/scenarios/json_file.h"
 
 namespace wmrlab {

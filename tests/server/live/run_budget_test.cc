@@ -11,19 +11,19 @@
 #include <gtest/gtest.h>
 
 #include "controllers/assembly/simulation_builder.h"
-#include "server/transport/http_server.h"
 #include "server/api/api_routes.h"
-#include "server/api/json_response.h"
+#include "server/cli/serve_command.h"
+#include "server/common/json_response.h"
 #include "server/live/run_budget.h"
 #include "server/live/run_manager.h"
-#include "server/cli/serve_command.h"
+#include "server/scenarios/presets.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
-#include "server/scenarios/presets.h"
+#include "server/transport/http_server.h"
 #include "sim/sample_recorder.h"
-#include "tests/server/transport/loopback_clients.h"
 #include "tests/server/scratch_directory.h"
 #include "tests/server/server_fixture.h"
+#include "tests/server/transport/loopback_clients.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
 
 namespace wmrlab {

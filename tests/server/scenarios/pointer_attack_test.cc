@@ -20,9 +20,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "server/transport/http_types.h"
-#include "tests/server/transport/loopback_clients.h"
+#include "server/common/http_types.h"
 #include "tests/server/scratch_directory.h"
+#include "tests/server/transport/loopback_clients.h"
 #include "wmrlab_binary_path.h"  // generated: WMRLAB_BINARY
 
 namespace wmrlab {

@@ -12,8 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "server/common/json_response.h"
 #include "server/transport/http_server.h"
-#include "server/api/json_response.h"
 #include "server/transport/session_registry.h"
 #include "tests/server/transport/loopback_clients.h"
 

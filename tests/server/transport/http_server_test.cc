@@ -16,15 +16,15 @@
 #include <gtest/gtest.h>
 
 #include "server/api/api_routes.h"
-#include "server/transport/beast.h"
-#include "server/api/json_response.h"
 #include "server/cli/serve_command.h"
+#include "server/common/beast.h"
+#include "server/common/json_response.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
 #include "server/transport/websocket_session.h"
 #include "tests/server/scratch_directory.h"
-#include "tests/server/transport/loopback_clients.h"
 #include "tests/server/server_fixture.h"
+#include "tests/server/transport/loopback_clients.h"
 
 namespace wmrlab {
 namespace {

@@ -7,8 +7,8 @@
 #include <string>
 #include <thread>
 
-#include "server/transport/beast.h"
-#include "server/transport/http_types.h"
+#include "server/common/beast.h"
+#include "server/common/http_types.h"
 
 namespace wmrlab::testing {
 

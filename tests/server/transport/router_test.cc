@@ -14,10 +14,10 @@
 
 #include "server/api/api_routes.h"
 #include "server/api/catalog_json.h"
-#include "server/transport/frame_queue.h"
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
+#include "server/transport/frame_queue.h"
 #include "tests/server/scratch_directory.h"
 
 namespace wmrlab {

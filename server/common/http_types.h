@@ -4,7 +4,7 @@
 
 #include <string_view>
 
-#include "server/transport/beast.h"
+#include "server/common/beast.h"
 
 namespace wmrlab {
 

@@ -22,7 +22,7 @@
 namespace wmrlab {
 
 // The short names the transport files and their tests use for Beast and Asio (http is in
-// server/transport/http_types.h).
+// server/common/http_types.h).
 namespace beast = boost::beast;
 namespace websocket = boost::beast::websocket;
 namespace net = boost::asio;

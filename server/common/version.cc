@@ -1,4 +1,4 @@
-#include "server/cli/version.h"
+#include "server/common/version.h"
 
 #include "wmrlab_git_revision.h"  // generated at build time (cmake/write_git_revision.cmake)
 

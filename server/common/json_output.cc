@@ -1,4 +1,4 @@
-#include "server/api/json_output.h"
+#include "server/common/json_output.h"
 
 #include <cmath>
 

@@ -1,9 +1,9 @@
-#include "server/api/json_response.h"
+#include "server/common/json_response.h"
 
 #include <charconv>
 #include <cmath>
 
-#include "server/api/json_output.h"
+#include "server/common/json_output.h"
 #include "sim/issue_json.h"
 
 namespace wmrlab {

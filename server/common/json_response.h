@@ -1,7 +1,7 @@
 #pragma once
 // JSON in and out of the HTTP API, made safe in one place:
 // - every JSON response is dumped with invalid UTF-8 replaced (U+FFFD), never thrown on; NaN and
-//   ±Inf are written as the strings "NaN", "Infinity", "-Infinity" (server/api/json_output.h);
+//   ±Inf are written as the strings "NaN", "Infinity", "-Infinity" (server/common/json_output.h);
 // - errors always have the shape {"error": {"code", "message", "field", "hint"}} (field as
 //   ApiError says, hint null when none; "issues" added for validation problems, each in the one
 //   shape of sim/issue_json.h);
@@ -20,7 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/transport/http_types.h"
+#include "server/common/http_types.h"
 #include "sim/validation.h"
 
 namespace wmrlab {

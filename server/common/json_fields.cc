@@ -1,4 +1,4 @@
-#include "server/api/json_fields.h"
+#include "server/common/json_fields.h"
 
 namespace wmrlab {
 

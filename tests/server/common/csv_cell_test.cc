@@ -1,4 +1,4 @@
-#include "server/api/csv_cell.h"
+#include "server/common/csv_cell.h"
 
 #include <gtest/gtest.h>
 
