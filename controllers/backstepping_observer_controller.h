@@ -1,6 +1,6 @@
 #pragma once
 // C3 `backstepping-observer` — robust output-feedback tracking for the dynamic differential
-// drive (paper 000, section 3.2, eqs. 11-14; MODELS.md C3). The paper gives the Lyapunov
+// drive (paper 000, section 3.2, eqs. 11-14; docs/models.md C3). The paper gives the Lyapunov
 // function and its derivative, not every law; the completed derivation, what it proves and how
 // the test checks it are in controllers/backstepping_observer_derivation.md. In short:
 //

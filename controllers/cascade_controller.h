@@ -1,5 +1,5 @@
 #pragma once
-// `cascade` — an outer kinematic law feeding an inner dynamic law (paper 000, Fig. 1; MODELS.md
+// `cascade` — an outer kinematic law feeding an inner dynamic law (paper 000, Fig. 1; docs/models.md
 // "Controllers"):
 //   every outer_period:  ν_d ← outer(observation, reference)          ([v_d, ω_d], zero-order hold)
 //                        ν̇_d ← (ν_d − ν_d,previous) / (time since the previous outer tick)

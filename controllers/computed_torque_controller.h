@@ -1,6 +1,6 @@
 #pragma once
 // `computed-torque` — inner velocity-tracking loop for the dynamic differential drive (the
-// dynamic half of paper 000's cascade, Fig. 1; MODELS.md P2 for the model):
+// dynamic half of paper 000's cascade, Fig. 1; docs/models.md P2 for the model):
 //   e = ν_d − ν,   z = ∫ e dt   (rectangle rule at the control period)
 //   τ = B̄⁻¹ ( M̂ (ν̇_d + K_p e + K_i z) + Ĉ(ν) ν + F̂(ν) )
 // With an exact model (M̂ = M̄, Ĉ = C̄, F̂ = F) and no disturbance the velocity error obeys

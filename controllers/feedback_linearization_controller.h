@@ -1,6 +1,6 @@
 #pragma once
 // C5 `fl`, `adaptive-fl`, `arfl-pid` — adaptive-robust feedback linearisation of the look-ahead
-// point (paper 002, Shojaei, Shahri, Tabibian 2010, eqs. 16-45; MODELS.md C5).
+// point (paper 002, Shojaei, Shahri, Tabibian 2010, eqs. 16-45; docs/models.md C5).
 //
 // Output y = [x + L cos φ, y + L sin φ] (eq. 16); with the velocity-level model
 // ν̇ = ξ(ν) + Θ Π u + δ of controllers/models/plant_models.h and the maths of

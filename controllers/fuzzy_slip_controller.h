@@ -1,6 +1,6 @@
 #pragma once
 // C7 `fuzzy-t1`, `fuzzy-it2` — adaptive fuzzy two-loop control of a differential drive under
-// wheel slip and disturbances (paper 004, eqs. 5-13; MODELS.md C7). The two controllers are this
+// wheel slip and disturbances (paper 004, eqs. 5-13; docs/models.md C7). The two controllers are this
 // one class with a type-1 or an interval type-2 fuzzy approximator on the same rule base
 // (controllers/numerics/fuzzy_system.h), so that they differ in nothing else.
 //
@@ -37,7 +37,7 @@
 // friction and model error, PI-like feedback). ẇ_d is the backward difference of w_d through a
 // first-order filter (rate_filter_time_constant): the outer law has no closed-form derivative.
 // The paper's dynamic model (its eq. 3) also has slip accelerations acting on the body; P2 has
-// slip in its kinematics only (MODELS.md), so the inner loop sees τ_d and the model error.
+// slip in its kinematics only (docs/models.md), so the inner loop sees τ_d and the model error.
 //
 // Fuzzy approximators: inputs e_p (scaled by position_input_range) and e_v (scaled by
 // velocity_input_range), sets_per_input Gaussian sets each (sets² rules), width relative to

@@ -1,6 +1,6 @@
 #pragma once
 // C0 `kanayama` — Kanayama's kinematic tracking law (Kanayama et al., 1990; paper 000 uses it as
-// the tube MPC's terminal controller, Remark 3; MODELS.md C0):
+// the tube MPC's terminal controller, Remark 3; docs/models.md C0):
 //   [x_e, y_e, θ_e] = R(θ)ᵀ [x_r − x, y_r − y], wrap(θ_r − θ)      (paper 000 eq. 5)
 //   v = v_r cos θ_e + k1 x_e
 //   ω = ω_r + k2 v_r y_e + k3 sin θ_e

@@ -1,6 +1,6 @@
 #pragma once
 // C4 `two-time-scale` — backstepping with a fast disturbance estimator (paper 000, section A,
-// eqs. 15-16; paper 001, eqs. 9-10; MODELS.md C4).
+// eqs. 15-16; paper 001, eqs. 9-10; docs/models.md C4).
 //
 // Kinematic virtual velocity (Kanayama's law, the outer loop of paper 000's Fig. 1):
 //   ν_d = [v_d, ω_d] = [v_r cos θ_e + k1 x_e,  ω_r + k2 v_r y_e + k3 sin θ_e]

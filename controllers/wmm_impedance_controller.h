@@ -1,6 +1,6 @@
 #pragma once
 // C6 `dcic` — dual closed-loop impedance control of the wheeled mobile manipulator (paper 003,
-// section III, Fig. 2, eqs. 13-17; MODELS.md C6).
+// section III, Fig. 2, eqs. 13-17; docs/models.md C6).
 //
 // Outer loop, impedance (eq. 13), per end-effector direction i in the world frame:
 //   M_i Δẍ + C_i Δẋ + K_i Δx = F_d − F_f,   F_f = −F̂  (F̂: estimated force ON the end effector,

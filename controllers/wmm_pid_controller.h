@@ -1,6 +1,6 @@
 #pragma once
 // C6 `pid` — joint-space PID for the wheeled mobile manipulator (paper 003, section IV: the
-// baseline with k_p = 100, k_i = 20, k_d = 15; MODELS.md C6).
+// baseline with k_p = 100, k_i = 20, k_d = 15; docs/models.md C6).
 //
 //   e = q_r − q,  ė = q̇_r − q̇,   τ = k_p e + k_i ∫e dt + k_d ė  (+ G̃(q) with gravity_compensation)
 // on q = [θ_R, θ_L, θ_1, θ_2], the same gains on every coordinate (the paper gives one set).

@@ -1,6 +1,6 @@
 #pragma once
 // C6 `smc` — joint-space sliding-mode control of the wheeled mobile manipulator (paper 003,
-// eqs. 15-17 without the impedance term; MODELS.md C6).
+// eqs. 15-17 without the impedance term; docs/models.md C6).
 //
 // Sliding surface (eq. 15) on q = [θ_R, θ_L, θ_1, θ_2] with e = q_r − q:
 //   s = Λ_1 ė + Λ_2 e,   Λ_1, Λ_2 diagonal positive.

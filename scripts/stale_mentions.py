@@ -17,7 +17,9 @@ import sys
 MENTION = re.compile(r'(?<![\w./-])((?:\.\./|\./)?[A-Za-z0-9_][A-Za-z0-9_./-]*\.(?:h|cc|md|js|json|py|mjs))(?![\w/])')
 GENERATED = {'wmrlab_source_dir.h', 'wmrlab_binary_path.h', 'wmrlab_version.h'}
 # Names of the user's own files in usage lines, and words that only look like file names.
-EXAMPLES = {'scenario.json', 'my-scenario.json', 'sweep.json', 'batch.json', 'FILE.json', 'Node.js'}
+EXAMPLES = {'scenario.json', 'my-scenario.json', 'sweep.json', 'batch.json', 'FILE.json', 'Node.js', 'DIR/package-lock.json'}
+# npm's own record of an install, written by `npm ci` into node_modules/ (never tracked).
+NPM_RECORD = 'node_modules/.package-lock.json'
 STRING = re.compile(r'"(?:\\.|[^"\\])*"' + "|'(?:\\\\.|[^'\\\\])*'")
 SKIP_DIRS = ('node_modules/', 'build/', 'third_party/')
 
@@ -91,7 +93,7 @@ def main(prefixes):
                     continue
                 relative = os.path.normpath(os.path.join(os.path.dirname(path), name))
                 if name in tracked or relative in tracked or name.lstrip('./') in tails or \
-                        os.path.basename(name) in GENERATED:
+                        os.path.basename(name) in GENERATED or name.endswith(NPM_RECORD):
                     continue
                 print(f'{path}:{number}: {name}')
                 misses += 1

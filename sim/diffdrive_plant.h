@@ -1,5 +1,5 @@
 #pragma once
-// P2 `diffdrive`: dynamic differential-drive robot (papers 000, 001, 002, 004; MODELS.md P2).
+// P2 `diffdrive`: dynamic differential-drive robot (papers 000, 001, 002, 004; docs/models.md P2).
 //
 // Generalized coordinates q = [x, y, θ] of the axle midpoint, body velocities ν = [v, ω]:
 //   q̇ = S(q) ν (+ slip),   S = [[cos θ, 0], [sin θ, 0], [0, 1]]

@@ -1,6 +1,6 @@
 #pragma once
 // P5 `group`: several robots, one lead robot on the run's reference and followers that each keep
-// a distance L and a bearing ψ to their own leader (paper 001, section 2.1; MODELS.md P5).
+// a distance L and a bearing ψ to their own leader (paper 001, section 2.1; docs/models.md P5).
 //
 // Robots: robot 0 is the lead; robot k ≥ 1 names its leader i < k (so the leaders form a chain or
 // a tree and never a cycle), a distance L_k > 0 and a bearing ψ_k. Each robot is a `unicycle`

@@ -1,5 +1,5 @@
 #pragma once
-// Run metrics of MODELS.md, accumulated incrementally at every integration step (not only at
+// Run metrics of docs/models.md, accumulated incrementally at every integration step (not only at
 // the recorded samples), so they do not depend on the record rate.
 //
 // Per error channel e (x_e, y_e, θ_e and the position error ‖[x_e, y_e]‖), over duration T:

@@ -1,6 +1,6 @@
 #pragma once
 // P3 `velcmd`: a velocity-commanded dynamic robot (paper 002, section IV, eq. 56, after De La
-// Cruz and Carelli; MODELS.md P3). Robots such as the robuLAB 10 or a Pioneer take velocity
+// Cruz and Carelli; docs/models.md P3). Robots such as the robuLAB 10 or a Pioneer take velocity
 // references [v1_ref, v2_ref], not torques; their internal velocity servos make the body
 // velocities follow the references with a first-order-like lag whose constants the user does
 // not know:
@@ -8,7 +8,7 @@
 //   v̇1 =  p1 v2² − p2 v1 + θ1 v1_ref + δ1(t, v)
 //   v̇2 = −p3 v1 v2 − p4 v2 + θ2 v2_ref + δ2(t, v)
 // State [x, y, φ, v1, v2] (m, m, rad, m/s, rad/s); input [v1_ref (m/s), v2_ref (rad/s)].
-// Defaults (MODELS.md; an assumption, the paper gives no numbers): θ1 = θ2 = 4, p1 = −0.002,
+// Defaults (docs/models.md; an assumption, the paper gives no numbers): θ1 = θ2 = 4, p1 = −0.002,
 // p2 = 4.0, p3 = 0.01, p4 = 4.3, i.e. a small robot with a ~0.25 s velocity response, unity
 // static gain in v1 and 0.93 in v2.
 //

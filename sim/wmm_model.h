@@ -1,5 +1,5 @@
 #pragma once
-// The rigid-body model of P4 `wmm` (paper 003, section II; MODELS.md P4): a differential-drive
+// The rigid-body model of P4 `wmm` (paper 003, section II; docs/models.md P4): a differential-drive
 // platform carrying a two-link arm, shared by the plant (sim/wmm_plant.h) and the model-based
 // controllers (controllers/wmm_*).
 //

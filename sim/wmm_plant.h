@@ -1,5 +1,5 @@
 #pragma once
-// P4 `wmm`: wheeled mobile manipulator (paper 003; MODELS.md P4). The rigid-body model is
+// P4 `wmm`: wheeled mobile manipulator (paper 003; docs/models.md P4). The rigid-body model is
 // sim/wmm_model.h; this file adds the state, the contact environment and the sensors.
 //
 // State (17): [x, y, φ, θ_R, θ_L, θ_1, θ_2, θ̇_R, θ̇_L, θ̇_1, θ̇_2, a_s (3), F_s (3)]

@@ -19,7 +19,7 @@ const DEFAULT_GROUPS = 6;
 const KEPT = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'];
 const MAX_TRAIL = 200000;
 
-// Units of the inputs by plant (common.md): the unicycle takes [v, ω]; the diffdrive wheel
+// Units of the inputs by plant (docs/models.md, "Plants"): the unicycle takes [v, ω]; the diffdrive wheel
 // torques, or voltages when it models its motors.
 function inputSpec(scenario) {
   const plant = (scenario && scenario.plant) || {};
