@@ -33,8 +33,8 @@ struct Counts {
 
 // Copies `from` into `to` with every make counted in `builds` and, when `resolves` is given,
 // every resolve counted there.
-template <typename Product, typename... Context>
-void CountInto(const Registry<Product, Context...>& from, Registry<Product, Context...>& to, std::atomic<int>& builds,
+template <typename Product, typename Declaration, typename... Context>
+void CountInto(const FactoryTable<Product, Declaration, Context...>& from, FactoryTable<Product, Declaration, Context...>& to, std::atomic<int>& builds,
                std::atomic<int>* resolves = nullptr) {
   for (const auto& [name, original] : from.entries()) {
     auto entry = original;
