@@ -1,3 +1,4 @@
+// Over 500 lines: the one module that owns the page's state and wires every view to it; each view is its own module.
 // The dashboard page: wires the scenario form, the run view, live tuning, the run list and the
 // compare view to the server (docs/research-api.md). State that outlives a view lives here: the
 // catalog, the open run and its socket. The address keeps #run=ID or #compare=ID,ID so a view

@@ -1,3 +1,4 @@
+# Over 500 lines: the one shared harness of the reliability suite (server process, raw HTTP/WebSocket clients, store checks).
 """Shared code of the reliability suite (tests/reliability/*_test.py).
 
 Each test file starts its own real `wmrlab serve --port 0` on 127.0.0.1 with a fresh data

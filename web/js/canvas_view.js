@@ -1,3 +1,4 @@
+// Over 500 lines: one canvas, its view transform and every layer drawn on it; the scenes add their own layers.
 // Top view of the plane on a <canvas>: grid with coordinates and a scale bar, paths (reference,
 // robot trail, other runs), robots (body and heading), the MPC's predicted horizon and a legend.
 // Equal scale on both axes, y up. Wheel zooms about the cursor, drag pans, double-click fits;
