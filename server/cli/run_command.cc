@@ -1,11 +1,15 @@
 #include "server/cli/run_command.h"
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <filesystem>
+#include <map>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <string_view>
+#include <utility>
 
 #include "controllers/assembly/simulation_builder.h"
 #include "server/cli/sample_files.h"
@@ -14,6 +18,7 @@
 #include "server/scenarios/preset_directory.h"
 #include "server/scenarios/presets.h"
 #include "server/scenarios/scenario_overrides.h"
+#include "server/scenarios/scenario_source.h"
 #include "sim/simulator.h"
 
 namespace wmrlab {
@@ -129,13 +134,65 @@ class StopOnSignal {
   struct sigaction previous_term_ {};
 };
 
-json LoadScenarioJson(const std::string& argument) {
-  if (NamesScenarioFile(argument)) return ReadJsonFile(argument);
-  const PresetLibrary presets(FindPresetsDirectory());
-  if (!presets.Contains(argument))
-    throw InputError("'" + argument + "' is neither a scenario file nor a known preset (presets: " +
-                     PresetList(presets) + ")");
-  return presets.Load(argument);
+// The run's scenario: its source (server/scenarios/scenario_source.h) is {"preset": name} or
+// {"scenario": the file's JSON}, with the --set assignments as "overrides", so the CLI's --set
+// follows the rules of every other door. nullopt when assignments were refused: `refused` then
+// holds one message per refused --set, in command-line order. Throws InputError for an unknown
+// preset, a file that cannot be read and a preset file that is not JSON.
+std::optional<json> SourcedScenarioJson(const RunOptions& options, std::vector<std::string>& refused) {
+  std::vector<std::pair<std::size_t, std::string>> ordered;  // (index of the --set, message)
+  json overrides = json::object();
+  std::map<std::string, std::size_t> assignment_of;  // the issue pointer of an override -> its --set
+  for (std::size_t i = 0; i < options.overrides.size(); ++i) {
+    const std::string& assignment = options.overrides[i];
+    try {
+      auto [pointer, value] = ParseAssignment(assignment);
+      if (overrides.contains(pointer)) {
+        ordered.emplace_back(i, "--set " + assignment + ": " + pointer + " is already set by an earlier --set");
+        continue;
+      }
+      assignment_of["/overrides/" + PointerToken(pointer)] = i;
+      overrides[pointer] = std::move(value);
+    } catch (const InputError& error) {
+      ordered.emplace_back(i, error.what());
+    }
+  }
+
+  std::optional<PresetLibrary> library;
+  json source;
+  if (NamesScenarioFile(options.scenario)) {
+    source["scenario"] = ReadJsonFile(options.scenario);
+  } else {
+    library.emplace(FindPresetsDirectory());
+    source["preset"] = options.scenario;
+  }
+  source["overrides"] = std::move(overrides);
+  // Unlike the server's loader, a preset file that is not JSON is reported as such (Load throws
+  // InputError naming the file), not as an unknown preset.
+  const PresetLoader presets = [&library](const std::string& name) -> std::optional<json> {
+    if (!library || !library->Contains(name)) return std::nullopt;
+    return library->Load(name);
+  };
+  ValidationIssues issues;
+  SourcedScenario sourced = ScenarioFromSource(source, "", presets, issues);
+  if (sourced.unknown_preset)
+    throw InputError("'" + options.scenario + "' is neither a scenario file nor a known preset (presets: " +
+                     PresetList(*library) + ")");
+  for (const ValidationIssue& issue : issues.issues()) {
+    const auto found = assignment_of.find(issue.pointer);
+    if (found == assignment_of.end()) {
+      ordered.emplace_back(options.overrides.size(), "--set: " + issue.Message());  // e.g. too many of them
+    } else {
+      ordered.emplace_back(found->second, "--set " + options.overrides[found->second] + ": " + issue.rule);
+    }
+  }
+  if (!ordered.empty()) {
+    std::stable_sort(ordered.begin(), ordered.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (auto& entry : ordered) refused.push_back(std::move(entry.second));
+    return std::nullopt;
+  }
+  return std::move(sourced.scenario);
 }
 
 }  // namespace
@@ -148,7 +205,7 @@ bool NamesScenarioFile(const std::string& argument) {
   return extension == ".json";
 }
 
-void ApplyOverride(json& scenario, const std::string& assignment) {
+std::pair<std::string, json> ParseAssignment(const std::string& assignment) {
   const auto equals = assignment.find('=');
   if (equals == std::string::npos)
     throw InputError("--set " + assignment + ": expected /pointer=value, e.g. --set /controller/params/k1=2");
@@ -161,11 +218,17 @@ void ApplyOverride(json& scenario, const std::string& assignment) {
   } catch (const json::parse_error&) {
     value = text;  // a bare word: --set /plant/type=diffdrive
   }
-  // The same rules as the API's overrides (server/scenarios/scenario_overrides.h): a typo in a parent is
-  // reported rather than silently creating an object the scenario then rejects as unknown.
   std::string rule;
   if (!SplitPointer(pointer, rule)) throw InputError(where + "'" + pointer + "' " + rule);
-  if (auto refused = ApplyPointerOverride(scenario, pointer, std::move(value))) throw InputError(where + *refused);
+  return {pointer, std::move(value)};
+}
+
+void ApplyOverride(json& scenario, const std::string& assignment) {
+  auto [pointer, value] = ParseAssignment(assignment);
+  // The same rules as the API's overrides (server/scenarios/scenario_overrides.h): a typo in a parent is
+  // reported rather than silently creating an object the scenario then rejects as unknown.
+  if (auto refused = ApplyPointerOverride(scenario, pointer, std::move(value)))
+    throw InputError("--set " + assignment + ": " + *refused);
 }
 
 json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome) {
@@ -195,24 +258,17 @@ int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostrea
   std::unique_ptr<Simulation> simulation;
   std::unique_ptr<SampleFileWriter> samples;
   try {
-    json document = LoadScenarioJson(options.scenario);
     // Every assignment is tried, so that all the refused ones are reported together (the rules
     // of server/scenarios/scenario_source.h: all problems at once, nothing created on the way).
     std::vector<std::string> refused;
-    for (const auto& assignment : options.overrides) {
-      try {
-        ApplyOverride(document, assignment);
-      } catch (const InputError& error) {
-        refused.push_back(error.what());
-      }
-    }
-    if (!refused.empty()) {
+    std::optional<json> document = SourcedScenarioJson(options, refused);
+    if (!document) {
       err << "wmrlab run: " << refused.size() << (refused.size() == 1 ? " --set assignment" : " --set assignments")
           << " cannot be applied to " << options.scenario << ":\n";
       for (const auto& message : refused) err << message << "\n";
       return kExitBadInput;
     }
-    PreparedRun prepared = PrepareRun(document);  // validated and built once
+    PreparedRun prepared = PrepareRun(*document);  // validated and built once
     scenario = std::move(prepared.scenario);
     simulation = std::move(prepared.simulation);
     // Opened before the run so that a bad path costs no simulation time.

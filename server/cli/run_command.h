@@ -12,6 +12,7 @@
 #include <iosfwd>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -35,11 +36,16 @@ int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostrea
 // True when `argument` names a file rather than a preset: it exists, contains '/', or ends in .json.
 bool NamesScenarioFile(const std::string& argument);
 
-// Applies "/pointer=value" to `scenario`. The value is read as JSON ("3", "true", "[1,2]",
-// "\"text\"") and, when it is not JSON, taken as a bare string (--set /controller/type=rmpc).
-// Throws InputError naming the assignment when the pointer is malformed or cannot be set
-// (server/scenarios/scenario_overrides.h's rules: nothing is created along the pointer).
-// RunCommand tries every assignment and reports all the refused ones.
+// One "/pointer=value" word of --set as its pointer and value. The value is read as JSON ("3",
+// "true", "[1,2]", "\"text\"") and, when it is not JSON, taken as a bare string
+// (--set /controller/type=rmpc). Throws InputError naming the assignment when there is no '='
+// or the pointer is malformed. RunCommand hands the pairs to the scenario source
+// (server/scenarios/scenario_source.h) as its overrides and reports every refused one.
+std::pair<std::string, nlohmann::json> ParseAssignment(const std::string& assignment);
+
+// Applies "/pointer=value" to `scenario` under server/scenarios/scenario_overrides.h's rules
+// (nothing is created along the pointer). Throws InputError naming the assignment when the
+// pointer is malformed or cannot be set.
 void ApplyOverride(nlohmann::json& scenario, const std::string& assignment);
 
 // The object printed on stdout: {"scenario", "seed", "status", "message", "end_time", "steps",

@@ -58,22 +58,17 @@ SourcedScenario ScenarioFromSource(const json& source, const std::string& at, co
   for (const auto& [key, value] : source.items())
     if (key != "preset" && key != "overrides" && key != "scenario")
       issues.Add(at + "/" + PointerToken(key), "is not a known field (known: preset, overrides, scenario)", &value);
-  if (source.contains("scenario")) {
-    if (source.contains("preset") || source.contains("overrides"))
-      issues.Add(at, "give either scenario or preset (with overrides), not both", &source);
-    if (issues.size() != before) return sourced;
-    sourced.scenario = source["scenario"];
-    sourced.at = at + "/scenario";
-    sourced.ok = true;
-    return sourced;
-  }
-  if (!source.contains("preset")) {
+  const bool whole = source.contains("scenario");
+  if (whole && source.contains("preset"))
+    issues.Add(at, "give either scenario or preset, not both", &source);
+  if (!whole && !source.contains("preset")) {
     issues.Add(at + "/preset", "is required (or scenario)");
     return sourced;
   }
-  const json& name = source["preset"];
   std::optional<json> loaded;
-  if (!name.is_string()) {
+  if (whole) {
+    loaded = source["scenario"];
+  } else if (const json& name = source["preset"]; !name.is_string()) {
     issues.Add(at + "/preset", "must be a preset name (GET /api/presets)", &name);
   } else if (!presets || !(loaded = presets(name.get<std::string>()))) {
     issues.Add(at + "/preset", "must name a preset (GET /api/presets lists them)", &name);
@@ -87,7 +82,11 @@ SourcedScenario ScenarioFromSource(const json& source, const std::string& at, co
     ApplyOverrides(*loaded, source["overrides"], at + "/overrides", issues);
   if (issues.size() != before) return sourced;
   sourced.scenario = std::move(*loaded);
-  sourced.preset = name.get<std::string>();
+  if (whole) {
+    sourced.at = at + "/scenario";
+  } else {
+    sourced.preset = source["preset"].get<std::string>();
+  }
   sourced.ok = true;
   return sourced;
 }

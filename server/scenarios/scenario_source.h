@@ -8,8 +8,9 @@
 //       under server/scenarios/scenario_overrides.h's rules: nothing is created along a pointer
 //       (a missing parent is refused, naming it), an object may gain a key, an array may grow
 //       by the one element appended at its size or "-";
-//   {"scenario": {...}}
-//       a scenario given whole;
+//   {"scenario": {...}, "overrides": {...}}
+//       a scenario given whole (`wmrlab run`'s file), overrides optional and under the same
+//       rules as a preset's;
 //   the scenario document itself
 //       only where the door allows it (POST /api/runs): a document with neither "preset" nor
 //       "scenario" at its top.

@@ -238,6 +238,23 @@ TEST_F(RunCommandTest, SetOverridesFieldsBeforeValidation) {
   EXPECT_EQ(outcome["steps"], 500);
 }
 
+TEST_F(RunCommandTest, SetOverridesAScenarioFileLikeAPreset) {
+  // A file goes through the same scenario source as a preset: {"scenario": ..., "overrides"}.
+  const std::string file = Write("tracking.json", Tracking().dump());
+  const Result result = Run({"run", file, "--set", "/seed=9", "--set", "/duration=0.5"});
+  EXPECT_EQ(result.exit_code, 0) << result.err;
+  EXPECT_EQ(Stdout(result)["seed"], 9);
+  EXPECT_EQ(Stdout(result)["steps"], 500);
+}
+
+TEST_F(RunCommandTest, ASecondSetOfTheSamePointerIsRefused) {
+  const Result result = Run({"run", "quick-circle", "--set", "/seed=3", "--set", "/seed=4"});
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_THAT(result.err, HasSubstr("1 --set assignment cannot be applied"));
+  EXPECT_THAT(result.err, HasSubstr("--set /seed=4: /seed is already set by an earlier --set"));
+  EXPECT_TRUE(result.out.empty());
+}
+
 // --- runs that end otherwise -----------------------------------------------------------------
 
 TEST_F(RunCommandTest, DivergedRunExitsWithOneAndStillPrintsItsMetrics) {
