@@ -15,7 +15,7 @@ import subprocess
 import sys
 
 MENTION = re.compile(r'(?<![\w./-])((?:\.\./|\./)?[A-Za-z0-9_][A-Za-z0-9_./-]*\.(?:h|cc|md|js|json|py|mjs))(?![\w/])')
-GENERATED = {'wmrlab_source_dir.h', 'wmrlab_binary_path.h', 'wmrlab_version.h'}
+GENERATED = {'wmrlab_source_dir.h', 'wmrlab_binary_path.h', 'wmrlab_version.h', 'wmrlab_git_revision.h'}
 # Names of the user's own files in usage lines, and words that only look like file names.
 EXAMPLES = {'scenario.json', 'my-scenario.json', 'sweep.json', 'batch.json', 'FILE.json', 'Node.js', 'DIR/package-lock.json'}
 # npm's own record of an install, written by `npm ci` into node_modules/ (never tracked).
