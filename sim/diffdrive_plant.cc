@@ -26,7 +26,8 @@ DeclaredPlant::Channels DiffDriveChannels(bool motors) {
 }  // namespace
 
 DiffDrivePlant::DiffDrivePlant(DiffDriveParams params, nlohmann::json resolved_params)
-    : DeclaredPlant("diffdrive", DiffDriveChannels(params.model.motors), std::move(resolved_params)),
+    : PoseVelocityPlant("diffdrive", DiffDriveChannels(params.model.motors), std::move(resolved_params),
+                        params.model.motors ? kMotorVoltages : kWheelTorques, params.measure_velocity),
       params_(std::move(params)) {
   const DiffDriveModel& m = params_.model;
   inverse_inertia_ = m.Inertia().cwiseInverse();
@@ -75,22 +76,6 @@ void DiffDrivePlant::SaturateInput(Eigen::VectorXd& u) const {
     u[0] = std::clamp(u[0], -limit, limit);
     u[1] = std::clamp(u[1], -limit, limit);
   }
-}
-
-PlantPorts DiffDrivePlant::ports() const {
-  PlantPorts ports{params_.model.motors ? kMotorVoltages : kWheelTorques, {kPoseSignal}};
-  if (params_.measure_velocity) ports.measured.push_back(kVelocitySignal);
-  return ports;
-}
-
-void DiffDrivePlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
-                             Observation& out) const {
-  ObservePoseAndVelocity(t, x, params_.measure_velocity, noise, index, out);
-}
-
-bool DiffDrivePlant::WithinBounds(const Eigen::VectorXd& x) const {
-  // Beyond 1 km/s or 10⁴ rad/s the model means nothing: call it diverged.
-  return StateFiniteAndBounded(x, 1e4) && std::fabs(x[3]) < 1e3 && std::fabs(x[4]) < 1e4;
 }
 
 double DiffDrivePlant::KineticEnergy(const Eigen::VectorXd& x) const {

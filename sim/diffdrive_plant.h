@@ -26,6 +26,7 @@
 
 #include "sim/catalog.h"
 #include "sim/plant.h"
+#include "sim/pose_velocity_plant.h"
 
 namespace wmrlab {
 
@@ -92,17 +93,13 @@ struct DiffDriveParams {
   bool measure_velocity = true;
 };
 
-class DiffDrivePlant final : public DeclaredPlant {
+class DiffDrivePlant final : public PoseVelocityPlant {
  public:
   DiffDrivePlant(DiffDriveParams params, nlohmann::json resolved_params);
-  PlantPorts ports() const override;  // wheel torques or motor voltages; pose (and velocity)
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
   void SaturateInput(Eigen::VectorXd& u) const override;
-  void Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
-               Observation& out) const override;
-  bool WithinBounds(const Eigen::VectorXd& x) const override;
   double KineticEnergy(const Eigen::VectorXd& x) const override;
 
   const DiffDriveModel& model() const { return params_.model; }

@@ -23,10 +23,10 @@ std::string FormatSeconds(double value) {
 }  // namespace
 
 VelcmdPlant::VelcmdPlant(VelcmdParams params, nlohmann::json resolved_params)
-    : DeclaredPlant("velcmd",
-                    {{{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
-                     {{"u0", "m/s"}, {"u1", "rad/s"}}},
-                    std::move(resolved_params)),
+    : PoseVelocityPlant("velcmd",
+                        {{{"x", "m"}, {"y", "m"}, {"theta", "rad"}, {"v", "m/s"}, {"omega", "rad/s"}},
+                         {{"u0", "m/s"}, {"u1", "rad/s"}}},
+                        std::move(resolved_params), kBodyVelocities, params.measure_velocity),
       params_(std::move(params)) {
   VelcmdDynamics current = params_.dynamics;
   for (const auto& step : params_.payload_steps) {
@@ -74,21 +74,6 @@ void VelcmdPlant::Derivative(double t, const Eigen::VectorXd& x, const Eigen::Ve
 void VelcmdPlant::SaturateInput(Eigen::VectorXd& u) const {
   for (int i = 0; i < 2; ++i)
     if (params_.max_command[i] > 0) u[i] = std::clamp(u[i], -params_.max_command[i], params_.max_command[i]);
-}
-
-PlantPorts VelcmdPlant::ports() const {
-  PlantPorts ports{kBodyVelocities, {kPoseSignal}};
-  if (params_.measure_velocity) ports.measured.push_back(kVelocitySignal);
-  return ports;
-}
-
-void VelcmdPlant::Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
-                          Observation& out) const {
-  ObservePoseAndVelocity(t, x, params_.measure_velocity, noise, index, out);
-}
-
-bool VelcmdPlant::WithinBounds(const Eigen::VectorXd& x) const {
-  return StateFiniteAndBounded(x, 1e4) && std::fabs(x[3]) < 1e3 && std::fabs(x[4]) < 1e4;
 }
 
 namespace {

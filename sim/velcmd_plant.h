@@ -35,6 +35,7 @@
 
 #include "sim/catalog.h"
 #include "sim/plant.h"
+#include "sim/pose_velocity_plant.h"
 
 namespace wmrlab {
 
@@ -65,20 +66,16 @@ struct VelcmdParams {
   bool measure_velocity = true;
 };
 
-class VelcmdPlant final : public DeclaredPlant {
+class VelcmdPlant final : public PoseVelocityPlant {
  public:
   VelcmdPlant(VelcmdParams params, nlohmann::json resolved_params);
   // State channels {"x", "y", "theta", "v", "omega"}: the same names as diffdrive so charts,
   // the canvas and the observer-versus-truth comparisons read both plants alike (theta is φ,
   // v and omega are v1 and v2).
-  PlantPorts ports() const override;  // body velocities; pose (and velocity)
   Eigen::VectorXd InitialState() const override;
   void Derivative(double t, const Eigen::VectorXd& x, const Eigen::VectorXd& u, const PlantDisturbance& disturbance,
                   Eigen::VectorXd& dx) const override;
   void SaturateInput(Eigen::VectorXd& u) const override;
-  void Observe(double t, const Eigen::VectorXd& x, const SensorNoise& noise, std::uint64_t index,
-               Observation& out) const override;
-  bool WithinBounds(const Eigen::VectorXd& x) const override;
 
   // The constants in force at time t (the last payload step at or before t). No allocation.
   const VelcmdDynamics& DynamicsAt(double t) const;

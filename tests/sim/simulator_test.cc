@@ -87,6 +87,16 @@ struct Harness {
   std::unique_ptr<Simulation> simulation;
 };
 
+// `duration` seconds at dt = 0.01 s, every integration step recorded (100 Hz): the setting
+// most tests here read sample by sample.
+RunSettings EveryStep(double duration) {
+  RunSettings config;
+  config.duration = duration;
+  config.dt = 0.01;
+  config.record.rate = 100;
+  return config;
+}
+
 Harness Make(double period, RunSettings config, double gain = 1.0, int fail_at_call = -1,
              UnicycleParams plant_params = {}) {
   Harness h;
@@ -105,10 +115,7 @@ RunOutcome RunWith(Simulation& simulation, CollectingSink& sink) {
 }
 
 TEST(Simulation, HoldsTheCommandBetweenControlTicks) {
-  RunSettings config;
-  config.duration = 1.0;
-  config.dt = 0.01;
-  config.record.rate = 100;  // every integration step
+  RunSettings config = EveryStep(1.0);
   Harness h = Make(0.1, config);
   CollectingSink sink;
   const RunOutcome outcome = RunWith(*h.simulation, sink);
@@ -152,10 +159,7 @@ TEST(Simulation, RecordsOnlyTheRequestedChannelsAtTheRequestedRate) {
 }
 
 TEST(Simulation, StopsWithinOneStepOfTheRequest) {
-  RunSettings config;
-  config.duration = 100.0;
-  config.dt = 0.01;
-  config.record.rate = 100;
+  RunSettings config = EveryStep(100.0);
   Harness h = Make(0.01, config);
   CollectingSink sink;
   sink.stop_after = 50;
@@ -167,10 +171,7 @@ TEST(Simulation, StopsWithinOneStepOfTheRequest) {
 }
 
 TEST(Simulation, DetectsDivergenceAndKeepsWhatCameBefore) {
-  RunSettings config;
-  config.duration = 100.0;
-  config.dt = 0.01;
-  config.record.rate = 100;
+  RunSettings config = EveryStep(100.0);
   // v = 1e6·t leaves the 10 km bound after a fraction of a second.
   Harness h = Make(0.01, config, 1e6);
   CollectingSink sink;
@@ -201,10 +202,7 @@ TEST(Simulation, ReportsControllerFailureAsAStatus) {
 }
 
 TEST(Simulation, AppliesALiveParameterChangeAtTheNextTickAndRecordsIt) {
-  RunSettings config;
-  config.duration = 1.0;
-  config.dt = 0.01;
-  config.record.rate = 100;
+  RunSettings config = EveryStep(1.0);
   Harness h = Make(0.1, config);
   CollectingSink sink;
   sink.change_at = 25;  // after the sample at t = 0.24
@@ -218,10 +216,7 @@ TEST(Simulation, AppliesALiveParameterChangeAtTheNextTickAndRecordsIt) {
 }
 
 TEST(Simulation, AScheduledChangeReplaysALiveOneSampleForSample) {
-  RunSettings config;
-  config.duration = 1.0;
-  config.dt = 0.01;
-  config.record.rate = 100;
+  RunSettings config = EveryStep(1.0);
   Harness live = Make(0.1, config);
   CollectingSink live_sink;
   live_sink.change_at = 25;
