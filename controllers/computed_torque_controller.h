@@ -26,46 +26,9 @@
 //   friction_compensation  include the nominal friction F̂(ν), default true
 // Diagnostics: v_error, omega_error (ν_d − ν), v_integral, omega_integral (z).
 
-#include <string>
-#include <vector>
-
-#include <Eigen/Core>
-#include <nlohmann/json.hpp>
-
 #include "controllers/controller_catalog.h"
-#include "controllers/schema_tuned_controller.h"
-#include "sim/diffdrive_plant.h"
 
 namespace wmrlab {
-
-class ComputedTorqueController final : public SchemaTunedController {
- public:
-  // Throws ValidationError when the plant is not a velocity-measuring diffdrive.
-  ComputedTorqueController(const nlohmann::json& params, const ControllerContext& context);
-
-  static const ParameterSchema& Schema();
-
-  std::string type() const override { return "computed-torque"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
-
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-
-  DiffDriveModel model_;      // the plant's nominal model
-  double period_ = 0.0;
-  double step_ = 1e-3;        // integration interval of z: the period, or the run's dt
-  double model_scale_ = 1.0;
-  bool friction_compensation_ = true;
-  Eigen::Vector2d kp_ = Eigen::Vector2d::Constant(10.0);
-  Eigen::Vector2d ki_ = Eigen::Vector2d::Constant(25.0);
-  Eigen::Matrix2d input_matrix_inverse_;  // B̄⁻¹
-  Eigen::Vector2d integral_ = Eigen::Vector2d::Zero();
-};
 
 // `computed-torque` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry ComputedTorqueEntry();

@@ -60,65 +60,9 @@
 //   zero-error rule), and with true_disturbances: slip_right, slip_left, slip_lateral (m/s),
 //   tau_d_true_right, tau_d_true_left (N·m).
 
-#include <array>
-#include <memory>
-#include <string>
-#include <vector>
-
-#include <Eigen/Core>
-#include <nlohmann/json.hpp>
-
-#include "controllers/numerics/fuzzy_system.h"
 #include "controllers/controller_catalog.h"
-#include "controllers/schema_tuned_controller.h"
-#include "sim/diffdrive_plant.h"
-#include "sim/disturbance.h"
 
 namespace wmrlab {
-
-class FuzzySlipController final : public SchemaTunedController {
- public:
-  FuzzySlipController(FuzzyKind kind, const nlohmann::json& params, const ControllerContext& context);
-
-  static const ParameterSchema& Schema(FuzzyKind kind);
-  static nlohmann::json Resolve(FuzzyKind kind, const nlohmann::json& params, const std::string& pointer,
-                                ValidationIssues& issues);
-
-  std::string type() const override { return kind_ == FuzzyKind::kType1 ? "fuzzy-t1" : "fuzzy-it2"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
-
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-  Eigen::Matrix2d PositionMatrix(double e1, double e2) const;  // h
-
-  FuzzyKind kind_;
-  DiffDriveModel model_;  // nominal
-  double period_ = 0.0, step_ = 1e-3;
-  double lambda_1_ = 1, lambda_2_ = 0.1, band_ = 0.05;
-  double velocity_lambda_1_ = 20, velocity_lambda_2_ = 50;
-  double gamma_position_ = 1, gamma_velocity_ = 1, leakage_ = 0;
-  double wheel_speed_limit_ = 30, rate_filter_time_constant_ = 0.02;
-  bool forward_band_ = true;
-  Eigen::Matrix2d wheel_matrix_;      // X (nominal)
-  Eigen::Matrix2d velocity_gain_;     // g = X M̂⁻¹ B̄
-  Eigen::Matrix2d velocity_gain_inverse_;
-  Eigen::Vector2d inverse_inertia_;   // M̂⁻¹ diagonal
-  double model_scale_ = 1.0;
-  FuzzyRuleBase position_fuzzy_, velocity_fuzzy_;
-  std::vector<std::unique_ptr<Disturbance>> true_disturbances_;  // diagnostics only
-
-  // Memory restored by Reset.
-  std::array<Eigen::VectorXd, 2> position_weights_, velocity_weights_;
-  std::array<Eigen::VectorXd, 2> position_basis_, velocity_basis_;  // scratch
-  Eigen::Vector2d position_integral_ = Eigen::Vector2d::Zero(), velocity_integral_ = Eigen::Vector2d::Zero();
-  Eigen::Vector2d previous_wheel_ref_ = Eigen::Vector2d::Zero(), wheel_ref_rate_ = Eigen::Vector2d::Zero();
-  bool first_tick_ = true;
-};
 
 // `fuzzy-t1` and `fuzzy-it2` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry FuzzyT1Entry();

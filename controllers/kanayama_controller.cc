@@ -2,52 +2,74 @@
 
 #include <algorithm>
 #include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "controllers/models/kanayama_law.h"
+#include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {
 
-const ParameterSchema& KanayamaController::Schema() {
-  static const ParameterSchema schema{
-      Tunable(Positive(Real("k1", 1.0, "1/s", "gain on the along-track error x_e"))),
-      Tunable(Positive(Real("k2", 4.0, "1/m²", "gain on the cross-track error y_e (times v_r)"))),
-      Tunable(Positive(Real("k3", 2.0, "1/s", "gain on the heading error sin θ_e"))),
-      AtLeast(Real("period", 0.01, "s", "control period; 0 = every integration step"), 0.0),
-      Tunable(AtLeast(Real("max_speed", 0.0, "m/s", "clip |v| to this; 0 = no limit"), 0.0)),
-      Tunable(AtLeast(Real("max_turn_rate", 0.0, "rad/s", "clip |ω| to this; 0 = no limit"), 0.0)),
-  };
-  return schema;
-}
+namespace {
 
-KanayamaController::KanayamaController(const nlohmann::json& params, const ControllerContext& context)
-    : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()) {
-  (void)context;  // a kinematic law: nothing to read from the plant (KanayamaEntry declares which it drives)
-  ReadTunables();
-}
+class KanayamaController final : public SchemaTunedController {
+ public:
+  KanayamaController(const nlohmann::json& params, const ControllerContext& context)
+      : SchemaTunedController(Schema(), params), period_(params.at("period").get<double>()) {
+    (void)context;  // a kinematic law: nothing to read from the plant (KanayamaEntry declares which it drives)
+    ReadTunables();
+  }
 
-void KanayamaController::ReadTunables() {
-  gains_.k1 = params_.at("k1").get<double>();
-  gains_.k2 = params_.at("k2").get<double>();
-  gains_.k3 = params_.at("k3").get<double>();
-  max_speed_ = params_.at("max_speed").get<double>();
-  max_turn_rate_ = params_.at("max_turn_rate").get<double>();
-}
+  static const ParameterSchema& Schema() {
+    static const ParameterSchema schema{
+        Tunable(Positive(Real("k1", 1.0, "1/s", "gain on the along-track error x_e"))),
+        Tunable(Positive(Real("k2", 4.0, "1/m²", "gain on the cross-track error y_e (times v_r)"))),
+        Tunable(Positive(Real("k3", 2.0, "1/s", "gain on the heading error sin θ_e"))),
+        AtLeast(Real("period", 0.01, "s", "control period; 0 = every integration step"), 0.0),
+        Tunable(AtLeast(Real("max_speed", 0.0, "m/s", "clip |v| to this; 0 = no limit"), 0.0)),
+        Tunable(AtLeast(Real("max_turn_rate", 0.0, "rad/s", "clip |ω| to this; 0 = no limit"), 0.0)),
+    };
+    return schema;
+  }
 
-std::vector<std::string> KanayamaController::diagnostic_names() const {
-  return {"kanayama_x_e", "kanayama_y_e", "kanayama_theta_e"};
-}
+  std::string type() const override { return "kanayama"; }
+  double period() const override { return period_; }
+  int command_size() const override { return 2; }
+  std::vector<std::string> diagnostic_names() const override {
+    return {"kanayama_x_e", "kanayama_y_e", "kanayama_theta_e"};
+  }
 
-void KanayamaController::Reset(const Observation&, const ReferencePoint&) {}  // stateless
+  void Reset(const Observation&, const ReferencePoint&) override {}  // stateless
+  void Compute(const ControllerInput& in, ControllerOutput& out) override {
+    const Eigen::Vector3d error = TrackingError(in.observation.pose, in.reference.pose);
+    Eigen::Vector2d command = KanayamaLaw(error, in.reference.v, in.reference.omega, gains_);
+    if (max_speed_ > 0) command[0] = std::clamp(command[0], -max_speed_, max_speed_);
+    if (max_turn_rate_ > 0) command[1] = std::clamp(command[1], -max_turn_rate_, max_turn_rate_);
+    out.command[0] = command[0];
+    out.command[1] = command[1];
+    out.diagnostics[0] = error.x();
+    out.diagnostics[1] = error.y();
+    out.diagnostics[2] = error.z();
+  }
 
-void KanayamaController::Compute(const ControllerInput& in, ControllerOutput& out) {
-  const Eigen::Vector3d error = TrackingError(in.observation.pose, in.reference.pose);
-  Eigen::Vector2d command = KanayamaLaw(error, in.reference.v, in.reference.omega, gains_);
-  if (max_speed_ > 0) command[0] = std::clamp(command[0], -max_speed_, max_speed_);
-  if (max_turn_rate_ > 0) command[1] = std::clamp(command[1], -max_turn_rate_, max_turn_rate_);
-  out.command[0] = command[0];
-  out.command[1] = command[1];
-  out.diagnostics[0] = error.x();
-  out.diagnostics[1] = error.y();
-  out.diagnostics[2] = error.z();
-}
+ private:
+  void ReadTunables() override {
+    gains_.k1 = params_.at("k1").get<double>();
+    gains_.k2 = params_.at("k2").get<double>();
+    gains_.k3 = params_.at("k3").get<double>();
+    max_speed_ = params_.at("max_speed").get<double>();
+    max_turn_rate_ = params_.at("max_turn_rate").get<double>();
+  }
+
+  double period_ = 0.01;
+  KanayamaGains gains_;
+  double max_speed_ = 0.0;
+  double max_turn_rate_ = 0.0;
+};
+
+}  // namespace
 
 ControllerCatalog::Entry KanayamaEntry() {
   return ControllerEntry<KanayamaController>(

@@ -20,39 +20,9 @@
 // Diagnostics: x_e, y_e, theta_e as this controller measured them (from the observation, so
 // with sensor noise), named kanayama_x_e, kanayama_y_e, kanayama_theta_e.
 
-#include <string>
-#include <vector>
-
-#include <nlohmann/json.hpp>
-
-#include "controllers/models/kanayama_law.h"
 #include "controllers/controller_catalog.h"
-#include "controllers/schema_tuned_controller.h"
 
 namespace wmrlab {
-
-class KanayamaController final : public SchemaTunedController {
- public:
-  KanayamaController(const nlohmann::json& params, const ControllerContext& context);
-
-  static const ParameterSchema& Schema();
-
-  std::string type() const override { return "kanayama"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
-
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-
-  double period_ = 0.01;
-  KanayamaGains gains_;
-  double max_speed_ = 0.0;
-  double max_turn_rate_ = 0.0;
-};
 
 // `kanayama` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry KanayamaEntry();

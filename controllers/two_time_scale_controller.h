@@ -47,50 +47,9 @@
 //   tau_d_estimate_right, tau_d_estimate_left (B̄⁻¹ M̂ l_applied, N·m),
 //   and with true_disturbance: tau_d_true_right, tau_d_true_left (N·m).
 
-#include <memory>
-#include <string>
-#include <vector>
-
-#include <Eigen/Core>
-#include <nlohmann/json.hpp>
-
-#include "controllers/models/disturbance_truth.h"
 #include "controllers/controller_catalog.h"
-#include "controllers/schema_tuned_controller.h"
-#include "sim/diffdrive_plant.h"
 
 namespace wmrlab {
-
-class TwoTimeScaleController final : public SchemaTunedController {
- public:
-  TwoTimeScaleController(const nlohmann::json& params, const ControllerContext& context);
-
-  static const ParameterSchema& Schema();
-  static nlohmann::json Resolve(const nlohmann::json& params, const std::string& pointer, ValidationIssues& issues);
-
-  std::string type() const override { return "two-time-scale"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
-
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-
-  DiffDriveModel model_;  // the plant's nominal model
-  Eigen::Matrix2d input_matrix_inverse_;
-  double period_ = 0.0, step_ = 1e-3;
-  double model_scale_ = 1.0, epsilon_ = 0.02;
-  double k1_ = 2, k2_ = 4, k3_ = 4, q2_ = 5, q3_ = 5, filter_time_constant_ = 0;
-  DisturbanceTruth true_disturbance_;  // diagnostics only
-
-  // Memory restored by Reset.
-  Eigen::Vector2d estimator_state_ = Eigen::Vector2d::Zero();  // ẑ
-  Eigen::Vector2d filtered_ = Eigen::Vector2d::Zero();         // l_f
-  bool first_tick_ = true;
-};
 
 // `two-time-scale` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry TwoTimeScaleEntry();

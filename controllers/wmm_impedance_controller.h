@@ -32,44 +32,9 @@
 //   (F_f), the impedance correction impedance_dx/dy/dz and the inner loop's end-effector error
 //   inner_error_x/y/z = x_o − x̂ (the paper's e = x_o − x of eq. 15, against the corrected target).
 
-#include <string>
-#include <vector>
-
 #include "controllers/controller_catalog.h"
-#include "controllers/schema_tuned_controller.h"
-#include "controllers/models/wmm_joint_reference.h"
-#include "controllers/wmm_sliding_mode_controller.h"
-#include "controllers/models/wmm_state_estimator.h"
-#include "sim/wmm_model.h"
 
 namespace wmrlab {
-
-class WmmImpedanceController final : public SchemaTunedController {
- public:
-  WmmImpedanceController(const nlohmann::json& params, const ControllerContext& context);
-  static const ParameterSchema& Schema();
-
-  std::string type() const override { return "dcic"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 4; }
-  std::vector<std::string> diagnostic_names() const override;
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-  WmmModel model_;
-  double period_ = 0, step_ = 1e-3, model_scale_ = 1;
-  SlidingModeGains gains_;
-  Eigen::Vector3d impedance_mass_, impedance_damping_, impedance_stiffness_, desired_force_, compliant_;
-  bool force_feedforward_ = true;
-  WmmJointReference reference_;
-  WmmStateEstimator estimator_;
-  // Memory restored by Reset.
-  Eigen::Vector3d offset_ = Eigen::Vector3d::Zero(), offset_rate_ = Eigen::Vector3d::Zero();
-  Vector4 last_torque_ = Vector4::Zero();
-  bool first_tick_ = true;
-};
 
 // `dcic` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry WmmImpedanceEntry();

@@ -14,37 +14,9 @@
 // Diagnostics: the joint and platform references and the joint errors
 //   (controllers/models/wmm_plant_model.h).
 
-#include <string>
-#include <vector>
-
 #include "controllers/controller_catalog.h"
-#include "controllers/schema_tuned_controller.h"
-#include "controllers/models/wmm_joint_reference.h"
-#include "sim/wmm_model.h"
 
 namespace wmrlab {
-
-class WmmPidController final : public SchemaTunedController {
- public:
-  WmmPidController(const nlohmann::json& params, const ControllerContext& context);
-  static const ParameterSchema& Schema();
-
-  std::string type() const override { return "pid"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 4; }
-  std::vector<std::string> diagnostic_names() const override;
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-  WmmModel model_;
-  double period_ = 0, step_ = 1e-3;
-  double kp_ = 100, ki_ = 20, kd_ = 15;
-  bool gravity_compensation_ = false;
-  WmmJointReference reference_;
-  Vector4 integral_ = Vector4::Zero();
-};
 
 // `pid` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry WmmPidEntry();

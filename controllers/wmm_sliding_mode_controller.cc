@@ -48,49 +48,64 @@ SlidingModeGains ReadSlidingModeGains(const nlohmann::json& params) {
   return gains;
 }
 
-const ParameterSchema& WmmSlidingModeController::Schema() {
-  static const ParameterSchema schema = [] {
-    ParameterSchema s;
-    AddSlidingModeParameters(s, 0.0);
-    return s;
-  }();
-  return schema;
-}
+namespace {
 
-WmmSlidingModeController::WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context)
-    : SchemaTunedController(Schema(), params),
-      model_(WmmGeometryOf(context.plant)),
-      period_(params.at("period").get<double>()),
-      model_scale_(params.at("model_scale").get<double>()),
-      gains_(ReadSlidingModeGains(params)) {
-  reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(),
-                                 period_ > 0 ? period_ : context.dt);
-}
+class WmmSlidingModeController final : public SchemaTunedController {
+ public:
+  WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context)
+      : SchemaTunedController(Schema(), params),
+        model_(WmmGeometryOf(context.plant)),
+        period_(params.at("period").get<double>()),
+        model_scale_(params.at("model_scale").get<double>()),
+        gains_(ReadSlidingModeGains(params)) {
+    reference_ = WmmJointReference(model_.geometry(), params.at("joint1_target").get<double>(),
+                                   period_ > 0 ? period_ : context.dt);
+  }
 
-std::vector<std::string> WmmSlidingModeController::diagnostic_names() const {
-  std::vector<std::string> names = WmmReferenceDiagnosticNames();
-  names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2"});
-  return names;
-}
+  static const ParameterSchema& Schema() {
+    static const ParameterSchema schema = [] {
+      ParameterSchema s;
+      AddSlidingModeParameters(s, 0.0);
+      return s;
+    }();
+    return schema;
+  }
 
-void WmmSlidingModeController::Reset(const Observation& first, const ReferencePoint&) {
-  ResetJointReference(first, reference_);
-}
+  std::string type() const override { return "smc"; }
+  double period() const override { return period_; }
+  int command_size() const override { return 4; }
+  std::vector<std::string> diagnostic_names() const override {
+    std::vector<std::string> names = WmmReferenceDiagnosticNames();
+    names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2"});
+    return names;
+  }
 
-void WmmSlidingModeController::Compute(const ControllerInput& in, ControllerOutput& out) {
-  Vector4 q, rate;
-  const JointReference* tick = StartWmmTick("smc", in, reference_, q, rate, out);
-  if (!tick) return;
-  const JointReference& r = *tick;
-  WmmTerms terms;
-  model_.Evaluate(in.observation.pose, q[2], q[3], rate, terms);
-  Vector4 surface;
-  out.command = SlidingModeTorque(terms, model_scale_, gains_, r.q, r.rate, r.acceleration, q, rate, surface);
-  Eigen::Index k = WriteReferenceDiagnostics(r, q, out.diagnostics);
-  for (int i = 0; i < 4; ++i) out.diagnostics[k++] = surface[i];
-}
+  void Reset(const Observation& first, const ReferencePoint&) override {
+    ResetJointReference(first, reference_);
+  }
 
-void WmmSlidingModeController::ReadTunables() { gains_ = ReadSlidingModeGains(params_); }
+  void Compute(const ControllerInput& in, ControllerOutput& out) override {
+    Vector4 q, rate;
+    const JointReference* tick = StartWmmTick("smc", in, reference_, q, rate, out);
+    if (!tick) return;
+    const JointReference& r = *tick;
+    WmmTerms terms;
+    model_.Evaluate(in.observation.pose, q[2], q[3], rate, terms);
+    Vector4 surface;
+    out.command = SlidingModeTorque(terms, model_scale_, gains_, r.q, r.rate, r.acceleration, q, rate, surface);
+    Eigen::Index k = WriteReferenceDiagnostics(r, q, out.diagnostics);
+    for (int i = 0; i < 4; ++i) out.diagnostics[k++] = surface[i];
+  }
+
+ private:
+  void ReadTunables() override { gains_ = ReadSlidingModeGains(params_); }
+  WmmModel model_;
+  double period_ = 0, model_scale_ = 1;
+  SlidingModeGains gains_;
+  WmmJointReference reference_;
+};
+
+}  // namespace
 
 ControllerCatalog::Entry WmmSlidingModeEntry() {
   return ControllerEntry<WmmSlidingModeController>(

@@ -47,26 +47,6 @@ Vector4 SlidingModeTorque(const WmmTerms& terms, double model_scale, const Slidi
 void AddSlidingModeParameters(ParameterSchema& schema, double default_boundary_layer);
 SlidingModeGains ReadSlidingModeGains(const nlohmann::json& params);
 
-class WmmSlidingModeController final : public SchemaTunedController {
- public:
-  WmmSlidingModeController(const nlohmann::json& params, const ControllerContext& context);
-  static const ParameterSchema& Schema();
-
-  std::string type() const override { return "smc"; }
-  double period() const override { return period_; }
-  int command_size() const override { return 4; }
-  std::vector<std::string> diagnostic_names() const override;
-  void Reset(const Observation& first, const ReferencePoint& reference) override;
-  void Compute(const ControllerInput& in, ControllerOutput& out) override;
-
- private:
-  void ReadTunables() override;
-  WmmModel model_;
-  double period_ = 0, model_scale_ = 1;
-  SlidingModeGains gains_;
-  WmmJointReference reference_;
-};
-
 // `smc` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry WmmSlidingModeEntry();
 

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "sim/catalog.h"
+#include "sim/diffdrive_plant.h"
 #include "tests/controllers/scenario_run.h"
 
 namespace wmrlab {

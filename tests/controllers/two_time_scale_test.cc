@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "sim/diffdrive_plant.h"
 #include "tests/controllers/closed_loop_run.h"
 #include "tests/controllers/scenario_run.h"
 
