@@ -264,16 +264,19 @@ TEST(FormationDmpc, PaperHeadingReadingLosesTheFormationInTurns) {
   EXPECT_GT(worst, 0.3);
 }
 
-TEST(FormationDmpc, ParallelSolveEqualsSequentialBitForBit) {
-  nlohmann::json scenario = LoadPreset("formation-five");
-  scenario["duration"] = 20.0;
+// Runs `preset` for `duration` s with the solves in sequence (threads 0) and on `threads`
+// workers, and expects every recorded value but the solve times (wall clock) to be the same bit
+// for bit; `compared` counts the values compared.
+void ExpectParallelEqualsSequential(const std::string& preset, double duration, int threads, std::size_t& compared) {
+  nlohmann::json scenario = LoadPreset(preset);
+  scenario["duration"] = duration;
   scenario["controller"]["params"]["threads"] = 0;
   const RecordedRun sequential = RunScenario(scenario);
-  scenario["controller"]["params"]["threads"] = 3;
+  scenario["controller"]["params"]["threads"] = threads;
   const RecordedRun parallel = RunScenario(scenario);
   ASSERT_EQ(sequential.layout.names, parallel.layout.names);
   ASSERT_EQ(sequential.rows.size(), parallel.rows.size());
-  std::size_t compared = 0;
+  compared = 0;
   for (std::size_t c = 0; c < sequential.layout.names.size(); ++c) {
     const std::string& name = sequential.layout.names[c];
     if (name.rfind("solve_us", 0) == 0) continue;  // wall-clock times
@@ -282,23 +285,19 @@ TEST(FormationDmpc, ParallelSolveEqualsSequentialBitForBit) {
       ++compared;
     }
   }
+}
+
+TEST(FormationDmpc, ParallelSolveEqualsSequentialBitForBit) {
+  std::size_t compared = 0;
+  ExpectParallelEqualsSequential("formation-five", 20.0, 3, compared);
   EXPECT_GT(compared, 10000u);
 }
 
 TEST(FormationDmpc, ParallelNloptSolvesEqualSequentialOnes) {
   // formation-line solves with NLopt's SLSQP: one optimiser per robot, used from worker threads.
-  nlohmann::json scenario = LoadPreset("formation-line");
-  scenario["duration"] = 5.0;
-  scenario["controller"]["params"]["threads"] = 0;
-  const RecordedRun sequential = RunScenario(scenario);
-  scenario["controller"]["params"]["threads"] = 1;
-  const RecordedRun parallel = RunScenario(scenario);
-  ASSERT_EQ(sequential.rows.size(), parallel.rows.size());
-  for (std::size_t c = 0; c < sequential.layout.names.size(); ++c) {
-    if (sequential.layout.names[c].rfind("solve_us", 0) == 0) continue;
-    for (std::size_t i = 0; i < sequential.rows.size(); ++i)
-      ASSERT_EQ(sequential.rows[i][c], parallel.rows[i][c]) << sequential.layout.names[c] << " at row " << i;
-  }
+  std::size_t compared = 0;
+  ExpectParallelEqualsSequential("formation-line", 5.0, 1, compared);
+  EXPECT_GT(compared, 0u);
 }
 
 TEST(FormationDmpc, TunesItsWeightsOnEveryRobot) {

@@ -48,6 +48,24 @@ std::unique_ptr<UnicyclePlant> PaperPlant() {
   return std::make_unique<UnicyclePlant>(params, nlohmann::json::object());
 }
 
+// `controller` reset at paper 000's start and ticked once against the reference's first point.
+struct FirstTick {
+  Observation observation;
+  ReferencePoint reference;
+  ControllerOutput out;
+};
+
+FirstTick ComputeFirstTick(RmpcController& controller) {
+  FirstTick tick;
+  tick.observation.pose = kRobotStart;
+  tick.reference = PaperReference()->At(0.0);
+  controller.Reset(tick.observation, tick.reference);
+  tick.out.command = Eigen::VectorXd::Zero(2);
+  tick.out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
+  controller.Compute({tick.observation, tick.reference}, tick.out);
+  return tick;
+}
+
 struct Recorder final : SampleSink {
   ChannelLayout layout;
   std::vector<std::vector<double>> rows;
@@ -168,14 +186,7 @@ TEST(RmpcController, InfeasibleTerminalSetFallsBackToTheProjectedKanayamaLaw) {
   auto plant = PaperPlant();
   const ControllerContext context{*plant, 0.01, 1};
   RmpcController controller(ResolveParams({{"a", 0.5}}), context);
-  Observation observation;
-  observation.pose = kRobotStart;
-  const ReferencePoint reference = PaperReference()->At(0.0);
-  controller.Reset(observation, reference);
-  ControllerOutput out;
-  out.command = Eigen::VectorXd::Zero(2);
-  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
-  controller.Compute({observation, reference}, out);
+  const auto [observation, reference, out] = ComputeFirstTick(controller);
   EXPECT_TRUE(out.solver.present);
   EXPECT_TRUE(out.solver.failed);
   EXPECT_TRUE(out.solver.used_fallback);
@@ -432,14 +443,7 @@ TEST(RmpcController, LiveTuningValidatesAndTakesEffect) {
       << rejected.Message();
   EXPECT_NE(rejected.Message().find("/params/k2: must be > 0"), std::string::npos) << rejected.Message();
 
-  Observation observation;
-  observation.pose = kRobotStart;
-  const ReferencePoint reference = PaperReference()->At(0.0);
-  controller.Reset(observation, reference);
-  ControllerOutput out;
-  out.command = Eigen::VectorXd::Zero(2);
-  out.diagnostics = Eigen::VectorXd::Zero(4);
-  controller.Compute({observation, reference}, out);
+  auto [observation, reference, out] = ComputeFirstTick(controller);
   const double measure_before = out.diagnostics[2];
   // Doubling k1 and k2 doubles the terminal measure of the same plan; the plan changes too, so
   // compare the measure of the applied plan with its own definition instead.
