@@ -205,3 +205,25 @@ if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_WEB_
                    "and web/node_modules (scripts/setup --browser)")
   endif()
 endif()
+
+# Interoperability tests (tests/interop/*.test.mjs, one CTest test each, label interop): the
+# built server against clients nobody on this project wrote (Foxglove's ws-protocol client, the
+# MCAP readers, an OpenAPI and a JSON-Schema validator), all pinned in tests/interop's
+# package-lock.json. Registered with the browser tests (scripts/setup --browser installs them).
+file(GLOB WMRLAB_INTEROP_TEST_FILES CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/interop/*.test.mjs")
+if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_INTEROP_TEST_FILES)
+  find_program(WMRLAB_NODE node)
+  if(WMRLAB_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/tests/interop/node_modules/@foxglove/ws-protocol")
+    foreach(interop_test IN LISTS WMRLAB_INTEROP_TEST_FILES)
+      get_filename_component(interop_test_file "${interop_test}" NAME)
+      string(REPLACE ".test.mjs" "" interop_test_name "${interop_test_file}")
+      add_test(NAME interop_${interop_test_name} COMMAND "${WMRLAB_NODE}" --test "tests/interop/${interop_test_file}"
+               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+      set_tests_properties(interop_${interop_test_name} PROPERTIES TIMEOUT 300 LABELS interop
+        ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>")
+    endforeach()
+  elseif(WMRLAB_REQUIRE_WEB_TEST)
+    message(FATAL_ERROR "the interop tests cannot be registered: they need node and tests/interop/node_modules "
+                        "(scripts/setup --browser)")
+  endif()
+endif()

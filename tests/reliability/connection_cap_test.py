@@ -104,7 +104,7 @@ def main():
     with harness.start_server(results, ["--workers", "1"], caps, nofile=NOFILE) as server:
         port = server.port
         time.sleep(0.2)
-        baseline = server.fd_count()
+        baseline = server.socket_count()
 
         held = hold(port, ["127.0.0.2"], 16)
         status, code = ask_health(port, "127.0.0.2")
@@ -162,11 +162,11 @@ def main():
         results.check("the accept loop backs off (fewer than 30 log lines)", log_lines < 30, f"{log_lines} lines")
         release(flood)
         deadline = time.monotonic() + 10
-        count = server.fd_count()
+        count = server.socket_count()
         while time.monotonic() < deadline and abs(count - baseline) > 2:
             time.sleep(0.2)
-            count = server.fd_count()
-        results.check("fd count back to baseline +-2", abs(count - baseline) <= 2, f"{baseline} -> {count}")
+            count = server.socket_count()
+        results.check("socket count back to baseline +-2 (the store's pooled read connections are not sockets)", abs(count - baseline) <= 2, f"{baseline} -> {count}")
         status, code = ask_health(port, "127.0.0.1")
         results.check("health 200 after the flood", status == 200, f"{status} {code}")
         results.check("server alive", server.alive())

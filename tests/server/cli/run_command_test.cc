@@ -144,24 +144,22 @@ TEST_F(RunCommandTest, VersionAndHelp) {
 }
 
 TEST_F(RunCommandTest, UsageErrorsExitWithTwo) {
-  const Result none = Run({});
-  EXPECT_EQ(none.exit_code, 2);
-  EXPECT_THAT(none.err, HasSubstr("usage: wmrlab <command>"));
-  const Result unknown = Run({"fly"});
-  EXPECT_EQ(unknown.exit_code, 2);
-  EXPECT_THAT(unknown.err, HasSubstr("wmrlab: unknown command 'fly' (known: run"));
-  const Result no_scenario = Run({"run"});
-  EXPECT_EQ(no_scenario.exit_code, 2);
-  EXPECT_THAT(no_scenario.err, HasSubstr("which scenario?"));
-  const Result bad_option = Run({"run", "quick-circle", "--fast"});
-  EXPECT_EQ(bad_option.exit_code, 2);
-  EXPECT_THAT(bad_option.err, HasSubstr("unknown option '--fast'"));
-  const Result two = Run({"run", "quick-circle", "other"});
-  EXPECT_EQ(two.exit_code, 2);
-  EXPECT_THAT(two.err, HasSubstr("one scenario per run"));
-  const Result dangling = Run({"run", "quick-circle", "--samples"});
-  EXPECT_EQ(dangling.exit_code, 2);
-  EXPECT_THAT(dangling.err, HasSubstr("--samples needs a value"));
+  const struct {
+    std::vector<std::string> args;
+    const char* message;  // a part of what stderr must say
+  } cases[] = {
+      {{}, "usage: wmrlab <command>"},
+      {{"fly"}, "wmrlab: unknown command 'fly' (known: run"},
+      {{"run"}, "which scenario?"},
+      {{"run", "quick-circle", "--fast"}, "unknown option '--fast'"},
+      {{"run", "quick-circle", "other"}, "one scenario per run"},
+      {{"run", "quick-circle", "--samples"}, "--samples needs a value"},
+  };
+  for (const auto& usage_error : cases) {
+    const Result result = Run(usage_error.args);
+    EXPECT_EQ(result.exit_code, 2) << usage_error.message;
+    EXPECT_THAT(result.err, HasSubstr(usage_error.message));
+  }
 }
 
 // --- good runs -----------------------------------------------------------------------------
