@@ -178,52 +178,40 @@ if(WMRLAB_FUZZ)
   endforeach()
 endif()
 
-# Browser tests of the dashboard (tests/web/*.test.mjs, one CTest test each, sharing
-# tests/web/harness.mjs): node's test runner drives Debian's Chromium through playwright-core
-# against the built server. Registered where node, Chromium and the npm packages are present
-# (scripts/setup --browser installs them; scripts/test asks for it).
-file(GLOB WMRLAB_WEB_TEST_FILES CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/web/*.test.mjs")
-if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_WEB_TEST_FILES)
+# Node tests: each tests/<folder>/*.test.mjs is one CTest test <prefix>_<name>, run by node's test
+# runner from the repository root with WMRLAB_BINARY (and the extra environment) set.
+function(wmrlab_add_node_tests folder prefix label)
+  file(GLOB test_files CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/${folder}/*.test.mjs")
+  foreach(test_path IN LISTS test_files)
+    get_filename_component(test_file "${test_path}" NAME)
+    string(REPLACE ".test.mjs" "" test_name "${test_file}")
+    add_test(NAME ${prefix}_${test_name} COMMAND "${WMRLAB_NODE}" --test "tests/${folder}/${test_file}"
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    set(environment "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>" ${ARGN})
+    set_tests_properties(${prefix}_${test_name} PROPERTIES TIMEOUT 300 LABELS ${label} ENVIRONMENT "${environment}")
+  endforeach()
+endfunction()
+
+# Browser tests of the dashboard (tests/web/*.test.mjs, sharing tests/web/harness.mjs): node's
+# test runner drives Debian's Chromium through playwright-core against the built server.
+# Interoperability tests (tests/interop/*.test.mjs, label interop): the built server against
+# clients nobody on this project wrote (Foxglove's ws-protocol client, the MCAP readers, an
+# OpenAPI and a JSON-Schema validator), pinned in tests/interop/package-lock.json. Both are
+# registered where node, Chromium and the npm packages are present (scripts/setup --browser
+# installs them; scripts/test asks for them, so that a missing prerequisite fails, not skips).
+if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY)
   find_program(WMRLAB_NODE node)
   find_program(WMRLAB_CHROMIUM chromium PATHS /usr/bin NO_DEFAULT_PATH)
   if(WMRLAB_NODE AND WMRLAB_CHROMIUM AND EXISTS "${PROJECT_SOURCE_DIR}/tests/web/node_modules/playwright-core"
-     AND EXISTS "${PROJECT_SOURCE_DIR}/web/node_modules/uplot")
-    foreach(web_test IN LISTS WMRLAB_WEB_TEST_FILES)
-      get_filename_component(web_test_file "${web_test}" NAME)
-      string(REPLACE ".test.mjs" "" web_test_name "${web_test_file}")
-      add_test(NAME web_${web_test_name} COMMAND "${WMRLAB_NODE}" --test "tests/web/${web_test_file}"
-               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-      set_tests_properties(web_${web_test_name} PROPERTIES TIMEOUT 300 LABELS browser
-        ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
-    endforeach()
+     AND EXISTS "${PROJECT_SOURCE_DIR}/web/node_modules/uplot"
+     AND EXISTS "${PROJECT_SOURCE_DIR}/tests/interop/node_modules/@foxglove/ws-protocol")
+    wmrlab_add_node_tests(web web browser "WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
+    wmrlab_add_node_tests(interop interop interop)
   elseif(WMRLAB_REQUIRE_WEB_TEST)
-    # scripts/test asks for the browser tests: a missing prerequisite must fail, not skip silently.
-    message(FATAL_ERROR "the browser tests cannot be registered: they need node, /usr/bin/chromium, "
-                        "tests/web/node_modules and web/node_modules (scripts/setup --browser)")
+    message(FATAL_ERROR "the browser and interop tests cannot be registered: they need node, /usr/bin/chromium, "
+                        "tests/web/node_modules, tests/interop/node_modules and web/node_modules (scripts/setup --browser)")
   else()
-    message(STATUS "browser tests not registered: they need node, /usr/bin/chromium, tests/web/node_modules "
-                   "and web/node_modules (scripts/setup --browser)")
-  endif()
-endif()
-
-# Interoperability tests (tests/interop/*.test.mjs, one CTest test each, label interop): the
-# built server against clients nobody on this project wrote (Foxglove's ws-protocol client, the
-# MCAP readers, an OpenAPI and a JSON-Schema validator), all pinned in tests/interop's
-# package-lock.json. Registered with the browser tests (scripts/setup --browser installs them).
-file(GLOB WMRLAB_INTEROP_TEST_FILES CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/tests/interop/*.test.mjs")
-if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_INTEROP_TEST_FILES)
-  find_program(WMRLAB_NODE node)
-  if(WMRLAB_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/tests/interop/node_modules/@foxglove/ws-protocol")
-    foreach(interop_test IN LISTS WMRLAB_INTEROP_TEST_FILES)
-      get_filename_component(interop_test_file "${interop_test}" NAME)
-      string(REPLACE ".test.mjs" "" interop_test_name "${interop_test_file}")
-      add_test(NAME interop_${interop_test_name} COMMAND "${WMRLAB_NODE}" --test "tests/interop/${interop_test_file}"
-               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-      set_tests_properties(interop_${interop_test_name} PROPERTIES TIMEOUT 300 LABELS interop
-        ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>")
-    endforeach()
-  elseif(WMRLAB_REQUIRE_WEB_TEST)
-    message(FATAL_ERROR "the interop tests cannot be registered: they need node and tests/interop/node_modules "
-                        "(scripts/setup --browser)")
+    message(STATUS "browser and interop tests not registered: they need node, /usr/bin/chromium, tests/web/node_modules, "
+                   "tests/interop/node_modules and web/node_modules (scripts/setup --browser)")
   endif()
 endif()
