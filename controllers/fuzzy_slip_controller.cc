@@ -109,7 +109,7 @@ class FuzzySlipController final : public SchemaTunedController {
       if (k == FuzzyKind::kIntervalType2)
         schema.Add(Between(Real("footprint", 0.3, "",
                                 "footprint of uncertainty: the IT2 widths span [σ(1 − fou), σ(1 + fou)] (0 = type-1)"),
-                           0.0, 0.95));
+                           0.0, 1.0));
       return schema;
     };
     static const ParameterSchema type1 = make(FuzzyKind::kType1);

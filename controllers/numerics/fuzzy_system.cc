@@ -9,30 +9,57 @@
 namespace wmrlab {
 
 IntervalCentroid KarnikMendelCentroid(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
-                                      const Eigen::VectorXd& y, std::vector<int>& order,
+                                      const Eigen::VectorXd& y, KarnikMendelScratch& scratch,
                                       Eigen::VectorXd* left_basis, Eigen::VectorXd* right_basis) {
   const int count = static_cast<int>(y.size());
   assert(lower.size() == count && upper.size() == count);
-  order.resize(static_cast<std::size_t>(count));  // no allocation once sized
+  const auto size = static_cast<std::size_t>(count);
+  std::vector<int>& order = scratch.order;
+  order.resize(size);  // no allocation once sized
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&y](int a, int b) { return y[a] < y[b]; });
 
   // Switch after the first k sorted rules, k = 0..M. Left end: upper strengths for the first k
   // (the small consequents pull the centroid down), lower after; right end: the opposite.
-  double left_num = lower.dot(y), left_den = lower.sum();    // k = 0: all lower
-  double right_num = upper.dot(y), right_den = upper.sum();  // k = 0: all upper
-  double best_left = left_num / left_den, best_right = right_num / right_den;
-  int best_left_k = 0, best_right_k = 0;
-  for (int k = 1; k <= count; ++k) {
-    const int j = order[static_cast<std::size_t>(k - 1)];
-    const double gap = upper[j] - lower[j];
-    left_num += gap * y[j];
-    left_den += gap;
-    right_num -= gap * y[j];
-    right_den -= gap;
-    const double left = left_num / left_den, right = right_num / right_den;
-    if (left < best_left) best_left = left, best_left_k = k;
-    if (right > best_right) best_right = right, best_right_k = k;
+  // Every sum is built by adding, never by taking a gap away from a total: at a wide footprint
+  // the lower strengths are tiny next to the upper ones, and "Σ upper − Σ gaps" would leave
+  // rounding noise (or a negative number) where Σ lower should be. So the lower-after and
+  // upper-after tails are summed backwards first, the heads forwards as k grows.
+  scratch.lower_tail.resize(size + 1);
+  scratch.upper_tail.resize(size + 1);
+  scratch.lower_tail[size] = {0.0, 0.0};
+  scratch.upper_tail[size] = {0.0, 0.0};
+  for (int k = count - 1; k >= 0; --k) {
+    const int j = order[static_cast<std::size_t>(k)];
+    const auto at = static_cast<std::size_t>(k);
+    scratch.lower_tail[at] = {scratch.lower_tail[at + 1].num + lower[j] * y[j], scratch.lower_tail[at + 1].den + lower[j]};
+    scratch.upper_tail[at] = {scratch.upper_tail[at + 1].num + upper[j] * y[j], scratch.upper_tail[at + 1].den + upper[j]};
+  }
+  double best_left = std::numeric_limits<double>::infinity();
+  double best_right = -std::numeric_limits<double>::infinity();
+  int best_left_k = count, best_right_k = 0;  // all upper: Σ upper > 0, always defined
+  double upper_head_num = 0, upper_head_den = 0, lower_head_num = 0, lower_head_den = 0;
+  for (int k = 0; k <= count; ++k) {
+    if (k > 0) {
+      const int j = order[static_cast<std::size_t>(k - 1)];
+      upper_head_num += upper[j] * y[j];
+      upper_head_den += upper[j];
+      lower_head_num += lower[j] * y[j];
+      lower_head_den += lower[j];
+    }
+    const auto at = static_cast<std::size_t>(k);
+    // A switch point whose strengths are all zero (every lower strength underflowed) has no
+    // centroid; it is skipped, not divided by.
+    const double left_den = upper_head_den + scratch.lower_tail[at].den;
+    const double right_den = lower_head_den + scratch.upper_tail[at].den;
+    if (left_den > 0) {
+      const double left = (upper_head_num + scratch.lower_tail[at].num) / left_den;
+      if (left < best_left) best_left = left, best_left_k = k;
+    }
+    if (right_den > 0) {
+      const double right = (lower_head_num + scratch.upper_tail[at].num) / right_den;
+      if (right > best_right) best_right = right, best_right_k = k;
+    }
   }
   if (left_basis) {
     left_basis->resize(count);
@@ -76,7 +103,7 @@ FuzzyRuleBase::FuzzyRuleBase(FuzzyRuleBaseParams params, std::vector<double> ran
   right_basis_.resize(rule_count_);
   membership_lower_.resize(static_cast<std::size_t>(params_.inputs * m));
   membership_upper_.resize(static_cast<std::size_t>(params_.inputs * m));
-  order_.resize(static_cast<std::size_t>(rule_count_));
+  centroid_scratch_.Reserve(rule_count_);
 }
 
 void FuzzyRuleBase::Fire(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::VectorXd& lower,
@@ -89,7 +116,8 @@ void FuzzyRuleBase::Fire(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Vect
     const double normalised = std::clamp(x[i] * inverse_ranges_[static_cast<std::size_t>(i)], -1.0, 1.0);
     for (int s = 0; s < m; ++s) {
       const double d = normalised - centres_[static_cast<std::size_t>(s)];
-      mu_lower[i * m + s] = std::exp(-d * d / (2.0 * sigma_lower_ * sigma_lower_));
+      // At fou = 1 the lower set has no width: a spike at its centre (exp(-0/0) would be NaN).
+      mu_lower[i * m + s] = sigma_lower_ > 0 ? std::exp(-d * d / (2.0 * sigma_lower_ * sigma_lower_)) : (d == 0 ? 1.0 : 0.0);
       mu_upper[i * m + s] = std::exp(-d * d / (2.0 * sigma_upper_ * sigma_upper_));
     }
   }
@@ -113,7 +141,7 @@ double FuzzyRuleBase::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, const
     basis = upper_ / upper_.sum();
     return basis.dot(phi);
   }
-  const IntervalCentroid centroid = KarnikMendelCentroid(lower_, upper_, phi, order_, &left_basis_, &right_basis_);
+  const IntervalCentroid centroid = KarnikMendelCentroid(lower_, upper_, phi, centroid_scratch_, &left_basis_, &right_basis_);
   basis = 0.5 * (left_basis_ + right_basis_);
   return 0.5 * (centroid.left + centroid.right);
 }

@@ -11,7 +11,7 @@
 // Type-1: μ(x̄) = exp(−(x̄ − c)² / (2σ²)), f_j = Π μ, ξ_j = f_j / Σ_k f_k (centre-average
 // defuzzification), y = ξᵀφ.
 //
-// Interval type-2, Gaussian with uncertain width σ ∈ [σ(1 − fou), σ(1 + fou)], 0 ≤ fou < 1
+// Interval type-2, Gaussian with uncertain width σ ∈ [σ(1 − fou), σ(1 + fou)], 0 ≤ fou ≤ 1
 // ("footprint of uncertainty"): the lower membership uses the narrow width, the upper the wide
 // one, so every rule fires with an interval [f̲_j, f̄_j]. Type reduction by the centroid
 // (Karnik-Mendel) of the interval set:
@@ -41,18 +41,32 @@ struct FuzzyRuleBaseParams {
   int inputs = 2;                // n
   int sets_per_input = 5;        // m ≥ 2
   double width = 0.6;            // σ / Δ, > 0
-  double footprint = 0.0;        // fou in [0, 1), IT2 only
+  double footprint = 0.0;        // fou in [0, 1], IT2 only (1: the lower sets are spikes)
   FuzzyKind kind = FuzzyKind::kType1;
 };
 
 // The centroid of an interval type-2 set with consequents `y` and firing intervals
-// [lower, upper] (0 ≤ lower ≤ upper, Σ lower > 0): its ends and the bases with y_l = ξ_lᵀ y,
-// y_r = ξ_rᵀ y. `order` is scratch of the same size (no allocation when sized).
+// [lower, upper] (0 ≤ lower ≤ upper, Σ upper > 0; lower may be all zero): its ends and the
+// bases with y_l = ξ_lᵀ y, y_r = ξ_rᵀ y.
 struct IntervalCentroid {
   double left = 0, right = 0;
 };
+// Scratch for KarnikMendelCentroid: the sort order and the backward tail sums (no allocation
+// once reserved for the rule count).
+struct KarnikMendelScratch {
+  struct Sum {
+    double num = 0, den = 0;  // Σ f_j y_j, Σ f_j
+  };
+  std::vector<int> order;
+  std::vector<Sum> lower_tail, upper_tail;
+  void Reserve(int count) {
+    order.reserve(static_cast<std::size_t>(count));
+    lower_tail.reserve(static_cast<std::size_t>(count) + 1);
+    upper_tail.reserve(static_cast<std::size_t>(count) + 1);
+  }
+};
 IntervalCentroid KarnikMendelCentroid(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
-                                      const Eigen::VectorXd& y, std::vector<int>& order,
+                                      const Eigen::VectorXd& y, KarnikMendelScratch& scratch,
                                       Eigen::VectorXd* left_basis = nullptr, Eigen::VectorXd* right_basis = nullptr);
 
 class FuzzyRuleBase {
@@ -82,7 +96,7 @@ class FuzzyRuleBase {
   // Scratch, sized once.
   Eigen::VectorXd lower_, upper_, left_basis_, right_basis_;
   mutable std::vector<double> membership_lower_, membership_upper_;  // per input × set (Fire's scratch)
-  std::vector<int> order_;
+  KarnikMendelScratch centroid_scratch_;
 };
 
 }  // namespace wmrlab

@@ -1,6 +1,8 @@
 #include "controllers/numerics/fuzzy_system.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -31,7 +33,7 @@ IntervalCentroid BruteForceCentroid(const Eigen::VectorXd& lower, const Eigen::V
 TEST(KarnikMendelCentroid, MatchesBruteForceOnRandomIntervals) {
   std::mt19937 random(7);
   std::uniform_real_distribution<double> unit(0.0, 1.0), value(-5.0, 5.0);
-  std::vector<int> order;
+  KarnikMendelScratch order;
   for (int trial = 0; trial < 300; ++trial) {
     const int count = 1 + trial % 12;
     Eigen::VectorXd lower(count), upper(count), y(count);
@@ -57,9 +59,76 @@ TEST(KarnikMendelCentroid, MatchesBruteForceOnRandomIntervals) {
   }
 }
 
+// The ends by brute force over the switch points of the sorted consequents, each sum taken
+// directly in long double: the reference for the wide footprints, where M is too large for the
+// 2ᴹ vertices and a running sum would cancel.
+IntervalCentroid SwitchPointCentroid(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                                     const Eigen::VectorXd& y) {
+  const int count = static_cast<int>(y.size());
+  std::vector<int> order(static_cast<std::size_t>(count));
+  for (int j = 0; j < count; ++j) order[static_cast<std::size_t>(j)] = j;
+  std::sort(order.begin(), order.end(), [&y](int a, int b) { return y[a] < y[b]; });
+  long double best_left = 1e300L, best_right = -1e300L;
+  for (int k = 0; k <= count; ++k) {
+    long double left_num = 0, left_den = 0, right_num = 0, right_den = 0;
+    for (int p = 0; p < count; ++p) {
+      const int j = order[static_cast<std::size_t>(p)];
+      const long double for_left = p < k ? upper[j] : lower[j], for_right = p < k ? lower[j] : upper[j];
+      left_num += for_left * y[j];
+      left_den += for_left;
+      right_num += for_right * y[j];
+      right_den += for_right;
+    }
+    if (left_den > 0) best_left = std::min(best_left, left_num / left_den);
+    if (right_den > 0) best_right = std::max(best_right, right_num / right_den);
+  }
+  return {static_cast<double>(best_left), static_cast<double>(best_right)};
+}
+
+// Issue 16's bug: at footprints of 0.9 and more the lower strengths are tiny beside the upper
+// ones, and the former running sums (Σ upper − Σ gaps) returned wrong, infinite or
+// out-of-hull ends. Footprint 1 makes the lower sets spikes (all lower strengths 0 off-centre).
+TEST(KarnikMendelCentroid, WideFootprintsMatchTheSwitchPointReferenceAndStayInTheHull) {
+  for (const double footprint : {0.9, 0.95, 0.99, 1.0}) {
+    FuzzyRuleBaseParams p;
+    p.inputs = 2;
+    p.sets_per_input = 5;
+    p.width = 0.6;
+    p.footprint = footprint;
+    p.kind = FuzzyKind::kIntervalType2;
+    FuzzyRuleBase rules(p, {0.5, 2.0});
+    std::mt19937 random(11);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    Eigen::VectorXd lower(rules.rule_count()), upper(rules.rule_count()), phi(rules.rule_count());
+    Eigen::VectorXd basis(rules.rule_count());
+    KarnikMendelScratch scratch;
+    for (int trial = 0; trial < 200; ++trial) {
+      for (int j = 0; j < phi.size(); ++j) phi[j] = 4.0 * unit(random) + (trial % 2 ? 100.0 : 0.0);  // offsets too
+      // Inputs on and off the grid (the clamp, the centres where a spike fires).
+      const Eigen::Vector2d x = trial % 10 == 0 ? Eigen::Vector2d(0.25, -1.0) : Eigen::Vector2d(0.6 * unit(random), 2.4 * unit(random));
+      rules.Fire(x, lower, upper);
+      ASSERT_TRUE(lower.allFinite() && upper.allFinite()) << "footprint " << footprint;
+      const IntervalCentroid km = KarnikMendelCentroid(lower, upper, phi, scratch);
+      const IntervalCentroid reference = SwitchPointCentroid(lower, upper, phi);
+      const double scale = phi.cwiseAbs().maxCoeff();
+      ASSERT_NEAR(km.left, reference.left, 1e-12 * scale) << "footprint " << footprint << " trial " << trial;
+      ASSERT_NEAR(km.right, reference.right, 1e-12 * scale) << "footprint " << footprint << " trial " << trial;
+      // Inside the hull of the consequents up to the rounding of one division (f·y / f).
+      const double ulps = 4 * std::numeric_limits<double>::epsilon() * scale;
+      ASSERT_GE(km.left, phi.minCoeff() - ulps);
+      ASSERT_LE(km.right, phi.maxCoeff() + ulps);
+      ASSERT_LE(km.left, km.right);
+      const double y = rules.Evaluate(x, phi, basis);
+      ASSERT_TRUE(std::isfinite(y));
+      ASSERT_NEAR(y, 0.5 * (km.left + km.right), 1e-12 * scale);
+      ASSERT_NEAR(basis.sum(), 1.0, 1e-12);
+    }
+  }
+}
+
 TEST(KarnikMendelCentroid, DegenerateIntervalIsTheWeightedAverage) {
   const Eigen::Vector3d f(0.2, 0.5, 0.3), y(-1.0, 2.0, 4.0);
-  std::vector<int> order;
+  KarnikMendelScratch order;
   const IntervalCentroid c = KarnikMendelCentroid(f, f, y, order);
   const double average = f.dot(y) / f.sum();
   EXPECT_DOUBLE_EQ(c.left, average);
@@ -104,7 +173,7 @@ TEST(FuzzyRuleBase, IntervalType2OutputLiesBetweenItsEndsAndItsBasisIsExact) {
   type2.Fire(x, lower, upper);
   EXPECT_TRUE((lower.array() <= upper.array()).all());
   EXPECT_GT((upper - lower).maxCoeff(), 0.01);  // a real footprint
-  std::vector<int> order;
+  KarnikMendelScratch order;
   const IntervalCentroid c = KarnikMendelCentroid(lower, upper, phi, order);
   EXPECT_LT(c.left, c.right);
   EXPECT_NEAR(y, 0.5 * (c.left + c.right), 1e-12);
