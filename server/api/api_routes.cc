@@ -104,8 +104,9 @@ Response HandleListRuns(const ApiContext& context, const RouteRequest& request) 
                       {{"runs", std::move(runs)}, {"total", page.total}, {"limit", query.limit}, {"offset", query.offset}});
 }
 
-Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
-  const std::int64_t id = RunId(request);
+namespace {
+
+Response RunResponse(const ApiContext& context, std::int64_t id) {
   Store& store = RequireStore(context);
   auto run = store.GetRun(id);
   if (!run) throw RunNotFoundError(id);
@@ -117,6 +118,17 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
     events.push_back({{"id", event.id}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}});
   body["events"] = std::move(events);
   return JsonResponse(http::status::ok, body);
+}
+
+}  // namespace
+
+Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
+  const std::int64_t id = RunId(request);
+  // Ended: no longer queued or running here (RunManager forgets a run only once its end is in
+  // the store).
+  return AnswerWhenEnded(
+      context, request, EndKind::kRun, id, [&context, id] { return !context.runs || !context.runs->IsActive(id); },
+      [&context, id] { return RunResponse(context, id); });
 }
 
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request) {
@@ -212,8 +224,9 @@ const std::vector<RouteSpec>& RouteSpecs() {
       {http::verb::post, "/api/runs", &HandleCreateRun, true,
        "start a run: it starts at once or queues; every scenario problem is reported here",
        {}, "a scenario, or {\"preset\": name, \"overrides\": {\"/json/pointer\": value}}", {201, 400, 404, 413, 429}},
-      {http::verb::get, "/api/runs/{id}", &HandleGetRun, false, "one run: scenario, status, timing, channels, metrics", {},
-       nullptr, {200, 400, 404}},
+      {http::verb::get, "/api/runs/{id}", &HandleGetRun, false,
+       "one run: scenario, status, timing, channels, metrics; ?wait=S (0..300 s) answers once it has ended or after S s",
+       {"wait"}, nullptr, {200, 400, 404}},
       {http::verb::delete_, "/api/runs/{id}", &HandleDeleteRun, true, "delete a run with its samples, metrics and events",
        {}, nullptr, {200, 400, 404, 409}},
       {http::verb::get, "/api/runs/{id}/series", &HandleGetSeries, false,
@@ -262,7 +275,9 @@ const std::vector<RouteSpec>& RouteSpecs() {
       {http::verb::get, "/api/batches", &HandleListBatches, false, "batches, newest first, with progress",
        {"limit", "offset"}, nullptr, {200, 400}},
       {http::verb::get, "/api/batches/{id}", &HandleGetBatch, false,
-       "a batch's progress (done / running / queued / failed, ETA) and members", {"members"}, nullptr, {200, 400, 404}},
+       "a batch's progress (done / running / queued / failed, ETA) and members; ?wait=S (0..300 s) answers once it has "
+       "ended or after S s",
+       {"members", "wait"}, nullptr, {200, 400, 404}},
       {http::verb::post, "/api/batches/{id}/cancel", &HandleCancelBatch, true,
        "cancel a batch: in-flight members stop within a step, no more start", {}, nullptr, {202, 404, 409}},
       {http::verb::post, "/api/tunings", &HandleCreateTuning, true,
@@ -270,8 +285,9 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "see docs/research-api.md", {201, 400, 429}},
       {http::verb::get, "/api/tunings", &HandleListTunings, false, "tunings, newest first", {"limit", "offset"}, nullptr,
        {200, 400}},
-      {http::verb::get, "/api/tunings/{id}", &HandleGetTuning, false, "a tuning's trials, objective history and best gains",
-       {}, nullptr, {200, 404}},
+      {http::verb::get, "/api/tunings/{id}", &HandleGetTuning, false,
+       "a tuning's trials, objective history and best gains; ?wait=S (0..300 s) answers once it has ended or after S s",
+       {"wait"}, nullptr, {200, 400, 404}},
       {http::verb::post, "/api/tunings/{id}/cancel", &HandleCancelTuning, true, "stop a tuning", {}, nullptr,
        {202, 404, 409}},
       {http::verb::post, "/api/tunings/{id}/apply", &HandleApplyTuning, true, "start a run with the best gains found", {},
@@ -349,6 +365,7 @@ bool RunsOffTheIoThreads(const RouteSpec& spec) {
 }  // namespace
 
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context) {
+  ConnectEndWaiters(*context);
   std::vector<Route> routes;
   for (const RouteSpec& spec : RouteSpecs()) {
     auto handler = spec.handler;

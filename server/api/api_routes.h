@@ -5,7 +5,7 @@
 //   GET    /api/health                 {"status": "ok", "version": ..., "store": {...}}
 //   GET    /api/catalog                plants, references, disturbances, controllers with schemas
 //   GET    /api/runs                   ?limit=50&offset=0&status=a,b&controller=&preset=&name=
-//   GET    /api/runs/{id}              one run with scenario, channels, metrics
+//   GET    /api/runs/{id}              one run with scenario, channels, metrics; ?wait=S: once it ended or after S s
 //   GET    /api/runs/{id}/series       ?channels=x,y&max_points=2000&from=0&to=10
 //   GET    /api/runs/{id}/events       ?kind=&limit=1000&offset=0
 //   DELETE /api/runs/{id}              with its samples, metrics and events (409 while active)
@@ -32,6 +32,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/api/end_waiters.h"
 #include "server/common/json_response.h"
 #include "server/live/run_manager.h"
 #include "server/scenarios/presets.h"
@@ -62,6 +63,8 @@ struct ApiContext {
   std::chrono::seconds viewer_idle_timeout{300};
   // Optional: stored runs are sent to their viewers from these threads, not an I/O thread.
   RequestPool* history_pool = nullptr;
+  // The parked ?wait= requests (server/api/end_waiters.h); ApiRoutes connects it to the managers.
+  std::shared_ptr<EndWaiters> end_waiters = std::make_shared<EndWaiters>();
 };
 
 inline constexpr int kMaxRunsPageSize = 500;

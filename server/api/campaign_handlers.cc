@@ -55,9 +55,14 @@ Response HandleGetBatch(const ApiContext& context, const RouteRequest& request) 
   const std::string members = request.Query("members").value_or("1");
   if (members != "0" && members != "1")
     throw ApiError(http::status::bad_request, "invalid_parameter", "members must be 0 or 1, got " + Quoted(members), "members");
-  auto batch = RequireResearch(context).GetBatch(id);
-  if (!batch) throw ApiError(http::status::not_found, "batch_not_found", "no batch " + std::to_string(id), "id");
-  return JsonResponse(http::status::ok, BatchJson(*batch, members == "1"));
+  const bool with_members = members == "1";
+  return AnswerWhenEnded(
+      context, request, EndKind::kBatch, id, [&context, id] { return !context.batches || !context.batches->IsActive(id); },
+      [&context, id, with_members] {
+        auto batch = RequireResearch(context).GetBatch(id);
+        if (!batch) throw ApiError(http::status::not_found, "batch_not_found", "no batch " + std::to_string(id), "id");
+        return JsonResponse(http::status::ok, BatchJson(*batch, with_members));
+      });
 }
 
 Response HandleCancelBatch(const ApiContext& context, const RouteRequest& request) {
@@ -95,9 +100,13 @@ Response HandleListTunings(const ApiContext& context, const RouteRequest& reques
 
 Response HandleGetTuning(const ApiContext& context, const RouteRequest& request) {
   const std::int64_t id = ParseRunId(request.Param("id"));
-  auto tuning = RequireResearch(context).GetTuning(id);
-  if (!tuning) throw ApiError(http::status::not_found, "tuning_not_found", "no tuning " + std::to_string(id), "id");
-  return JsonResponse(http::status::ok, TuningJson(*tuning, true));
+  return AnswerWhenEnded(
+      context, request, EndKind::kTuning, id, [&context, id] { return !context.tunings || !context.tunings->IsActive(id); },
+      [&context, id] {
+        auto tuning = RequireResearch(context).GetTuning(id);
+        if (!tuning) throw ApiError(http::status::not_found, "tuning_not_found", "no tuning " + std::to_string(id), "id");
+        return JsonResponse(http::status::ok, TuningJson(*tuning, true));
+      });
 }
 
 Response HandleCancelTuning(const ApiContext& context, const RouteRequest& request) {

@@ -187,6 +187,7 @@ void BatchManager::FinishIfDone(ActiveBatch& batch) {
     active_.erase(batch.id);
   }
   changed_.notify_all();
+  ended_listeners_.Notify(batch.id);
 }
 
 void BatchManager::Shutdown() {
@@ -206,9 +207,12 @@ void BatchManager::Shutdown() {
       // The store is going away too; the next open marks the batch interrupted.
     }
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  active_.clear();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    active_.clear();
+  }
   changed_.notify_all();
+  for (std::int64_t id : running) ended_listeners_.Notify(id);
 }
 
 json BatchJson(const BatchRecord& batch, bool members) {

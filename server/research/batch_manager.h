@@ -25,6 +25,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/research/active_drives.h"
 #include "server/research/batch_plan.h"
 #include "server/storage/research_store.h"
 #include "server/live/run_manager.h"
@@ -52,6 +53,9 @@ class BatchManager {
   bool IsActive(std::int64_t id) const;
   // Blocks until the batch has ended (tests, the CLI); false on timeout.
   bool WaitUntilEnded(std::int64_t id, double timeout_seconds) const;
+  // Called (on the driver's or Shutdown's thread) once a batch's end is recorded and it is no
+  // longer active; must not block.
+  void AddEndedListener(DriveEndListeners::Listener listener) { ended_listeners_.Add(std::move(listener)); }
 
   // Idempotent: submits nothing more, records running batches as interrupted, joins the driver.
   // Call before RunManager::Shutdown.
@@ -87,6 +91,7 @@ class BatchManager {
   std::map<std::int64_t, std::int64_t> run_to_batch_;
   std::set<std::int64_t> fill_requests_;    // batches to (re)fill or to cancel
   bool stopping_ = false;
+  DriveEndListeners ended_listeners_;
   std::thread driver_;
 };
 

@@ -79,6 +79,7 @@ void TuningManager::DriverLoop() {
       if (!stopping_) active_.erase(tuning->id);
     }
     changed_.notify_all();
+    ended_listeners_.Notify(tuning->id);  // during a stop, still in active_ until Shutdown clears it
   }
 }
 
@@ -251,6 +252,7 @@ bool TuningManager::Cancel(std::int64_t id) {
     never_started->slot.Release();
   }
   changed_.notify_all();
+  if (never_started) ended_listeners_.Notify(id);
   return true;
 }
 
@@ -289,9 +291,12 @@ void TuningManager::Shutdown() {
       // the store is closing; its next open marks the tuning interrupted
     }
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  active_.clear();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    active_.clear();
+  }
   changed_.notify_all();
+  for (const auto& tuning : never_started) ended_listeners_.Notify(tuning->id);
 }
 
 json TuningJson(const TuningRecord& tuning, bool trials) {

@@ -30,6 +30,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/research/active_drives.h"
 #include "server/storage/research_store.h"
 #include "server/live/run_manager.h"
 #include "server/research/tuning_spec.h"
@@ -52,6 +53,8 @@ class TuningManager {
   bool Cancel(std::int64_t id);
   bool IsActive(std::int64_t id) const;
   bool WaitUntilEnded(std::int64_t id, double timeout_seconds) const;
+  // Called once a tuning's end is recorded and it is no longer active; must not block.
+  void AddEndedListener(DriveEndListeners::Listener listener) { ended_listeners_.Add(std::move(listener)); }
   // The base scenario with the best gains found (nullopt: unknown tuning or no finished trial).
   std::optional<nlohmann::json> BestScenario(std::int64_t id);
   void Shutdown();
@@ -83,6 +86,7 @@ class TuningManager {
   std::map<std::int64_t, std::string> finished_;  // watched run id -> status ("" = still running)
   std::deque<std::shared_ptr<Active>> waiting_;    // started, not yet taken by a driver
   bool stopping_ = false;
+  DriveEndListeners ended_listeners_;
   std::vector<std::thread> drivers_;
 };
 

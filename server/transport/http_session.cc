@@ -9,6 +9,7 @@
 
 #include "server/common/json_response.h"
 #include "server/transport/http_error_fields.h"
+#include "server/transport/parked_response.h"
 #include "server/transport/streamed_body.h"
 #include "server/transport/websocket_session.h"
 
@@ -22,7 +23,7 @@ bool IsHttpParseError(const beast::error_code& ec) {
 class HttpSession : public std::enable_shared_from_this<HttpSession>, public StoppableSession {
  public:
   HttpSession(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, std::shared_ptr<const void> slot)
-      : stream_(std::move(socket)), shared_(std::move(shared)), slot_(std::move(slot)) {}
+      : stream_(std::move(socket)), shared_(std::move(shared)), slot_(std::move(slot)), park_timer_(stream_.get_executor()) {}
 
   ~HttpSession() override {
     if (registry_id_ != 0) shared_->registry->Remove(registry_id_);
@@ -37,6 +38,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   void Shutdown() override {
     net::post(stream_.get_executor(), [self = shared_from_this()] {
       self->closing_ = true;
+      if (self->parked_) return self->Unpark();  // answered now, with the current state
       if (!self->writing_) self->Close();  // else OnWrite closes after the response
     });
   }
@@ -88,7 +90,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
     if (websocket::is_upgrade(request)) return Upgrade(std::move(request));
     if (shared_->router->Offloads(request)) return Offload(std::move(request));
     StreamedBodyScope scope;
+    ParkedResponseScope parking;
     Response response = shared_->router->Handle(request);
+    if (auto parked = parking.TakeParked()) return Park(std::make_shared<Request>(std::move(request)), std::move(parked));
     Reply(request, std::move(response), scope.TakeProducer());
   }
 
@@ -100,10 +104,13 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
     writing_ = true;
     const bool admitted = shared_->pool->TryPost([self = shared_from_this(), job_request, executor] {
       StreamedBodyScope scope;
+      ParkedResponseScope parking;
       auto response = std::make_shared<Response>(self->shared_->router->Handle(*job_request));
       std::shared_ptr<BodyProducer> producer = scope.TakeProducer();
-      net::post(executor, [self, job_request, response, producer] {
+      std::shared_ptr<ParkedResponse> parked = parking.TakeParked();
+      net::post(executor, [self, job_request, response, producer, parked] {
         self->writing_ = false;
+        if (parked) return self->Park(job_request, parked);
         self->Reply(*job_request, std::move(*response), producer);
       });
     });
@@ -115,6 +122,44 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
                                   std::nullopt, "retry after the Retry-After delay");
     busy.set(http::field::retry_after, "1");
     Reply(*job_request, std::move(busy), nullptr);
+  }
+
+  // A parked request (server/transport/parked_response.h) waits here with no thread: a timer at
+  // its deadline and its wake-up, whichever comes first, or the server stopping (Shutdown), ask
+  // for the answer on the request pool. `writing_` stays set, so that a graceful stop waits for
+  // that answer. Nothing is read meanwhile (no pipelined request is answered out of order).
+  void Park(std::shared_ptr<Request> request, std::shared_ptr<ParkedResponse> parked) {
+    parked_ = std::move(parked);
+    parked_request_ = std::move(request);
+    writing_ = true;
+    stream_.expires_never();  // waiting is the server's time, not the client's
+    park_timer_.expires_at(parked_->deadline());
+    park_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (!ec) self->Unpark();
+    });
+    auto executor = stream_.get_executor();
+    parked_->Arm([weak = weak_from_this(), executor] {
+      net::post(executor, [weak] {
+        if (auto self = weak.lock()) self->Unpark();
+      });
+    });
+    if (closing_) Unpark();
+  }
+
+  void Unpark() {
+    if (!parked_) return;  // already answered (a wake-up and the timer both fired)
+    std::shared_ptr<ParkedResponse> parked = std::move(parked_);
+    parked_.reset();
+    park_timer_.cancel();
+    parked->Disarm();
+    auto executor = stream_.get_executor();
+    shared_->pool->Post([self = shared_from_this(), parked, request = std::move(parked_request_), executor] {
+      auto response = std::make_shared<Response>(parked->Answer());
+      net::post(executor, [self, request, response] {
+        self->writing_ = false;
+        self->Reply(*request, std::move(*response), nullptr);
+      });
+    });
   }
 
   void Reply(const Request& request, Response response, std::shared_ptr<BodyProducer> producer) {
@@ -269,6 +314,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   std::optional<http::response_serializer<http::string_body>> serializer_;
   std::shared_ptr<BodyProducer> producer_;
   std::string piece_;
+  // A parked request (Park .. Unpark).
+  net::steady_timer park_timer_;
+  std::shared_ptr<ParkedResponse> parked_;
+  std::shared_ptr<Request> parked_request_;
   bool chunked_ = false;
   bool writing_ = false;
   bool closing_ = false;

@@ -1,0 +1,138 @@
+"""The entry point: a Client for one wmrlab server."""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+
+from ._http import Transport
+from .campaigns import Batch, Tuning
+from .compare import comparison_table
+from .runs import Run
+
+Scenario = Dict[str, Any]
+
+
+class Client:
+    """A wmrlab server's API.
+
+    ``url``: where ``wmrlab serve`` listens; ``token``: its ``--token`` if it has one (sent as
+    ``Authorization: Bearer``, and as ``?token=`` on the WebSocket only); ``timeout``: seconds
+    for one request (waits add their own time to it).
+    """
+
+    def __init__(self, url: str = "http://127.0.0.1:8080", token: Optional[str] = None, timeout: float = 30.0) -> None:
+        self._transport = Transport(url, token, timeout)
+        self.url = self._transport.base
+        self.timeout = timeout
+
+    # --- the server and what it offers -----------------------------------------------------
+    def health(self) -> Dict[str, Any]:
+        """GET /api/health: status, version, store state and writer counters."""
+        return self._transport.json("GET", "/api/health")
+
+    def catalog(self) -> Dict[str, Any]:
+        """Plants, references, disturbances and controllers with their parameter schemas."""
+        return self._transport.json("GET", "/api/catalog")
+
+    def presets(self) -> List[Dict[str, Any]]:
+        """The presets: [{name, title, description, plant, controller}]."""
+        return list(self._transport.json("GET", "/api/presets")["presets"])
+
+    def preset(self, name: str) -> Scenario:
+        """One preset's full scenario JSON (a dict to edit and pass to run())."""
+        return self._transport.json("GET", f"/api/presets/{name}")
+
+    # --- runs ----------------------------------------------------------------------------
+    def run(self, preset_or_scenario: Union[str, Scenario], overrides: Optional[Mapping[str, Any]] = None,
+            name: Optional[str] = None, tags: Optional[Sequence[str]] = None, wait: bool = True,
+            timeout: Optional[float] = None) -> Run:
+        """Starts a run and (``wait``) waits until it has ended.
+
+        ``preset_or_scenario``: a preset name or a whole scenario dict. ``overrides``:
+        {JSON pointer: value}, e.g. {"/duration": 5, "/controller/params/k1": 2}. ``name``:
+        the run's name (the scenario's ``name``). ``tags``: kept on the returned Run only: the
+        server does not store tags yet. Raises BadRequest with every ``issues`` entry for an
+        invalid scenario, NotFound for an unknown preset, TooManyRequests when the queue is full.
+        """
+        pointers: Dict[str, Any] = dict(overrides or {})
+        if name is not None:
+            pointers["/name"] = name
+        if isinstance(preset_or_scenario, str):
+            body: Dict[str, Any] = {"preset": preset_or_scenario, "overrides": pointers}
+        elif isinstance(preset_or_scenario, Mapping):
+            body = _with_overrides(preset_or_scenario, pointers)
+        else:
+            raise TypeError("run() takes a preset name or a scenario dict, got " + type(preset_or_scenario).__name__)
+        if tags:
+            warnings.warn("wmrlab: the server does not store run tags yet; they are kept on the returned Run only",
+                          UserWarning, stacklevel=2)
+        created = self._transport.json("POST", "/api/runs", body=body)
+        run = Run(self, created, tags)
+        return run.wait(timeout) if wait else run
+
+    def get_run(self, run_id: int) -> Run:
+        """One stored or live run (GET /api/runs/{id})."""
+        return Run(self, self._transport.json("GET", f"/api/runs/{int(run_id)}"))
+
+    def runs(self, status: Union[None, str, Sequence[str]] = None, preset: Optional[str] = None,
+             controller: Optional[str] = None, name: Optional[str] = None, limit: int = 50,
+             offset: int = 0) -> List[Run]:
+        """Stored runs, newest first (GET /api/runs). ``status``: one or several; ``name``: a
+        substring; ``limit`` 1..500 a page. The Runs hold the summary; detail loads on use."""
+        statuses = [status] if isinstance(status, str) else status
+        answer = self._transport.json("GET", "/api/runs", {"status": list(statuses) if statuses else None,
+                                                           "preset": preset, "controller": controller, "name": name,
+                                                           "limit": limit, "offset": offset})
+        return [Run(self, record) for record in answer["runs"]]
+
+    def compare(self, runs: Sequence[Union[int, Run]], metrics: Optional[Sequence[str]] = None,
+                as_frame: Optional[bool] = None):
+        """Runs side by side (GET /api/compare?ids=...), as Batch.compare() shows them."""
+        ids = [r.id if isinstance(r, Run) else int(r) for r in runs]
+        answer = self._transport.json("GET", "/api/compare", {"ids": ids, "metrics": list(metrics) if metrics else None})
+        return comparison_table(answer["runs"], answer.get("parameters", []), answer.get("metrics", []), as_frame)
+
+    # --- campaigns -----------------------------------------------------------------------
+    def batch(self, spec: Mapping[str, Any], wait: bool = True, progress: bool = True,
+              timeout: Optional[float] = None) -> Batch:
+        """Starts a batch (POST /api/batches; the spec is docs/research-api.md's) and (``wait``)
+        waits for it with a progress display."""
+        created = self._transport.json("POST", "/api/batches", body=dict(spec))
+        batch = Batch(self, created)
+        return batch.wait(timeout, progress) if wait else batch
+
+    def get_batch(self, batch_id: int) -> Batch:
+        return Batch(self, self._transport.json("GET", f"/api/batches/{int(batch_id)}"))
+
+    def tune(self, spec: Mapping[str, Any], wait: bool = True, progress: bool = True,
+             timeout: Optional[float] = None) -> Tuning:
+        """Starts an automatic tuning (POST /api/tunings) and (``wait``) waits for it."""
+        created = self._transport.json("POST", "/api/tunings", body=dict(spec))
+        tuning = Tuning(self, dict(created, spec=dict(spec)))
+        return tuning.wait(timeout, progress) if wait else tuning
+
+    def get_tuning(self, tuning_id: int) -> Tuning:
+        return Tuning(self, self._transport.json("GET", f"/api/tunings/{int(tuning_id)}"))
+
+    def __repr__(self) -> str:
+        return f"<wmrlab.Client {self.url}>"
+
+
+def _with_overrides(scenario: Mapping[str, Any], pointers: Mapping[str, Any]) -> Scenario:
+    """A copy of the scenario with each JSON pointer set (RFC 6901; the parent must exist)."""
+    out = copy.deepcopy(dict(scenario))
+    for pointer, value in pointers.items():
+        if not pointer.startswith("/"):
+            raise ValueError(f"override {pointer!r} is not a JSON pointer (it starts with '/')")
+        tokens = [t.replace("~1", "/").replace("~0", "~") for t in pointer[1:].split("/")]
+        target: Any = out
+        for token in tokens[:-1]:
+            target = target[int(token)] if isinstance(target, list) else target[token]
+        last = tokens[-1]
+        if isinstance(target, list):
+            target[int(last)] = value
+        else:
+            target[last] = value
+    return out
