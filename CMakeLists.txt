@@ -156,24 +156,19 @@ if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_RELIABILITY_TESTS)
   endif()
 endif()
 
-# The Python client's tests (clients/python/tests/test_*.py, unittest, label python): the
-# package from the source tree (PYTHONPATH, no pip) against a real `wmrlab serve` each test file
-# starts. Registered when Debian's Python has numpy (scripts/setup installs python3-numpy).
-file(GLOB WMRLAB_PYTHON_CLIENT_TESTS CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/clients/python/tests/test_*.py")
-if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_PYTHON_CLIENT_TESTS AND EXISTS /usr/bin/python3)
+# The Python client's tests (clients/python/tests/test_client.py, unittest; CTest python_client,
+# label python): the package from the source tree (PYTHONPATH, no pip) against a real `wmrlab
+# serve` the test starts. Registered when Debian's Python has numpy (scripts/setup installs it).
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS /usr/bin/python3)
   execute_process(COMMAND /usr/bin/python3 -c "import numpy" RESULT_VARIABLE WMRLAB_PYTHON_NUMPY_MISSING
                   OUTPUT_QUIET ERROR_QUIET)
   if(WMRLAB_PYTHON_NUMPY_MISSING)
     message(STATUS "Python client tests not registered: /usr/bin/python3 has no numpy (scripts/setup)")
   else()
-    foreach(python_test IN LISTS WMRLAB_PYTHON_CLIENT_TESTS)
-      get_filename_component(python_name "${python_test}" NAME_WE)
-      string(REGEX REPLACE "^test_" "" python_name "${python_name}")
-      add_test(NAME python_${python_name} COMMAND /usr/bin/python3 -u "${python_test}"
-               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-      set_tests_properties(python_${python_name} PROPERTIES TIMEOUT 600 LABELS python
-        ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_SOURCE_DIR}/clients/python")
-    endforeach()
+    add_test(NAME python_client COMMAND /usr/bin/python3 -u clients/python/tests/test_client.py
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(python_client PROPERTIES TIMEOUT 600 LABELS python
+      ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_SOURCE_DIR}/clients/python")
   endif()
 endif()
 

@@ -12,16 +12,27 @@ import harness
 WAITERS = 200
 
 
+busy = []  # 503 busy answers seen (retried)
+
+
 def wait_in_threads(server, path, count, timeout):
     """Starts `count` threads each sending GET `path`; returns (threads, replies list)."""
     replies = []
     lock = threading.Lock()
 
     def one():
-        try:
-            reply = server.get(path, timeout=timeout)
-        except OSError as error:
-            reply = error
+        # GET /api/runs/{id} runs on the bounded request pool: a burst beyond its queue gets
+        # 503 busy with Retry-After, which a client honours (the count is reported).
+        for _ in range(50):
+            try:
+                reply = server.get(path, timeout=timeout)
+            except OSError as error:
+                reply = error
+            if getattr(reply, "status", None) != 503:
+                break
+            with lock:
+                busy.append(1)
+            time.sleep(0.2)
         with lock:
             replies.append(reply)
 
@@ -57,6 +68,7 @@ def main():
             thread.join(timeout=60)
         statuses = [getattr(r, "status", None) for r in replies]
         stopped = [r for r in replies if getattr(r, "status", None) == 200 and r.json["status"] == "stopped"]
+        results.figure(f"{len(busy)} busy (503) answers to the burst of {WAITERS} waiters, retried")
         results.check(f"all {WAITERS} waiters answered once the run ended", len(replies) == WAITERS,
                       f"{len(replies)} replies")
         results.check("each answer is 200 with the ended run", len(stopped) == WAITERS,

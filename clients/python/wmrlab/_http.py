@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import json
+import time
 import urllib.error
 import urllib.parse
 import urllib.request
 from typing import Any, Dict, Mapping, Optional, Tuple
 
 from .errors import ApiError, ConnectionFailed
+
+
+#: A GET answered 503 busy is sent again this many times, after the server's Retry-After
+#: (at most MAX_RETRY_DELAY seconds each).
+BUSY_RETRIES = 3
+MAX_RETRY_DELAY = 5.0
 
 
 class Transport:
@@ -47,16 +54,23 @@ class Transport:
             headers["Content-Type"] = "application/json"
         if self.token:
             headers["Authorization"] = "Bearer " + self.token
-        request = urllib.request.Request(self.url(path, query), data=data, method=method, headers=headers)
-        try:
-            with urllib.request.urlopen(request, timeout=timeout or self.timeout) as response:
-                return response.status, {k.lower(): v for k, v in response.headers.items()}, response.read()
-        except urllib.error.HTTPError as error:
-            payload = error.read() if error.fp else b""
-            raise ApiError.from_response(error.code, payload, method, path, error.headers.get("Retry-After")) from None
-        except (urllib.error.URLError, ConnectionError, TimeoutError, OSError) as error:
-            reason = getattr(error, "reason", error)
-            raise ConnectionFailed(f"{method} {self.base}{path}: {reason}") from None
+        for attempt in range(BUSY_RETRIES + 1):
+            request = urllib.request.Request(self.url(path, query), data=data, method=method, headers=headers)
+            try:
+                with urllib.request.urlopen(request, timeout=timeout or self.timeout) as response:
+                    return response.status, {k.lower(): v for k, v in response.headers.items()}, response.read()
+            except urllib.error.HTTPError as error:
+                payload = error.read() if error.fp else b""
+                api_error = ApiError.from_response(error.code, payload, method, path, error.headers.get("Retry-After"))
+                # 503 busy: the server's request pool is full for a moment; a GET is safe to repeat.
+                if method == "GET" and api_error.code == "busy" and attempt < BUSY_RETRIES:
+                    time.sleep(min(MAX_RETRY_DELAY, api_error.retry_after or 1.0))
+                    continue
+                raise api_error from None
+            except (urllib.error.URLError, ConnectionError, TimeoutError, OSError) as error:
+                reason = getattr(error, "reason", error)
+                raise ConnectionFailed(f"{method} {self.base}{path}: {reason}") from None
+        raise AssertionError("unreachable")
 
     def json(self, method: str, path: str, query: Optional[Mapping[str, Any]] = None, body: Any = None,
              timeout: Optional[float] = None) -> Any:
