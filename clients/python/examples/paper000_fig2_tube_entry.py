@@ -42,7 +42,7 @@ print(f"|x_e| + |y_e| enters the tube ({TUBE} m) at t = {entry:.1f} s and stays 
 print(f"initial error: x_e = {x_e[0]:.3f} {units.get('x_e', 'm')}, y_e = {y_e[0]:.3f} {units.get('y_e', 'm')}")
 for second in (0, 1, 2, 3, 5, 10, 30):
     i = min(int(np.searchsorted(t, second)), len(t) - 1)
-    print(f"  t = {t[i]:5.1f} s   |x_e| + |y_e| = {error[i]:.4f} m")
+    print(f"  t = {t[i]:5.1f} s   |x_e| + |y_e| = {error[i]:.3g} m")
 
 # %% The figure: the error against the tube, with units on both axes.
 try:

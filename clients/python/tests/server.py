@@ -21,7 +21,7 @@ LISTENING = re.compile(r"listening on http://(\S+?):(\d+)/")
 
 def binary() -> str:
     """WMRLAB_BINARY (CTest sets it), else build/wmrlab in the source tree."""
-    path = os.environ.get("WMRLAB_BINARY") or str(SOURCE / "build" / "wmrlab")
+    path = os.path.abspath(os.environ.get("WMRLAB_BINARY") or str(SOURCE / "build" / "wmrlab"))
     if not os.access(path, os.X_OK):
         sys.exit(f"no wmrlab binary at {path}: build it or set WMRLAB_BINARY")
     return path

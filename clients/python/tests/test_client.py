@@ -174,6 +174,9 @@ class LiveRuns(unittest.TestCase):
             if _["type"] == "sample":
                 break
         self.assertTrue(run.set_params({"k1": 2.5})["accepted"])
+        for frame in run.stream():  # applied at the next control tick, then told as an event
+            if frame["type"] == "event" and frame["kind"] == "params_changed":
+                break
         run.stop()
         self.assertEqual(run.wait(30).status, "stopped")
         events = run.events()
