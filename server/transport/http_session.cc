@@ -127,7 +127,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   // A parked request (server/transport/parked_response.h) waits here with no thread: a timer at
   // its deadline and its wake-up, whichever comes first, or the server stopping (Shutdown), ask
   // for the answer on the request pool. `writing_` stays set, so that a graceful stop waits for
-  // that answer. Nothing is read meanwhile (no pipelined request is answered out of order).
+  // that answer. Meanwhile the socket is watched (WatchPeer), so that a client that goes away
+  // frees its connection at once instead of at the deadline.
   void Park(std::shared_ptr<Request> request, std::shared_ptr<ParkedResponse> parked) {
     parked_ = std::move(parked);
     parked_request_ = std::move(request);
@@ -143,7 +144,29 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
         if (auto self = weak.lock()) self->Unpark();
       });
     });
-    if (closing_) Unpark();
+    if (closing_) return Unpark();
+    WatchPeer();
+  }
+
+  // Reads what the parked client sends: bytes of a pipelined request stay in buffer_ for the
+  // next DoRead (up to kWatchBytes; beyond, the watch ends), an end of stream or an error means
+  // the client is gone. Unpark cancels the read before the answer is written.
+  void WatchPeer() {
+    if (buffer_.size() >= kWatchBytes) return;
+    watching_ = true;
+    stream_.async_read_some(buffer_.prepare(kWatchBytes - buffer_.size()),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t bytes) {
+                              self->watching_ = false;
+                              self->buffer_.commit(bytes);
+                              if (!self->parked_) return;  // answered meanwhile
+                              if (!ec) return self->WatchPeer();
+                              self->parked_->Disarm();  // gone: nobody to answer
+                              self->parked_.reset();
+                              self->parked_request_.reset();
+                              self->park_timer_.cancel();
+                              self->writing_ = false;
+                              self->Close();
+                            });
   }
 
   void Unpark() {
@@ -151,6 +174,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
     std::shared_ptr<ParkedResponse> parked = std::move(parked_);
     parked_.reset();
     park_timer_.cancel();
+    if (watching_) {
+      beast::error_code ignored;
+      stream_.socket().cancel(ignored);  // its handler runs before the answer comes back from the pool
+    }
     parked->Disarm();
     auto executor = stream_.get_executor();
     shared_->pool->Post([self = shared_from_this(), parked, request = std::move(parked_request_), executor] {
@@ -318,6 +345,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession>, public Sto
   net::steady_timer park_timer_;
   std::shared_ptr<ParkedResponse> parked_;
   std::shared_ptr<Request> parked_request_;
+  bool watching_ = false;  // WatchPeer's read is pending
+  static constexpr std::size_t kWatchBytes = 64u << 10;
   bool chunked_ = false;
   bool writing_ = false;
   bool closing_ = false;

@@ -123,11 +123,47 @@ TEST_F(WaitTest, StoppingTheServerReleasesEveryWaiterWithTheCurrentState) {
   }
 }
 
+TEST_F(WaitTest, AWaiterThatGoesAwayIsForgottenWhileTheRunGoesOn) {
+  Start(2);
+  const std::int64_t id = StartRun(60, 1);
+  {
+    net::io_context io;
+    tcp::socket socket(io);
+    socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), server_.port()));
+    const std::string request = "GET " + RunPath(id) + "?wait=60 HTTP/1.1\r\nHost: 127.0.0.1:" +
+                                std::to_string(server_.port()) + "\r\n\r\n";
+    net::write(socket, net::buffer(request));
+    WaitForWaiters(1);
+  }  // the client closes its connection without waiting for the answer
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  while (server_.context().end_waiters->waiting() > 0 && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(server_.context().end_waiters->waiting(), 0u);
+  EXPECT_TRUE(server_.runs().IsActive(id));  // long before the run's end
+  // A request pipelined behind a parked one is kept while the first waits, and answered after it.
+  {
+    net::io_context io;
+    tcp::socket socket(io);
+    socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), server_.port()));
+    const std::string host = "Host: 127.0.0.1:" + std::to_string(server_.port()) + "\r\n\r\n";
+    const std::string requests =
+        "GET " + RunPath(id) + "?wait=0.2 HTTP/1.1\r\n" + host + "GET /api/health HTTP/1.1\r\n" + host;
+    net::write(socket, net::buffer(requests));
+    beast::flat_buffer buffer;
+    http::response<http::string_body> first, second;
+    http::read(socket, buffer, first);
+    http::read(socket, buffer, second);
+    EXPECT_EQ(json::parse(first.body())["status"], "running");
+    EXPECT_EQ(json::parse(second.body())["status"], "ok");
+  }
+  ASSERT_EQ(Send(http::verb::post, RunPath(id) + "/stop").status, 202);
+}
+
 TEST_F(WaitTest, BadWaitValuesAreRefusedNamingWait) {
   Start(1);
   const std::int64_t id = StartRun(0.5, 0);
   for (const std::string value : {"-1", "300.5", "abc", "nan", "1e9"}) {
-    for (const std::string path : {RunPath(id), std::string("/api/batches/1"), std::string("/api/tunings/1")}) {
+    for (const std::string& path : {RunPath(id), std::string("/api/batches/1"), std::string("/api/tunings/1")}) {
       const Answer answer = Send(http::verb::get, path + "?wait=" + value);
       EXPECT_EQ(answer.status, 400) << path << " wait=" << value;
       EXPECT_EQ(answer.body["error"]["field"], "wait") << answer.body.dump();
