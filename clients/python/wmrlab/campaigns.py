@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence
 
+from ._record import Record
 from .compare import comparison_table
 from .errors import WaitTimeout
 from .progress import Progress
@@ -18,38 +19,14 @@ if TYPE_CHECKING:  # pragma: no cover
 PROGRESS_PERIOD = 1.0
 
 
-class _Campaign:
+class _Campaign(Record):
     kind = ""  # "batches" or "tunings"
     label = ""  # "batch" or "tuning"
     query_key = ""  # the /api/compare selector
 
-    def __init__(self, client: "Client", data: Dict[str, Any]) -> None:
-        self._client = client
-        self._data = dict(data)
-
-    @property
-    def id(self) -> int:
-        return int(self._data["id"])
-
-    @property
-    def data(self) -> Dict[str, Any]:
-        return self._data
-
-    @property
-    def status(self) -> str:
-        return str(self._data.get("status", ""))
-
     @property
     def ended(self) -> bool:
         return self.status != "running"
-
-    @property
-    def name(self) -> str:
-        return str(self._data.get("name", ""))
-
-    @property
-    def message(self) -> str:
-        return str(self._data.get("message", ""))
 
     def _path(self) -> str:
         return f"/api/{self.kind}/{self.id}"

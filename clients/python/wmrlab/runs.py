@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, Dict, Iterator, List, Optional, Sequence,
 
 import numpy as np
 
+from ._record import Record
 from .errors import ConnectionFailed, WaitTimeout
 from .series import as_frame as _as_frame, decode_f64
 
@@ -22,7 +23,7 @@ ACTIVE_RUN_STATUSES = ("queued", "running")
 MAX_WAIT_SECONDS = 300.0
 
 
-class Run:
+class Run(Record):
     """A run, as last read from the server (``refresh()`` reads it again).
 
     Attributes read from the record: ``id``, ``status``, ``name``, ``preset``, ``controller``,
@@ -31,32 +32,13 @@ class Run:
     """
 
     def __init__(self, client: "Client", data: Dict[str, Any], tags: Optional[Sequence[str]] = None) -> None:
-        self._client = client
-        self._data = dict(data)
+        super().__init__(client, data)
         #: Kept on this object only: the server does not store tags yet (see docs/python.md).
         self.tags: List[str] = list(tags or [])
-
-    # --- the record -----------------------------------------------------------------------
-    @property
-    def id(self) -> int:
-        return int(self._data["id"])
-
-    @property
-    def data(self) -> Dict[str, Any]:
-        """The record as the server sent it (GET /api/runs/{id})."""
-        return self._data
-
-    @property
-    def status(self) -> str:
-        return str(self._data.get("status", ""))
 
     @property
     def ended(self) -> bool:
         return self.status not in ACTIVE_RUN_STATUSES
-
-    @property
-    def name(self) -> str:
-        return str(self._data.get("name", ""))
 
     @property
     def preset(self) -> Optional[str]:
@@ -65,10 +47,6 @@ class Run:
     @property
     def controller(self) -> Optional[str]:
         return self._data.get("controller")
-
-    @property
-    def message(self) -> str:
-        return str(self._data.get("message", ""))
 
     @property
     def sample_count(self) -> int:
