@@ -156,6 +156,22 @@ if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_RELIABILITY_TESTS)
   endif()
 endif()
 
+# The Python client's tests (clients/python/tests/test_client.py, unittest; CTest python_client,
+# label python): the package from the source tree (PYTHONPATH, no pip) against a real `wmrlab
+# serve` the test starts. Registered when Debian's Python has numpy (scripts/setup installs it).
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS /usr/bin/python3)
+  execute_process(COMMAND /usr/bin/python3 -c "import numpy" RESULT_VARIABLE WMRLAB_PYTHON_NUMPY_MISSING
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(WMRLAB_PYTHON_NUMPY_MISSING)
+    message(STATUS "Python client tests not registered: /usr/bin/python3 has no numpy (scripts/setup)")
+  else()
+    add_test(NAME python_client COMMAND /usr/bin/python3 -u clients/python/tests/test_client.py
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(python_client PROPERTIES TIMEOUT 600 LABELS python
+      ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_SOURCE_DIR}/clients/python")
+  endif()
+endif()
+
 # libFuzzer targets (tests/fuzz/*_fuzz.cc), built only with -DWMRLAB_FUZZ=ON and clang, in a
 # build directory of their own (scripts/fuzz makes build-fuzz). They link the project's
 # libraries compiled with -fsanitize=fuzzer-no-link,address,undefined.
