@@ -8,6 +8,7 @@
 #include <cstring>
 #include <limits>
 
+#include "server/api/openapi_document.h"
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
 #include "server/common/json_response.h"
@@ -181,145 +182,176 @@ Response HandleDeleteRun(const ApiContext& context, const RouteRequest& request)
 namespace {
 
 // The one route table: method, path, handler, whether it changes state, and what
-// /api/openapi.json says of it.
+// /api/openapi.json says of it: its typed query parameters (the router accepts exactly these
+// keys), request and response schemas (server/api/openapi_schemas.cc) and the statuses only this
+// route answers (server/api/openapi_document.h adds those every route shares).
 struct RouteSpec {
   http::verb method;
   const char* pattern;
   Response (*handler)(const ApiContext&, const RouteRequest&);
   bool mutating;
   const char* summary;
-  std::vector<const char*> query;
-  const char* body;  // request body description, or nullptr
+  std::vector<QueryParameter> query;
+  const char* body;  // the request body's schema, or "" for none
   std::vector<int> statuses;
+  const char* response;  // the success body's schema
+  std::vector<std::string> other_media = {};
+  bool body_optional = false;
 };
+
+using Type = QueryParameter::Type;
+
+QueryParameter Integer(const char* name, std::int64_t minimum, std::int64_t maximum, const char* description,
+                       std::optional<std::int64_t> fallback = std::nullopt) {
+  QueryParameter parameter{name, Type::kInteger, description, static_cast<double>(minimum),
+                           static_cast<double>(maximum)};
+  if (fallback) parameter.default_value = *fallback;
+  return parameter;
+}
+QueryParameter Text(const char* name, const char* description) { return {name, Type::kString, description}; }
+QueryParameter Choice(const char* name, std::vector<std::string> allowed, const char* fallback, const char* description) {
+  QueryParameter parameter{name, Type::kString, description};
+  parameter.allowed = std::move(allowed);
+  parameter.default_value = fallback;
+  return parameter;
+}
+QueryParameter Limit(std::int64_t maximum, std::int64_t fallback) {
+  return Integer("limit", 1, maximum, "page size", fallback);
+}
+QueryParameter Offset() { return Integer("offset", 0, std::numeric_limits<int>::max(), "items to skip", 0); }
+// Answers when the object ends or after this many seconds (0..300), whichever comes first.
+QueryParameter Wait() {
+  return {"wait", Type::kNumber, "seconds to wait for the object to end before answering (0 to 300)", 0.0, 300.0};
+}
+// The run selection of /api/compare and /api/compare/bands: exactly one of ids, batch, tuning
+// or a filter.
+std::vector<QueryParameter> Selection() {
+  QueryParameter ids = Text("ids", "run ids, comma-separated (at most 500); or name the runs by batch, tuning or a filter");
+  return {ids,
+          Integer("batch", 1, std::numeric_limits<std::int64_t>::max(), "a batch's member runs"),
+          Integer("tuning", 1, std::numeric_limits<std::int64_t>::max(), "a tuning's trial runs"),
+          Text("preset", "filter: runs of this preset"),
+          Text("status", "filter: run statuses, comma-separated"),
+          Text("controller", "filter: controller type"),
+          Text("name", "filter: name contains"),
+          Integer("limit", 1, 500, "page size (default 500 for batch and tuning, 50 for a filter; not with ids)"),
+          Integer("offset", 0, std::numeric_limits<int>::max(), "runs to skip (not with ids)")};
+}
+std::vector<QueryParameter> Plus(std::vector<QueryParameter> list, std::vector<QueryParameter> more) {
+  list.insert(list.end(), more.begin(), more.end());
+  return list;
+}
 
 Response HandleOpenApi(const ApiContext& context, const RouteRequest& /*request*/) {
   return JsonResponse(http::status::ok, OpenApiDocument(context.version));
 }
 
 const std::vector<RouteSpec>& RouteSpecs() {
+  using verb = http::verb;
   static const std::vector<RouteSpec> specs = {
-      {http::verb::get, "/api/health", &HandleHealth, false, "server health, version and store writer counters", {},
-       nullptr, {200}},
-      {http::verb::get, "/api/catalog", &HandleCatalog, false,
-       "plants, references, disturbances and controllers with their parameter schemas", {}, nullptr, {200}},
-      {http::verb::get, "/api/presets", &HandleListPresets, false, "the shipped scenarios: name, description, plant, controller",
-       {}, nullptr, {200}},
-      {http::verb::get, "/api/presets/{name}", &HandleGetPreset, false, "one preset's full scenario JSON", {}, nullptr,
-       {200, 400, 404}},
-      {http::verb::get, "/api/runs", &HandleListRuns, false, "stored runs, newest first",
-       {"limit", "offset", "status", "controller", "preset", "name"}, nullptr, {200, 400}},
-      {http::verb::post, "/api/runs", &HandleCreateRun, true,
-       "start a run: it starts at once or queues; every scenario problem is reported here",
-       {}, "a scenario, or {\"preset\": name, \"overrides\": {\"/json/pointer\": value}}", {201, 400, 404, 413, 429}},
-      {http::verb::get, "/api/runs/{id}", &HandleGetRun, false, "one run: scenario, status, timing, channels, metrics", {},
-       nullptr, {200, 400, 404}},
-      {http::verb::delete_, "/api/runs/{id}", &HandleDeleteRun, true, "delete a run with its samples, metrics and events",
-       {}, nullptr, {200, 400, 404, 409}},
-      {http::verb::get, "/api/runs/{id}/series", &HandleGetSeries, false,
+      {verb::get, "/api/health", &HandleHealth, false, "server health, version and store writer counters", {}, "", {200},
+       "Health"},
+      {verb::get, "/api/catalog", &HandleCatalog, false,
+       "plants, references, disturbances and controllers with their parameter schemas", {}, "", {200, 503}, "Catalog"},
+      {verb::get, "/api/presets", &HandleListPresets, false, "the shipped and promoted scenarios: name, description, plant, controller",
+       {}, "", {200, 503}, "PresetList"},
+      {verb::get, "/api/presets/{name}", &HandleGetPreset, false, "one preset's full scenario JSON", {}, "",
+       {200, 404, 503}, "Scenario"},
+      {verb::get, "/api/runs", &HandleListRuns, false, "stored runs, newest first",
+       {Limit(kMaxRunsPageSize, 50), Offset(), Text("status", "run statuses, comma-separated (finished,diverged)"),
+        Text("controller", "controller type"), Text("preset", "preset name"), Text("name", "name contains")},
+       "", {200, 400}, "RunList"},
+      {verb::post, "/api/runs", &HandleCreateRun, true,
+       "start a run: it starts at once or queues; every scenario problem is reported here", {}, "CreateRunRequest",
+       {201, 400, 404, 429, 507}, "Submitted"},
+      {verb::get, "/api/runs/{id}", &HandleGetRun, false, "one run: scenario, status, timing, channels, metrics, events",
+       {Wait()}, "", {200}, "RunDetail"},
+      {verb::delete_, "/api/runs/{id}", &HandleDeleteRun, true, "delete a run with its samples, metrics and events", {},
+       "", {200, 409}, "Deleted"},
+      {verb::get, "/api/runs/{id}/series", &HandleGetSeries, false,
        "recorded samples, columnar JSON (min/max-downsampled to max_points), CSV, or f64: raw little-endian "
        "doubles channel after channel, layout in the X-Wmrlab-Channels and X-Wmrlab-Rows headers",
-       {"channels", "max_points", "from", "to", "format"}, nullptr, {200, 400, 404}},
-      {http::verb::get, "/api/runs/{id}/events", &HandleListEvents, false, "the run's events (parameter changes, ...)",
-       {"kind", "limit", "offset"}, nullptr, {200, 400, 404}},
-      {http::verb::post, "/api/runs/{id}/stop", &HandleStopRun, true, "stop a queued or running run", {}, nullptr,
-       {202, 400, 404, 409}},
-      {http::verb::patch, "/api/runs/{id}/params", &HandleChangeParams, true,
-       "live tuning: validated now, applied at the next control tick, stored as an event", {},
-       "{\"params\": {...}} (a cascade nests {\"outer\": {...}} / {\"inner\": {...}})", {200, 400, 404, 409}},
-      {http::verb::get, "/api/compare", &HandleCompare, false,
+       {Text("channels", "channel names, comma-separated (default: all)"),
+        Integer("max_points", 2, static_cast<std::int64_t>(kMaxSeriesPoints), "downsample (min/max) to at most this many rows"),
+        {"from", Type::kNumber, "window start, simulated s"}, {"to", Type::kNumber, "window end, simulated s"},
+        Choice("format", {"json", "csv", "f64"}, "json", "json, csv or f64 (raw little-endian doubles)")},
+       "", {200, 400}, "Series", {"text/csv", "application/octet-stream"}},
+      {verb::get, "/api/runs/{id}/events", &HandleListEvents, false, "the run's events (parameter changes, ...)",
+       {Text("kind", "only events of this kind (params_changed, ...)"), Limit(100000, 1000), Offset()}, "", {200, 400},
+       "EventList"},
+      {verb::post, "/api/runs/{id}/stop", &HandleStopRun, true, "stop a queued or running run", {}, "", {202, 409},
+       "Accepted"},
+      {verb::patch, "/api/runs/{id}/params", &HandleChangeParams, true,
+       "live tuning: validated now, applied at the next control tick, stored as an event", {}, "ParamsRequest",
+       {200, 400, 409, 507}, "ParamsAccepted"},
+      {verb::get, "/api/compare", &HandleCompare, false,
        "runs side by side: scenario differences, parameters, metric table with the best per column (json, csv, latex)",
-       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "offset", "metrics", "format"}, nullptr,
-       {200, 400, 404}},
-      {http::verb::get, "/api/compare/bands", &HandleCompareBands, false,
+       Plus(Selection(), {Text("metrics", "metric pointers, comma-separated, to restrict the table"),
+                          Choice("format", {"json", "csv", "latex"}, "json", "json, csv or latex")}),
+       "", {200, 400, 404}, "Comparison", {"text/csv", "application/x-tex"}},
+      {verb::get, "/api/compare/bands", &HandleCompareBands, false,
        "Monte Carlo band of one channel over runs: mean, 95 % confidence band of the mean, min, max",
-       {"ids", "batch", "tuning", "preset", "status", "controller", "name", "limit", "offset", "channel", "points"}, nullptr,
-       {200, 400, 404}},
-      {http::verb::get, "/api/golden", &HandleListGolden, false, "the golden (baseline) run of each preset", {}, nullptr,
-       {200}},
-      {http::verb::get, "/api/presets/{name}/golden", &HandleGetGolden, false, "a preset's golden run", {}, nullptr,
-       {200, 404}},
-      {http::verb::put, "/api/presets/{name}/golden", &HandleSetGolden, true, "mark an ended run as the preset's baseline",
-       {}, "{\"run_id\": id}", {200, 400, 404, 409}},
-      {http::verb::delete_, "/api/presets/{name}/golden", &HandleClearGolden, true, "unmark the preset's baseline", {},
-       nullptr, {200, 404}},
-      {http::verb::post, "/api/runs/{id}/check", &HandleCheckRun, true,
+       Plus(Selection(), {[] {
+                            QueryParameter channel = Text("channel", "the channel (x_e, ...)");
+                            channel.required = true;
+                            return channel;
+                          }(),
+                          Integer("points", 2, 5000, "time grid points", 200)}),
+       "", {200, 400, 404}, "Bands"},
+      {verb::get, "/api/golden", &HandleListGolden, false, "the golden (baseline) run of each preset", {}, "", {200, 503},
+       "GoldenList"},
+      {verb::get, "/api/presets/{name}/golden", &HandleGetGolden, false, "a preset's golden run", {}, "", {200, 404, 503},
+       "Golden"},
+      {verb::put, "/api/presets/{name}/golden", &HandleSetGolden, true, "mark an ended run as the preset's baseline", {},
+       "GoldenRequest", {200, 400, 404, 409, 503, 507}, "Golden"},
+      {verb::delete_, "/api/presets/{name}/golden", &HandleClearGolden, true, "unmark the preset's baseline", {}, "",
+       {200, 404, 503}, "Golden"},
+      {verb::post, "/api/runs/{id}/check", &HandleCheckRun, true,
        "check a run against a baseline with abs/rel/time tolerances per channel and metric: pass/fail, first violations",
-       {}, "{\"baseline\", \"default\", \"channels\", \"metrics\", \"only_listed\"} (all optional)", {200, 400, 404, 409}},
-      {http::verb::post, "/api/runs/{id}/rerun", &HandleRerun, true,
+       {}, "CheckRequest", {200, 400, 404, 409}, "CheckReport", {}, true},
+      {verb::post, "/api/runs/{id}/rerun", &HandleRerun, true,
        "run the stored scenario again, replaying its live parameter changes at their ticks (bit for bit)", {},
-       "{\"replay_events\": true} (optional)", {201, 400, 404, 429}},
-      {http::verb::get, "/api/runs/{id}/manifest", &HandleManifest, false,
-       "the run's reproducibility manifest: scenario hash, seed, code and solver versions", {}, nullptr, {200, 404}},
-      {http::verb::post, "/api/runs/{id}/promote", &HandlePromote, true,
-       "turn the run's scenario with its final gains into a new (stored) preset", {},
-       "{\"name\": preset name, \"description\": text}", {201, 400, 404, 409}},
-      {http::verb::get, "/api/runs/{id}/export", &HandleExportRun, false,
-       "the whole run as one JSON document: record, manifest, events, every sample", {"format"}, nullptr, {200, 400, 404}},
-      {http::verb::post, "/api/batches", &HandleCreateBatch, true,
-       "start a batch: base scenario x grid | random | lhs | list over declared parameters x seeds", {},
-       "see docs/research-api.md", {201, 400, 429}},
-      {http::verb::get, "/api/batches", &HandleListBatches, false, "batches, newest first, with progress",
-       {"limit", "offset"}, nullptr, {200, 400}},
-      {http::verb::get, "/api/batches/{id}", &HandleGetBatch, false,
-       "a batch's progress (done / running / queued / failed, ETA) and members", {"members"}, nullptr, {200, 400, 404}},
-      {http::verb::post, "/api/batches/{id}/cancel", &HandleCancelBatch, true,
-       "cancel a batch: in-flight members stop within a step, no more start", {}, nullptr, {202, 404, 409}},
-      {http::verb::post, "/api/tunings", &HandleCreateTuning, true,
+       "RerunRequest", {201, 400, 429, 507}, "Submitted", {}, true},
+      {verb::get, "/api/runs/{id}/manifest", &HandleManifest, false,
+       "the run's reproducibility manifest: scenario hash, seed, code and solver versions", {}, "", {200, 404},
+       "Manifest"},
+      {verb::post, "/api/runs/{id}/promote", &HandlePromote, true,
+       "turn the run's scenario with its final gains into a new (stored) preset", {}, "PromoteRequest",
+       {201, 400, 409, 507}, "Promoted"},
+      {verb::get, "/api/runs/{id}/export", &HandleExportRun, false,
+       "the whole run as one JSON document: record, manifest, events, every sample (streamed)",
+       {Choice("format", {"json"}, "json", "json")}, "", {200, 400}, "RunExport"},
+      {verb::post, "/api/batches", &HandleCreateBatch, true,
+       "start a batch: base scenario x grid | random | lhs | list over declared parameters x seeds", {}, "BatchSpec",
+       {201, 400, 429, 503, 507}, "BatchCreated"},
+      {verb::get, "/api/batches", &HandleListBatches, false, "batches, newest first, with progress",
+       {Limit(500, 50), Offset()}, "", {200, 400, 503}, "BatchList"},
+      {verb::get, "/api/batches/{id}", &HandleGetBatch, false,
+       "a batch's progress (done / running / queued / failed, ETA) and members",
+       {[] {
+          QueryParameter members = Integer("members", 0, 1, "1: list the members; 0: progress only", 1);
+          members.allowed = {"0", "1"};
+          return members;
+        }(),
+        Wait()},
+       "", {200, 400, 503}, "Batch"},
+      {verb::post, "/api/batches/{id}/cancel", &HandleCancelBatch, true,
+       "cancel a batch: in-flight members stop within a step, no more start", {}, "", {202, 409, 503}, "Accepted"},
+      {verb::post, "/api/tunings", &HandleCreateTuning, true,
        "start an automatic tuning of gains with an NLopt derivative-free algorithm; every trial a stored run", {},
-       "see docs/research-api.md", {201, 400, 429}},
-      {http::verb::get, "/api/tunings", &HandleListTunings, false, "tunings, newest first", {"limit", "offset"}, nullptr,
-       {200, 400}},
-      {http::verb::get, "/api/tunings/{id}", &HandleGetTuning, false, "a tuning's trials, objective history and best gains",
-       {}, nullptr, {200, 404}},
-      {http::verb::post, "/api/tunings/{id}/cancel", &HandleCancelTuning, true, "stop a tuning", {}, nullptr,
-       {202, 404, 409}},
-      {http::verb::post, "/api/tunings/{id}/apply", &HandleApplyTuning, true, "start a run with the best gains found", {},
-       nullptr, {201, 404, 409, 429}},
-      {http::verb::get, "/api/openapi.json", &HandleOpenApi, false, "this document", {}, nullptr, {200}},
+       "TuningSpec", {201, 400, 429, 503, 507}, "TuningCreated"},
+      {verb::get, "/api/tunings", &HandleListTunings, false, "tunings, newest first", {Limit(500, 50), Offset()}, "",
+       {200, 400, 503}, "TuningList"},
+      {verb::get, "/api/tunings/{id}", &HandleGetTuning, false, "a tuning's trials, objective history and best gains",
+       {Wait()}, "", {200, 503}, "Tuning"},
+      {verb::post, "/api/tunings/{id}/cancel", &HandleCancelTuning, true, "stop a tuning", {}, "", {202, 409, 503},
+       "Accepted"},
+      {verb::post, "/api/tunings/{id}/apply", &HandleApplyTuning, true, "start a run with the best gains found", {}, "",
+       {201, 409, 429, 503, 507}, "Submitted"},
+      {verb::get, "/api/openapi.json", &HandleOpenApi, false, "this document (OpenAPI 3.1)", {}, "", {200}, "OpenApi"},
   };
   return specs;
 }
-
-}  // namespace
-
-json OpenApiDocument(const std::string& version) {
-  json paths = json::object();
-  for (const RouteSpec& spec : RouteSpecs()) {
-    std::string path = spec.pattern;
-    json operation = {{"summary", spec.summary}, {"responses", json::object()}};
-    json parameters = json::array();
-    for (std::size_t open = path.find('{'); open != std::string::npos; open = path.find('{', open + 1)) {
-      const std::string name = path.substr(open + 1, path.find('}', open) - open - 1);
-      parameters.push_back({{"name", name}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}});
-    }
-    for (const char* name : spec.query)
-      parameters.push_back({{"name", name}, {"in", "query"}, {"required", std::string(name) == "ids"},
-                            {"schema", {{"type", "string"}}}});
-    if (!parameters.empty()) operation["parameters"] = std::move(parameters);
-    if (spec.body)
-      operation["requestBody"] = {{"required", true}, {"description", spec.body},
-                                  {"content", {{"application/json", {{"schema", {{"type", "object"}}}}}}}};
-    for (int status : spec.statuses)
-      operation["responses"][std::to_string(status)] = {
-          {"description", status < 400 ? "success" : "error: {\"error\": {\"code\", \"message\", \"field\", \"hint\"}}"}};
-    std::string method(ToStd(http::to_string(spec.method)));
-    for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    paths[path][method] = std::move(operation);
-  }
-  paths["/ws/runs/{id}"]["get"] = {
-      {"summary", "WebSocket (upgrade): hello, live sample/event frames at ?rate= Hz (default 30), a final status; "
-                  "client messages set_params and set_rate"},
-      {"parameters", json::array({{{"name", "id"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}},
-                                  {{"name", "rate"}, {"in", "query"}, {"required", false}, {"schema", {{"type", "number"}}}}})},
-      {"responses", {{"101", {{"description", "switching protocols"}}}, {"404", {{"description", "no such run"}}}}}};
-  return {{"openapi", "3.0.3"},
-          {"info", {{"title", "wmrlab"}, {"version", version},
-                    {"description", "Wheeled mobile robot simulations under robust controllers: runs, live viewing, tuning, store"}}},
-          {"paths", std::move(paths)}};
-}
-
-namespace {
 
 // The routes whose handlers read many rows or build scenarios: they run on the HTTP server's
 // request pool, never on an I/O thread (server/transport/http_server.h), so that health, the page and the
@@ -348,14 +380,40 @@ bool RunsOffTheIoThreads(const RouteSpec& spec) {
 
 }  // namespace
 
+std::vector<OperationDeclaration> ApiOperations() {
+  std::vector<OperationDeclaration> operations;
+  for (const RouteSpec& spec : RouteSpecs()) {
+    OperationDeclaration operation{spec.method, spec.pattern, spec.summary, spec.query, spec.body};
+    operation.request_optional = spec.body_optional;
+    operation.response_schema = spec.response;
+    operation.statuses = spec.statuses;
+    operation.other_media = spec.other_media;
+    operation.mutating = spec.mutating;
+    operation.offload = RunsOffTheIoThreads(spec);
+    operation.needs_token = !(spec.method == http::verb::get && std::string_view(spec.pattern) == "/api/health");
+    operations.push_back(std::move(operation));
+  }
+  OperationDeclaration viewer{http::verb::get, "/ws/runs/{id}",
+                              "WebSocket (upgrade): hello, live sample/event frames at ?rate= Hz, a final status; "
+                              "client messages set_params and set_rate (server/api/run_viewer.cc)",
+                              {{"rate", Type::kNumber, "frames per second, Hz", 0.1, 120.0, {}, 30.0}}};
+  viewer.statuses = {101, 400, 404, 426, 503};
+  viewer.websocket = true;
+  operations.push_back(std::move(viewer));
+  return operations;
+}
+
+json OpenApiDocument(const std::string& version) { return BuildOpenApiDocument(ApiOperations(), version); }
+
 std::vector<Route> ApiRoutes(std::shared_ptr<const ApiContext> context) {
   std::vector<Route> routes;
   for (const RouteSpec& spec : RouteSpecs()) {
     auto handler = spec.handler;
+    std::vector<std::string> known;
+    for (const QueryParameter& parameter : spec.query) known.push_back(parameter.name);
     routes.push_back({spec.method, spec.pattern,
                       [context, handler](const RouteRequest& request) { return handler(*context, request); },
-                      spec.mutating, RunsOffTheIoThreads(spec),
-                      std::vector<std::string>(spec.query.begin(), spec.query.end())});
+                      spec.mutating, RunsOffTheIoThreads(spec), std::move(known)});
   }
   return routes;
 }

@@ -17,7 +17,7 @@
 //   GET    /api/compare?ids=1,2        (or batch=, tuning=, a filter) differences, parameters, metric table
 //   ... and the research loop: bands, golden, check, rerun, manifest, promote, export, batches,
 //   tunings (docs/research-api.md)
-//   GET    /api/openapi.json           this table, as OpenAPI 3.0
+//   GET    /api/openapi.json           this table, as OpenAPI 3.1 (server/api/openapi_document.h)
 //   WS     /ws/runs/{id}?rate=30       live frames (see server/api/run_viewer.cc)
 //
 // Query parameters are checked strictly, by the router from the table's query lists: an unknown
@@ -45,6 +45,7 @@ class ResearchStore;
 class RequestPool;
 class BatchManager;
 class TuningManager;
+struct OperationDeclaration;
 
 struct ApiContext {
   Store* store = nullptr;                      // required by the runs routes
@@ -103,8 +104,10 @@ Response HandleGetTuning(const ApiContext& context, const RouteRequest& request)
 Response HandleCancelTuning(const ApiContext& context, const RouteRequest& request);
 Response HandleApplyTuning(const ApiContext& context, const RouteRequest& request);
 
-// The OpenAPI 3.0 document of ApiRoutes and ApiWebSocketRoutes.
+// The OpenAPI 3.1 document of ApiRoutes and ApiWebSocketRoutes, and the declarations it is
+// built from (server/api/openapi_document.h): one per route of ApiRoutes, then /ws/runs/{id}.
 nlohmann::json OpenApiDocument(const std::string& version);
+std::vector<OperationDeclaration> ApiOperations();
 
 // The live-run WebSocket endpoint /ws/runs/{id}.
 std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext> context);
