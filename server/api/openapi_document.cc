@@ -84,7 +84,7 @@ const char* StatusDescription(int status) {
 
 json Responses(const OperationDeclaration& operation) {
   std::set<int> statuses(operation.statuses.begin(), operation.statuses.end());
-  statuses.insert({403, 421, 500});
+  statuses.insert({400, 403, 421, 500});  // 400: every route declares its query keys; any other is refused
   if (operation.needs_token) statuses.insert(401);
   if (!operation.request_schema.empty()) statuses.insert({400, 413, 415});
   if (operation.offload) statuses.insert(503);

@@ -6,9 +6,9 @@
 // document and the unknown_parameter check cannot disagree.
 //
 // What every route shares is added here, from the router's rules (server/transport/router.h):
-// 401 and the bearerAuth scheme (all but GET /api/health), 403 cross_origin and 421
-// misdirected_host, 500; for a route with a body 400, 413 and 415; for an offloaded route 503
-// busy; for a route with an {id} 400 (not an id) and 404.
+// 400 unknown_parameter, 401 and the bearerAuth scheme (all but GET /api/health), 403
+// cross_origin and 421 misdirected_host, 500; for a route with a body 413 and 415; for an
+// offloaded route 503 busy; for a route with an {id} 404.
 
 #include <optional>
 #include <string>

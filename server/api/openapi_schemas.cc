@@ -114,20 +114,26 @@ constexpr std::string_view kPieces[] = {
       "data": {"description": "the event's payload; params_changed: {\"params\", \"parameters\"}"}
     }
   },
-  "RunDetail": {
-    "description": "one run whole: the summary, the canonical scenario, channels with units, metrics, manifest, the first 1000 events",
+  "RunRecord": {
+    "description": "a run with its canonical scenario, channels with units, metrics and manifest",
     "allOf": [{"$ref": "#/components/schemas/RunSummary"}],
     "type": "object",
-    "required": ["scenario", "channels", "channel_units", "metrics", "event_count", "manifest", "events"],
+    "required": ["scenario", "channels", "channel_units", "metrics", "event_count", "manifest"],
     "properties": {
       "scenario": {"$ref": "#/components/schemas/Scenario"},
       "channels": {"type": "array", "items": {"type": "string"}},
       "channel_units": {"type": "array", "items": {"type": "string"}, "description": "one per channel, \"\" when unknown; empty for runs older than the units"},
       "metrics": {"$ref": "#/components/schemas/MetricTree"},
       "event_count": {"type": "integer", "minimum": 0},
-      "manifest": {"anyOf": [{"$ref": "#/components/schemas/Manifest"}, {"type": "null"}]},
-      "events": {"type": "array", "items": {"$ref": "#/components/schemas/Event"}}
+      "manifest": {"anyOf": [{"$ref": "#/components/schemas/Manifest"}, {"type": "null"}]}
     }
+  },
+  "RunDetail": {
+    "description": "one run whole: the record and its first 1000 events (all of them, paged: GET /api/runs/{id}/events)",
+    "allOf": [{"$ref": "#/components/schemas/RunRecord"}],
+    "type": "object",
+    "required": ["events"],
+    "properties": {"events": {"type": "array", "items": {"$ref": "#/components/schemas/Event"}}}
   },
   "RunList": {
     "type": "object",
@@ -295,11 +301,34 @@ constexpr std::string_view kPieces[] = {
     "required": ["presets"],
     "properties": {"presets": {"type": "array", "items": {"$ref": "#/components/schemas/PresetSummary"}}}
   },
+  "CatalogParameter": {
+    "type": "object",
+    "description": "one parameter of a catalog entry: its kind, default, bounds and unit",
+    "required": ["name", "kind", "description", "unit", "default", "tunable"],
+    "properties": {
+      "name": {"type": "string"},
+      "kind": {"type": "string", "enum": ["real", "integer", "boolean", "choice", "real_array", "object", "object_array", "table"]},
+      "description": {"type": "string"},
+      "unit": {"type": "string", "description": "\"\" when dimensionless"},
+      "default": {},
+      "tunable": {"type": "boolean", "description": "may change live (PATCH /api/runs/{id}/params)"},
+      "minimum": {"type": "number"}, "maximum": {"type": "number"},
+      "exclusive_minimum": {"type": "boolean"}, "exclusive_maximum": {"type": "boolean"},
+      "choices": {"type": "array", "items": {"type": "string"}},
+      "length": {"type": "integer", "minimum": 0}
+    }
+  },
   "CatalogEntry": {
     "type": "object",
-    "description": "a plant, reference, disturbance or controller type with the JSON Schema of its parameters",
-    "required": ["type"],
-    "properties": {"type": {"type": "string"}}
+    "description": "a plant, reference, disturbance or controller type with its parameters",
+    "required": ["name", "description", "parameters"],
+    "properties": {
+      "name": {"type": "string", "description": "the type a scenario names"},
+      "description": {"type": "string"},
+      "parameters": {"type": "array", "items": {"$ref": "#/components/schemas/CatalogParameter"}},
+      "needs": {"type": "object", "description": "controllers: the commands, measures and plants they work with",
+                "additionalProperties": {"type": "array", "items": {"type": "string"}}}
+    }
   },
   "Catalog": {
     "type": "object",
@@ -367,19 +396,7 @@ constexpr std::string_view kPieces[] = {
     "required": ["events", "run", "series"],
     "properties": {
       "events": {"type": "array", "items": {"type": "object", "required": ["t", "kind", "data"], "properties": {"t": {"type": "number"}, "kind": {"type": "string"}, "data": {}}}},
-      "run": {
-        "allOf": [{"$ref": "#/components/schemas/RunSummary"}],
-        "type": "object",
-        "required": ["scenario", "channels", "channel_units", "metrics", "event_count", "manifest"],
-        "properties": {
-          "scenario": {"$ref": "#/components/schemas/Scenario"},
-          "channels": {"type": "array", "items": {"type": "string"}},
-          "channel_units": {"type": "array", "items": {"type": "string"}},
-          "metrics": {"$ref": "#/components/schemas/MetricTree"},
-          "event_count": {"type": "integer"},
-          "manifest": {"anyOf": [{"$ref": "#/components/schemas/Manifest"}, {"type": "null"}]}
-        }
-      },
+      "run": {"$ref": "#/components/schemas/RunRecord"},
       "series": {
         "type": "object",
         "required": ["channels", "values"],

@@ -83,6 +83,17 @@ addFormats(ajv);
 // The document's own keys hold no schema keywords ajv must run; its components are reached by $ref.
 for (const keyword of ['openapi', 'info', 'servers', 'paths', 'components']) ajv.addKeyword(keyword);
 const validators = new Map();
+// Every disagreement of an answer with the document, reported together at the end of a test (the
+// tour goes on, so one run lists them all).
+const mismatches = [];
+function disagree(condition, message) {
+  if (!condition) mismatches.push(message);
+  return condition;
+}
+function assertNoMismatches() {
+  const found = mismatches.splice(0);
+  assert.deepEqual(found, [], `${found.length} answers disagree with the document:\n${found.join('\n')}`);
+}
 
 function operationKey(method, template) {
   return `${method.toUpperCase()} ${template}`;
@@ -117,19 +128,20 @@ function check(method, target, response) {
   exercised.add(operationKey(method, template));
   const documented = operation.responses[String(response.status)];
   const text = response.bytes.toString('utf8');
-  assert.ok(documented, `${method} ${target} answered ${response.status}, which the document does not list for ${template} ` +
-    `(lists ${Object.keys(operation.responses).join(', ')}): ${text.slice(0, 300)}`);
   const media = String(response.headers['content-type'] || '').split(';')[0].trim();
+  const body = media === 'application/json' ? JSON.parse(text) : text;
+  if (!disagree(documented, `${method} ${target} answered ${response.status}, which the document does not list for ${template} ` +
+    `(lists ${Object.keys(operation.responses).join(', ')}): ${text.slice(0, 300)}`)) return body;
   if (!documented.content) {
-    assert.equal(response.bytes.length, 0, `${method} ${target} ${response.status}: a body the document does not announce`);
-    return null;
+    disagree(response.bytes.length === 0, `${method} ${target} ${response.status}: a body the document does not announce`);
+    return body;
   }
-  assert.ok(documented.content[media], `${method} ${target} ${response.status}: media type ${media} not documented (has ${Object.keys(documented.content)})`);
-  if (media !== 'application/json') return text;
-  const body = JSON.parse(text);
+  if (!disagree(documented.content[media], `${method} ${target} ${response.status}: media type ${media} not documented (has ${Object.keys(documented.content)})`))
+    return body;
+  if (media !== 'application/json') return body;
   const validate = validatorFor(documented.content[media].schema.$ref);
-  assert.ok(validate(body), `${method} ${target} ${response.status}: body does not match ${documented.content[media].schema.$ref}: ` +
-    `${ajv.errorsText(validate.errors, { separator: '\n  ' })}\nbody: ${text.slice(0, 600)}`);
+  disagree(validate(body), `${method} ${target} ${response.status}: body does not match ${documented.content[media].schema.$ref}: ` +
+    `${ajv.errorsText(validate.errors, { separator: '\n  ' })}\n  body: ${text.slice(0, 400)}`);
   return body;
 }
 
@@ -140,7 +152,7 @@ function checkRequest(method, target, body) {
   const schema = operation.requestBody?.content?.['application/json']?.schema;
   assert.ok(schema, `${method} ${target}: the document has no request body`);
   const validate = validatorFor(schema.$ref);
-  assert.ok(validate(body), `${method} ${target}: request ${JSON.stringify(body)} does not match ${schema.$ref}: ${ajv.errorsText(validate.errors)}`);
+  disagree(validate(body), `${method} ${target}: request ${JSON.stringify(body)} does not match ${schema.$ref}: ${ajv.errorsText(validate.errors)}`);
 }
 
 // A call, checked; `expect` is the status the tour means to provoke.
@@ -209,9 +221,11 @@ test('the document is valid OpenAPI 3.1 and its examples match their schemas', a
   await SwaggerParser.validate(structuredClone(document));
   loadDocument(document);
   check('GET', '/api/openapi.json', response);
+  // Every schema compiles under ajv's strict mode (not only those the tour's answers reach).
   for (const [name, schema] of Object.entries(document.components.schemas))
-    for (const example of schema.examples || []) {
+    for (const example of schema.examples || [undefined]) {
       const validate = validatorFor(`#/components/schemas/${name}`);
+      if (example === undefined) continue;
       assert.ok(validate(example), `the example of ${name} does not match it: ${ajv.errorsText(validate.errors)}`);
     }
   for (const { template, operation, method } of operations) {
@@ -220,6 +234,7 @@ test('the document is valid OpenAPI 3.1 and its examples match their schemas', a
     for (const [status, answer] of Object.entries(operation.responses))
       if (Number(status) >= 400) assert.equal(answer.content['application/json'].schema.$ref, '#/components/schemas/Error');
   }
+  assertNoMismatches();
 });
 
 test('a tour of every operation: each answer is one the document lists, in its schema', async () => {
@@ -244,6 +259,7 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'POST', '/api/runs', 400, { body: { preset: 'kanayama-circle', overrides: { '/duration': -1 } } });
   await call(base, 'POST', '/api/runs', 400, { raw: '{"preset": ' });
   await call(base, 'POST', '/api/runs', 415, { raw: '{}', headers: { 'Content-Type': 'text/plain' } });
+  await call(base, 'POST', '/api/runs', 413, { raw: `{"name": "${'x'.repeat((1 << 20) + 10)}"}` });
   const id = created.id;
   await until(`run ${id} to end`, async () => (await call(base, 'GET', `/api/runs/${id}`, 200)).body.status !== 'running' &&
                                                 (await call(base, 'GET', `/api/runs/${id}`, 200)).body.status !== 'queued');
@@ -394,6 +410,7 @@ test('a tour of every operation: each answer is one the document lists, in its s
   });
   await call(base, 'POST', `/api/tunings/${slowTuning.id}/apply`, 409);
   await call(base, 'POST', `/api/tunings/${slowTuning.id}/cancel`, 202);
+  assertNoMismatches();
 });
 
 test('a server with a token: 401 on every route but health, and the same document', async () => {
@@ -408,6 +425,7 @@ test('a server with a token: 401 on every route but health, and the same documen
   const { body } = await call(guarded, 'GET', '/api/openapi.json', 200, { headers: auth });
   assert.deepEqual(body.paths, documentJson.paths);
   check('GET', '/ws/runs/1', await upgrade(guarded, '/ws/runs/1'));
+  assertNoMismatches();
 });
 
 test('every operation of the document was called', () => {

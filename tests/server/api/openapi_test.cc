@@ -52,7 +52,9 @@ TEST(OpenApiTest, EveryRouteIsAnOperationWithItsQueryKeysTyped) {
     ASSERT_TRUE(route.known_query.has_value()) << "every route declares its query keys";
     EXPECT_EQ(std::set<std::string>(route.known_query->begin(), route.known_query->end()), documented);
     EXPECT_EQ(operation.contains("requestBody"), operation["responses"].contains("415"));
-    if (route.mutating) EXPECT_EQ(operation["security"], json::parse(R"([{"bearerAuth": []}])"));
+    if (route.mutating) {
+      EXPECT_EQ(operation["security"], json::parse(R"([{"bearerAuth": []}])"));
+    }
   }
   // And nothing is documented that the table does not route (the WebSocket endpoint aside).
   std::size_t operations = 0;
