@@ -261,8 +261,10 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'POST', '/api/runs', 415, { raw: '{}', headers: { 'Content-Type': 'text/plain' } });
   await call(base, 'POST', '/api/runs', 413, { raw: `{"name": "${'x'.repeat((1 << 20) + 10)}"}` });
   const id = created.id;
-  await until(`run ${id} to end`, async () => (await call(base, 'GET', `/api/runs/${id}`, 200)).body.status !== 'running' &&
-                                                (await call(base, 'GET', `/api/runs/${id}`, 200)).body.status !== 'queued');
+  const { body: other } = await call(base, 'POST', '/api/runs', 201, {
+    body: { preset: 'kanayama-circle', overrides: { '/duration': 1, '/controller/params/k1': 3 } },
+  });
+  await until(`run ${id} to end`, async () => !['queued', 'running'].includes((await call(base, 'GET', `/api/runs/${id}`, 200)).body.status));
   const { body: run } = await call(base, 'GET', `/api/runs/${id}?wait=0`, 200);
   assert.equal(run.status, 'finished');
   await call(base, 'GET', '/api/runs/abc', 400);
@@ -338,8 +340,9 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'GET', '/api/golden', 200);
   const { body: report } = await call(base, 'POST', `/api/runs/${id}/check`, 200);
   assert.equal(report.pass, true);
-  const { body: failed } = await call(base, 'POST', `/api/runs/${live.id}/check`, 200, { body: { default: { abs: 0, rel: 0, time: 0 } } });
-  assert.equal(failed.pass, false);
+  await until(`run ${other.id} to end`, async () => (await call(base, 'GET', `/api/runs/${other.id}`, 200)).body.status === 'finished');
+  const { body: failed } = await call(base, 'POST', `/api/runs/${id}/check`, 200, { body: { baseline: other.id, default: { abs: 0, rel: 0, time: 0 } } });
+  assert.equal(failed.pass, false); // k1 = 3 against k1 = 1: x differs from the first steps on
   await call(base, 'POST', `/api/runs/${id}/check`, 400, { body: { baseline: 'x' } });
   await call(base, 'POST', `/api/runs/${id}/check`, 404, { body: { baseline: 999999 } });
   await call(base, 'POST', '/api/runs/999999/check', 404);
@@ -357,7 +360,7 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'POST', `/api/runs/${live.id}/promote`, 400, { body: { name: '../etc' } });
   await call(base, 'POST', '/api/runs/999999/promote', 404, { body: { name: 'x' } });
   await call(base, 'GET', '/api/presets', 200);
-  await until(`run ${rerun.id} to stop`, async () => (await call(base, 'GET', `/api/runs/${rerun.id}`, 200)).body.status !== 'running');
+  await until(`run ${rerun.id} to stop`, async () => !['queued', 'running'].includes((await call(base, 'GET', `/api/runs/${rerun.id}`, 200)).body.status));
   await call(base, 'DELETE', `/api/runs/${rerun.id}`, 200);
   await call(base, 'DELETE', `/api/runs/${rerun.id}`, 404);
 
