@@ -82,6 +82,13 @@ const char* StatusDescription(int status) {
   }
 }
 
+// The first example a schema carries, for the media type of a request or success body.
+std::optional<json> FirstExample(const std::string& schema) {
+  const json& schemas = OpenApiSchemas();
+  if (!schemas.contains(schema) || !schemas[schema].contains("examples")) return std::nullopt;
+  return schemas[schema]["examples"].front();
+}
+
 json Responses(const OperationDeclaration& operation) {
   std::set<int> statuses(operation.statuses.begin(), operation.statuses.end());
   statuses.insert({400, 403, 421, 500});  // 400: every route declares its query keys; any other is refused
@@ -96,6 +103,7 @@ json Responses(const OperationDeclaration& operation) {
       response["content"] = {{"application/json", {{"schema", Ref("Error")}}}};
     } else if (!operation.response_schema.empty()) {
       json content = {{"application/json", {{"schema", Ref(operation.response_schema)}}}};
+      if (auto example = FirstExample(operation.response_schema)) content["application/json"]["example"] = *example;
       for (const std::string& media : operation.other_media)
         content[media] = {{"schema", {{"type", "string"}, {"contentMediaType", media}}}};
       response["content"] = std::move(content);
@@ -107,13 +115,6 @@ json Responses(const OperationDeclaration& operation) {
     responses[std::to_string(status)] = std::move(response);
   }
   return responses;
-}
-
-// The first example a schema carries, for the request body's media type.
-std::optional<json> FirstExample(const std::string& schema) {
-  const json& schemas = OpenApiSchemas();
-  if (!schemas.contains(schema) || !schemas[schema].contains("examples")) return std::nullopt;
-  return schemas[schema]["examples"].front();
 }
 
 std::string Tag(const std::string& pattern) {

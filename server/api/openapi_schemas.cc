@@ -94,7 +94,11 @@ constexpr std::string_view kPieces[] = {
       "samples_dropped": {"type": "integer", "minimum": 0},
       "steps": {"type": ["integer", "null"], "minimum": 0},
       "wall_seconds": {"type": ["number", "null"], "description": "wall-clock time the run took, s"}
-    }
+    },
+    "examples": [{"id": 12, "name": "kanayama-circle", "preset": "kanayama-circle", "controller": "kanayama", "status": "finished",
+                  "message": "", "created_at_ms": 1765990000000, "started_at_ms": 1765990000010, "ended_at_ms": 1765990000300,
+                  "code_version": "0.1.0+abc123", "end_time": 20, "sample_count": 2001, "samples_dropped": 0, "steps": 20000,
+                  "wall_seconds": 0.29}]
   },
   "MetricTree": {
     "description": "the run's metrics: nested objects whose leaves are Numbers (null: the metric does not apply, e.g. settling_time when never settled)",
@@ -167,7 +171,9 @@ constexpr std::string_view kPieces[] = {
       "downsampled": {"type": "boolean"},
       "downsampling": {"type": "string", "enum": ["none", "minmax"]},
       "values": {"type": "object", "additionalProperties": {"type": "array", "items": {"$ref": "#/components/schemas/Number"}}}
-    }
+    },
+    "examples": [{"run_id": 12, "channels": ["t", "x_e"], "total_samples": 2001, "window_samples": 3, "downsampled": false,
+                  "downsampling": "none", "values": {"t": [0, 0.01, 0.02], "x_e": [0.3, 0.2991, "NaN"]}}]
   }
 })json",
     // --- scenarios and what starts or changes a run --------------------------------------------
@@ -577,7 +583,8 @@ constexpr std::string_view kPieces[] = {
   "BatchCreated": {
     "type": "object",
     "required": ["id", "status", "total"],
-    "properties": {"id": {"type": "integer"}, "status": {"const": "running"}, "total": {"type": "integer", "description": "members"}}
+    "properties": {"id": {"type": "integer"}, "status": {"const": "running"}, "total": {"type": "integer", "description": "members"}},
+    "examples": [{"id": 7, "status": "running", "total": 6}]
   },
   "DriveStatus": {"type": "string", "enum": ["running", "finished", "cancelled", "interrupted", "failed"]},
   "Batch": {
