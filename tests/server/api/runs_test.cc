@@ -293,7 +293,7 @@ TEST_F(RunsServerTest, ComparePresetsAndOpenApi) {
   EXPECT_EQ(GetJson("/api/presets/rmpc-cascade")["controller"]["type"], "cascade");
 
   const json openapi = GetJson("/api/openapi.json");
-  EXPECT_EQ(openapi["openapi"], "3.0.3");
+  EXPECT_EQ(openapi["openapi"], "3.1.0");
   for (const char* path : {"/api/runs", "/api/runs/{id}/stop", "/api/runs/{id}/params", "/api/compare",
                            "/api/presets/{name}", "/api/openapi.json", "/ws/runs/{id}"})
     EXPECT_TRUE(openapi["paths"].contains(path)) << path;
