@@ -122,8 +122,8 @@ Response HandleChangeParams(const ApiContext& context, const RouteRequest& reque
     case RunManager::ChangeResult::kAccepted:
       return JsonResponse(http::status::ok, {{"accepted", true}, {"params", body["params"]}});
     case RunManager::ChangeResult::kRejected: {
-      Response response = ValidationErrorResponse(outcome.issues.issues());
-      return response;
+      // The same code as the WebSocket's set_params error frame (docs/research-api.md "Errors").
+      return ValidationErrorResponse(outcome.issues.issues(), "invalid_params");
     }
     case RunManager::ChangeResult::kNotStarted:
       throw ApiError(http::status::conflict, "run_not_started", "run " + std::to_string(id) + " is still queued", "id",
