@@ -182,26 +182,31 @@ void BacksteppingObserverController::ReadTunables() {
   for (int i = 0; i < 5; ++i) adaptation_gain_[i] = gain[static_cast<std::size_t>(i)];
 }
 
-std::vector<std::string> BacksteppingObserverController::diagnostic_names() const {
-  std::vector<std::string> names = {"v_d",
-                                    "omega_d",
-                                    "v_hat",
-                                    "omega_hat",
-                                    "x_hat",
-                                    "y_hat",
-                                    "theta_hat",
-                                    "mass_hat",
-                                    "inertia_hat",
-                                    "coriolis_hat",
-                                    "disturbance_force_hat",
-                                    "disturbance_torque_hat",
-                                    "tau_d_estimate_right",
-                                    "tau_d_estimate_left",
-                                    "phi_bar",
-                                    "lyapunov_kinematic",
-                                    "projection_active"};
-  true_disturbance_.AppendNames(names);
-  return names;
+// ϑ = [m̄, Ī, m_c d, δ_v, δ_ω] enters f = M̂ φ + ĉ ω̂ J ν_d + … + d̂ with f = B̄τ = [force (N),
+// torque (N·m)], so each unit is f's over what it multiplies: m̄ times v̇ (kg), Ī times ω̇
+// (kg·m²), m_c d times ω ω_d (kg·m); d̂ = [δ_v, δ_ω] adds to f directly (N, N·m). V0 = Γ1 + Γ3 − 2 with Γ1 = √(1 + x_e² + y_e²):
+// the paper adds 1 to x_e², so it reads the errors as numbers in m and V0 is dimensionless.
+std::vector<ChannelSpec> BacksteppingObserverController::diagnostic_channels() const {
+  std::vector<ChannelSpec> channels = {
+      {"v_d", "m/s", "kinematic law's desired speed ν_d"},
+      {"omega_d", "rad/s", "kinematic law's desired turn rate ν_d"},
+      {"v_hat", "m/s", "observer's speed estimate ν̂"},
+      {"omega_hat", "rad/s", "observer's turn-rate estimate ν̂"},
+      {"x_hat", "m", "observer's position estimate p̂"},
+      {"y_hat", "m", "observer's position estimate p̂"},
+      {"theta_hat", "rad", "observer's heading estimate θ̂"},
+      {"mass_hat", "kg", "adaptive estimate of m̄"},
+      {"inertia_hat", "kg·m²", "adaptive estimate of Ī"},
+      {"coriolis_hat", "kg·m", "adaptive estimate of m_c d"},
+      {"disturbance_force_hat", "N", "adaptive estimate δ_v of the force disturbance"},
+      {"disturbance_torque_hat", "N·m", "adaptive estimate δ_ω of the torque disturbance"},
+      {"tau_d_estimate_right", "N·m", "wheel-torque disturbance estimate B̄⁻¹ d̂"},
+      {"tau_d_estimate_left", "N·m", "wheel-torque disturbance estimate B̄⁻¹ d̂"},
+      {"phi_bar", "rad", "modified heading error φ̄ = φ_e + arcsin(k y_e/Γ1)"},
+      {"lyapunov_kinematic", "1", "V0 = Γ1 + Γ3 − 2 (eq. 11)"},
+      {"projection_active", "1", "1 when a bound clipped an estimate this tick, else 0"}};
+  true_disturbance_.AppendChannels(channels);
+  return channels;
 }
 
 void BacksteppingObserverController::Reset(const Observation& first, const ReferencePoint&) {

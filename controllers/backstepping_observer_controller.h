@@ -79,7 +79,7 @@ class BacksteppingObserverController final : public SchemaTunedController {
   std::string type() const override { return "backstepping-observer"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
+  std::vector<ChannelSpec> diagnostic_channels() const override;
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;

@@ -56,7 +56,7 @@ std::unique_ptr<Controller> BuildPart(const std::string& role, const nlohmann::j
 ControllerOutput SizedOutput(const Controller& controller) {
   ControllerOutput output;
   output.command = Eigen::VectorXd::Zero(controller.command_size());
-  output.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
+  output.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_channels().size()));
   return output;
 }
 
@@ -127,11 +127,20 @@ CascadeController::CascadeController(const nlohmann::json& params, const Control
   params_.erase("inner");
 }
 
-std::vector<std::string> CascadeController::diagnostic_names() const {
-  std::vector<std::string> names = {"v_d", "omega_d", "v_d_rate", "omega_d_rate"};
-  for (const auto& name : outer_->diagnostic_names()) names.push_back("outer." + name);
-  for (const auto& name : inner_->diagnostic_names()) names.push_back("inner." + name);
-  return names;
+std::vector<ChannelSpec> CascadeController::diagnostic_channels() const {
+  std::vector<ChannelSpec> channels = {{"v_d", "m/s", "the outer law's desired speed"},
+                                       {"omega_d", "rad/s", "the outer law's desired turn rate"},
+                                       {"v_d_rate", "m/s²", "time derivative of v_d"},
+                                       {"omega_d_rate", "rad/s²", "time derivative of omega_d"}};
+  const auto append = [&channels](const std::string& prefix, const Controller& part) {
+    for (ChannelSpec channel : part.diagnostic_channels()) {
+      channel.name = prefix + channel.name;
+      channels.push_back(std::move(channel));
+    }
+  };
+  append("outer.", *outer_);
+  append("inner.", *inner_);
+  return channels;
 }
 
 void CascadeController::Reset(const Observation& first, const ReferencePoint& reference) {

@@ -52,8 +52,11 @@ class CascadeController final : public Controller {
   std::string type() const override { return "cascade"; }
   double period() const override { return inner_->period(); }
   int command_size() const override { return inner_->command_size(); }
-  std::vector<std::string> diagnostic_names() const override;
+  // The cascade's own [v_d, ω_d] and its rate, then the outer's and the inner's diagnostics
+  // prefixed "outer." and "inner." with their units and descriptions.
+  std::vector<ChannelSpec> diagnostic_channels() const override;
   bool reports_solver() const override { return outer_->reports_solver(); }
+  SolverUnits solver_units() const override { return outer_->solver_units(); }
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;

@@ -43,8 +43,11 @@ class ComputedTorqueController final : public SchemaTunedController {
   std::string type() const override { return "computed-torque"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override {
-    return {"v_error", "omega_error", "v_integral", "omega_integral"};
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    return {{"v_error", "m/s", "v_d − v"},
+            {"omega_error", "rad/s", "ω_d − ω"},
+            {"v_integral", "m", "z_v = ∫(v_d − v) dt"},
+            {"omega_integral", "rad", "z_ω = ∫(ω_d − ω) dt"}};
   }
 
   void Reset(const Observation&, const ReferencePoint&) override { integral_.setZero(); }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
+#include <utility>
 
 #include <Eigen/LU>
 
@@ -53,10 +54,10 @@ ParameterSchema BuildSchema(Variant variant) {
                                               "diagonal of Gamma2, the adaptation gain of the bound alpha_hat"),
                                     0.0)));
     specs.push_back(Tunable(AtLeast(Real("sigma2", 0.01, "", "sigma-modification of the bound estimate"), 0.0)));
-    specs.push_back(AtLeast(RealArray("bound_initial", {0.0, 0.0, 0.0}, 3, "m/s², s/s², s²/(m s²)",
+    specs.push_back(AtLeast(RealArray("bound_initial", {0.0, 0.0, 0.0}, 3, "m/s², 1/s, 1/m",
                                       "alpha0: initial value and sigma-modification centre of the bound rho = Y alpha"),
                             0.0));
-    specs.push_back(Tunable(Positive(Real("gamma", 0.01, "m/s²", "smoothing gamma of the robust term v_R"))));
+    specs.push_back(Tunable(Positive(Real("gamma", 0.01, "m²/s³", "smoothing gamma of the robust term v_R"))));
   }
   return ParameterSchema(std::move(specs));
 }
@@ -145,6 +146,8 @@ FeedbackLinearizationController::FeedbackLinearizationController(Variant variant
   CheckGains(variant, params, "/controller/params", issues);
   issues.ThrowIfAny();
   const VelocityLevelModel model = VelocityLevelModelOf(context.plant);
+  const std::vector<std::string> input_units = context.plant.channel_units().input;
+  if (!input_units.empty()) input_unit_ = input_units.front();
   mixing_inverse_ = model.mixing.inverse();
   const auto given = ReadRealArray(params.at("nominal"));
   if (given.size() == 6) {
@@ -185,15 +188,50 @@ void FeedbackLinearizationController::ReadTunables() {
   }
 }
 
-std::vector<std::string> FeedbackLinearizationController::diagnostic_names() const {
-  std::vector<std::string> names = {"look_ahead_x",       "look_ahead_y", "look_ahead_error_x",
-                                    "look_ahead_error_y", "look_ahead_error", "eta_x", "eta_y"};
-  if (integrates()) names.insert(names.end(), {"integral_x", "integral_y"});
-  if (adapts())
-    names.insert(names.end(), {"filtered_error_x", "filtered_error_y", "theta1_hat", "theta2_hat", "p1_hat", "p2_hat",
-                               "p3_hat", "p4_hat"});
-  if (robust()) names.insert(names.end(), {"alpha1_hat", "alpha2_hat", "alpha3_hat", "rho_hat", "robust_x", "robust_y"});
-  return names;
+namespace {
+// θ1, θ2 multiply the plant's input in ν̇ = ξ(ν) + Θ Π u + δ (v̇ in m/s², ω̇ in rad/s²), so their
+// unit is the acceleration's over the input's: velcmd [m/s, rad/s] -> 1/s; diffdrive torques
+// (θ1 = 1/(r m̄), θ2 = b/(r Ī)); DC-motor voltages (θ1 = k1/(r m̄), θ2 = k1 b/(r Ī), k1 in N·m/V).
+std::pair<std::string, std::string> InputGainUnits(const std::string& input_unit) {
+  if (input_unit == "m/s") return {"1/s", "1/s"};
+  if (input_unit == "N·m") return {"1/(kg·m)", "1/(kg·m²)"};
+  if (input_unit == "V") return {"m/(V·s²)", "rad/(V·s²)"};
+  return {"m/s²/(" + input_unit + ")", "rad/s²/(" + input_unit + ")"};
+}
+}  // namespace
+
+// η and v_R are accelerations of the look-ahead point (ÿ_r − …); E1 = ė + β1 e + β2 ∫e a
+// velocity. ρ̂ bounds what v_R cancels (m/s²) and ρ̂ = α̂1 + α̂2 ‖ν‖ + α̂3 ‖ν‖² with ‖ν‖ read as
+// m/s (the paper's Y adds v and ω as SI numbers), hence α̂2 in 1/s and α̂3 in 1/m.
+std::vector<ChannelSpec> FeedbackLinearizationController::diagnostic_channels() const {
+  std::vector<ChannelSpec> channels = {{"look_ahead_x", "m", "look-ahead point y = [x + L cos φ, y + L sin φ]"},
+                                       {"look_ahead_y", "m", "look-ahead point y = [x + L cos φ, y + L sin φ]"},
+                                       {"look_ahead_error_x", "m", "e = y − y_r"},
+                                       {"look_ahead_error_y", "m", "e = y − y_r"},
+                                       {"look_ahead_error", "m", "‖e‖"},
+                                       {"eta_x", "m/s²", "outer law η (eq. 24)"},
+                                       {"eta_y", "m/s²", "outer law η (eq. 24)"}};
+  if (integrates())
+    channels.insert(channels.end(), {{"integral_x", "m·s", "∫e dt"}, {"integral_y", "m·s", "∫e dt"}});
+  if (adapts()) {
+    const auto [theta1_unit, theta2_unit] = InputGainUnits(input_unit_);
+    channels.insert(channels.end(), {{"filtered_error_x", "m/s", "E1 = ė + β1 e + β2 ∫e (eq. 26)"},
+                                     {"filtered_error_y", "m/s", "E1 = ė + β1 e + β2 ∫e (eq. 26)"},
+                                     {"theta1_hat", theta1_unit, "estimate of the input gain θ1"},
+                                     {"theta2_hat", theta2_unit, "estimate of the input gain θ2"},
+                                     {"p1_hat", "m/rad²", "estimate of p1 (v̇ ∋ p1 ω²)"},
+                                     {"p2_hat", "1/s", "estimate of p2 (v̇ ∋ −p2 v)"},
+                                     {"p3_hat", "1/m", "estimate of p3 (ω̇ ∋ −p3 v ω)"},
+                                     {"p4_hat", "1/s", "estimate of p4 (ω̇ ∋ −p4 ω)"}});
+  }
+  if (robust())
+    channels.insert(channels.end(), {{"alpha1_hat", "m/s²", "bound estimate α̂1 (ρ̂ = Y α̂)"},
+                                     {"alpha2_hat", "1/s", "bound estimate α̂2, times ‖ν‖"},
+                                     {"alpha3_hat", "1/m", "bound estimate α̂3, times ‖ν‖²"},
+                                     {"rho_hat", "m/s²", "adaptive bound ρ̂ = Y α̂"},
+                                     {"robust_x", "m/s²", "robust term v_R (eq. 45)"},
+                                     {"robust_y", "m/s²", "robust term v_R (eq. 45)"}});
+  return channels;
 }
 
 void FeedbackLinearizationController::Reset(const Observation&, const ReferencePoint&) {

@@ -46,7 +46,8 @@
 //   nominal ϑ0 = [θ1, θ2, p1, p2, p3, p4] (empty: the plant's own values — velcmd at t = 0, diffdrive
 //     from its model; give a guess to model "no knowledge of the parameters"),
 //   adaptation_gain Γ1 (6, diagonal), sigma1, min_gain_fraction; bound_gain Γ2 (3, diagonal),
-//   sigma2, bound_initial α0 (3), gamma [m/s²] (tunable: the gains Γ, σ, γ).
+//   sigma2, bound_initial α0 (3), gamma [m²/s³] (tunable: the gains Γ, σ, γ;
+//   γ adds to ρ̂ ‖E1‖ in v_R, (m/s²)(m/s)).
 // Diagnostics: look_ahead_x, look_ahead_y (the point y, for the canvas), look_ahead_error_x,
 // look_ahead_error_y, look_ahead_error (e = y − y_r and ‖e‖), eta_x, eta_y; with an integral
 // integral_x, integral_y; adaptive: filtered_error_x, filtered_error_y, theta1_hat, theta2_hat,
@@ -83,7 +84,7 @@ class FeedbackLinearizationController final : public SchemaTunedController {
   std::string type() const override { return Name(variant_); }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
+  std::vector<ChannelSpec> diagnostic_channels() const override;
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
@@ -99,6 +100,7 @@ class FeedbackLinearizationController final : public SchemaTunedController {
 
   Variant variant_;
   Eigen::Matrix2d mixing_inverse_;  // Π⁻¹
+  std::string input_unit_;          // the plant's input unit, for the units of θ̂1, θ̂2
   double period_ = 0.01;
   double step_ = 0.01;  // integration interval of ∫e and the adaptive laws
   double look_ahead_ = 0.2;

@@ -106,7 +106,7 @@ FormationDmpcController::FormationDmpcController(const nlohmann::json& params, c
     robot.link = links[static_cast<std::size_t>(k)];
     robot.mpc = std::make_unique<RmpcController>(robot_params, context);
     robot.output.command = Eigen::VectorXd::Zero(robot.mpc->command_size());
-    robot.output.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(robot.mpc->diagnostic_names().size()));
+    robot.output.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(robot.mpc->diagnostic_channels().size()));
     robot.output.predicted_poses.reserve(static_cast<std::size_t>(params_.at("horizon").get<int>() + 1));
   }
   pool_ = std::make_unique<WorkerPool>(std::min(params_.at("threads").get<int>(), robot_count() - 1));
@@ -114,12 +114,18 @@ FormationDmpcController::FormationDmpcController(const nlohmann::json& params, c
 
 FormationDmpcController::~FormationDmpcController() = default;
 
-std::vector<std::string> FormationDmpcController::diagnostic_names() const {
-  std::vector<std::string> names;
+std::vector<ChannelSpec> FormationDmpcController::diagnostic_channels() const {
+  const std::vector<ChannelSpec> per_robot = {
+      {"solve_us", "µs", "wall time of the robot's solve"},
+      {"solver_status", "1", SolverStatusCodes()},
+      {"solver_failed", "1", "1 when the robot's tick failed and the Kanayama fallback was applied, else 0"},
+      {"input_set", "1", "|v|/a + |ω|/b of the robot's command"},
+      {"terminal_measure", "m/s", "k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| of the robot's applied plan"}};
+  std::vector<ChannelSpec> channels;
   for (int k = 0; k < robot_count(); ++k)
-    for (const char* name : {"solve_us", "solver_status", "solver_failed", "input_set", "terminal_measure"})
-      names.push_back(name + Suffix(k));
-  return names;
+    for (const ChannelSpec& channel : per_robot)
+      channels.push_back({channel.name + Suffix(k), channel.unit, channel.description + " (robot " + std::to_string(k) + ")"});
+  return channels;
 }
 
 void FormationDmpcController::Reset(const Observation& first, const ReferencePoint& reference) {

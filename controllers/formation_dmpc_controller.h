@@ -86,8 +86,10 @@ class FormationDmpcController final : public SchemaTunedController {
   std::string type() const override { return "formation-dmpc"; }
   double period() const override { return delta_; }
   int command_size() const override { return 2 * robot_count(); }
-  std::vector<std::string> diagnostic_names() const override;
+  std::vector<ChannelSpec> diagnostic_channels() const override;
   bool reports_solver() const override { return true; }
+  // Summed and largest over the robots' rmpc problems: rmpc's units (RmpcController::solver_units).
+  SolverUnits solver_units() const override { return {"1", "1"}; }
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;

@@ -144,33 +144,41 @@ class FuzzySlipController final : public SchemaTunedController {
   std::string type() const override { return kind_ == FuzzyKind::kType1 ? "fuzzy-t1" : "fuzzy-it2"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override {
-    std::vector<std::string> names = {"e_p1",
-                                      "e_p2",
-                                      "singular_band",
-                                      "wheel_speed_ref_right",
-                                      "wheel_speed_ref_left",
-                                      "wheel_speed_right",
-                                      "wheel_speed_left",
-                                      "wheel_speed_error_right",
-                                      "wheel_speed_error_left",
-                                      "v_d",
-                                      "omega_d",
-                                      "fuzzy_position_right",
-                                      "fuzzy_position_left",
-                                      "fuzzy_velocity_right",
-                                      "fuzzy_velocity_left",
-                                      "weight_norm_position_right",
-                                      "weight_norm_position_left",
-                                      "weight_norm_velocity_right",
-                                      "weight_norm_velocity_left",
-                                      "weight_centre_position_right",
-                                      "weight_centre_position_left",
-                                      "weight_centre_velocity_right",
-                                      "weight_centre_velocity_left"};
+  // The fuzzy outputs ξᵀφ are sums of dimensionless normalised firing strengths ξ times the
+  // weights φ, so a loop's weights carry the unit of what it adds to: wheel speed (rad/s) for
+  // the position loop, torque (N·m) for the velocity loop.
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    std::vector<ChannelSpec> channels = {
+        {"e_p1", "m", "position error e_p = R(θ)ᵀ(p_C − p_M), along the robot"},
+        {"e_p2", "m", "position error e_p = R(θ)ᵀ(p_C − p_M), across the robot"},
+        {"singular_band", "1", "1 while the band near the singularity e_p1 = 0 is in force, else 0"},
+        {"wheel_speed_ref_right", "rad/s", "outer loop's wheel-speed command w_d"},
+        {"wheel_speed_ref_left", "rad/s", "outer loop's wheel-speed command w_d"},
+        {"wheel_speed_right", "rad/s", "measured wheel speed w = X ν"},
+        {"wheel_speed_left", "rad/s", "measured wheel speed w = X ν"},
+        {"wheel_speed_error_right", "rad/s", "e_v = w_d − w"},
+        {"wheel_speed_error_left", "rad/s", "e_v = w_d − w"},
+        {"v_d", "m/s", "forward speed of w_d"},
+        {"omega_d", "rad/s", "turn rate of w_d"},
+        {"fuzzy_position_right", "rad/s", "position loop's fuzzy term ξ_pᵀφ_p"},
+        {"fuzzy_position_left", "rad/s", "position loop's fuzzy term ξ_pᵀφ_p"},
+        {"fuzzy_velocity_right", "N·m", "velocity loop's fuzzy term ξ_vᵀφ_v"},
+        {"fuzzy_velocity_left", "N·m", "velocity loop's fuzzy term ξ_vᵀφ_v"},
+        {"weight_norm_position_right", "rad/s", "‖φ_p‖"},
+        {"weight_norm_position_left", "rad/s", "‖φ_p‖"},
+        {"weight_norm_velocity_right", "N·m", "‖φ_v‖"},
+        {"weight_norm_velocity_left", "N·m", "‖φ_v‖"},
+        {"weight_centre_position_right", "rad/s", "φ_p of the zero-error rule"},
+        {"weight_centre_position_left", "rad/s", "φ_p of the zero-error rule"},
+        {"weight_centre_velocity_right", "N·m", "φ_v of the zero-error rule"},
+        {"weight_centre_velocity_left", "N·m", "φ_v of the zero-error rule"}};
     if (!true_disturbances_.empty())
-      names.insert(names.end(), {"slip_right", "slip_left", "slip_lateral", "tau_d_true_right", "tau_d_true_left"});
-    return names;
+      channels.insert(channels.end(), {{"slip_right", "m/s", "the scenario's true right wheel slip"},
+                                       {"slip_left", "m/s", "the scenario's true left wheel slip"},
+                                       {"slip_lateral", "m/s", "the scenario's true lateral slip"},
+                                       {"tau_d_true_right", "N·m", "the scenario's true wheel-torque disturbance"},
+                                       {"tau_d_true_left", "N·m", "the scenario's true wheel-torque disturbance"}});
+    return channels;
   }
 
   void Reset(const Observation&, const ReferencePoint&) override {

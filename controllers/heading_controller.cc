@@ -28,7 +28,9 @@ class HeadingController final : public SchemaTunedController {
   std::string type() const override { return "heading"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override { return {"heading_error"}; }
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    return {{"heading_error", "rad", "wrap(θ_r − θ), the error the law turns on"}};
+  }
 
   void Reset(const Observation&, const ReferencePoint&) override {}  // stateless
 

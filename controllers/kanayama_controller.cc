@@ -37,8 +37,10 @@ class KanayamaController final : public SchemaTunedController {
   std::string type() const override { return "kanayama"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override {
-    return {"kanayama_x_e", "kanayama_y_e", "kanayama_theta_e"};
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    return {{"kanayama_x_e", "m", "along-track error x_e in the robot frame"},
+            {"kanayama_y_e", "m", "cross-track error y_e in the robot frame"},
+            {"kanayama_theta_e", "rad", "heading error θ_e = wrap(θ_r − θ)"}};
   }
 
   void Reset(const Observation&, const ReferencePoint&) override {}  // stateless

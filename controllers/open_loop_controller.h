@@ -36,7 +36,9 @@ class OpenLoopController final : public SchemaTunedController {
   std::string type() const override { return "open-loop"; }
   double period() const override { return 0.0; }
   int command_size() const override { return inputs_; }
-  std::vector<std::string> diagnostic_names() const override { return {"row"}; }
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    return {{"row", "1", "index of the commands row in force (−1 before the first)"}};
+  }
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;

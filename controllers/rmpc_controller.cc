@@ -142,8 +142,18 @@ void RmpcController::ReadTunables() {
   problem_.UpdateSettings(settings_);
 }
 
-std::vector<std::string> RmpcController::diagnostic_names() const {
-  return {"tube_measure", "input_tube", "terminal_measure", "terminal_excess"};
+std::vector<ChannelSpec> RmpcController::diagnostic_channels() const {
+  return {{"tube_measure", "m", "|x_e| + |y_e| (paper 000 Fig. 2's tube is < 0.0542)"},
+          {"input_tube", "1", "|v|/a + |ω|/b of the command"},
+          {"terminal_measure", "m/s", "k1|x_e,N| + k2|y_e,N| of the applied plan (k1, k2 in 1/s)"},
+          {"terminal_excess", "m/s", "(terminal_measure − a λ_tube)⁺"}};
+}
+
+const char* SolverStatusCodes() {
+  return "solver status: NLopt's nlopt_result (1 success, 2 stopval, 3 ftol, 4 xtol, 5 maxeval, 6 maxtime "
+         "reached; −1 failure, −2 invalid args, −3 out of memory, −4 roundoff limited, −5 forced stop) or, for "
+         "gauss-newton-rti, GaussNewtonStatus (1 converged, 2 step budget used, −1 QP infeasible, −2 QP not "
+         "convex, −3 QP iteration limit)";
 }
 
 void RmpcController::Reset(const Observation& first, const ReferencePoint& reference) {

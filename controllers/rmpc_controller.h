@@ -85,8 +85,14 @@ class RmpcController final : public SchemaTunedController {
   std::string type() const override { return "rmpc"; }
   double period() const override { return settings_.delta; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override;
+  std::vector<ChannelSpec> diagnostic_channels() const override;
   bool reports_solver() const override { return true; }
+  // The cost's weights carry the units that make each term dimensionless (q [1/(m²·s)] times δ e²,
+  // r [s/m²] times δ u_e², slack_weight [s/m] times an excess in m/s; the terminal ½(x_e,N² + y_e,N²)
+  // reads the errors in m as paper 000's eq. 9 does). The violation is the larger of the input
+  // tube's excess (dimensionless) and the terminal set's (m/s), both held to the one
+  // constraint_tolerance as SI numbers, so it is declared dimensionless as that tolerance is.
+  SolverUnits solver_units() const override { return {"1", "1"}; }
 
   void Reset(const Observation& first, const ReferencePoint& reference) override;
   void Compute(const ControllerInput& in, ControllerOutput& out) override;
@@ -126,5 +132,9 @@ class RmpcController final : public SchemaTunedController {
 
 // `rmpc` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry RmpcEntry();
+
+// What the codes of SolverReport::status mean for rmpc's solvers (NLopt, gauss-newton-rti): the
+// description of a solver_status diagnostic (formation-dmpc's per-robot ones).
+const char* SolverStatusCodes();
 
 }  // namespace wmrlab

@@ -62,23 +62,24 @@ class TwoTimeScaleController final : public SchemaTunedController {
   std::string type() const override { return "two-time-scale"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override {
-    std::vector<std::string> names = {"v_d",
-                                      "omega_d",
-                                      "v_d_rate",
-                                      "omega_d_rate",
-                                      "v_error",
-                                      "omega_error",
-                                      "l_v",
-                                      "l_omega",
-                                      "l_applied_v",
-                                      "l_applied_omega",
-                                      "disturbance_estimate_v",
-                                      "disturbance_estimate_omega",
-                                      "tau_d_estimate_right",
-                                      "tau_d_estimate_left"};
-    true_disturbance_.AppendNames(names);
-    return names;
+  // l = (ẑ − z)/ε with z = ν: an acceleration, like the lumped disturbance Δ it estimates.
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    std::vector<ChannelSpec> channels = {{"v_d", "m/s", "virtual velocity ν_d (Kanayama's law)"},
+                                         {"omega_d", "rad/s", "virtual velocity ν_d (Kanayama's law)"},
+                                         {"v_d_rate", "m/s²", "ν̇_d along the measured motion"},
+                                         {"omega_d_rate", "rad/s²", "ν̇_d along the measured motion"},
+                                         {"v_error", "m/s", "ν − ν_d"},
+                                         {"omega_error", "rad/s", "ν − ν_d"},
+                                         {"l_v", "m/s²", "raw estimator output l = (ẑ − z)/ε"},
+                                         {"l_omega", "rad/s²", "raw estimator output l = (ẑ − z)/ε"},
+                                         {"l_applied_v", "m/s²", "l as applied (low-pass filtered when the filter is on)"},
+                                         {"l_applied_omega", "rad/s²", "l as applied (low-pass filtered when the filter is on)"},
+                                         {"disturbance_estimate_v", "m/s²", "Δ̂ = −l_applied"},
+                                         {"disturbance_estimate_omega", "rad/s²", "Δ̂ = −l_applied"},
+                                         {"tau_d_estimate_right", "N·m", "τ̂_d = B̄⁻¹ M̂ l_applied"},
+                                         {"tau_d_estimate_left", "N·m", "τ̂_d = B̄⁻¹ M̂ l_applied"}};
+    true_disturbance_.AppendChannels(channels);
+    return channels;
   }
 
   void Reset(const Observation&, const ReferencePoint&) override {

@@ -71,13 +71,28 @@ class WmmImpedanceController final : public SchemaTunedController {
   std::string type() const override { return "dcic"; }
   double period() const override { return period_; }
   int command_size() const override { return 4; }
-  std::vector<std::string> diagnostic_names() const override {
-    std::vector<std::string> names = WmmReferenceDiagnosticNames();
-    names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2", "est_theta_1", "est_theta_2", "est_theta_r_dot",
-                               "est_theta_l_dot", "est_theta_1_dot", "est_theta_2_dot", "est_force_x", "est_force_y",
-                               "est_force_z", "feedback_force_x", "feedback_force_y", "feedback_force_z", "impedance_dx",
-                               "impedance_dy", "impedance_dz", "inner_error_x", "inner_error_y", "inner_error_z"});
-    return names;
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    std::vector<ChannelSpec> channels = WmmReferenceDiagnostics();
+    AppendSlidingSurface(channels);
+    channels.insert(channels.end(), {{"est_theta_1", "rad", "EKF estimate of arm joint 1"},
+                                     {"est_theta_2", "rad", "EKF estimate of arm joint 2"},
+                                     {"est_theta_r_dot", "rad/s", "EKF estimate of the right wheel rate"},
+                                     {"est_theta_l_dot", "rad/s", "EKF estimate of the left wheel rate"},
+                                     {"est_theta_1_dot", "rad/s", "EKF estimate of arm joint 1's rate"},
+                                     {"est_theta_2_dot", "rad/s", "EKF estimate of arm joint 2's rate"},
+                                     {"est_force_x", "N", "EKF estimate F̂ of the force on the end effector"},
+                                     {"est_force_y", "N", "EKF estimate F̂ of the force on the end effector"},
+                                     {"est_force_z", "N", "EKF estimate F̂ of the force on the end effector"},
+                                     {"feedback_force_x", "N", "F_f = −F̂, the force applied to the environment"},
+                                     {"feedback_force_y", "N", "F_f = −F̂, the force applied to the environment"},
+                                     {"feedback_force_z", "N", "F_f = −F̂, the force applied to the environment"},
+                                     {"impedance_dx", "m", "impedance correction Δx of the end-effector target"},
+                                     {"impedance_dy", "m", "impedance correction Δy of the end-effector target"},
+                                     {"impedance_dz", "m", "impedance correction Δz of the end-effector target"},
+                                     {"inner_error_x", "m", "x_o − x̂, end-effector error against the corrected target"},
+                                     {"inner_error_y", "m", "x_o − x̂, end-effector error against the corrected target"},
+                                     {"inner_error_z", "m", "x_o − x̂, end-effector error against the corrected target"}});
+    return channels;
   }
 
   void Reset(const Observation& first, const ReferencePoint&) override {

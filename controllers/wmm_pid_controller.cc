@@ -38,7 +38,7 @@ class WmmPidController final : public SchemaTunedController {
   std::string type() const override { return "pid"; }
   double period() const override { return period_; }
   int command_size() const override { return 4; }
-  std::vector<std::string> diagnostic_names() const override { return WmmReferenceDiagnosticNames(); }
+  std::vector<ChannelSpec> diagnostic_channels() const override { return WmmReferenceDiagnostics(); }
   void Reset(const Observation& first, const ReferencePoint&) override {
     ResetJointReference(first, reference_);
     integral_.setZero();

@@ -48,6 +48,13 @@ SlidingModeGains ReadSlidingModeGains(const nlohmann::json& params) {
   return gains;
 }
 
+void AppendSlidingSurface(std::vector<ChannelSpec>& channels) {
+  channels.insert(channels.end(), {{"s_r", "rad/s", "sliding surface s = Λ1 ė + Λ2 e, right wheel"},
+                                   {"s_l", "rad/s", "sliding surface s = Λ1 ė + Λ2 e, left wheel"},
+                                   {"s_1", "rad/s", "sliding surface s = Λ1 ė + Λ2 e, arm joint 1"},
+                                   {"s_2", "rad/s", "sliding surface s = Λ1 ė + Λ2 e, arm joint 2"}});
+}
+
 namespace {
 
 class WmmSlidingModeController final : public SchemaTunedController {
@@ -74,10 +81,10 @@ class WmmSlidingModeController final : public SchemaTunedController {
   std::string type() const override { return "smc"; }
   double period() const override { return period_; }
   int command_size() const override { return 4; }
-  std::vector<std::string> diagnostic_names() const override {
-    std::vector<std::string> names = WmmReferenceDiagnosticNames();
-    names.insert(names.end(), {"s_r", "s_l", "s_1", "s_2"});
-    return names;
+  std::vector<ChannelSpec> diagnostic_channels() const override {
+    std::vector<ChannelSpec> channels = WmmReferenceDiagnostics();
+    AppendSlidingSurface(channels);
+    return channels;
   }
 
   void Reset(const Observation& first, const ReferencePoint&) override {

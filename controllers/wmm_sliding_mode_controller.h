@@ -46,6 +46,9 @@ Vector4 SlidingModeTorque(const WmmTerms& terms, double model_scale, const Slidi
 // The schema entries shared by smc and dcic.
 void AddSlidingModeParameters(ParameterSchema& schema, double default_boundary_layer);
 SlidingModeGains ReadSlidingModeGains(const nlohmann::json& params);
+// The diagnostics of the sliding surface s = Λ1 ė + Λ2 e shared by smc and dcic: s_r, s_l, s_1,
+// s_2 in rad/s (e in rad, Λ1 dimensionless, Λ2 in 1/s).
+void AppendSlidingSurface(std::vector<ChannelSpec>& channels);
 
 // `smc` in the controller catalog (controllers/controller_catalog.cc).
 ControllerCatalog::Entry WmmSlidingModeEntry();

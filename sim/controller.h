@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "sim/channel_spec.h"
 #include "sim/types.h"
 #include "sim/validation.h"
 
@@ -40,7 +41,7 @@ struct SolverReport {
 
 struct ControllerOutput {
   Eigen::VectorXd command;      // the plant input (or, for an outer law, the desired velocity)
-  Eigen::VectorXd diagnostics;  // one value per diagnostic_names() entry, same order
+  Eigen::VectorXd diagnostics;  // one value per diagnostic_channels() entry, same order
   SolverReport solver;
   // Predicted horizon of an MPC in world coordinates [x, y, θ], for the canvas; empty if none.
   std::vector<Eigen::Vector3d> predicted_poses;
@@ -57,21 +58,28 @@ class Controller {
   // Control period in seconds; 0 means "every integration step".
   virtual double period() const = 0;
   virtual int command_size() const = 0;
-  // Names of the extra values written to ControllerOutput::diagnostics, e.g. "mpc_cost".
-  virtual std::vector<std::string> diagnostic_names() const { return {}; }
-  // The SI unit of each diagnostic, same order ("1" dimensionless); a list shorter than the
-  // names (the default: empty) leaves the rest "" (unknown). Read once, for the channel layout.
-  virtual std::vector<std::string> diagnostic_units() const { return {}; }
+  // The extra values written to ControllerOutput::diagnostics, in that order: each with its
+  // name (e.g. "heading_error"), its SI unit (sim/channel_spec.h's spelling; "1" for a
+  // dimensionless value, a flag or a code) and, where those do not say it, a description.
+  // Read when the loop lays out its channels and sizes the output; not on the hot path.
+  virtual std::vector<ChannelSpec> diagnostic_channels() const { return {}; }
   // True for controllers that solve an optimisation problem each tick and fill
   // ControllerOutput::solver; the loop then records the solver channels and metrics.
   virtual bool reports_solver() const { return false; }
+  // The units of SolverReport::cost and ::violation (both depend on how the controller writes
+  // its problem), for a controller that reports_solver(); "" (the default) = not declared.
+  struct SolverUnits {
+    std::string cost;
+    std::string violation;
+  };
+  virtual SolverUnits solver_units() const { return {}; }
 
   // Restores all memory (integrals, estimates, warm starts, observers) for a run that starts
   // with this observation and reference.
   virtual void Reset(const Observation& first, const ReferencePoint& reference) = 0;
 
   // Computes the command for this tick. `out.command` and `out.diagnostics` arrive sized by the
-  // loop (command_size(), diagnostic_names().size()); no allocation is needed on the hot path.
+  // loop (command_size(), diagnostic_channels().size()); no allocation is needed on the hot path.
   virtual void Compute(const ControllerInput& in, ControllerOutput& out) = 0;
 
   // The resolved parameters currently in force.

@@ -105,7 +105,7 @@ nlohmann::json Resolve(const nlohmann::json& params, const std::string& pointer,
 DeclaredPlant::Channels GroupChannels(const std::vector<std::unique_ptr<Plant>>& robots) {
   DeclaredPlant::Channels channels;
   const auto add = [](const std::string& prefix, const std::vector<std::string>& names,
-                      const std::vector<std::string>& units, std::vector<PlantChannel>& out) {
+                      const std::vector<std::string>& units, std::vector<ChannelSpec>& out) {
     for (std::size_t i = 0; i < names.size(); ++i) out.push_back({prefix + names[i], i < units.size() ? units[i] : ""});
   };
   for (std::size_t k = 0; k < robots.size(); ++k) {

@@ -33,7 +33,7 @@ void ObservePoseAndVelocity(double t, const Eigen::VectorXd& x, bool measure_vel
 }
 
 namespace {
-void Split(const std::vector<PlantChannel>& channels, std::vector<std::string>& names, std::vector<std::string>& units) {
+void Split(const std::vector<ChannelSpec>& channels, std::vector<std::string>& names, std::vector<std::string>& units) {
   for (const auto& channel : channels) {
     names.push_back(channel.name);
     units.push_back(channel.unit);

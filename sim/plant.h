@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "sim/channel_spec.h"
 #include "sim/noise.h"
 #include "sim/types.h"
 
@@ -128,19 +129,13 @@ class Plant {
   }
 };
 
-// One channel a plant declares: its name and its SI unit.
-struct PlantChannel {
-  std::string name;
-  std::string unit;
-};
-
 // A plant whose channels and resolved parameters are fixed at construction: it declares each
-// channel once, name with unit, and this base answers type, sizes, names, units and parameters.
+// channel once (a ChannelSpec: name with unit), and this base answers type, sizes, names, units and parameters.
 // The concrete plants (sim/unicycle_plant.h, ...) derive from it and keep only their dynamics.
 class DeclaredPlant : public Plant {
  public:
   struct Channels {
-    std::vector<PlantChannel> state, input, tracking_error = {}, tracking_reference = {}, output = {};
+    std::vector<ChannelSpec> state, input, tracking_error = {}, tracking_reference = {}, output = {};
   };
 
   std::string type() const final { return type_; }

@@ -28,6 +28,18 @@ std::vector<std::string> UnitsFor(const std::vector<std::string>& names, std::ve
   units.resize(names.size());
   return units;
 }
+
+std::vector<std::string> NamesOf(const std::vector<ChannelSpec>& channels) {
+  std::vector<std::string> names;
+  for (const ChannelSpec& channel : channels) names.push_back(channel.name);
+  return names;
+}
+
+std::vector<std::string> UnitsOf(const std::vector<ChannelSpec>& channels) {
+  std::vector<std::string> units;
+  for (const ChannelSpec& channel : channels) units.push_back(channel.unit);
+  return units;
+}
 }  // namespace
 
 Simulation::Simulation(std::unique_ptr<Plant> plant, std::unique_ptr<Reference> reference,
@@ -38,7 +50,8 @@ Simulation::Simulation(std::unique_ptr<Plant> plant, std::unique_ptr<Reference> 
       controller_(std::move(controller)),
       disturbances_(std::move(disturbances)),
       sensor_noise_(sensor_noise),
-      settings_(std::move(settings)) {
+      settings_(std::move(settings)),
+      diagnostics_(controller_->diagnostic_channels()) {
   BuildChannelTable();
   BuildLayout();
 }
@@ -72,12 +85,12 @@ void Simulation::BuildChannelTable() {
   add(Concatenated(plant_->tracking_error_names(), plant_->tracking_reference_names()),
       Concatenated(UnitsFor(plant_->tracking_error_names(), plant_units.tracking_error), plant_units.tracking_reference),
       [this](std::span<double> out) { CopyInto(tracking_, out); });
-  add(controller_->diagnostic_names(), controller_->diagnostic_units(),
-      [this](std::span<double> out) { CopyInto(output_.diagnostics, out); });
+  add(NamesOf(diagnostics_), UnitsOf(diagnostics_), [this](std::span<double> out) { CopyInto(output_.diagnostics, out); });
   if (controller_->reports_solver()) {
-    // Cost and violation are in the controller's own (mixed) units.
+    // Cost and violation are in units of the controller's own problem, which it declares.
+    const Controller::SolverUnits solver = controller_->solver_units();
     add({"solve_us", "solver_iterations", "solver_status", "solver_cost", "solver_violation", "solver_failed"},
-        {"µs", "1", "1", "", "", "1"}, [this](std::span<double> out) {
+        {"µs", "1", "1", solver.cost, solver.violation, "1"}, [this](std::span<double> out) {
           const SolverReport& s = output_.solver;
           out[0] = s.solve_time_us;
           out[1] = s.iterations;
@@ -94,7 +107,7 @@ void Simulation::BuildLayout() {
   tracking_.assign(plant_->tracking_error_names().size() + plant_->tracking_reference_names().size(), 0.0);
   step_errors_.assign(kErrorChannels + plant_->tracking_error_names().size(), 0.0);
   outputs_.assign(plant_->output_names().size(), 0.0);
-  metric_outputs_.assign(outputs_.size() + controller_->diagnostic_names().size(), 0.0);
+  metric_outputs_.assign(outputs_.size() + diagnostics_.size(), 0.0);
 
   ChannelLayout all;
   for (const ChannelGroup& group : channels_) {
@@ -228,10 +241,10 @@ Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks) {
   u_ = Eigen::VectorXd::Zero(plant_->input_size());
   rk4_.Resize(x_.size());
   output_.command = Eigen::VectorXd::Zero(controller_->command_size());
-  output_.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller_->diagnostic_names().size()));
+  output_.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(diagnostics_.size()));
   MetricsAccumulator metrics(Concatenated(ErrorNames(), plant_->tracking_error_names()), plant_->input_names(),
                              settings_.settling_bands);
-  std::vector<std::string> output_names = Concatenated(plant_->output_names(), controller_->diagnostic_names());
+  std::vector<std::string> output_names = Concatenated(plant_->output_names(), NamesOf(diagnostics_));
   if (!output_names.empty()) metrics.DeclareOutputs(std::move(output_names));
 
   for (SampleSink* sink : sinks) sink->OnStart(layout_);

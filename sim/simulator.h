@@ -42,7 +42,8 @@ class Simulation {
   // the controller's diagnostics and, for solver-based controllers, solve_us, solver_iterations,
   // solver_status, solver_cost, solver_violation, solver_failed, then the plant's outputs
   // (Plant::output_names). Filtered by record.channels. Each name comes with its unit
-  // (Plant::channel_units, Controller::diagnostic_units; "" where they say none).
+  // (Plant::channel_units, Controller::diagnostic_channels and solver_units; "" where they
+  // say none).
   const ChannelLayout& layout() const { return layout_; }
   const Plant& plant() const { return *plant_; }
   const Controller& controller() const { return *controller_; }
@@ -101,6 +102,7 @@ class Simulation {
   std::vector<std::unique_ptr<Disturbance>> disturbances_;
   SensorNoise sensor_noise_;
   RunSettings settings_;
+  const std::vector<ChannelSpec> diagnostics_;  // the controller's, read once at construction
 
   std::vector<ChannelGroup> channels_;  // the channel table, in layout order
   ChannelLayout layout_;

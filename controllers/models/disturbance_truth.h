@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/catalog.h"
+#include "sim/channel_spec.h"
 #include "sim/parameters.h"
 
 namespace wmrlab {
@@ -52,10 +53,12 @@ class DisturbanceTruth {
 
   // The diagnostics it records, last in the controller's list: tau_d_true_right, tau_d_true_left
   // when present, none otherwise.
-  void AppendNames(std::vector<std::string>& names) const {
-    if (present()) names.insert(names.end(), {"tau_d_true_right", "tau_d_true_left"});
+  void AppendChannels(std::vector<ChannelSpec>& channels) const {
+    if (present())
+      channels.insert(channels.end(), {{"tau_d_true_right", "N·m", "the scenario's true wheel-torque disturbance"},
+                                       {"tau_d_true_left", "N·m", "the scenario's true wheel-torque disturbance"}});
   }
-  // Writes τ_d at time t to out[k], out[k + 1] when present (the slots AppendNames named).
+  // Writes τ_d at time t to out[k], out[k + 1] when present (the slots AppendChannels named).
   void Write(double t, Eigen::VectorXd& out, Eigen::Index k) {
     if (!present()) return;
     const Eigen::Vector2d truth = TorqueAt(t);

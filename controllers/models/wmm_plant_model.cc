@@ -43,11 +43,20 @@ const JointReference* StartWmmTick(const char* controller, const ControllerInput
   return &r;
 }
 
-const std::vector<std::string>& WmmReferenceDiagnosticNames() {
-  static const std::vector<std::string> names = {
-      "theta_r_ref", "theta_l_ref", "theta_1_ref", "theta_2_ref", "platform_x_ref", "platform_y_ref",
-      "platform_theta_ref", "theta_r_error", "theta_l_error", "theta_1_error", "theta_2_error"};
-  return names;
+const std::vector<ChannelSpec>& WmmReferenceDiagnostics() {
+  static const std::vector<ChannelSpec> channels = {
+      {"theta_r_ref", "rad", "right wheel angle of the joint reference q_r"},
+      {"theta_l_ref", "rad", "left wheel angle of the joint reference q_r"},
+      {"theta_1_ref", "rad", "arm joint 1 angle of the joint reference q_r"},
+      {"theta_2_ref", "rad", "arm joint 2 angle of the joint reference q_r"},
+      {"platform_x_ref", "m", "platform reference position x"},
+      {"platform_y_ref", "m", "platform reference position y"},
+      {"platform_theta_ref", "rad", "platform reference heading"},
+      {"theta_r_error", "rad", "q_r − q, right wheel"},
+      {"theta_l_error", "rad", "q_r − q, left wheel"},
+      {"theta_1_error", "rad", "q_r − q, arm joint 1"},
+      {"theta_2_error", "rad", "q_r − q, arm joint 2"}};
+  return channels;
 }
 
 Eigen::Index WriteReferenceDiagnostics(const JointReference& reference, const Vector4& q, Eigen::VectorXd& out) {

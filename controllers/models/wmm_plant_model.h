@@ -35,8 +35,9 @@ const JointReference* StartWmmTick(const char* controller, const ControllerInput
                                    Vector4& q, Vector4& rate, ControllerOutput& out);
 
 // Diagnostics every wmm controller records first: the joint reference, the platform reference
-// pose and the joint errors q_r − q.
-const std::vector<std::string>& WmmReferenceDiagnosticNames();
+// pose and the joint errors q_r − q (with their units: wheel and arm angles in rad, the
+// platform position in m).
+const std::vector<ChannelSpec>& WmmReferenceDiagnostics();
 // Writes them at out[0..]; returns the next index.
 Eigen::Index WriteReferenceDiagnostics(const JointReference& reference, const Vector4& q, Eigen::VectorXd& out);
 

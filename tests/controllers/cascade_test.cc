@@ -105,10 +105,17 @@ TEST(Cascade, RateFeedforwardHelpsTheInnerLoopWhenTheOuterIsSlow) {
 TEST(Cascade, DiagnosticsAndParametersNameBothParts) {
   const auto plant = testing::MakePlant(kPlatform);
   auto controller = testing::MakeController(Cascade({{"outer", {{"type", "kanayama"}, {"params", {{"k1", 2.0}}}}}}), *plant);
-  EXPECT_EQ(controller->diagnostic_names(),
-            (std::vector<std::string>{"v_d", "omega_d", "v_d_rate", "omega_d_rate", "outer.kanayama_x_e",
-                                      "outer.kanayama_y_e", "outer.kanayama_theta_e", "inner.v_error",
-                                      "inner.omega_error", "inner.v_integral", "inner.omega_integral"}));
+  std::vector<std::string> names, units;
+  for (const ChannelSpec& channel : controller->diagnostic_channels()) {
+    names.push_back(channel.name);
+    units.push_back(channel.unit);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"v_d", "omega_d", "v_d_rate", "omega_d_rate", "outer.kanayama_x_e",
+                                             "outer.kanayama_y_e", "outer.kanayama_theta_e", "inner.v_error",
+                                             "inner.omega_error", "inner.v_integral", "inner.omega_integral"}));
+  // The prefixes keep each part's units.
+  EXPECT_EQ(units, (std::vector<std::string>{"m/s", "rad/s", "m/s²", "rad/s²", "m", "m", "rad", "m/s", "rad/s", "m",
+                                             "rad"}));
   EXPECT_EQ(controller->period(), 0.0);  // the inner's: every step
   EXPECT_FALSE(controller->reports_solver());
   const json params = controller->parameters();
@@ -183,7 +190,7 @@ TEST(Cascade, ResetRestartsTheOuterSchedule) {
   ReferencePoint reference = References().Find("circle")->make({{"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5}, {"phase", 0.0}})->At(0.0);
   ControllerOutput out;
   out.command = Eigen::VectorXd::Zero(2);
-  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller->diagnostic_names().size()));
+  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller->diagnostic_channels().size()));
   auto run_once = [&] {
     observation.t = 0.0;
     observation.pose = {1.0, 0.0, M_PI_2};

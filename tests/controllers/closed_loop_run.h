@@ -61,7 +61,7 @@ class RecordingSink final : public SampleSink {
 inline ControllerOutput SizedOutput(const Controller& controller) {
   ControllerOutput out;
   out.command = Eigen::VectorXd::Zero(controller.command_size());
-  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
+  out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_channels().size()));
   return out;
 }
 

@@ -48,7 +48,7 @@ struct Tick {
 
 Tick TickOnce(Controller& controller, const Observation& observation, const ReferencePoint& reference) {
   Tick tick;
-  tick.names = controller.diagnostic_names();
+  for (const ChannelSpec& channel : controller.diagnostic_channels()) tick.names.push_back(channel.name);
   tick.out.command = Eigen::VectorXd::Zero(2);
   tick.out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(tick.names.size()));
   controller.Compute({observation, reference}, tick.out);

@@ -61,7 +61,7 @@ FirstTick ComputeFirstTick(RmpcController& controller) {
   tick.reference = PaperReference()->At(0.0);
   controller.Reset(tick.observation, tick.reference);
   tick.out.command = Eigen::VectorXd::Zero(2);
-  tick.out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_names().size()));
+  tick.out.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controller.diagnostic_channels().size()));
   controller.Compute({tick.observation, tick.reference}, tick.out);
   return tick;
 }

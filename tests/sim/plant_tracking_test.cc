@@ -71,7 +71,7 @@ class ConstantCommand final : public Controller {
   std::string type() const override { return "constant"; }
   double period() const override { return 0; }
   int command_size() const override { return 1; }
-  std::vector<std::string> diagnostic_names() const override { return {"marker"}; }
+  std::vector<ChannelSpec> diagnostic_channels() const override { return {{"marker", "1"}}; }
   void Reset(const Observation&, const ReferencePoint&) override {}
   void Compute(const ControllerInput&, ControllerOutput& out) override {
     out.command[0] = 0.5;

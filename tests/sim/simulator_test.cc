@@ -31,7 +31,7 @@ class RampController final : public Controller {
   std::string type() const override { return "ramp"; }
   double period() const override { return period_; }
   int command_size() const override { return 2; }
-  std::vector<std::string> diagnostic_names() const override { return {"calls"}; }
+  std::vector<ChannelSpec> diagnostic_channels() const override { return {{"calls", "1", "Compute calls so far"}}; }
   void Reset(const Observation&, const ReferencePoint&) override { calls = 0; }
   void Compute(const ControllerInput& in, ControllerOutput& out) override {
     ++calls;
@@ -138,9 +138,9 @@ TEST(Simulation, LayoutNamesPlantInputsReferenceErrorsAndDiagnostics) {
   const std::vector<std::string> expected = {"t",   "x",     "y",     "theta", "u0",      "u1",   "x_ref", "y_ref",
                                              "theta_ref", "v_ref", "omega_ref", "x_e", "y_e", "theta_e", "calls"};
   EXPECT_EQ(names, expected);
-  // Each channel's unit from the same table; the test controller's diagnostic declares none.
+  // Each channel's unit from the same table, the diagnostic's from the controller's declaration.
   const std::vector<std::string> units = {"s", "m", "m", "rad", "m/s", "rad/s", "m",  "m",
-                                          "rad", "m/s", "rad/s", "m", "m", "rad", ""};
+                                          "rad", "m/s", "rad/s", "m", "m", "rad", "1"};
   EXPECT_EQ(h.simulation->layout().units, units);
 }
 

@@ -63,7 +63,7 @@ class TestController final : public Controller {
   std::string type() const override { return open_loop_ ? "constant" : "tracker"; }
   double period() const override { return params_.value("period", 0.0); }
   int command_size() const override { return command_size_; }
-  std::vector<std::string> diagnostic_names() const override { return {"ticks"}; }
+  std::vector<ChannelSpec> diagnostic_channels() const override { return {{"ticks", "1"}}; }
   void Reset(const Observation&, const ReferencePoint&) override { ticks_ = 0; }
   void Compute(const ControllerInput& in, ControllerOutput& out) override {
     out.diagnostics[0] = static_cast<double>(++ticks_);
