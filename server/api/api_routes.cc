@@ -255,7 +255,8 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "turn the run's scenario with its final gains into a new (stored) preset", {},
        "{\"name\": preset name, \"description\": text}", {201, 400, 404, 409}},
       {http::verb::get, "/api/runs/{id}/export", &HandleExportRun, false,
-       "the whole run as one JSON document: record, manifest, events, every sample", {"format"}, nullptr, {200, 400, 404}},
+       "the whole run as one JSON document (record, manifest, events, every sample) or, with format=mcap, as an MCAP "
+       "file for Foxglove/Lichtblick (docs/foxglove.md)", {"format"}, nullptr, {200, 400, 404}},
       {http::verb::post, "/api/batches", &HandleCreateBatch, true,
        "start a batch: base scenario x grid | random | lhs | list over declared parameters x seeds", {},
        "see docs/research-api.md", {201, 400, 429}},

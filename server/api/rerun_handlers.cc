@@ -13,6 +13,7 @@
 #include "server/api/series_stream.h"
 #include "server/api/writable_store.h"
 #include "server/common/json_response.h"
+#include "server/foxglove/mcap_export.h"
 #include "server/research/batch_manager.h"
 #include "server/research/compare.h"
 #include "server/research/golden_check.h"
@@ -102,9 +103,9 @@ Response HandlePromote(const ApiContext& context, const RouteRequest& request) {
 
 Response HandleExportRun(const ApiContext& context, const RouteRequest& request) {
   const std::string format = request.Query("format").value_or("json");
-  if (format != "json")
-    throw ApiError(http::status::bad_request, "invalid_parameter", "format must be json, got " + Quoted(format), "format",
-                   "CSV: GET /api/runs/{id}/series?format=csv");
+  if (format != "json" && format != "mcap")
+    throw ApiError(http::status::bad_request, "invalid_parameter", "format must be json or mcap, got " + Quoted(format),
+                   "format", "CSV: GET /api/runs/{id}/series?format=csv");
   const std::int64_t id = ParseRunId(request.Param("id"));
   Store& store = RequireStore(context);
   RunRecord run = RequireRun(store, id);
@@ -112,6 +113,22 @@ Response HandleExportRun(const ApiContext& context, const RouteRequest& request)
   // never held whole.
   std::optional<SeriesPlan> plan = store.PlanSeries(id, SeriesQuery{});
   if (!plan) throw RunNotFoundError(id);
+  if (format == "mcap") {
+    // The MCAP file of server/foxglove/mcap_export.h, piece by piece as the JSON export.
+    class McapBody final : public BodyProducer {
+     public:
+      McapBody(Store& s, RunRecord r, SeriesPlan p) : export_(s, std::move(r), std::move(p)) {}
+      std::optional<std::string> Next() override { return export_.Next(); }
+      std::size_t peak_bytes() const override { return export_.peak_bytes(); }
+
+     private:
+      McapRunExport export_;
+    };
+    Response head{http::status::ok, 11};
+    head.set(http::field::content_type, "application/octet-stream");
+    head.set(http::field::content_disposition, "attachment; filename=\"" + McapFileName(id) + "\"");
+    return StreamOrBuffer(std::move(head), std::make_shared<McapBody>(store, std::move(run), std::move(*plan)));
+  }
   Response head = JsonTextResponse(http::status::ok, {});
   head.set(http::field::content_disposition, "inline; filename=\"run-" + std::to_string(id) + ".json\"");
   return StreamOrBuffer(std::move(head), MakeExportProducer(store, std::move(run), std::move(*plan)));
