@@ -27,7 +27,16 @@ int Index(const std::vector<std::string>& names, const std::string& name) {
   return it == names.end() ? -1 : static_cast<int>(it - names.begin());
 }
 
-std::string Prefix(std::size_t robot) { return robot == 0 ? "" : "r" + std::to_string(robot) + "_"; }
+// `head` k `tail`, appended piece by piece: GCC 12 at -O3 warns falsely (-Wrestrict) on
+// "literal" + std::to_string(k) once inlined here.
+std::string Numbered(const char* head, std::size_t k, const char* tail = "") {
+  std::string out(head);
+  out += std::to_string(k);
+  out += tail;
+  return out;
+}
+
+std::string Prefix(std::size_t robot) { return robot == 0 ? std::string() : Numbered("r", robot, "_"); }
 
 // The reference's path over the run, or empty when it cannot be built from the scenario (a
 // reference type this build does not know, parameters it refuses).
@@ -72,7 +81,7 @@ ScenePlan MakeScenePlan(const json& scenario, const std::vector<std::string>& na
     const std::string p = Prefix(k);
     if (!has(p + "x") || !has(p + "y")) break;
     ScenePlan::Robot robot{Index(names, p + "x"), Index(names, p + "y"), Index(names, p + "theta"),
-                           "robot_" + std::to_string(k),
+                           Numbered("robot_", k),
                            ColorFromHex(k == 0 ? kLeadColor : kFollowerColors[(k - 1) % std::size(kFollowerColors)])};
     plan.robots.push_back(robot);
     plan.trails.push_back({"trail/" + robot.frame, robot.x, robot.y, -1, robot.color, 0.01});
