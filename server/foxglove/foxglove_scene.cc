@@ -61,6 +61,8 @@ std::vector<Eigen::Vector2d> SampleReferencePath(const json& scenario) {
   return path;
 }
 
+double Micro(double value) { return std::isfinite(value) ? std::round(value * 1e6) / 1e6 : value; }
+
 double Number(const json& object, const char* key, double fallback) {
   auto it = object.find(key);
   return it != object.end() && it->is_number() ? it->get<double>() : fallback;
@@ -148,8 +150,8 @@ std::uint64_t SimulatedTimeNs(double t) {
 json SceneTime(std::uint64_t ns) { return {{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}}; }
 
 json ScenePose(double x, double y, double z, double yaw) {
-  return {{"position", {{"x", x}, {"y", y}, {"z", z}}},
-          {"orientation", {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(yaw / 2)}, {"w", std::cos(yaw / 2)}}}};
+  return {{"position", {{"x", Micro(x)}, {"y", Micro(y)}, {"z", Micro(z)}}},
+          {"orientation", {{"x", 0.0}, {"y", 0.0}, {"z", Micro(std::sin(yaw / 2))}, {"w", Micro(std::cos(yaw / 2))}}}};
 }
 
 json SceneEntity(std::uint64_t ns, const std::string& frame_id, const std::string& id, bool frame_locked) {
@@ -171,9 +173,11 @@ json SceneEntity(std::uint64_t ns, const std::string& frame_id, const std::strin
           {"models", json::array()}};
 }
 
-json SceneColorJson(const SceneColor& color) { return {{"r", color.r}, {"g", color.g}, {"b", color.b}, {"a", color.a}}; }
+json SceneColorJson(const SceneColor& color) {
+  return {{"r", Micro(color.r)}, {"g", Micro(color.g)}, {"b", Micro(color.b)}, {"a", Micro(color.a)}};
+}
 
-json ScenePoint(double x, double y, double z) { return {{"x", x}, {"y", y}, {"z", z}}; }
+json ScenePoint(double x, double y, double z) { return {{"x", Micro(x)}, {"y", Micro(y)}, {"z", Micro(z)}}; }
 
 json SceneLine(json points, const SceneColor& color, double thickness, int type) {
   return {{"type", type},

@@ -26,9 +26,9 @@
 
 namespace wmrlab {
 
-inline constexpr std::size_t kTrailBlockPoints = 32;
+inline constexpr std::size_t kTrailBlockPoints = 16;
 // Points of the static reference path, sampled evenly over the scenario's duration.
-inline constexpr std::size_t kReferencePathPoints = 2000;
+inline constexpr std::size_t kReferencePathPoints = 1000;
 
 struct SceneColor {
   double r = 0, g = 0, b = 0, a = 1;
@@ -71,7 +71,9 @@ ScenePlan MakeScenePlan(const nlohmann::json& scenario, const std::vector<std::s
 // of a sample's messages and the timestamps inside them.
 std::uint64_t SimulatedTimeNs(double t);
 
-// foxglove.SceneEntity JSON pieces.
+// foxglove.SceneEntity JSON pieces. Their coordinates are rounded to 1 µm (and quaternions to
+// 1e-6): far below what a 3D panel can show, and about half the text of a double's 17 digits.
+// /state keeps every value exact.
 nlohmann::json SceneTime(std::uint64_t ns);
 nlohmann::json ScenePose(double x, double y, double z, double yaw);
 nlohmann::json SceneEntity(std::uint64_t ns, const std::string& frame_id, const std::string& id, bool frame_locked = false);

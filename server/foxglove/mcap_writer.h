@@ -51,7 +51,7 @@ class McapWriter {
  public:
   using Sink = std::function<void(std::string_view bytes)>;
   struct Options {
-    std::size_t chunk_bytes = std::size_t{1} << 20;  // a chunk is closed once its records reach this
+    std::size_t chunk_bytes = std::size_t{256} << 10;  // a chunk is closed once its records reach this
     std::string profile;                             // "" = none of the well-known profiles
     std::string library = "wmrlab";
   };

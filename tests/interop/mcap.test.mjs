@@ -19,8 +19,8 @@ import Ajv2020 from 'ajv/dist/2020.js';
 import { binary, startServer } from './server.mjs';
 
 const PRESETS = [
-  { preset: 'rmpc-kinematic', overrides: { '/duration': 6, '/realtime_factor': 0 }, robots: 1 },
-  { preset: 'formation-line', overrides: { '/duration': 4, '/realtime_factor': 0 }, robots: 2 },
+  { preset: 'rmpc-kinematic', overrides: { '/duration': 20, '/realtime_factor': 0 }, robots: 1 },
+  { preset: 'formation-line', overrides: { '/duration': 12, '/realtime_factor': 0 }, robots: 2 },
   { preset: 'wmm-helix', overrides: { '/duration': 2, '/realtime_factor': 0 }, robots: 1 },
 ];
 
@@ -47,7 +47,7 @@ async function httpExport(id) {
 }
 
 function cliExport(id, out) {
-  const result = spawnSync(binary, ['export', String(id), '--format', 'mcap', '--db', server.db, '--out', out], { encoding: 'buffer' });
+  const result = spawnSync(binary, ['export', String(id), '--format', 'mcap', '--db', server.db, '--out', out], { encoding: 'buffer', maxBuffer: 1 << 30 });
   assert.equal(result.status, 0, `wmrlab export: ${result.stderr}`);
   return out === '-' ? new Uint8Array(result.stdout) : new Uint8Array(fs.readFileSync(out));
 }

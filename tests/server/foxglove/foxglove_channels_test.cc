@@ -133,7 +133,7 @@ TEST(FoxgloveChannels, StaticSceneHasTheReferencePathAndFrameLockedBodies) {
   EXPECT_EQ(path.at("id"), "reference/path");
   const json& points = path.at("lines")[0].at("points");
   EXPECT_EQ(points.size(), kReferencePathPoints);
-  for (const auto& p : points) EXPECT_NEAR(std::hypot(p.at("x").get<double>(), p.at("y").get<double>()), 1.0, 1e-9);
+  for (const auto& p : points) EXPECT_NEAR(std::hypot(p.at("x").get<double>(), p.at("y").get<double>()), 1.0, 2e-6);  // rounded to 1 µm
   const json& body = update.at("entities")[1];
   EXPECT_EQ(body.at("frame_id"), "robot_0");
   EXPECT_TRUE(body.at("frame_locked").get<bool>());
