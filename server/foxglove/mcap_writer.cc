@@ -65,6 +65,18 @@ void StringMap(std::string& out, const std::map<std::string, std::string>& map) 
   out += body;
 }
 
+// A Map<uint16, uint64> (channel id to a count or an offset) from (key, value) pairs.
+template <class Pairs>
+void ChannelMap(std::string& out, const Pairs& pairs, const char* what) {
+  std::string body;
+  for (const auto& [channel, value] : pairs) {
+    U16(body, channel);
+    U64(body, value);
+  }
+  U32(out, Length32(body.size(), what));
+  out += body;
+}
+
 }  // namespace
 
 void Crc32::Update(std::string_view bytes) {
@@ -238,8 +250,8 @@ void McapWriter::Finish() {
     std::uint64_t start, length;
   };
   std::vector<Group> groups;
-  auto summary_record = [&](std::uint8_t opcode, const std::string& body) {
-    if (groups.empty() || groups.back().opcode != opcode) groups.push_back({opcode, position_, 0});
+  // Every record from here to the footer counts in the summary CRC.
+  auto emit_summary = [&](std::uint8_t opcode, const std::string& body) {
     std::string head;
     U8(head, opcode);
     U64(head, body.size());
@@ -247,6 +259,10 @@ void McapWriter::Finish() {
     summary_crc.Update(body);
     Emit(head, false);
     Emit(body, false);
+  };
+  auto summary_record = [&](std::uint8_t opcode, const std::string& body) {
+    if (groups.empty() || groups.back().opcode != opcode) groups.push_back({opcode, position_, 0});
+    emit_summary(opcode, body);
     groups.back().length = position_ - groups.back().start;
   };
   for (const auto& body : schema_records_) summary_record(kSchema, body);
@@ -261,13 +277,7 @@ void McapWriter::Finish() {
     U32(body, statistics_.chunk_count);
     U64(body, statistics_.message_start_time);
     U64(body, statistics_.message_end_time);
-    std::string counts;
-    for (const auto& [channel, count] : statistics_.channel_message_counts) {
-      U16(counts, channel);
-      U64(counts, count);
-    }
-    U32(body, Length32(counts.size(), "the message counts"));
-    body += counts;
+    ChannelMap(body, statistics_.channel_message_counts, "the message counts");
     summary_record(kStatistics, body);
   }
   for (const auto& entry : chunk_index_) {
@@ -276,13 +286,7 @@ void McapWriter::Finish() {
     U64(body, entry.end_time);
     U64(body, entry.offset);
     U64(body, entry.length);
-    std::string offsets;
-    for (const auto& [channel, offset] : entry.message_index_offsets) {
-      U16(offsets, channel);
-      U64(offsets, offset);
-    }
-    U32(body, Length32(offsets.size(), "the message index offsets"));
-    body += offsets;
+    ChannelMap(body, entry.message_index_offsets, "the message index offsets");
     U64(body, entry.message_index_length);
     String(body, "");
     U64(body, entry.records_size);  // compressed size = uncompressed size: no compression
@@ -303,13 +307,7 @@ void McapWriter::Finish() {
     U8(body, group.opcode);
     U64(body, group.start);
     U64(body, group.length);
-    std::string head;
-    U8(head, kSummaryOffset);
-    U64(head, body.size());
-    summary_crc.Update(head);
-    summary_crc.Update(body);
-    Emit(head, false);
-    Emit(body, false);
+    emit_summary(kSummaryOffset, body);
   }
 
   std::string footer;

@@ -1,11 +1,12 @@
 // What the interop tests share: the built `wmrlab serve` (WMRLAB_BINARY, default build/wmrlab)
-// on a free port (--port 0, the port read from its "listening on" line) with a scratch store,
-// ready once GET /api/health answers; JSON helpers that send the token; a run taken to its end;
-// and stop(), which ends the server and removes the scratch directory.
+// on a free port with a scratch store, ready once GET /api/health answers; JSON helpers that
+// send the token; a run taken to its end; and stop(), which ends the server and removes the
+// scratch directory.
 
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
+import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -14,21 +15,15 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 export const repo = path.resolve(here, '..', '..');
 export const binary = path.resolve(repo, process.env.WMRLAB_BINARY || 'build/wmrlab');
 
-function waitForListening(child, log, timeoutMs) {
+// A port nobody listens on now: the kernel's pick for a listener closed at once. (Another
+// process could take it before the server does; the health wait below then fails clearly.)
+function freePort() {
   return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`server did not start within ${timeoutMs} ms:\n${log.text}`)), timeoutMs);
-    child.stdout.on('data', (chunk) => {
-      log.text += chunk;
-      const match = /listening on (http:\/\/[^\s/]+)\//.exec(log.text);
-      if (match) {
-        clearTimeout(timer);
-        resolve(match[1]);
-      }
-    });
-    child.stderr.on('data', (chunk) => (log.text += chunk));
-    child.on('exit', (code) => {
-      clearTimeout(timer);
-      reject(new Error(`server exited with ${code}:\n${log.text}`));
+    const probe = net.createServer();
+    probe.once('error', reject);
+    probe.listen(0, '127.0.0.1', () => {
+      const { port } = probe.address();
+      probe.close(() => resolve(port));
     });
   });
 }
@@ -51,19 +46,15 @@ export async function startServer({ token = '', args = [] } = {}) {
   const scratch = fs.mkdtempSync(path.join(os.tmpdir(), 'wmrlab-interop-'));
   const db = path.join(scratch, 'data', 'wmrlab.db');
   const log = { text: '' };
-  const child = spawn(binary, ['serve', '--port', '0', '--db', db, ...args], {
+  const port = await freePort();
+  const base = `http://127.0.0.1:${port}`;
+  const child = spawn(binary, ['serve', '--port', String(port), '--db', db, ...args], {
     cwd: repo,
     env: { ...process.env, WMRLAB_TOKEN: token },
     stdio: ['ignore', 'pipe', 'pipe'],
   });
-  let base;
-  try {
-    base = await waitForListening(child, log, 20000);
-  } catch (error) {
-    child.kill('SIGKILL');
-    fs.rmSync(scratch, { recursive: true, force: true });
-    throw error;
-  }
+  child.stdout.on('data', (chunk) => (log.text += chunk));
+  child.stderr.on('data', (chunk) => (log.text += chunk));
   const auth = token ? { Authorization: `Bearer ${token}` } : {};
   const server = {
     base,
@@ -111,6 +102,7 @@ export async function startServer({ token = '', args = [] } = {}) {
   };
   try {
     await until('GET /api/health', async () => {
+      if (child.exitCode !== null) throw new Error(`wmrlab serve exited with ${child.exitCode}:\n${log.text}`);
       try {
         return (await fetch(`${base}/api/health`)).ok;
       } catch {
@@ -119,7 +111,7 @@ export async function startServer({ token = '', args = [] } = {}) {
     }, 20000);
   } catch (error) {
     await server.stop();
-    throw error;
+    throw new Error(`${error.message}\n${log.text}`);
   }
   return server;
 }

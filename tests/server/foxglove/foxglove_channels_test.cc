@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -26,10 +27,10 @@ std::vector<std::string> Topics(const FoxgloveChannelSet& set) {
   return topics;
 }
 
-const FoxgloveMessage* Find(const std::vector<FoxgloveMessage>& messages, std::size_t channel) {
+const FoxgloveMessage& Find(const std::vector<FoxgloveMessage>& messages, std::size_t channel) {
   for (const auto& message : messages)
-    if (message.channel == channel) return &message;
-  return nullptr;
+    if (message.channel == channel) return message;
+  throw std::runtime_error("no message on channel " + std::to_string(channel));
 }
 
 TEST(FoxgloveChannels, OneRobotHasTheFiveTopicsWithJsonSchemas) {
@@ -71,14 +72,14 @@ TEST(FoxgloveChannels, ASampleGivesOneMessagePerChannelAtItsSimulatedTime) {
   ASSERT_EQ(messages.size(), 4u);  // tf, pose, scene, state
   for (const auto& message : messages) EXPECT_EQ(message.log_time_ns, 1250000000u);
 
-  const json state = json::parse(Find(messages, set->state_channel())->payload);
+  const json state = json::parse(Find(messages, set->state_channel()).payload);
   EXPECT_EQ(state.at("x").get<double>(), x);  // bit for bit: shortest round-trip text
   EXPECT_EQ(state.at("y").get<double>(), y);
   EXPECT_TRUE(state.at("solver_cost").is_null());
   EXPECT_EQ(state.begin().key(), "solver_cost");  // (nlohmann sorts keys; the text keeps the layout order)
-  EXPECT_EQ(Find(messages, set->state_channel())->payload.rfind("{\"t\":1.25,", 0), 0u);
+  EXPECT_EQ(Find(messages, set->state_channel()).payload.rfind("{\"t\":1.25,", 0), 0u);
 
-  const json tf = json::parse(Find(messages, set->tf_channel())->payload);
+  const json tf = json::parse(Find(messages, set->tf_channel()).payload);
   ASSERT_EQ(tf.at("transforms").size(), 1u);
   const json& transform = tf.at("transforms")[0];
   EXPECT_EQ(transform.at("parent_frame_id"), "world");
@@ -88,7 +89,7 @@ TEST(FoxgloveChannels, ASampleGivesOneMessagePerChannelAtItsSimulatedTime) {
   EXPECT_NEAR(transform.at("rotation").at("z").get<double>(), std::sin(theta / 2), 1e-15);
   EXPECT_NEAR(transform.at("rotation").at("w").get<double>(), std::cos(theta / 2), 1e-15);
 
-  const json pose = json::parse(Find(messages, set->pose_channel(0))->payload);
+  const json pose = json::parse(Find(messages, set->pose_channel(0)).payload);
   EXPECT_EQ(pose.at("frame_id"), "world");
   EXPECT_EQ(pose.at("pose").at("position").at("y").get<double>(), y);
 }
@@ -104,7 +105,7 @@ TEST(FoxgloveChannels, TrailsComeInJoinedBlocksOfBoundedSize) {
     std::vector<FoxgloveMessage> messages;
     const double t = 0.01 * static_cast<double>(i);
     encoder.SampleMessages(std::vector<double>{t, t, 2 * t, 0.0}, {}, messages);
-    const json scene = json::parse(Find(messages, set->scene_channel())->payload);
+    const json scene = json::parse(Find(messages, set->scene_channel()).payload);
     for (const auto& entity : scene.at("entities")) {
       const std::string id = entity.at("id");
       if (id.rfind("trail/robot_0/", 0) != 0) continue;
@@ -153,8 +154,8 @@ TEST(FoxgloveChannels, AGroupHasARobotPerFollowerAndItsFormationLinks) {
   FoxgloveSampleEncoder encoder(set);
   std::vector<FoxgloveMessage> messages;
   encoder.SampleMessages(std::vector<double>{0.5, 0.0, 0.0, 0.0, 0.1, -0.6, 0.0, 0.1}, {}, messages);
-  EXPECT_EQ(json::parse(Find(messages, set->tf_channel())->payload).at("transforms").size(), 2u);
-  const json scene = json::parse(Find(messages, set->scene_channel())->payload);
+  EXPECT_EQ(json::parse(Find(messages, set->tf_channel()).payload).at("transforms").size(), 2u);
+  const json scene = json::parse(Find(messages, set->scene_channel()).payload);
   const json* formation = nullptr;
   for (const auto& entity : scene.at("entities"))
     if (entity.at("id") == "formation") formation = &entity;
@@ -195,7 +196,7 @@ TEST(FoxgloveChannels, TheHorizonIsDrawnWhileGivenThenDeleted) {
   auto scene_of = [&](std::span<const Eigen::Vector3d> predicted) {
     std::vector<FoxgloveMessage> messages;
     encoder.SampleMessages(std::vector<double>{0, 0, 0, 0}, predicted, messages);
-    return json::parse(Find(messages, set->scene_channel())->payload);
+    return json::parse(Find(messages, set->scene_channel()).payload);
   };
   const json with = scene_of(horizon);
   bool drawn = false;
