@@ -57,9 +57,10 @@ struct McapRunExport::State {
   std::unique_ptr<FoxgloveSampleEncoder> encoder;
   std::vector<std::uint16_t> channel_ids;
   std::vector<std::vector<double>> columns;
-  std::vector<double> row;
+  std::vector<double> values;  // one sample, in plan.channels order
   std::vector<FoxgloveMessage> messages;
   std::size_t next_chunk = 0;
+  std::size_t rows = 0, row = 0;  // the group read into `columns`, and the next sample of it
   bool static_sent = false;
   bool finished = false;
 
@@ -90,8 +91,10 @@ struct McapRunExport::State {
     writer->AddMessage(channel_ids[message.channel], message.log_time_ns, message.log_time_ns, message.payload);
   }
 
-  // One group of store chunks: every channel's values, then the samples' messages.
-  std::size_t Piece() {
+  bool more() const { return row < rows || next_chunk < plan.chunks.size(); }
+
+  // The next group of store chunks: every channel's values (at most about piece_samples rows).
+  std::size_t ReadGroup() {
     const std::size_t first = next_chunk;
     std::size_t samples = 0;
     while (next_chunk < plan.chunks.size() && (next_chunk == first || samples + plan.chunks[next_chunk].take <= piece_samples))
@@ -104,15 +107,26 @@ struct McapRunExport::State {
       if (columns[c].size() != samples) throw StoreError("run " + std::to_string(run.id) + ": a channel's samples changed while exported");
       held += columns[c].capacity() * sizeof(double);
     }
-    row.resize(columns.size());
-    for (std::size_t i = 0; i < samples; ++i) {
-      for (std::size_t c = 0; c < columns.size(); ++c) row[c] = columns[c][i];
+    rows = samples;
+    row = 0;
+    return held;
+  }
+
+  // Samples' messages until the writer handed on about kMcapPieceBytes (or the group ends): the
+  // text is a few hundred times the size of the values, so a piece is cut by its bytes.
+  std::size_t Piece() {
+    std::size_t held = 0;
+    if (row == rows) held = ReadGroup();
+    else for (const auto& column : columns) held += column.capacity() * sizeof(double);
+    values.resize(columns.size());
+    for (; row < rows && pending.size() < kMcapPieceBytes; ++row) {
+      for (std::size_t c = 0; c < columns.size(); ++c) values[c] = columns[c][row];
       if (!static_sent) {
-        Write(encoder->StaticMessage(SimulatedTimeNs(row[static_cast<std::size_t>(channels->time_index())])));
+        Write(encoder->StaticMessage(SimulatedTimeNs(values[static_cast<std::size_t>(channels->time_index())])));
         static_sent = true;
       }
       messages.clear();
-      encoder->SampleMessages(row, {}, messages);
+      encoder->SampleMessages(values, {}, messages);
       for (const auto& message : messages) Write(message);
     }
     return held;
@@ -134,7 +148,7 @@ std::optional<std::string> McapRunExport::Next() {
   std::size_t held = 0;
   if (!s.writer) {
     s.Begin();
-  } else if (s.next_chunk < s.plan.chunks.size()) {
+  } else if (s.more()) {
     held = s.Piece();
   } else {
     if (!s.static_sent) s.Write(s.encoder->StaticMessage(0));  // a run without samples

@@ -3,8 +3,9 @@
 // server/foxglove/foxglove_channels.h, produced piece by piece so that a run of millions of
 // samples is never held whole: each piece reads a few of the store's chunks of every channel
 // (Store::ReadSeriesChunks, its own short read, no snapshot held between pieces), encodes their
-// samples and hands on the MCAP bytes the writer completed. Held at once: the columns of one
-// piece (at most about piece_values doubles), the writer's open chunk and the bytes of one piece.
+// samples and hands on the MCAP bytes the writer completed, about kMcapPieceBytes at a time.
+// Held at once: the columns of one read (at most about piece_values doubles), the writer's open
+// chunk and the bytes of one piece.
 //
 // File layout: Header; the schemas and channels; Metadata records "run" (id, name, preset,
 // controller, status, sample_count, ...), "scenario" ({"json": the run's scenario}) and
@@ -22,8 +23,10 @@
 
 namespace wmrlab {
 
-// Sample values one piece reads at most (unless one store chunk of every channel is larger).
+// Sample values read from the store at once (unless one store chunk of every channel is larger).
 inline constexpr std::size_t kMcapPieceValues = std::size_t{64} << 10;
+// A piece handed on is cut once the writer has completed this many bytes for it.
+inline constexpr std::size_t kMcapPieceBytes = std::size_t{1} << 20;
 
 class McapRunExport {
  public:
