@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -66,7 +67,10 @@ int main(int argc, char** argv) {
     nlohmann::json scenario = wmrlab::PresetLibrary(wmrlab::FindPresetsDirectory()).Load(preset);
     const double dt = scenario.value("dt", 0.001);
     const double rate = scenario.contains("record") ? scenario["record"].value("rate", 0.0) : 0.0;
-    const double period = rate > 0 ? std::max(1.0 / rate, dt) : dt;
+    // rate 0 records one sample per control tick (the controller's period, or dt when it has none).
+    const nlohmann::json& controller = scenario["controller"]["params"];
+    const double tick = controller.is_object() ? controller.value("period", 0.0) : 0.0;
+    const double period = rate > 0 ? std::max(1.0 / rate, dt) : std::max(tick, dt);
     scenario["duration"] = std::min(86400.0, wanted * period);
     scenario["realtime_factor"] = 0;
     run_id = runs.Submit(scenario, preset).id;
@@ -83,15 +87,18 @@ int main(int argc, char** argv) {
   const auto samples = static_cast<double>(run.sample_count);
   const std::uintmax_t store_bytes = SizeOr0(db) + SizeOr0(db + "-wal");
 
-  std::vector<double> rates, seconds;
+  std::vector<double> rates, seconds, cpu_rates;
   std::uint64_t mcap_bytes = 0, messages = 0;
   std::size_t peak = 0;
   for (int r = 0; r < repeats; ++r) {
     const auto begin = Clock::now();
+    const std::clock_t cpu_begin = std::clock();
     wmrlab::McapRunExport mcap(store, run, *store.PlanSeries(run_id, wmrlab::SeriesQuery{}));
     std::uint64_t bytes = 0;
     while (auto piece = mcap.Next()) bytes += piece->size();
     const double s = std::chrono::duration<double>(Clock::now() - begin).count();
+    const double cpu = static_cast<double>(std::clock() - cpu_begin) / CLOCKS_PER_SEC;
+    cpu_rates.push_back(samples / std::max(cpu, 1e-9));
     seconds.push_back(s);
     rates.push_back(samples / s);
     mcap_bytes = bytes;
@@ -106,6 +113,8 @@ int main(int argc, char** argv) {
   std::printf("MCAP export throughput: median %.0f samples/s, p99 (slow tail) %.0f samples/s over %d repeats "
               "(median %.3f s per export)\n",
               median_rate, p99_rate, repeats, Quantile(seconds, 0.5));
+  std::printf("per CPU second of the exporting thread (the machine is shared): median %.0f samples/s\n",
+              Quantile(cpu_rates, 0.5));
   std::printf("size per million samples: MCAP %.1f MB, SQLite store %.1f MB (MCAP / store = %.1f x)\n",
               static_cast<double>(mcap_bytes) * per_million / 1e6, static_cast<double>(store_bytes) * per_million / 1e6,
               static_cast<double>(mcap_bytes) / static_cast<double>(std::max<std::uintmax_t>(store_bytes, 1)));
@@ -117,6 +126,7 @@ int main(int argc, char** argv) {
                         {"messages", messages},
                         {"repeats", repeats},
                         {"export_samples_per_s", {{"median", median_rate}, {"p99", p99_rate}}},
+                        {"export_samples_per_cpu_s", {{"median", Quantile(cpu_rates, 0.5)}}},
                         {"mcap_bytes", mcap_bytes},
                         {"store_bytes", store_bytes},
                         {"mcap_bytes_per_million_samples", static_cast<double>(mcap_bytes) * per_million},
