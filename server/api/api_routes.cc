@@ -331,8 +331,10 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "turn the run's scenario with its final gains into a new (stored) preset", {}, "PromoteRequest",
        {201, 400, 409, 507}, "Promoted"},
       {verb::get, "/api/runs/{id}/export", &HandleExportRun, false,
-       "the whole run as one JSON document: record, manifest, events, every sample (streamed)",
-       {Choice("format", {"json"}, "json", "json")}, "", {200, 400}, "RunExport"},
+       "the whole run as one JSON document (record, manifest, events, every sample) or, with format=mcap, as an MCAP "
+       "file for Foxglove/Lichtblick (docs/foxglove.md); streamed either way",
+       {Choice("format", {"json", "mcap"}, "json", "json, or mcap (application/octet-stream)")}, "", {200, 400},
+       "RunExport", {"application/octet-stream"}},
       {verb::post, "/api/batches", &HandleCreateBatch, true,
        "start a batch: base scenario x grid | random | lhs | list over declared parameters x seeds", {}, "BatchSpec",
        {201, 400, 429, 503, 507}, "BatchCreated"},
