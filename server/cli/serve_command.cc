@@ -17,6 +17,7 @@
 #include "server/api/api_routes.h"
 #include "server/api/catalog_json.h"
 #include "server/common/version.h"
+#include "server/foxglove/foxglove_server.h"
 #include "server/live/run_manager.h"
 #include "server/scenarios/preset_directory.h"
 #include "server/storage/store.h"
@@ -236,7 +237,10 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     } else {
       err << "wmrlab serve: no dashboard directory at " << options.web_root << "; serving the API only\n";
     }
-    auto router = std::make_shared<const Router>(ApiRoutes(context), ApiWebSocketRoutes(context), router_options);
+    std::vector<WebSocketRoute> websocket_routes = ApiWebSocketRoutes(context);
+    websocket_routes.push_back(FoxgloveWebSocketRoute({&runs, &store, MakeRunChannelSet, options.max_viewers_per_run,
+                                                       options.viewer_idle_timeout, CodeVersion()}));
+    auto router = std::make_shared<const Router>(ApiRoutes(context), std::move(websocket_routes), router_options);
 
     HttpServer server(options.http, router);
     server.Start();

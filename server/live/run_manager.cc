@@ -396,6 +396,14 @@ std::shared_ptr<RunBroadcaster> RunManager::Broadcaster(std::int64_t id) const {
 
 bool RunManager::IsActive(std::int64_t id) const { return Find(id) != nullptr; }
 
+std::vector<std::int64_t> RunManager::ActiveIds() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::int64_t> ids;
+  ids.reserve(active_.size());
+  for (const auto& [id, run] : active_) ids.push_back(id);
+  return ids;
+}
+
 std::size_t RunManager::active_count() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return active_.size();

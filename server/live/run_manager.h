@@ -171,6 +171,8 @@ class RunManager {
   // The live run's broadcaster, null when the run is not queued or running here.
   std::shared_ptr<RunBroadcaster> Broadcaster(std::int64_t id) const;
   bool IsActive(std::int64_t id) const;
+  // The ids of the runs queued or running here, ascending (the Foxglove endpoint advertises them).
+  std::vector<std::int64_t> ActiveIds() const;
   std::size_t active_count() const;
   // The workers research runs may use (the thread kept for interactive runs not counted).
   int workers() const { return static_cast<int>(research_workers_); }

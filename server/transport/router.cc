@@ -83,6 +83,20 @@ std::optional<Response> RefuseUnknownQuery(const std::map<std::string, std::stri
   return std::nullopt;
 }
 
+// True when the Sec-WebSocket-Protocol header(s) list `subprotocol` among their comma-separated
+// names.
+bool OffersSubprotocol(const Request& request, std::string_view subprotocol) {
+  for (const auto& field : request.equal_range(http::field::sec_websocket_protocol)) {
+    std::string_view rest = ToStd(field.value());
+    while (!rest.empty()) {
+      const std::size_t comma = rest.find(',');
+      if (Trim(rest.substr(0, comma)) == subprotocol) return true;
+      rest = comma == rest.npos ? std::string_view() : rest.substr(comma + 1);
+    }
+  }
+  return false;
+}
+
 Response FinishResponse(Response response, bool head) {
   if (!HeadersAreSafe(response))
     response = ErrorResponse(http::status::internal_server_error, "internal", "a response header was unsafe");
@@ -287,7 +301,7 @@ Response Router::Dispatch(const Request& request) const {
     response.set(http::field::allow, allow);  // method names from our own table
     return response;
   }
-  if (StartsWith(target->path, "/ws/")) {
+  {  // a plain GET of a WebSocket endpoint (/ws/runs/{id}, /foxglove)
     for (const auto& route : websocket_routes_)
       if (MatchPattern(route.pattern, target->path))
         return ErrorResponse(http::status::upgrade_required, "upgrade_required",
@@ -330,6 +344,11 @@ Router::UpgradeDecision Router::Upgrade(const Request& request) const {
     if (!has_token) {
       decision.refusal = TokenRefusal("Authorization", "this server requires a token",
                                       "pass ?token=<token> or Authorization: Bearer <token>");
+    } else if (!route.subprotocol.empty() && !OffersSubprotocol(request, route.subprotocol)) {
+      decision.refusal = ErrorResponse(http::status::bad_request, "missing_subprotocol",
+                                       "this endpoint speaks only the WebSocket subprotocol " + Quoted(route.subprotocol) +
+                                           ", and the upgrade does not offer it",
+                                       "Sec-WebSocket-Protocol", "send Sec-WebSocket-Protocol: " + route.subprotocol);
     } else if (auto refusal = RefuseUnknownQuery(target->query, route.known_query)) {
       decision.refusal = std::move(*refusal);
     } else {

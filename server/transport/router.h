@@ -71,6 +71,8 @@ struct WebSocketRoute {
   std::function<std::optional<Response>(const RouteRequest&)> accept;
   std::function<void(const std::shared_ptr<WebSocketSession>&)> on_open;
   std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view text)> on_message;
+  // Binary messages (null: ignored).
+  std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view bytes)> on_binary_message;
   std::function<void(const std::shared_ptr<WebSocketSession>&)> on_close;
   // The server is stopping: the route may queue last frames (a run viewer's final status); the
   // session then closes with "going away" once they are written (or the stop grace runs out).
@@ -80,6 +82,9 @@ struct WebSocketRoute {
   std::chrono::seconds idle_timeout{0};
   // As Route::known_query, checked before `accept`.
   std::optional<std::vector<std::string>> known_query = std::nullopt;
+  // Non-empty: the upgrade must offer this subprotocol in Sec-WebSocket-Protocol (400
+  // missing_subprotocol otherwise, after the token, before `accept`), and the answer names it.
+  std::string subprotocol;
 };
 
 struct RouterOptions {

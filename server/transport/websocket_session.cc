@@ -45,8 +45,11 @@ void WebSocketSession::Start(Request request) {
   timeouts.keep_alive_pings = true;
   if (route_.idle_timeout.count() > 0) timeouts.idle_timeout = route_.idle_timeout;
   ws_.set_option(timeouts);
-  ws_.set_option(websocket::stream_base::decorator(
-      [](websocket::response_type& response) { response.set(http::field::server, "wmrlab"); }));
+  // The route's subprotocol: Router::Upgrade accepted the upgrade only if the client offered it.
+  ws_.set_option(websocket::stream_base::decorator([subprotocol = route_.subprotocol](websocket::response_type& response) {
+    response.set(http::field::server, "wmrlab");
+    if (!subprotocol.empty()) response.set(http::field::sec_websocket_protocol, subprotocol);
+  }));
   ws_.read_message_max(read_limit_);
   // async_accept reads `request` only during this call.
   ws_.async_accept(request, beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
@@ -80,9 +83,11 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
   last_activity_ = std::chrono::steady_clock::now();
   const std::string text = beast::buffers_to_string(read_buffer_.data());
   read_buffer_.consume(read_buffer_.size());
-  if (ws_.got_text() && route_.on_message && !closing_) {
+  const bool binary = !ws_.got_text();
+  const auto& handler = binary ? route_.on_binary_message : route_.on_message;
+  if (handler && !closing_) {
     try {
-      route_.on_message(shared_from_this(), text);
+      handler(shared_from_this(), text);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "wmrlab websocket: on_message failed: %s\n", e.what());
       BeginClose(websocket::close_code::internal_error);
@@ -93,20 +98,43 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
 
 void WebSocketSession::Send(Frame frame) {
   net::post(ws_.get_executor(), [self = shared_from_this(), frame = std::move(frame)]() mutable {
-    self->Enqueue(std::move(frame));
+    self->Enqueue(std::move(frame), false);
   });
 }
 
-void WebSocketSession::Enqueue(Frame frame) {
+void WebSocketSession::SendBinary(Frame frame) {
+  net::post(ws_.get_executor(), [self = shared_from_this(), frame = std::move(frame)]() mutable {
+    self->Enqueue(std::move(frame), true);
+  });
+}
+
+void WebSocketSession::Post(std::function<void()> task) {
+  net::post(ws_.get_executor(), [self = shared_from_this(), task = std::move(task)] {
+    if (!self->finished_) task();
+  });
+}
+
+void WebSocketSession::PostAfter(std::chrono::milliseconds delay, std::function<void()> task) {
+  auto timer = std::make_shared<net::steady_timer>(ws_.get_executor(), delay);
+  // The timer holds the session only weakly: a finished connection is not kept alive by it.
+  timer->async_wait([weak = weak_from_this(), timer, task = std::move(task)](beast::error_code ec) {
+    auto self = weak.lock();
+    if (ec || !self || self->finished_) return;
+    task();
+  });
+}
+
+void WebSocketSession::Enqueue(Frame frame, bool binary) {
   if (closing_ || finished_) return;
-  if (queue_.Push(std::move(frame))) frames_dropped_.fetch_add(1, std::memory_order_relaxed);
+  if (queue_.Push(std::move(frame), binary)) frames_dropped_.fetch_add(1, std::memory_order_relaxed);
   if (open_ && !queue_.in_flight()) DoWrite();
 }
 
 void WebSocketSession::DoWrite() {
+  const bool binary = queue_.front_is_binary();
   const Frame& frame = queue_.BeginWrite();
-  ws_.text(true);
-  if (!frame->empty() && frame->back() == ':') {
+  ws_.binary(binary);
+  if (!binary && !frame->empty() && frame->back() == ':') {
     // An open frame (see server/live/broadcaster.h): completed with this viewer's loss count.
     dropped_suffix_ = std::to_string(queue_.dropped()) + "}";
     const std::array<net::const_buffer, 2> parts = {net::buffer(*frame), net::buffer(dropped_suffix_)};

@@ -6,7 +6,9 @@
 // suggested server settings (handshake and close timeouts) with keep-alive pings, so a dead peer
 // is found within the idle timeout; a route with an idle_timeout also closes a connection on
 // which no message went either way for that long (a forgotten tab on a queued run). Incoming
-// messages are capped at `read_limit` bytes. When the server stops, the route's on_server_stop
+// messages are capped at `read_limit` bytes. Frames go out as text unless sent with SendBinary;
+// incoming binary messages go to the route's on_binary_message (ignored when it has none). A
+// route with a subprotocol answers the handshake with it (Sec-WebSocket-Protocol). When the server stops, the route's on_server_stop
 // may queue last frames, and the "going away" close follows them. A frame whose text ends with ':' is an open JSON object (a
 // broadcaster's sample frame ending in `"dropped":`): the session appends its own count of
 // dropped frames and the closing brace as it writes it.
@@ -19,6 +21,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -45,6 +48,12 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   // Thread-safe: queues a text frame.
   void Send(Frame frame);
   void Send(std::string text) { Send(std::make_shared<const std::string>(std::move(text))); }
+  // Thread-safe: queues a binary frame (same queue, same drop counting).
+  void SendBinary(Frame frame);
+  // Thread-safe: runs `task` on the connection's strand (where the route's callbacks run), at
+  // once or after `delay`; not at all once the connection has finished.
+  void Post(std::function<void()> task);
+  void PostAfter(std::chrono::milliseconds delay, std::function<void()> task);
   // Thread-safe: closes with a normal-closure frame after the frame in flight.
   void Close();
   void Shutdown() override;  // on_server_stop, then closes with "going away" after its frames
@@ -65,7 +74,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void OnAccept(boost::beast::error_code ec);
   void DoRead();
   void OnRead(boost::beast::error_code ec, std::size_t bytes);
-  void Enqueue(Frame frame);
+  void Enqueue(Frame frame, bool binary);
   void DoWrite();
   void OnWrite(boost::beast::error_code ec, std::size_t bytes);
   void BeginClose(boost::beast::websocket::close_code code);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "server/api/api_routes.h"
+#include "server/foxglove/foxglove_server.h"
 #include "server/research/batch_manager.h"
 #include "server/research/tuning_manager.h"
 #include "server/storage/research_store.h"
@@ -32,6 +33,8 @@ struct TestServerOptions {
   bool static_files = false;  // serve web/ (the dashboard) for GETs outside /api/
   bool api = true;            // the API's routes (false: only the extra ones)
   bool websocket = true;      // the /ws/runs/{id} endpoint
+  bool foxglove = false;      // the /foxglove endpoint, with this channel set (null: MakeRunChannelSet)
+  RunChannelSetFactory foxglove_channels;
   std::vector<Route> extra_routes;
   std::vector<WebSocketRoute> extra_websocket_routes;
   RouterOptions router;       // token, allowed hosts
@@ -77,6 +80,10 @@ class TestServer {
     for (Route& route : options.extra_routes) routes.push_back(std::move(route));
     std::vector<WebSocketRoute> websocket_routes =
         options.api && options.websocket ? ApiWebSocketRoutes(context_) : std::vector<WebSocketRoute>{};
+    if (options.foxglove)
+      websocket_routes.push_back(FoxgloveWebSocketRoute(
+          {runs_.get(), store_.get(), options.foxglove_channels ? options.foxglove_channels : MakeRunChannelSet,
+           options.max_viewers_per_run, options.viewer_idle_timeout, options.version}));
     for (WebSocketRoute& route : options.extra_websocket_routes) websocket_routes.push_back(std::move(route));
     if (options.static_files)
       options.router.static_files = std::make_shared<const StaticFiles>(std::string(WMRLAB_SOURCE_DIR) + "/web");
