@@ -244,6 +244,10 @@ void FoxgloveSession::Subscribe(const FoxgloveSubscribe& message) {
       continue;
     }
     subscriptions_[entry.id] = entry.channel_id;
+    // The static entities (a scene's path, walls) go out again with the next sample, for this
+    // subscriber.
+    const auto run = runs_.find(channels_[entry.channel_id].run_id);
+    if (run != runs_.end()) run->second.first_sample = true;
   }
 }
 

@@ -71,8 +71,6 @@ struct WebSocketRoute {
   std::function<std::optional<Response>(const RouteRequest&)> accept;
   std::function<void(const std::shared_ptr<WebSocketSession>&)> on_open;
   std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view text)> on_message;
-  // Binary messages (null: ignored).
-  std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view bytes)> on_binary_message;
   std::function<void(const std::shared_ptr<WebSocketSession>&)> on_close;
   // The server is stopping: the route may queue last frames (a run viewer's final status); the
   // session then closes with "going away" once they are written (or the stop grace runs out).
@@ -85,6 +83,8 @@ struct WebSocketRoute {
   // Non-empty: the upgrade must offer this subprotocol in Sec-WebSocket-Protocol (400
   // missing_subprotocol otherwise, after the token, before `accept`), and the answer names it.
   std::string subprotocol;
+  // Binary messages (null: ignored). Last, so that positional initialisers keep their meaning.
+  std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view bytes)> on_binary_message;
 };
 
 struct RouterOptions {

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/foxglove/foxglove_protocol.h"
+#include "server/foxglove/foxglove_server.h"
 #include "server/foxglove/foxglove_session.h"
 #include "server/scenarios/presets.h"
 #include "tests/server/server_fixture.h"
@@ -143,6 +144,48 @@ TEST(FoxgloveProtocol, RefusesBadClientMessagesNamingFieldValueAndRule) {
   std::string deep(200, '[');
   deep += std::string(200, ']');
   EXPECT_NE(Refusal(deep), "");  // nesting capped before a DOM is built
+}
+
+Request UpgradeRequest(const std::string& target, const char* subprotocols) {
+  Request request{http::verb::get, target, 11};
+  request.set(http::field::host, "127.0.0.1:8080");
+  request.set(http::field::connection, "Upgrade");
+  request.set(http::field::upgrade, "websocket");
+  if (subprotocols) request.set(http::field::sec_websocket_protocol, subprotocols);
+  return request;
+}
+
+TEST(FoxgloveEndpoint, TheUpgradeMustOfferTheSubprotocolAndTheRateIsBounded) {
+  RouterOptions options;
+  options.token = "tok";
+  Router router({}, {FoxgloveWebSocketRoute({})}, options);
+  auto decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok", nullptr));
+  ASSERT_TRUE(decision.refusal);
+  EXPECT_EQ(decision.refusal->result(), http::status::bad_request);
+  const json body = json::parse(decision.refusal->body());
+  EXPECT_EQ(body["error"]["code"], "missing_subprotocol");
+  EXPECT_EQ(body["error"]["field"], "Sec-WebSocket-Protocol");
+  decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok", "json, foxglove.websocket.v2"));
+  ASSERT_TRUE(decision.refusal);
+  EXPECT_EQ(decision.refusal->result(), http::status::bad_request);
+  // The token is checked first: a stranger learns nothing about the endpoint.
+  decision = router.Upgrade(UpgradeRequest("/foxglove", "foxglove.websocket.v1"));
+  ASSERT_TRUE(decision.refusal);
+  EXPECT_EQ(decision.refusal->result(), http::status::unauthorized);
+  decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok", "json,  foxglove.websocket.v1"));
+  EXPECT_FALSE(decision.refusal);
+  ASSERT_NE(decision.route, nullptr);
+  EXPECT_EQ(decision.route->subprotocol, "foxglove.websocket.v1");
+  decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok&rate=500", "foxglove.websocket.v1"));
+  ASSERT_TRUE(decision.refusal);
+  EXPECT_EQ(json::parse(decision.refusal->body())["error"]["field"], "rate");
+  decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok&replay=1", "foxglove.websocket.v1"));
+  ASSERT_TRUE(decision.refusal);
+  EXPECT_EQ(json::parse(decision.refusal->body())["error"]["code"], "unknown_parameter");
+  // A plain GET of the endpoint says it is one.
+  Request plain{http::verb::get, "/foxglove", 11};
+  plain.set(http::field::host, "127.0.0.1:8080");
+  EXPECT_EQ(router.Handle(plain).result(), http::status::upgrade_required);
 }
 
 // A stand-in channel set: one channel "/state" whose payload is {"t": t, "x": first value}.
