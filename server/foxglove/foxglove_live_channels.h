@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
 namespace wmrlab {
@@ -24,17 +25,20 @@ struct LiveChannel {
 };
 
 struct LiveMessage {
-  std::size_t channel = 0;  // index into RunChannelSet::channels()
-  std::string payload;      // JSON text
+  std::size_t channel = 0;        // index into RunChannelSet::channels()
+  std::uint64_t log_time_ns = 0;  // simulated time: the Message Data frame's timestamp
+  std::string payload;            // JSON text
 };
 
 class RunChannelSet {
  public:
   virtual ~RunChannelSet() = default;
   virtual const std::vector<LiveChannel>& channels() const = 0;
-  // The messages of one sample row (`values` in the layout's order, time `t` in simulated s).
-  // `first` is true for the first row a connection receives (static entities go out then).
-  virtual void Messages(double t, std::span<const double> values, bool first, std::vector<LiveMessage>& out) = 0;
+  // The messages of one sample row (`values` in the layout's order; `horizon` the MPC's predicted
+  // poses when the broadcaster's frame has them). `with_static` is true for the first row a
+  // connection receives and after each new subscription: the static entities go out then too.
+  virtual void Messages(std::span<const double> values, std::span<const Eigen::Vector3d> horizon, bool with_static,
+                        std::vector<LiveMessage>& out) = 0;
 };
 
 // Builds the channel set of one run from the run as GET /api/runs/{id} shows it (with its

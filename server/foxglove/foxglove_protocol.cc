@@ -1,6 +1,5 @@
 #include "server/foxglove/foxglove_protocol.h"
 
-#include <cmath>
 #include <limits>
 
 #include "server/common/json_response.h"
@@ -119,13 +118,6 @@ std::string TimeFrame(std::uint64_t timestamp_ns) {
   frame.push_back(static_cast<char>(kFoxgloveTimeOpcode));
   AppendLittleEndian(frame, timestamp_ns, 8);
   return frame;
-}
-
-std::uint64_t SecondsToNanoseconds(double seconds) {
-  if (!std::isfinite(seconds) || seconds <= 0) return 0;
-  const double ns = std::round(seconds * 1e9);
-  if (ns >= 18446744073709551615.0) return std::numeric_limits<std::uint64_t>::max();
-  return static_cast<std::uint64_t>(ns);
 }
 
 FoxgloveClientMessage ParseFoxgloveClientMessage(std::string_view text) {

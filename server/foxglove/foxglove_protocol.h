@@ -61,9 +61,6 @@ std::string ParameterValuesMessage(const nlohmann::json& parameters, const std::
 std::string MessageDataFrame(std::uint32_t subscription_id, std::uint64_t timestamp_ns, std::string_view payload);
 std::string TimeFrame(std::uint64_t timestamp_ns);
 
-// Simulated seconds -> ns (negative or non-finite -> 0; beyond uint64 -> its maximum).
-std::uint64_t SecondsToNanoseconds(double seconds);
-
 // Client -> server.
 struct FoxgloveSubscribe {
   struct Entry {

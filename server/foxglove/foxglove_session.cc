@@ -156,19 +156,20 @@ void FoxgloveSession::OnSample(RunFeed& feed, const json& sample) {
   if (!wanted) return;
   const json& values_json = sample["values"];
   if (!values_json.is_array()) return;
-  std::vector<double> values;
-  values.reserve(values_json.size());
-  for (const json& value : values_json) values.push_back(NumberOf(value));
-  const double t = NumberOf(sample["t"]);
+  values_.clear();
+  for (const json& value : values_json) values_.push_back(NumberOf(value));
+  horizon_.clear();
+  if (auto horizon = sample.find("horizon"); horizon != sample.end() && horizon->is_array())
+    for (const json& pose : *horizon)
+      if (pose.is_array() && pose.size() == 3) horizon_.emplace_back(NumberOf(pose[0]), NumberOf(pose[1]), NumberOf(pose[2]));
   messages_.clear();
-  feed.channel_set->Messages(t, values, feed.first_sample, messages_);
+  feed.channel_set->Messages(values_, horizon_, feed.first_sample, messages_);
   feed.first_sample = false;
-  const std::uint64_t ns = SecondsToNanoseconds(t);
   for (const LiveMessage& message : messages_) {
     if (message.channel >= feed.channel_ids.size()) continue;
     const std::uint32_t channel_id = feed.channel_ids[message.channel];
     for (const auto& [subscription, channel] : subscriptions_)
-      if (channel == channel_id) output_.send_binary(MessageDataFrame(subscription, ns, message.payload));
+      if (channel == channel_id) output_.send_binary(MessageDataFrame(subscription, message.log_time_ns, message.payload));
   }
 }
 

@@ -120,6 +120,8 @@ class FoxgloveSession : public std::enable_shared_from_this<FoxgloveSession> {
   std::set<std::string> parameter_subscriptions_;
   std::uint32_t next_channel_id_ = 1;
   std::vector<LiveMessage> messages_;  // reused per sample
+  std::vector<double> values_;
+  std::vector<Eigen::Vector3d> horizon_;
   std::uint64_t dropped_reported_ = 0;
   std::chrono::steady_clock::time_point last_drop_warning_{};
   bool closed_ = false;

@@ -1,7 +1,7 @@
 // The Foxglove WebSocket protocol layer: frame encoding, client message parsing and its
 // refusals (server/foxglove/foxglove_protocol.h), and one FoxgloveSession driven without
 // sockets against a real run manager, with a stand-in channel set (the real one is
-// server/foxglove/foxglove_channels.h; tests/interop/foxglove_live.test.mjs tries the whole
+// server/foxglove/foxglove_channels.h, tested in foxglove_channels_test.cc; tests/interop/foxglove_live.test.mjs tries the whole
 // endpoint with Foxglove's own client).
 
 #include <gtest/gtest.h>
@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/foxglove/foxglove_protocol.h"
+#include "server/foxglove/foxglove_scene.h"
 #include "server/foxglove/foxglove_server.h"
 #include "server/foxglove/foxglove_session.h"
 #include "server/scenarios/presets.h"
@@ -50,15 +51,6 @@ TEST(FoxgloveProtocol, TimeFrameIsOpcodeTwoAndNanoseconds) {
   ASSERT_EQ(frame.size(), 9u);
   EXPECT_EQ(static_cast<unsigned char>(frame[0]), 0x02);
   EXPECT_EQ(ReadLittleEndian(frame, 1, 8), 1'500'000'000ull);
-}
-
-TEST(FoxgloveProtocol, SimulatedSecondsBecomeNanoseconds) {
-  EXPECT_EQ(SecondsToNanoseconds(0.0), 0u);
-  EXPECT_EQ(SecondsToNanoseconds(1.5), 1'500'000'000u);
-  EXPECT_EQ(SecondsToNanoseconds(0.01), 10'000'000u);  // rounded, not truncated (0.01 * 1e9 = 9999999.99...)
-  EXPECT_EQ(SecondsToNanoseconds(-1.0), 0u);
-  EXPECT_EQ(SecondsToNanoseconds(std::nan("")), 0u);
-  EXPECT_EQ(SecondsToNanoseconds(1e30), std::numeric_limits<std::uint64_t>::max());
 }
 
 TEST(FoxgloveProtocol, ServerMessagesHaveTheSpecsFields) {
@@ -188,12 +180,15 @@ TEST(FoxgloveEndpoint, TheUpgradeMustOfferTheSubprotocolAndTheRateIsBounded) {
   EXPECT_EQ(router.Handle(plain).result(), http::status::upgrade_required);
 }
 
-// A stand-in channel set: one channel "/state" whose payload is {"t": t, "x": first value}.
+// A stand-in channel set: one channel "/state" whose payload is {"t": the first value} (the
+// layout's "t").
 class StandInChannels : public RunChannelSet {
  public:
   const std::vector<LiveChannel>& channels() const override { return channels_; }
-  void Messages(double t, std::span<const double> values, bool /*first*/, std::vector<LiveMessage>& out) override {
-    out.push_back({0, json{{"t", t}, {"x", values.empty() ? 0.0 : values[0]}}.dump()});
+  void Messages(std::span<const double> values, std::span<const Eigen::Vector3d> /*horizon*/, bool /*with_static*/,
+                std::vector<LiveMessage>& out) override {
+    const double t = values.empty() ? 0.0 : values[0];
+    out.push_back({0, SimulatedTimeNs(t), json{{"t", t}}.dump()});
   }
 
  private:
@@ -314,7 +309,7 @@ TEST(FoxgloveSession, AdvertisesARunStreamsItsSamplesRefusesBadInputAndUnadverti
     EXPECT_GT(ns, last);
     last = ns;
     const json payload = json::parse(frame.substr(13));
-    EXPECT_EQ(SecondsToNanoseconds(payload["t"].get<double>()), ns);
+    EXPECT_EQ(SimulatedTimeNs(payload["t"].get<double>()), ns);
   }
   EXPECT_LE(last, 1'500'000'000u);
   // Ended runs are not joined again.
