@@ -86,8 +86,9 @@ std::optional<Response> RefuseUnknownQuery(const std::map<std::string, std::stri
 // True when the Sec-WebSocket-Protocol header(s) list `subprotocol` among their comma-separated
 // names.
 bool OffersSubprotocol(const Request& request, std::string_view subprotocol) {
-  for (const auto& field : request.equal_range(http::field::sec_websocket_protocol)) {
-    std::string_view rest = ToStd(field.value());
+  const auto [first, last] = request.equal_range(http::field::sec_websocket_protocol);
+  for (auto field = first; field != last; ++field) {
+    std::string_view rest = ToStd(field->value());
     while (!rest.empty()) {
       const std::size_t comma = rest.find(',');
       if (Trim(rest.substr(0, comma)) == subprotocol) return true;

@@ -82,6 +82,14 @@ function nextEvent(client, name, accept = () => true, ms = 20000) {
   });
 }
 
+async function until(check, what, ms = 20000) {
+  const deadline = Date.now() + ms;
+  while (!check()) {
+    if (Date.now() > deadline) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((resolve) => setTimeout(resolve, 20));
+  }
+}
+
 function connect(query = '') {
   const ws = new WebSocket(`ws://127.0.0.1:${server.port}/foxglove${query}`, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
   const client = new FoxgloveClient({ ws });
@@ -130,7 +138,7 @@ test('FoxgloveClient sees a live rmpc-kinematic: advertise, increasing simulated
   assert.equal(created.status, 201, JSON.stringify(created.body));
   const id = created.body.id;
   const prefix = `/run/${id}`;
-  await nextEvent(client, 'advertise', (list) => list.some((channel) => channel.topic.startsWith(`${prefix}/`)));
+  await until(() => [...channels.values()].some((channel) => channel.topic.startsWith(`${prefix}/`)), 'the run advertised');
   const byTopic = (topic) => [...channels.values()].find((channel) => channel.topic === `${prefix}${topic}`);
   const state = byTopic('/state');
   const scene = byTopic('/scene');
@@ -170,14 +178,17 @@ test('FoxgloveClient sees a live rmpc-kinematic: advertise, increasing simulated
   assert.deepEqual(refused.parameters, [{ name: `${prefix}/k1`, value: 1.2 }]);
   assert.ok(statuses.some((s) => s.level === 2 && s.message.includes(`"${prefix}/k1" = -3`)), JSON.stringify(statuses));
   client.subscribeParameterUpdates([`${prefix}/k1`]);
+  // Both listeners first: the answer and the update may arrive in one read.
+  const setAnswer = nextEvent(client, 'parameterValues', (m) => m.id === 'set1');
+  const updated = nextEvent(client, 'parameterValues', (m) => m.id === undefined);
   client.setParameters([{ name: `${prefix}/k1`, value: 1.3 }], 'set1');
-  const set = await nextEvent(client, 'parameterValues', (m) => m.id === 'set1');
+  const set = await setAnswer;
   assert.deepEqual(set.parameters, [{ name: `${prefix}/k1`, value: 1.3 }]);
-  const update = await nextEvent(client, 'parameterValues', (m) => m.id === undefined);
+  const update = await updated;
   assert.deepEqual(update.parameters, [{ name: `${prefix}/k1`, value: 1.3 }]);
 
   // The run ends: its channels are unadvertised after its last messages.
-  await nextEvent(client, 'unadvertise', (ids) => ids.includes(state.id), 30000);
+  await until(() => unadvertised.has(state.id), 'the run unadvertised', 30000);
   assert.ok(unadvertised.has(scene.id));
   client.close();
 
