@@ -8,55 +8,12 @@
 
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
-import { FoxgloveClient } from '@foxglove/ws-protocol';
+import wsProtocol from '@foxglove/ws-protocol';
 import WebSocket from 'ws';
 
-import { spawn } from 'node:child_process';
-import fs from 'node:fs';
-import os from 'node:os';
-import path from 'node:path';
-import { fileURLToPath } from 'node:url';
+const { FoxgloveClient } = wsProtocol;
 
-// A local start of the built server (until tests/interop/server.mjs is shared): a scratch store,
-// a free port, stopped with SIGTERM.
-async function startServer() {
-  const repo = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
-  const binary = path.resolve(repo, process.env.WMRLAB_BINARY || 'build/wmrlab');
-  const scratch = fs.mkdtempSync(path.join(os.tmpdir(), 'wmrlab-interop-'));
-  const child = spawn(binary, ['serve', '--port', '0', '--db', path.join(scratch, 'wmrlab.db')], { cwd: repo, env: { ...process.env, WMRLAB_TOKEN: '' }, stdio: ['ignore', 'pipe', 'pipe'] });
-  let log = '';
-  const base = await new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`server did not start:\n${log}`)), 20000);
-    child.stdout.on('data', (chunk) => {
-      log += chunk;
-      const match = /listening on (http:\/\/[^\s/]+)\//.exec(log);
-      if (match) { clearTimeout(timer); resolve(match[1]); }
-    });
-    child.stderr.on('data', (chunk) => (log += chunk));
-    child.on('exit', (code) => { clearTimeout(timer); reject(new Error(`server exited with ${code}:\n${log}`)); });
-  });
-  return {
-    base,
-    port: Number(new URL(base).port),
-    fetch: (route, init) => fetch(`${base}${route}`, init),
-    async getJson(route) {
-      const response = await fetch(`${base}${route}`);
-      const body = await response.json();
-      assert.ok(response.ok, `GET ${route}: ${response.status} ${JSON.stringify(body)}`);
-      return body;
-    },
-    async sendJson(method, route, body) {
-      const response = await fetch(`${base}${route}`, { method, headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
-      const text = await response.text();
-      return { status: response.status, body: text ? JSON.parse(text) : null };
-    },
-    async stop() {
-      child.kill('SIGTERM');
-      await new Promise((resolve) => child.once('exit', resolve));
-      fs.rmSync(scratch, { recursive: true, force: true });
-    },
-  };
-}
+import { startServer } from './server.mjs';
 
 let server;
 before(async () => {
@@ -67,6 +24,7 @@ after(async () => {
 });
 
 const decoder = new TextDecoder();
+const port = () => Number(new URL(server.base).port);
 
 // Resolves with the first event `name` of `emitter` that `accept` takes, or rejects after `ms`.
 function nextEvent(client, name, accept = () => true, ms = 20000) {
@@ -90,8 +48,8 @@ async function until(check, what, ms = 20000) {
   }
 }
 
-function connect(query = '') {
-  const ws = new WebSocket(`ws://127.0.0.1:${server.port}/foxglove${query}`, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+function connect(query = '', on = server) {
+  const ws = new WebSocket(`ws://127.0.0.1:${Number(new URL(on.base).port)}/foxglove${query}`, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
   const client = new FoxgloveClient({ ws });
   const statuses = [];
   client.on('status', (status) => statuses.push(status));
@@ -100,7 +58,7 @@ function connect(query = '') {
 }
 
 test('an upgrade without the subprotocol is refused with a clear 400', async () => {
-  const ws = new WebSocket(`ws://127.0.0.1:${server.port}/foxglove`);
+  const ws = new WebSocket(`ws://127.0.0.1:${port()}/foxglove`);
   const response = await new Promise((resolve, reject) => {
     ws.on('unexpected-response', (_request, res) => {
       let body = '';
@@ -228,4 +186,23 @@ test('FoxgloveClient sees a live rmpc-kinematic: advertise, increasing simulated
   const events = await server.getJson(`/api/runs/${id}/events?kind=params_changed`);
   const list = events.events ?? events;
   assert.ok(list.some((event) => event.data.params.k1 === 1.3), JSON.stringify(list));
+});
+
+test('with a token, the endpoint takes it as ?token= and refuses an upgrade without it', async () => {
+  const guarded = await startServer({ token: 'fox-secret' });
+  try {
+    const refused = await new Promise((resolve) => {
+      const ws = new WebSocket(`ws://127.0.0.1:${Number(new URL(guarded.base).port)}/foxglove`, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+      ws.on('unexpected-response', (_request, res) => resolve(res.statusCode));
+      ws.on('open', () => resolve('open'));
+      ws.on('error', () => {});
+    });
+    assert.equal(refused, 401);
+    const { client } = connect('?token=fox-secret', guarded);
+    const info = await nextEvent(client, 'serverInfo');
+    assert.equal(info.name, 'wmrlab');
+    client.close();
+  } finally {
+    await guarded.stop();
+  }
 });
