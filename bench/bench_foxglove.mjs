@@ -11,7 +11,10 @@
 // ms resolution) on the same machine. The age therefore covers broadcaster -> session strand ->
 // JSON conversion -> the bounded queue -> socket -> the client's decoding, plus the pacing
 // slack of the simulation (< 1 ms) and node's own event-loop delay with many clients in one
-// process (which inflates the 50-client figures).
+// process (which inflates the 50-client figures). started_at_ms is stamped when the run record
+// is written, a few ms after the simulation's own clock starts, so every age is offset by that
+// constant (a median below 0 for one client): the spread above the one-client median is what
+// fan-out adds; both are printed.
 //
 //   node bench/bench_foxglove.mjs [--binary build/wmrlab] [--seconds 5]
 
@@ -37,7 +40,7 @@ const seconds = Number(option('--seconds', '5'));
 
 async function startServer() {
   const scratch = fs.mkdtempSync(path.join(os.tmpdir(), 'wmrlab-bench-foxglove-'));
-  const child = spawn(binary, ['serve', '--port', '0', '--db', path.join(scratch, 'wmrlab.db'), '--max-viewers-per-run', '100'], {
+  const child = spawn(binary, ['serve', '--port', '0', '--db', path.join(scratch, 'wmrlab.db'), '--max-viewers-per-run', '100', '--max-connections-per-client', '200'], {
     env: { ...process.env, WMRLAB_TOKEN: '' },
     stdio: ['ignore', 'pipe', 'pipe'],
   });
@@ -108,6 +111,7 @@ async function runCase(server, clients, rate) {
     rate_hz: rate,
     messages_per_client_per_s: Number(perClient.toFixed(1)),
     frame_age_ms: { median: percentile(ages, 0.5), p99: percentile(ages, 0.99), max: ages[ages.length - 1] },
+    p99_minus_median_ms: percentile(ages, 0.99) - percentile(ages, 0.5),
     samples: ages.length,
   };
 }
@@ -122,7 +126,7 @@ try {
       const age = result.frame_age_ms;
       console.log(
         `${String(clients).padStart(3)} clients x ${String(rate).padStart(3)} Hz: ${result.messages_per_client_per_s} msg/s per client, ` +
-          `frame age median ${age.median.toFixed(1)} ms, p99 ${age.p99.toFixed(1)} ms, max ${age.max.toFixed(1)} ms (${result.samples} messages)`,
+          `frame age median ${age.median.toFixed(1)} ms, p99 ${age.p99.toFixed(1)} ms, max ${age.max.toFixed(1)} ms, p99 - median ${result.p99_minus_median_ms.toFixed(1)} ms (${result.samples} messages)`,
       );
     }
 } finally {
