@@ -82,9 +82,9 @@ struct WebSocketRoute {
   std::optional<std::vector<std::string>> known_query = std::nullopt;
   // Non-empty: the upgrade must offer this subprotocol in Sec-WebSocket-Protocol (400
   // missing_subprotocol otherwise, after the token, before `accept`), and the answer names it.
-  std::string subprotocol;
+  std::string subprotocol = {};
   // Binary messages (null: ignored). Last, so that positional initialisers keep their meaning.
-  std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view bytes)> on_binary_message;
+  std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view bytes)> on_binary_message = nullptr;
 };
 
 struct RouterOptions {
