@@ -17,7 +17,11 @@ import sys
 MENTION = re.compile(r'(?<![\w./-])((?:\.\./|\./)?[A-Za-z0-9_][A-Za-z0-9_./-]*\.(?:h|cc|md|js|json|py|mjs))(?![\w/])')
 GENERATED = {'wmrlab_source_dir.h', 'wmrlab_binary_path.h', 'wmrlab_version.h', 'wmrlab_git_revision.h'}
 # Names of the user's own files in usage lines, and words that only look like file names.
-EXAMPLES = {'scenario.json', 'my-scenario.json', 'sweep.json', 'batch.json', 'FILE.json', 'Node.js', 'DIR/package-lock.json'}
+EXAMPLES = {'scenario.json', 'my-scenario.json', 'sweep.json', 'batch.json', 'FILE.json', 'Node.js', 'DIR/package-lock.json',
+            'wmrlab-openapi.json'}
+# Files of other public repositories that our comments cite as the specification they follow.
+FOREIGN = {'docs/spec.md',  # foxglove/ws-protocol
+           'docs/specification/README.md'}  # foxglove/mcap
 # npm's own record of an install, written by `npm ci` into node_modules/ (never tracked).
 NPM_RECORD = 'node_modules/.package-lock.json'
 STRING = re.compile(r'"(?:\\.|[^"\\])*"' + "|'(?:\\\\.|[^'\\\\])*'")
@@ -87,7 +91,7 @@ def main(prefixes):
         for number, comment in comment_lines(path, text):
             for match in MENTION.finditer(comment):
                 name = match.group(1).rstrip('.')
-                if name in EXAMPLES or name.startswith('_'):
+                if name in EXAMPLES or name in FOREIGN or name.startswith('_'):
                     continue
                 if 'http' in comment[max(0, match.start() - 40):match.start()] and '://' in comment:
                     continue
