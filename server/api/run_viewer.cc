@@ -18,6 +18,7 @@
 #include "server/api/api_routes.h"
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
+#include "server/live/viewer_rate.h"
 #include "server/common/json_response.h"
 #include "server/transport/request_pool.h"
 #include "server/transport/websocket_session.h"
@@ -26,17 +27,6 @@ namespace wmrlab {
 namespace {
 
 using json = nlohmann::json;
-
-double ParseRate(const std::optional<std::string>& text) {
-  if (!text) return kDefaultViewerRate;
-  char* end = nullptr;
-  const double rate = std::strtod(text->c_str(), &end);
-  if (text->empty() || end != text->c_str() + text->size() || !std::isfinite(rate) || rate < kMinViewerRate ||
-      rate > kMaxViewerRate)
-    throw ApiError(http::status::bad_request, "invalid_parameter",
-                   "rate must be a number of Hz from 0.1 to 120, got " + SafeDump(json(*text)), "rate");
-  return rate;
-}
 
 std::optional<std::string> SessionQuery(const WebSocketSession& session, const std::string& key) {
   auto it = session.path_params().find("?" + key);
@@ -91,7 +81,7 @@ void SendStoredRun(const ApiContext& context, const std::shared_ptr<WebSocketSes
 
 void OnOpen(const ApiContext& context, const std::shared_ptr<WebSocketSession>& session) {
   const std::int64_t id = ParseRunId(session->path_params().at("id"));
-  const double rate = ParseRate(SessionQuery(*session, "rate"));
+  const double rate = ParseViewerRate(SessionQuery(*session, "rate"));
   auto broadcaster = context.runs ? context.runs->Broadcaster(id) : nullptr;
   if (!broadcaster) {
     // A stored run is read from the store (a long one takes a while even reduced chunk by
@@ -208,7 +198,7 @@ std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext>
   route.known_query = std::vector<std::string>{"rate"};
   route.accept = [context](const RouteRequest& request) -> std::optional<Response> {
     const std::int64_t id = ParseRunId(request.Param("id"));
-    ParseRate(request.Query("rate"));
+    ParseViewerRate(request.Query("rate"));
     if (!context->store) throw ApiError(http::status::service_unavailable, "no_store", "this server runs without a store");
     if (!context->store->GetRun(id)) throw RunNotFoundError(id);
     if (auto broadcaster = context->runs ? context->runs->Broadcaster(id) : nullptr;

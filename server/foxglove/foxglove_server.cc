@@ -8,21 +8,11 @@
 #include "server/foxglove/foxglove_protocol.h"
 #include "server/foxglove/foxglove_session.h"
 #include "server/live/broadcaster.h"
+#include "server/live/viewer_rate.h"
 #include "server/transport/websocket_session.h"
 
 namespace wmrlab {
 namespace {
-
-double ParseRate(const std::optional<std::string>& text) {
-  if (!text) return kDefaultViewerRate;
-  char* end = nullptr;
-  const double rate = std::strtod(text->c_str(), &end);
-  if (text->empty() || end != text->c_str() + text->size() || !std::isfinite(rate) || rate < kMinViewerRate ||
-      rate > kMaxViewerRate)
-    throw ApiError(http::status::bad_request, "invalid_parameter",
-                   "rate must be a number of Hz from 0.1 to 120, got " + Quoted(*text), "rate");
-  return rate;
-}
 
 std::shared_ptr<FoxgloveSession> SessionOf(const std::shared_ptr<WebSocketSession>& connection) {
   return std::static_pointer_cast<FoxgloveSession>(connection->route_state);
@@ -50,13 +40,13 @@ WebSocketRoute FoxgloveWebSocketRoute(FoxgloveEndpointOptions options) {
   route.subprotocol = kFoxgloveSubprotocol;
   route.known_query = std::vector<std::string>{"rate"};
   route.accept = [](const RouteRequest& request) -> std::optional<Response> {
-    ParseRate(request.Query("rate"));
+    ParseViewerRate(request.Query("rate"));
     return std::nullopt;
   };
   route.on_open = [shared](const std::shared_ptr<WebSocketSession>& connection) {
     auto rate_it = connection->path_params().find("?rate");
     const double rate =
-        ParseRate(rate_it == connection->path_params().end() ? std::nullopt : std::optional<std::string>(rate_it->second));
+        ParseViewerRate(rate_it == connection->path_params().end() ? std::nullopt : std::optional<std::string>(rate_it->second));
     const std::weak_ptr<WebSocketSession> weak = connection;
     FoxgloveSessionOptions session_options{shared->runs, shared->store, shared->channel_sets,
                                            shared->max_viewers_per_run, rate, shared->version};
