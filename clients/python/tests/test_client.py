@@ -170,13 +170,17 @@ class LiveRuns(unittest.TestCase):
         with self.assertRaises(wmrlab.WaitTimeout):
             run.wait(0.3)
         self.assertIn(run.status, ("queued", "running"))
-        for _ in run.stream():  # until it has started (its first sample frame)
-            if _["type"] == "sample":
+        # One stream throughout: a second connection opened after the change could miss its
+        # event frame (it happened before the connection) and wait for the run's 120 s end.
+        frames = run.stream()
+        for frame in frames:  # until it has started (its first sample frame)
+            if frame["type"] == "sample":
                 break
         self.assertTrue(run.set_params({"k1": 2.5})["accepted"])
-        for frame in run.stream():  # applied at the next control tick, then told as an event
+        for frame in frames:  # applied at the next control tick, then told as an event
             if frame["type"] == "event" and frame["kind"] == "params_changed":
                 break
+        frames.close()
         run.stop()
         self.assertEqual(run.wait(30).status, "stopped")
         events = run.events()
