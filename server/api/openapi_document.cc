@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <limits>
 #include <set>
 #include <stdexcept>
 
@@ -38,14 +39,22 @@ json PathParameter(const std::string& name) {
   throw std::logic_error("openapi: untyped path parameter {" + name + "}");
 }
 
+// An integer bound kept as a double: int64's maximum reads back as 2^63, which a plain cast
+// cannot represent (undefined behaviour, found by the fuzz build's UBSan), so the ends saturate.
+std::int64_t IntegerBound(double value) {
+  if (value >= 9223372036854775807.0) return std::numeric_limits<std::int64_t>::max();
+  if (value <= -9223372036854775808.0) return std::numeric_limits<std::int64_t>::min();
+  return static_cast<std::int64_t>(value);
+}
+
 json QueryParameterJson(const QueryParameter& parameter) {
   static const char* const kTypes[] = {"integer", "number", "string", "boolean"};
   json schema = {{"type", kTypes[static_cast<int>(parameter.type)]}};
   if (parameter.minimum) schema["minimum"] = *parameter.minimum;
   if (parameter.maximum) schema["maximum"] = *parameter.maximum;
   if (parameter.type == QueryParameter::Type::kInteger) {
-    if (parameter.minimum) schema["minimum"] = static_cast<std::int64_t>(*parameter.minimum);
-    if (parameter.maximum) schema["maximum"] = static_cast<std::int64_t>(*parameter.maximum);
+    if (parameter.minimum) schema["minimum"] = IntegerBound(*parameter.minimum);
+    if (parameter.maximum) schema["maximum"] = IntegerBound(*parameter.maximum);
   }
   if (!parameter.allowed.empty()) {
     json values = json::array();
