@@ -88,6 +88,9 @@ const ParameterSchema& RmpcController::Schema() {
       Choice("solver", "nlopt", {"nlopt", "gauss-newton-rti"},
              "nlopt: the algorithm above to convergence; gauss-newton-rti: rti_iterations Gauss-Newton SQP steps per tick"),
       Between(Integer("rti_iterations", 1, "gauss-newton-rti: SQP steps per tick (1 = real-time iteration)"), 1, 1000),
+      Choice("qp", "riccati", {"riccati", "dense"},
+             "gauss-newton-rti: the step's QP stage by stage (Riccati recursion, cost linear in N) or condensed "
+             "(dense, cost cubic in N); the same step either way"),
       Boolean("warm_start", true, "start each solve from the shifted last plan (else from the Kanayama rollout)"),
       AtLeast(Real("terminal_heading_gain", 0.0, "m/(rad·s)",
                    "k3 of a terminal set k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| (paper 001 eq. 8); 0: no heading term (paper 000)"),
@@ -115,6 +118,7 @@ RmpcController::RmpcController(const nlohmann::json& params, const ControllerCon
                                                                           : RmpcSolver::kNlopt;
   rti_options_.max_iterations = params_.at("rti_iterations").get<int>();
   rti_options_.step_tolerance = params_.at("tolerance").get<double>();
+  rti_options_.qp = params_.at("qp").get<std::string>() == "dense" ? GaussNewtonQp::kDense : GaussNewtonQp::kRiccati;
   warm_start_ = params_.at("warm_start").get<bool>();
   constraint_tolerance_ = params_.at("constraint_tolerance").get<double>();
 

@@ -12,21 +12,33 @@
 // QP strictly convex where the cost is flat (paper-eq9 does not penalise ω) without moving the
 // fixed points: at a fixed point Δ = 0, so z satisfies the KKT conditions of the Gauss-Newton
 // model. Iterated to convergence this is a full Gauss-Newton SQP (checked against NLopt's SLSQP
-// in the tests). The QP is controllers/numerics/dense_qp.h.
+// in the tests). The QP is solved stage-wise by controllers/numerics/riccati_qp.h (the default:
+// O(N) per active-set step) or condensed by controllers/numerics/dense_qp.h (O(N³): forming
+// 2 J_rᵀ J_r and factorising it); both return the same step.
+//
+// Bounded worst case: max_iterations SQP steps, each QP at most 10 (n + m) + 10 active-set
+// steps (a QP that hits it is a failed solve, kQpIterationLimit); no wall-clock cap, which
+// would make a run's result depend on the machine's load.
 //
 // Sized once in the constructor; Solve does not allocate.
 
 #include <Eigen/Core>
 
+#include <vector>
+
 #include "controllers/numerics/dense_qp.h"
+#include "controllers/numerics/riccati_qp.h"
 #include "controllers/numerics/tube_mpc_problem.h"
 
 namespace wmrlab {
+
+enum class GaussNewtonQp { kRiccati, kDense };
 
 struct GaussNewtonOptions {
   int max_iterations = 1;         // SQP steps per call (1 = real-time iteration)
   double step_tolerance = 1e-8;   // stop when ‖Δ‖∞ ≤ step_tolerance (1 + ‖z‖∞)
   double regularization = 1e-9;   // proximal weight on the inputs [cost per (m/s)², (rad/s)²]
+  GaussNewtonQp qp = GaussNewtonQp::kRiccati;
 };
 
 // What Solve returns; codes go to SolverReport.status.
@@ -49,6 +61,10 @@ class GaussNewtonRti {
   int qp_iterations() const { return qp_iterations_; }  // active-set steps, summed
 
  private:
+  // Fills the QP's step_ (n_ values); the status of the QP.
+  DenseQpStatus DenseStep(TubeMpcProblem& problem, const double* z, const GaussNewtonOptions& options);
+  DenseQpStatus RiccatiStep(TubeMpcProblem& problem, const double* z, const GaussNewtonOptions& options);
+
   int n_ = 0, m_ = 0, p_ = 0;
   bool slack_ = false;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> residual_jacobian_, constraint_jacobian_;
@@ -56,6 +72,9 @@ class GaussNewtonRti {
   Eigen::MatrixXd hessian_, qp_rows_;
   Eigen::VectorXd gradient_, qp_bounds_, step_;
   DenseQp qp_;
+  RiccatiQp riccati_;
+  std::vector<TubeMpcProblem::StageModel> stage_models_;
+  TubeMpcProblem::TerminalModel terminal_model_;
   int iterations_ = 0;
   int qp_iterations_ = 0;
 };

@@ -242,9 +242,8 @@ void TubeMpcProblem::Constraints(const double* z, double* values, double* jacobi
   const double bound = settings_.TerminalBound();
   for (int f = 0; f < terminal_faces_; ++f) {
     const int row = kStageConstraints * N + f;
-    // Faces 0-3: ±k1 x ± k2 y (+ k3 θ when there are 8); faces 4-7 the same with − k3 θ.
-    const double cx = kFaceSigns[f % 4][0] * settings_.k1, cy = kFaceSigns[f % 4][1] * settings_.k2;
-    const double ct = terminal_faces_ == kTerminalConstraints ? 0.0 : (f < 4 ? 1.0 : -1.0) * settings_.k3_terminal;
+    const Eigen::Vector3d face = TerminalFaceNormal(f);
+    const double cx = face.x(), cy = face.y(), ct = face.z();
     values[row] = cx * eN.x() + cy * eN.y() + ct * eN.z() - bound - slack;
     if (!jacobian) continue;
     for (int i = 0; i < N; ++i) {
@@ -254,6 +253,33 @@ void TubeMpcProblem::Constraints(const double* z, double* values, double* jacobi
     }
     if (has_slack()) jacobian[row * n + 2 * N] = -1.0;
   }
+}
+
+Eigen::Vector2d TubeMpcProblem::InputFaceNormal(int f) const {
+  return {kFaceSigns[f][0] / settings_.a, kFaceSigns[f][1] / settings_.b};
+}
+
+Eigen::Vector3d TubeMpcProblem::TerminalFaceNormal(int f) const {
+  // Faces 0-3: ±k1 x ± k2 y (+ k3 θ when there are 8); faces 4-7 the same with − k3 θ.
+  const double ct = terminal_faces_ == kTerminalConstraints ? 0.0 : (f < 4 ? 1.0 : -1.0) * settings_.k3_terminal;
+  return {kFaceSigns[f % 4][0] * settings_.k1, kFaceSigns[f % 4][1] * settings_.k2, ct};
+}
+
+void TubeMpcProblem::StageModels(const double* z, StageModel* stages, TerminalModel& terminal) {
+  Evaluate(z, true);
+  const double root_delta = std::sqrt(settings_.delta);
+  for (int i = 0; i < settings_.horizon; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    StageModel& stage = stages[k];
+    StageResiduals(errors_[k], z[2 * i], z[2 * i + 1], stage.r.data(), &stage.Je, &stage.Ju);
+    stage.r *= root_delta;
+    stage.Je *= root_delta;
+    stage.Ju *= root_delta;
+    stage.A = state_jacobians_[k];
+    stage.B = input_jacobians_[k];
+  }
+  terminal.e = errors_.back();
+  TerminalResiduals(terminal.e, terminal.r.data(), &terminal.Je);
 }
 
 void TubeMpcProblem::Bounds(double* lower, double* upper) const {

@@ -133,6 +133,29 @@ class TubeMpcProblem {
   // (residual_count() of them), Jacobian row-major residual_count()×n.
   int residual_count() const { return settings_.horizon * kStageResiduals + kTerminalResiduals; }
   void Residuals(const double* z, double* residuals, double* jacobian);
+  // The same Gauss-Newton model stage by stage, for structure-exploiting solvers
+  // (controllers/numerics/riccati_qp.h): at z, stage i's residuals r_i = √δ r(e_i, u_i) with their
+  // derivatives in e_i and u_i and the transition's A_i, B_i; the terminal residuals with their
+  // derivative in e_N. O(N), where Residuals' condensed Jacobian is O(N²).
+  struct StageModel {
+    Eigen::Matrix3d A;
+    Eigen::Matrix<double, 3, 2> B;
+    Eigen::Matrix<double, kStageResiduals, 1> r;
+    Eigen::Matrix<double, kStageResiduals, 3> Je;
+    Eigen::Matrix<double, kStageResiduals, 2> Ju;
+  };
+  struct TerminalModel {
+    Eigen::Vector3d e;  // e_N
+    Eigen::Vector3d r;
+    Eigen::Matrix3d Je;
+  };
+  void StageModels(const double* z, StageModel* stages, TerminalModel& terminal);
+  // The constraints' faces: input tube n_fᵀ u_i − λ_tube ≤ 0 (4 per stage), terminal set
+  // C_fᵀ e_N − bound (− s) ≤ 0 (terminal_face_count() of them).
+  Eigen::Vector2d InputFaceNormal(int f) const;
+  int terminal_face_count() const { return terminal_faces_; }
+  Eigen::Vector3d TerminalFaceNormal(int f) const;
+
   // x_N, y_N and their Jacobian (row-major 2×n), for linearising the terminal set.
   void TerminalPosition(const double* z, Eigen::Vector2d& position, double* jacobian);
 
