@@ -208,7 +208,8 @@ DenseQpStatus RiccatiQp::Solve(double* step, double feasibility_tolerance) {
         }
       }
       // a_p depends on the active rows (in H⁻¹'s metric) when the curvature vanishes.
-      const double t2 = curvature > 64.0 * kEpsilon * a_H_a ? -slack_p / curvature : kInfinity;
+      // With n rows active the null space is empty: only a dual step is left (dense_qp's z = 0).
+      const double t2 = q < n && curvature > 64.0 * kEpsilon * a_H_a ? -slack_p / curvature : kInfinity;
       const double t = std::min(t1, t2);
       if (t == kInfinity) {
         status = DenseQpStatus::kInfeasible;

@@ -156,6 +156,7 @@ TEST(RmpcController, PaperScenarioEntersTheTubeWithInputsInside) {
     EXPECT_EQ(r.Value(k, "solver_failed"), 0.0) << "t = " << r.Value(k, "t");
     EXPECT_LE(r.Value(k, "solver_violation"), 1e-6);
     EXPECT_EQ(r.Value(k, "terminal_excess"), 0.0);
+    EXPECT_EQ(r.Value(k, "solver_iterations"), 1.0);  // the preset's real-time iteration: one SQP step per tick
   }
   EXPECT_GE(entry_time, 0.0);
   EXPECT_LE(entry_time, 3.0);
@@ -222,7 +223,7 @@ TEST(RmpcController, InfeasibleTerminalSetFallsBackToTheProjectedKanayamaLaw) {
 }
 
 TEST(RmpcController, OneEvaluationPerSolveStillGivesAdmissibleInputs) {
-  const ClosedLoop loop = RunPaperScenario({{"max_iterations", 1}}, 10.0);
+  const ClosedLoop loop = RunPaperScenario({{"solver", "nlopt"}, {"max_iterations", 1}}, 10.0);
   ASSERT_EQ(loop.outcome.status, RunStatus::kFinished);
   const Recorder& r = loop.recorder;
   ExpectInputsInTube(r, 2.0, 2.0);
@@ -253,7 +254,8 @@ TEST(RmpcController, NonFiniteMeasurementIsAStatusNotACrash) {
 TEST(RmpcController, OtherNloptAlgorithmsKeepTheConstraints) {
   for (const char* algorithm : {"MMA", "CCSAQ", "COBYLA"}) {
     SCOPED_TRACE(algorithm);
-    const ClosedLoop loop = RunPaperScenario({{"algorithm", algorithm}, {"max_iterations", 300}}, 3.0);
+    const ClosedLoop loop =
+        RunPaperScenario({{"solver", "nlopt"}, {"algorithm", algorithm}, {"max_iterations", 300}}, 3.0);
     ASSERT_EQ(loop.outcome.status, RunStatus::kFinished);
     ExpectInputsInTube(loop.recorder, 2.0, 2.0);
     const std::size_t last = loop.recorder.rows.size() - 1;
@@ -262,8 +264,10 @@ TEST(RmpcController, OtherNloptAlgorithmsKeepTheConstraints) {
   }
 }
 
-TEST(RmpcController, GaussNewtonRealTimeIterationTracksLikeTheFullSolve) {
-  const ClosedLoop loop = RunPaperScenario({{"solver", "gauss-newton-rti"}}, 30.0);
+// The preset's default is the real-time iteration (the test above); SLSQP to convergence, still
+// selectable, tracks alike.
+TEST(RmpcController, SlsqpTracksLikeTheDefaultRealTimeIteration) {
+  const ClosedLoop loop = RunPaperScenario({{"solver", "nlopt"}}, 30.0);
   ASSERT_EQ(loop.outcome.status, RunStatus::kFinished);
   const Recorder& r = loop.recorder;
   ExpectInputsInTube(r, 2.0, 2.0);
@@ -273,7 +277,6 @@ TEST(RmpcController, GaussNewtonRealTimeIterationTracksLikeTheFullSolve) {
     if (tube >= kTube) entry_time = -1.0;
     else if (entry_time < 0) entry_time = r.Value(k, "t");
     EXPECT_EQ(r.Value(k, "solver_failed"), 0.0) << "t = " << r.Value(k, "t");
-    EXPECT_EQ(r.Value(k, "solver_iterations"), 1.0);  // one SQP step per tick
   }
   EXPECT_GE(entry_time, 0.0);
   EXPECT_LE(entry_time, 3.0);
@@ -382,8 +385,8 @@ TEST(RmpcController, PresetDescriptionFindingsHold) {
     EXPECT_LT(std::fabs(r.Value(last, "x_e")) + std::fabs(r.Value(last, "y_e")), kTube);
   }
   {
-    SCOPED_TRACE("a = 0.5: the first 8 solves cannot reach the terminal set");
-    const ClosedLoop loop = RunPaperScenario({{"a", 0.5}}, 5.0);
+    SCOPED_TRACE("a = 0.5: the first 8 SLSQP solves cannot reach the terminal set");
+    const ClosedLoop loop = RunPaperScenario({{"solver", "nlopt"}, {"a", 0.5}}, 5.0);
     const Recorder& r = loop.recorder;
     for (std::size_t k = 0; k < r.rows.size(); ++k)
       EXPECT_EQ(r.Value(k, "solver_failed"), k < 8 ? 1.0 : 0.0) << "t = " << r.Value(k, "t");
