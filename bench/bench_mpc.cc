@@ -1,51 +1,69 @@
-// bench_mpc: per-step solve time of the tube MPC (paper 000, Algorithm 1) in closed loop on the
-// rmpc-kinematic preset (presets/rmpc-kinematic.json: robot [0.4, −0.2, −π/2], reference
-// unicycle from [0, 0, π/3] with v_r = 0.015 m/s, ω_r = 0.04 rad/s, δ = 0.1 s, N = 10, 301
-// ticks over 30 s), run through the simulator kRepetitions times. Every applied plan is checked
-// against the input tube and the terminal set independently of the controller. When built with IPOPT (WMRLAB_HAVE_IPOPT), the same problems
-// (same measured error, same first guess) are solved with IPOPT — exact gradients and
-// constraint Jacobians, limited-memory quasi-Newton Hessian — and the ratio of the medians is
-// printed. The same loop is also run with the Gauss-Newton real-time iteration
-// (solver "gauss-newton-rti"). The last line of output is one JSON object: median_us, p99_us,
-// ratio are NLopt SLSQP's (the default solver); rti_* the real-time iteration's.
+// bench_mpc: per-step solve time and closed-loop result of the tube MPC (paper 000, Algorithm 1)
+// for every solver on the rmpc-kinematic problem (presets/rmpc-kinematic.json: initial error
+// [−0.2, −0.4, 5π/6], v_r = 0.015 m/s, ω_r = 0.04 rad/s, δ = 0.1 s, N = 10, 301 ticks over 30 s).
+//
+//  1. Closed loop, per solver: the exact error map (tube_mpc_problem.h; the unicycle plant's
+//     zero-order-hold flow) driven by that solver's plans, warm-started from the shifted plan,
+//     every plan checked against the input tube and the hard terminal set (rmpc's acceptance
+//     1e-6) with the Kanayama fallback — rmpc's own logic. Closed-loop cost = Σ_k δ ‖r(e_k, u_k)‖²
+//     (eq. 9's stage cost of what was applied). Only the solver call is timed, for every solver.
+//  2. Recorded problems: the default solver's loop records (e_0, first guess) of every tick;
+//     every solver solves those same problems, in order (IPOPT's duals carried from one to the
+//     next as in its loop); per problem the cost gap to IPOPT's solution.
+//  3. The horizon sweep N = 5, 10, 20, 40, 80 of the real-time iteration with the Riccati QP and
+//     with the dense QP; the exponent fitted to median time against N (least squares in log-log).
+//  4. The MPC presets as shipped (through the simulator, the controller's own solve_us, which
+//     includes building the guess and the checks), the figures the presets' descriptions quote.
+// Solvers: gauss-newton-rti (1 SQP step per tick, the presets' default), gn-sqp (SQP to
+// convergence, at most 50 steps), slsqp (NLopt, as rmpc configures it), ipopt (built with
+// WMRLAB_HAVE_IPOPT: exact Hessian of the Lagrangian, primal-dual warm start). Tolerances:
+// relative 1e-6 (cost, step, IPOPT's tol), constraints held to 1e-7.
+// `bench_mpc --presets` runs part 4 alone (with BENCH_MPC_METRICS=<dir> it also writes each
+// preset's run metrics there, <preset>.json, for the figures of its description). The last line of output is one JSON object.
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <filesystem>
+#include <fstream>
+#include <limits>
+#include <numeric>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-#include "controllers/rmpc_controller.h"
+#include "bench/mpc_bench_solvers.h"
 #include "controllers/assembly/simulation_builder.h"
-#include "controllers/numerics/tube_mpc_problem.h"
 #include "server/scenarios/presets.h"
 #include "sim/simulator.h"
+#include "sim/types.h"
 #include "wmrlab_source_dir.h"  // generated: WMRLAB_SOURCE_DIR
-
-#ifdef WMRLAB_HAVE_IPOPT
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wshadow"
-#pragma GCC diagnostic ignored "-Wconversion"
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#pragma GCC diagnostic ignored "-Wnon-virtual-dtor"
-#pragma GCC diagnostic ignored "-Wold-style-cast"
-#pragma GCC diagnostic ignored "-Woverloaded-virtual"
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#include <IpIpoptApplication.hpp>
-#include <IpSolveStatistics.hpp>
-#include <IpTNLP.hpp>
-#pragma GCC diagnostic pop
-#endif
 
 namespace wmrlab {
 namespace {
 
-constexpr int kRepetitions = 5;
+using bench::BenchSolver;
+
+constexpr int kLoopRepetitions = 3;
+constexpr int kTicks = 301;
+constexpr double kAcceptance = 1e-6;  // rmpc's constraint_tolerance
+constexpr double kTube = 0.0542;      // paper 000 Fig. 2: |x_e| + |y_e| < 0.0542
+const KanayamaGains kGains{1.2, 1.2, 1.2};
+
+// The calling thread's CPU time [µs]: unlike the wall clock it does not count the time the
+// scheduler gives other processes, so it stays meaningful on a loaded machine.
+double ThreadCpuMicroseconds() {
+  timespec now{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) * 1e6 + static_cast<double>(now.tv_nsec) * 1e-3;
+}
 
 double Percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0.0;
@@ -54,264 +72,324 @@ double Percentile(std::vector<double> values, double q) {
   return values[std::min(index, values.size() - 1)];
 }
 
-// One tick's problem as the controller saw it, so another solver can be given the same one.
-struct RecordedProblem {
+std::string Machine() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line, model = "unknown";
+  while (std::getline(cpuinfo, line))
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " threads";
+}
+
+std::string Load() {
+  std::ifstream loadavg("/proc/loadavg");
+  std::string one, five, fifteen;
+  loadavg >> one >> five >> fifteen;
+  return one + " " + five + " " + fifteen;
+}
+
+struct Scene {
+  TubeMpcSettings settings;
   Eigen::Vector3d error;
   double v_r = 0, omega_r = 0;
-  std::vector<double> guess;
-  double cost = 0;  // the cost of the plan the controller applied
-  bool failed = false;
 };
 
-struct LoopResult {
-  std::vector<double> solve_us;
-  std::vector<double> iterations;
-  std::vector<RecordedProblem> problems;  // from the first repetition
-  double max_violation = 0;               // over every applied plan (input tube, hard terminal set)
-  int failures = 0;
-  double tube_entry_time = -1;            // last entry into |x_e| + |y_e| < 0.0542
-  Eigen::Vector3d final_error = Eigen::Vector3d::Zero();
-  int ticks = 0;
-};
-
-// Reads every control tick of the preset's run: the solver report from the channels, the plan
-// from the controller itself, and checks the plan against the constraints independently.
-class TickRecorder final : public SampleSink {
- public:
-  TickRecorder(const Simulation& simulation, LoopResult& result, bool record_problems)
-      : simulation_(simulation), result_(result), record_problems_(record_problems) {}
-  void OnStart(const ChannelLayout& layout) override { layout_ = layout; }
-  void OnSample(const Sample& sample) override {
-    const auto value = [&](const char* name) { return sample.values[static_cast<std::size_t>(layout_.IndexOf(name))]; };
-    const auto& controller = dynamic_cast<const RmpcController&>(simulation_.controller());
-    const Eigen::Vector3d error(value("x_e"), value("y_e"), value("theta_e"));
-    const double v_r = value("v_ref"), omega_r = value("omega_ref");
-    const bool failed = value("solver_failed") > 0;
-    checker_.SetMeasuredError(error, v_r, omega_r);
-    if (record_problems_) {
-      // The guess this tick's solve started from, rebuilt as the controller builds it.
-      RecordedProblem problem{error, v_r, omega_r, std::vector<double>(static_cast<std::size_t>(checker_.variable_count())),
-                              value("solver_cost"), failed};
-      if (previous_accepted_)
-        checker_.ShiftedPlan(previous_plan_.data(), gains_, problem.guess.data());
-      else
-        checker_.TerminalControllerPlan(gains_, problem.guess.data());
-      result_.problems.push_back(std::move(problem));
-      if (failed) ++result_.failures;
-      const double tube = std::fabs(error.x()) + std::fabs(error.y());
-      if (tube >= 0.0542) result_.tube_entry_time = -1;
-      else if (result_.tube_entry_time < 0) result_.tube_entry_time = sample.t;
-      result_.final_error = error;
-      ++result_.ticks;
-    }
-    const std::vector<double>& plan = controller.last_plan();
-    result_.solve_us.push_back(value("solve_us"));
-    result_.iterations.push_back(value("solver_iterations"));
-    result_.max_violation = std::max({result_.max_violation, checker_.InputViolation(plan.data()),
-                                      failed ? 0.0 : checker_.TerminalExcess(plan.data())});
-    previous_accepted_ = !failed;
-    previous_plan_ = plan;
-  }
-
- private:
-  const Simulation& simulation_;
-  LoopResult& result_;
-  bool record_problems_;
-  ChannelLayout layout_;
-  TubeMpcProblem checker_{TubeMpcSettings{}};  // the preset's settings are the defaults
-  const KanayamaGains gains_{1.2, 1.2, 1.2};
-  bool previous_accepted_ = false;
-  std::vector<double> previous_plan_;
-};
-
-// presets/rmpc-kinematic.json, run kRepetitions times, with controller parameters overridden.
-LoopResult RunClosedLoop(const nlohmann::json& overrides) {
-  nlohmann::json scenario = PresetLibrary(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets").Load("rmpc-kinematic");
-  for (const auto& [key, value] : overrides.items()) scenario["controller"]["params"][key] = value;
-  LoopResult result;
-  for (int repetition = 0; repetition < kRepetitions; ++repetition) {
-    const std::unique_ptr<Simulation> simulation = PrepareRun(scenario).simulation;
-    TickRecorder recorder(*simulation, result, repetition == 0);
-    SampleSink* sinks[] = {&recorder};
-    simulation->Run(sinks);
-  }
-  return result;
+// presets/rmpc-kinematic.json's problem (its controller parameters are TubeMpcSettings' defaults).
+Scene KinematicScene() {
+  const nlohmann::json preset = PresetLibrary(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets").Load("rmpc-kinematic");
+  const auto pose = [](const nlohmann::json& p) {
+    return Eigen::Vector3d(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
+  };
+  Scene scene;
+  scene.error = TrackingError(pose(preset["plant"]["params"]["initial_pose"]), pose(preset["reference"]["params"]["initial_pose"]));
+  scene.v_r = preset["reference"]["params"]["v"].get<double>();
+  scene.omega_r = preset["reference"]["params"]["omega"].get<double>();
+  return scene;
 }
 
-#ifdef WMRLAB_HAVE_IPOPT
-// The horizon problem for IPOPT: dense Jacobian, c(z) ≤ 0 as g(z) ∈ [−∞, 0].
-class TubeMpcNlp final : public Ipopt::TNLP {
- public:
-  TubeMpcNlp(TubeMpcProblem& problem, const std::vector<double>& guess) : problem_(problem), guess_(guess) {}
-  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g, Ipopt::Index& nnz_h_lag,
-                    IndexStyleEnum& index_style) override {
-    n = problem_.variable_count();
-    m = problem_.constraint_count();
-    nnz_jac_g = n * m;
-    nnz_h_lag = 0;
-    index_style = C_STYLE;
-    return true;
-  }
-  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m, Ipopt::Number* g_l,
-                       Ipopt::Number* g_u) override {
-    (void)n;
-    problem_.Bounds(x_l, x_u);
-    for (Ipopt::Index i = 0; i < problem_.variable_count(); ++i) {
-      x_l[i] = std::max(x_l[i], -1e19);
-      x_u[i] = std::min(x_u[i], 1e19);
-    }
-    for (Ipopt::Index i = 0; i < m; ++i) {
-      g_l[i] = -1e19;
-      g_u[i] = 0.0;
-    }
-    return true;
-  }
-  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool, Ipopt::Number*, Ipopt::Number*,
-                          Ipopt::Index, bool, Ipopt::Number*) override {
-    if (init_x) std::copy(guess_.begin(), guess_.begin() + n, x);
-    return true;
-  }
-  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& obj_value) override {
-    obj_value = problem_.Objective(x, nullptr);
-    return std::isfinite(obj_value);
-  }
-  bool eval_grad_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number* grad_f) override {
-    problem_.Objective(x, grad_f);
-    return true;
-  }
-  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Number* g) override {
-    problem_.Constraints(x, g, nullptr);
-    return true;
-  }
-  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index, Ipopt::Index* iRow,
-                  Ipopt::Index* jCol, Ipopt::Number* values) override {
-    if (!values) {
-      for (Ipopt::Index i = 0; i < m; ++i)
-        for (Ipopt::Index j = 0; j < n; ++j) {
-          iRow[i * n + j] = i;
-          jCol[i * n + j] = j;
-        }
-      return true;
-    }
-    values_.resize(static_cast<std::size_t>(m));
-    problem_.Constraints(x, values_.data(), values);
-    return true;
-  }
-  void finalize_solution(Ipopt::SolverReturn status, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
-                         const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*,
-                         Ipopt::Number obj_value, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    status_ = status;
-    solution_.assign(x, x + n);
-    cost_ = obj_value;
-  }
-  const std::vector<double>& solution() const { return solution_; }
-  double cost() const { return cost_; }
-  Ipopt::SolverReturn status() const { return status_; }
-
- private:
-  TubeMpcProblem& problem_;
-  const std::vector<double>& guess_;
-  std::vector<double> values_, solution_;
-  double cost_ = 0;
-  Ipopt::SolverReturn status_ = Ipopt::INTERNAL_ERROR;
+struct Problem {
+  Eigen::Vector3d error;
+  std::vector<double> guess;
 };
 
-struct IpoptResult {
-  std::vector<double> solve_us;
-  std::vector<double> iterations;
+struct LoopOutcome {
+  std::vector<double> solve_us, cpu_us, iterations;
+  std::vector<Problem> problems;
+  double cost = 0;  // closed-loop Σ δ ‖r(e_k, u_k)‖²
   double max_violation = 0;
   int failures = 0;
-  double worst_cost_gap = 0;  // max over ticks of (IPOPT cost − controller cost), both feasible
+  double tube_entry_s = -1;
+  Eigen::Vector3d final_error = Eigen::Vector3d::Zero();
 };
 
-IpoptResult SolveWithIpopt(const std::vector<RecordedProblem>& problems) {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  app->Options()->SetIntegerValue("print_level", 0);
-  app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
-  app->Options()->SetNumericValue("tol", 1e-6);
-  app->Options()->SetNumericValue("constr_viol_tol", 1e-7);
-  app->Options()->SetIntegerValue("max_iter", 500);
-  IpoptResult result;
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
-    result.failures = static_cast<int>(problems.size());
-    return result;
-  }
-  TubeMpcProblem problem(TubeMpcSettings{});
-  for (int repetition = 0; repetition < 2; ++repetition) {
-    for (const RecordedProblem& recorded : problems) {
-      problem.SetMeasuredError(recorded.error, recorded.v_r, recorded.omega_r);
-      Ipopt::SmartPtr<TubeMpcNlp> nlp = new TubeMpcNlp(problem, recorded.guess);
+bool Accept(TubeMpcProblem& problem, const std::vector<double>& z, double* violation) {
+  const double cost = problem.Objective(z.data(), nullptr);
+  *violation = std::max(problem.InputViolation(z.data()), problem.TerminalExcess(z.data()));
+  return std::isfinite(cost) && *violation <= kAcceptance;
+}
+
+double StageCost(TubeMpcProblem& problem, const std::vector<double>& plan) {
+  std::vector<TubeMpcProblem::StageModel> stages(static_cast<std::size_t>(problem.horizon()));
+  TubeMpcProblem::TerminalModel terminal;
+  problem.StageModels(plan.data(), stages.data(), terminal);
+  return stages[0].r.squaredNorm();
+}
+
+
+LoopOutcome RunLoop(BenchSolver& solver, TubeMpcProblem& problem, const Scene& scene, int repetitions) {
+  LoopOutcome outcome;
+  const auto n = static_cast<std::size_t>(problem.variable_count());
+  for (int repetition = 0; repetition < repetitions; ++repetition) {
+    solver.Restart();
+    Eigen::Vector3d e = scene.error;
+    std::vector<double> plan(n), z(n);
+    bool have_plan = false;
+    for (int tick = 0; tick < kTicks; ++tick) {
+      problem.SetMeasuredError(e, scene.v_r, scene.omega_r);
+      if (have_plan) problem.ShiftedPlan(plan.data(), kGains, z.data());
+      else problem.TerminalControllerPlan(kGains, z.data());
+      if (repetition == 0) outcome.problems.push_back({e, z});
+      const double cpu_start = ThreadCpuMicroseconds();
       const auto start = std::chrono::steady_clock::now();
-      const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
-      result.solve_us.push_back(
-          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
-      if (repetition > 0) continue;
-      if (Ipopt::SmartPtr<Ipopt::SolveStatistics> statistics = app->Statistics(); Ipopt::IsValid(statistics))
-        result.iterations.push_back(statistics->IterationCount());
-      const bool solved = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
-      if (!solved || nlp->solution().empty()) {
-        ++result.failures;
+      const bool solved = solver.Solve(problem, z);
+      outcome.solve_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+      outcome.cpu_us.push_back(ThreadCpuMicroseconds() - cpu_start);
+      outcome.iterations.push_back(solver.iterations());
+      double violation = 0;
+      const bool accepted = solved && Accept(problem, z, &violation);
+      if (accepted) {
+        plan = z;
+      } else {
+        problem.TerminalControllerPlan(kGains, plan.data());
+        solver.Restart();
+        if (repetition == 0) ++outcome.failures;
+      }
+      have_plan = accepted;
+      if (repetition > 0) {
+        e = ErrorTransition(e, Eigen::Vector2d(plan[0], plan[1]), scene.v_r, scene.omega_r, scene.settings.delta);
         continue;
       }
-      const double violation =
-          std::max(problem.InputViolation(nlp->solution().data()), problem.TerminalExcess(nlp->solution().data()));
-      result.max_violation = std::max(result.max_violation, violation);
-      if (!recorded.failed) result.worst_cost_gap = std::max(result.worst_cost_gap, nlp->cost() - recorded.cost);
+      outcome.max_violation = std::max({outcome.max_violation, problem.InputViolation(plan.data()),
+                                        accepted ? problem.TerminalExcess(plan.data()) : 0.0});
+      outcome.cost += StageCost(problem, plan);
+      const double tube = std::fabs(e.x()) + std::fabs(e.y());
+      if (tube >= kTube) outcome.tube_entry_s = -1;
+      else if (outcome.tube_entry_s < 0) outcome.tube_entry_s = tick * scene.settings.delta;
+      e = ErrorTransition(e, Eigen::Vector2d(plan[0], plan[1]), scene.v_r, scene.omega_r, scene.settings.delta);
+      outcome.final_error = e;
     }
   }
-  return result;
+  return outcome;
 }
+
+struct RecordedOutcome {
+  std::vector<double> solve_us, cpu_us, costs;  // cost NaN where the solution was not accepted
+  int failures = 0;
+};
+
+RecordedOutcome SolveRecorded(BenchSolver& solver, TubeMpcProblem& problem, const Scene& scene,
+                              const std::vector<Problem>& problems) {
+  RecordedOutcome outcome;
+  for (int repetition = 0; repetition < 2; ++repetition) {
+    solver.Restart();
+    for (const Problem& recorded : problems) {
+      problem.SetMeasuredError(recorded.error, scene.v_r, scene.omega_r);
+      std::vector<double> z = recorded.guess;
+      const double cpu_start = ThreadCpuMicroseconds();
+      const auto start = std::chrono::steady_clock::now();
+      const bool solved = solver.Solve(problem, z);
+      outcome.solve_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+      outcome.cpu_us.push_back(ThreadCpuMicroseconds() - cpu_start);
+      double violation = 0;
+      const bool accepted = solved && Accept(problem, z, &violation);
+      if (!accepted) solver.Restart();
+      if (repetition > 0) continue;
+      if (!accepted) ++outcome.failures;
+      outcome.costs.push_back(accepted ? problem.Objective(z.data(), nullptr) : std::numeric_limits<double>::quiet_NaN());
+    }
+  }
+  return outcome;
+}
+
+std::unique_ptr<BenchSolver> MakeSolver(const std::string& name, TubeMpcProblem& problem) {
+  if (name == "gauss-newton-rti")
+    return std::make_unique<bench::GaussNewtonSolver>(name, problem, 1, GaussNewtonQp::kRiccati);
+  if (name == "gauss-newton-rti-dense")
+    return std::make_unique<bench::GaussNewtonSolver>(name, problem, 1, GaussNewtonQp::kDense);
+  if (name == "gn-sqp") return std::make_unique<bench::GaussNewtonSolver>(name, problem, 50, GaussNewtonQp::kRiccati);
+  if (name == "slsqp") return std::make_unique<bench::SlsqpSolver>(problem);
+#ifdef WMRLAB_HAVE_IPOPT
+  if (name == "ipopt") return std::make_unique<bench::IpoptSolver>();
+#endif
+  return nullptr;
+}
+
+// Part 4: the presets as shipped, through the simulator.
+nlohmann::json PresetTimings() {
+  nlohmann::json figures = nlohmann::json::object();
+  const PresetLibrary library(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets");
+  for (const char* name : {"rmpc-kinematic", "rmpc-cascade", "formation-line", "formation-five"}) {
+    std::vector<double> medians, p99s;
+    nlohmann::json solver, last_metrics;
+    for (int repetition = 0; repetition < kLoopRepetitions; ++repetition) {
+      const std::unique_ptr<Simulation> simulation = PrepareRun(library.Load(name)).simulation;
+      const RunOutcome outcome = simulation->Run({});
+      solver = outcome.metrics["solver"];
+      last_metrics = outcome.metrics;
+      medians.push_back(solver["solve_us_median"].get<double>());
+      p99s.push_back(solver["solve_us_p99"].get<double>());
+    }
+    const double median = Percentile(medians, 0.5), p99 = Percentile(p99s, 0.5);
+    std::printf("preset %-15s solve (controller's solve_us, median of %d runs): median %.1f us, p99 %.1f us; "
+                "solves %s, failures %s\n",
+                name, kLoopRepetitions, median, p99, solver["solves"].dump().c_str(), solver["failures"].dump().c_str());
+    figures[name] = {{"median_us", median}, {"p99_us", p99}, {"failures", solver["failures"]}};
+    if (const char* dump = std::getenv("BENCH_MPC_METRICS")) {
+      std::ofstream(std::string(dump) + "/" + name + ".json") << nlohmann::json(last_metrics).dump(1);
+    }
+  }
+  return figures;
+}
+
+int Main(int argc, char** argv) {
+  const bool presets_only = argc > 1 && std::strcmp(argv[1], "--presets") == 0;
+  nlohmann::json summary = {{"bench", "mpc"}, {"machine", Machine()}, {"load_before", Load()}};
+  if (presets_only) {
+    summary["presets"] = PresetTimings();
+    summary["load_after"] = Load();
+    std::printf("%s\n", summary.dump().c_str());
+    return 0;
+  }
+  const Scene scene = KinematicScene();
+  std::vector<std::string> names = {"gauss-newton-rti", "gn-sqp", "slsqp"};
+#ifdef WMRLAB_HAVE_IPOPT
+  names.push_back("ipopt");
+#else
+  std::printf("IPOPT: not built (pkg-config found no ipopt; bash scripts/setup --bench installs it)\n");
 #endif
 
-int Main() {
-  const LoopResult slsqp = RunClosedLoop(nlohmann::json::object());
-  const double median = Percentile(slsqp.solve_us, 0.5), p99 = Percentile(slsqp.solve_us, 0.99);
-  std::printf("rmpc SLSQP (N = 10, %d ticks x %d runs): median %.1f us, p99 %.1f us, max %.1f us\n", slsqp.ticks,
-              kRepetitions, median, p99, Percentile(slsqp.solve_us, 1.0));
-  std::printf("  objective evaluations per solve: median %.0f, p99 %.0f, max %.0f\n", Percentile(slsqp.iterations, 0.5),
-              Percentile(slsqp.iterations, 0.99), Percentile(slsqp.iterations, 1.0));
-  std::printf("  failures %d, max violation of applied plans %.3g, tube entry %.1f s, final error [%.2e, %.2e, %.2e]\n",
-              slsqp.failures, slsqp.max_violation, slsqp.tube_entry_time, slsqp.final_error.x(),
-              slsqp.final_error.y(), slsqp.final_error.z());
-  const LoopResult rti = RunClosedLoop({{"solver", "gauss-newton-rti"}});
-  const double rti_median = Percentile(rti.solve_us, 0.5), rti_p99 = Percentile(rti.solve_us, 0.99);
-  std::printf("rmpc Gauss-Newton RTI (1 SQP step per tick): median %.1f us, p99 %.1f us, max %.1f us\n", rti_median,
-              rti_p99, Percentile(rti.solve_us, 1.0));
-  std::printf("  failures %d, max violation of applied plans %.3g, tube entry %.1f s, final error [%.2e, %.2e, %.2e]\n",
-              rti.failures, rti.max_violation, rti.tube_entry_time, rti.final_error.x(), rti.final_error.y(),
-              rti.final_error.z());
-  nlohmann::json summary = {{"bench", "mpc"},
-                            {"median_us", median},
-                            {"p99_us", p99},
-                            {"max_us", Percentile(slsqp.solve_us, 1.0)},
-                            {"failures", slsqp.failures},
-                            {"max_violation", slsqp.max_violation},
-                            {"tube_entry_s", slsqp.tube_entry_time},
-                            {"rti_median_us", rti_median},
-                            {"rti_p99_us", rti_p99},
-                            {"rti_failures", rti.failures},
-                            {"rti_max_violation", rti.max_violation},
-                            {"rti_tube_entry_s", rti.tube_entry_time}};
+  // 1. Closed loops; the default's problems are recorded.
+  TubeMpcProblem problem(scene.settings);
+  std::vector<Problem> recorded;
+  nlohmann::json solvers = nlohmann::json::object();
+  for (const std::string& name : names) {
+    const std::unique_ptr<BenchSolver> solver = MakeSolver(name, problem);
+    const LoopOutcome loop = RunLoop(*solver, problem, scene, kLoopRepetitions);
+    if (recorded.empty()) recorded = loop.problems;
+    const double median = Percentile(loop.solve_us, 0.5), p99 = Percentile(loop.solve_us, 0.99);
+    const double cpu_median = Percentile(loop.cpu_us, 0.5), cpu_p99 = Percentile(loop.cpu_us, 0.99);
+    std::printf("%-17s closed loop (N = 10, %d ticks x %d): wall median %.1f us, p99 %.1f us, max %.1f us; thread CPU "
+                "median %.1f us, p99 %.1f us; iterations median %.0f, max %.0f\n",
+                name.c_str(), kTicks, kLoopRepetitions, median, p99, Percentile(loop.solve_us, 1.0), cpu_median, cpu_p99,
+                Percentile(loop.iterations, 0.5), Percentile(loop.iterations, 1.0));
+    std::printf("                  closed-loop cost %.6f, failures %d, max violation %.3g, tube entry %.1f s, "
+                "final error [%.2e, %.2e, %.2e]\n",
+                loop.cost, loop.failures, loop.max_violation, loop.tube_entry_s, loop.final_error.x(),
+                loop.final_error.y(), loop.final_error.z());
+    solvers[name] = {{"median_us", median},          {"p99_us", p99}, {"cpu_median_us", cpu_median},
+                     {"cpu_p99_us", cpu_p99}, {"iterations_max", Percentile(loop.iterations, 1.0)},
+                     {"max_us", Percentile(loop.solve_us, 1.0)}, {"closed_loop_cost", loop.cost},
+                     {"failures", loop.failures},    {"max_violation", loop.max_violation},
+                     {"tube_entry_s", loop.tube_entry_s}};
+  }
+
+  // 2. The default's recorded problems, every solver.
+  std::vector<std::vector<double>> costs;
+  for (const std::string& name : names) {
+    const std::unique_ptr<BenchSolver> solver = MakeSolver(name, problem);
+    const RecordedOutcome outcome = SolveRecorded(*solver, problem, scene, recorded);
+    costs.push_back(outcome.costs);
+    solvers[name]["recorded"] = {{"median_us", Percentile(outcome.solve_us, 0.5)},
+                                 {"p99_us", Percentile(outcome.solve_us, 0.99)},
+                                 {"cpu_median_us", Percentile(outcome.cpu_us, 0.5)},
+                                 {"cpu_p99_us", Percentile(outcome.cpu_us, 0.99)},
+                                 {"failures", outcome.failures}};
 #ifdef WMRLAB_HAVE_IPOPT
-  const IpoptResult ipopt = SolveWithIpopt(slsqp.problems);
-  const double ipopt_median = Percentile(ipopt.solve_us, 0.5);
-  std::printf("IPOPT (L-BFGS Hessian, exact gradients, same guesses): median %.1f us, p99 %.1f us, failures %d, "
-              "max violation %.3g, worst cost gap vs controller %.3g\n",
-              ipopt_median, Percentile(ipopt.solve_us, 0.99), ipopt.failures, ipopt.max_violation,
-              ipopt.worst_cost_gap);
-  std::printf("  IPOPT iterations per solve: median %.0f, p99 %.0f\n", Percentile(ipopt.iterations, 0.5),
-              Percentile(ipopt.iterations, 0.99));
-  std::printf("ratio of medians IPOPT / SLSQP: %.1f, IPOPT / RTI: %.1f\n", ipopt_median / median,
-              ipopt_median / rti_median);
-  summary["ipopt_median_us"] = ipopt_median;
-  summary["ipopt_p99_us"] = Percentile(ipopt.solve_us, 0.99);
-  summary["ipopt_failures"] = ipopt.failures;
-  summary["ratio"] = ipopt_median / median;
-  summary["rti_ratio"] = ipopt_median / rti_median;
-#else
-  std::printf("IPOPT: not built (pkg-config found no ipopt)\n");
+    if (name == "ipopt")
+      solvers[name]["hessian_us_per_solve"] =
+          dynamic_cast<bench::IpoptSolver&>(*solver).hessian_us() / static_cast<double>(outcome.solve_us.size());
 #endif
+  }
+  const std::string& baseline = names.back();  // ipopt when built, else slsqp
+  for (std::size_t s = 0; s < names.size(); ++s) {
+    std::vector<double> gaps;
+    for (std::size_t k = 0; k < recorded.size(); ++k) {
+      const double mine = costs[s][k], reference = costs.back()[k];
+      if (std::isfinite(mine) && std::isfinite(reference)) gaps.push_back((mine - reference) / std::max(reference, 1e-12));
+    }
+    nlohmann::json& entry = solvers[names[s]];
+    entry["recorded"]["cost_gap_median"] = Percentile(gaps, 0.5);
+    entry["recorded"]["cost_gap_max"] = Percentile(gaps, 1.0);
+    entry["ratio_to_" + baseline] = solvers[baseline]["median_us"].get<double>() / entry["median_us"].get<double>();
+    entry["cpu_ratio_to_" + baseline] =
+        solvers[baseline]["cpu_median_us"].get<double>() / entry["cpu_median_us"].get<double>();
+    entry["closed_loop_cost_gap_to_" + baseline] =
+        entry["closed_loop_cost"].get<double>() / solvers[baseline]["closed_loop_cost"].get<double>() - 1.0;
+    std::printf("%-17s recorded problems: median %.1f us, p99 %.1f us, failures %d; cost gap to %s: median %.2e, "
+                "max %.2e; %s / this (closed-loop medians): wall %.1f, CPU %.1f; closed-loop cost gap %+.3f %%\n",
+                names[s].c_str(), entry["recorded"]["median_us"].get<double>(), entry["recorded"]["p99_us"].get<double>(),
+                entry["recorded"]["failures"].get<int>(), baseline.c_str(), Percentile(gaps, 0.5), Percentile(gaps, 1.0),
+                baseline.c_str(), entry["ratio_to_" + baseline].get<double>(),
+                entry["cpu_ratio_to_" + baseline].get<double>(), 100.0 * entry["closed_loop_cost_gap_to_" + baseline].get<double>());
+  }
+  summary["solvers"] = solvers;
+  summary["default_solver"] = "gauss-newton-rti";
+  summary["median_us"] = solvers["gauss-newton-rti"]["median_us"];
+  summary["p99_us"] = solvers["gauss-newton-rti"]["p99_us"];
+  summary["ratio_to_" + baseline] = solvers["gauss-newton-rti"]["ratio_to_" + baseline];
+  summary["cpu_median_us"] = solvers["gauss-newton-rti"]["cpu_median_us"];
+  summary["cpu_p99_us"] = solvers["gauss-newton-rti"]["cpu_p99_us"];
+  summary["cpu_ratio_to_" + baseline] = solvers["gauss-newton-rti"]["cpu_ratio_to_" + baseline];
+
+  // 3. Horizon sweep.
+  nlohmann::json sweep = nlohmann::json::object();
+  for (const char* name : {"gauss-newton-rti", "gauss-newton-rti-dense"}) {
+    std::vector<double> log_n, log_t;
+    nlohmann::json rows = nlohmann::json::object();
+    for (int horizon : {5, 10, 20, 40, 80}) {
+      Scene scaled = scene;
+      scaled.settings.horizon = horizon;
+      TubeMpcProblem sized(scaled.settings);
+      const std::unique_ptr<BenchSolver> solver = MakeSolver(name, sized);
+      const LoopOutcome loop = RunLoop(*solver, sized, scaled, kLoopRepetitions);
+      const double median = Percentile(loop.solve_us, 0.5), p99 = Percentile(loop.solve_us, 0.99);
+      const double cpu_median = Percentile(loop.cpu_us, 0.5);
+      std::printf("%-22s N = %2d: wall median %.1f us, p99 %.1f us; CPU median %.1f us, p99 %.1f us; failures %d, "
+                  "closed-loop cost %.6f\n",
+                  name, horizon, median, p99, cpu_median, Percentile(loop.cpu_us, 0.99), loop.failures, loop.cost);
+      rows[std::to_string(horizon)] = {{"median_us", median},
+                                       {"p99_us", p99},
+                                       {"cpu_median_us", cpu_median},
+                                       {"cpu_p99_us", Percentile(loop.cpu_us, 0.99)},
+                                       {"failures", loop.failures},
+                                       {"closed_loop_cost", loop.cost}};
+      log_n.push_back(std::log(horizon));
+      log_t.push_back(std::log(median));
+    }
+    // Least-squares slope of log t against log N.
+    const double mean_n = std::accumulate(log_n.begin(), log_n.end(), 0.0) / static_cast<double>(log_n.size());
+    const double mean_t = std::accumulate(log_t.begin(), log_t.end(), 0.0) / static_cast<double>(log_t.size());
+    double num = 0, den = 0;
+    for (std::size_t k = 0; k < log_n.size(); ++k) {
+      num += (log_n[k] - mean_n) * (log_t[k] - mean_t);
+      den += (log_n[k] - mean_n) * (log_n[k] - mean_n);
+    }
+    const double exponent = num / den;
+    const double ratio_40_10 = rows["40"]["median_us"].get<double>() / rows["10"]["median_us"].get<double>();
+    std::printf("%-22s fitted exponent (wall median ~ N^k): k = %.2f; N = 40 / N = 10: %.2f\n", name, exponent,
+                ratio_40_10);
+    rows["exponent"] = exponent;
+    rows["ratio_40_to_10"] = ratio_40_10;
+    sweep[name] = rows;
+  }
+  summary["horizon_sweep"] = sweep;
+  summary["exponent"] = sweep["gauss-newton-rti"]["exponent"];
+
+  // 4. Presets.
+  summary["presets"] = PresetTimings();
+  summary["load_after"] = Load();
   std::printf("%s\n", summary.dump().c_str());
   return 0;
 }
@@ -319,4 +397,4 @@ int Main() {
 }  // namespace
 }  // namespace wmrlab
 
-int main() { return wmrlab::Main(); }
+int main(int argc, char** argv) { return wmrlab::Main(argc, argv); }

@@ -93,5 +93,25 @@ TEST(RiccatiQp, ActiveInputFaceHoldsWithEquality) {
   EXPECT_EQ(qp.multiplier(2), 0.0);
 }
 
+// One stage: the vertex of the input set uses both variables (n = 2 rows active), and a
+// terminal face then asks for more: only dual steps are left, and it ends infeasible rather
+// than appending a third row to a 2 × 2 factor.
+TEST(RiccatiQp, AFullActiveSetEndsInADualStepNotPastTheFactor) {
+  RiccatiQp qp;
+  qp.Resize(1, 1, false);
+  RiccatiQp::Stage& stage = qp.stages()[0];
+  stage.B << 1, 0, 0, 1, 0, 0;
+  stage.R = Eigen::Matrix2d::Identity();
+  stage.s = Eigen::Vector2d(-2.0, -2.0);  // unconstrained δu = (2, 2)
+  stage.d = Eigen::Vector4d::Constant(1.0);
+  qp.D << 1, 1, 1, -1, -1, 1, -1, -1;
+  qp.C.row(0) << 1.0, 0.0, 0.0;  // δe_N,x = δv ≥ 5: out of the input set's reach
+  qp.terminal_bound[0] = -5.0;
+  qp.C.row(0) *= -1.0;
+  double step[2];
+  EXPECT_EQ(qp.Solve(step), DenseQpStatus::kInfeasible);
+  EXPECT_LE(qp.active_count(), 2);
+}
+
 }  // namespace
 }  // namespace wmrlab
