@@ -58,7 +58,8 @@
 // outweighs the lateral error over a 1 s horizon and formation-line's follower creeps: 0.19 m
 // off its slot after 20 s; see presets/formation-line.json), a = 2 m/s, b = 2 rad/s, lambda_r = 0.12, k1 = 1.2, k2 = 0.8,
 // k3 = 1.2 [1/s], look_ahead d = 0 m (then the terminal heading weight d k3/(2 k2) is 0),
-// terminal_constraint hard | soft | none, solver nlopt (SLSQP) | gauss-newton-rti,
+// terminal_constraint hard | soft | none, solver nlopt (SLSQP) | gauss-newton-rti (the presets'
+// choice; its QP by the Riccati recursion of controllers/numerics/riccati_qp.h),
 // max_iterations 100, tolerance 1e-6, threads 2 (worker threads beside the simulation thread;
 // 0 = solve one robot after the other; the result is identical either way). Tunable: q, p.
 

@@ -14,11 +14,15 @@
 //   3. apply u_0 for δ;  4. shift and repeat.
 // The reference's v_r, ω_r are those of the current ReferencePoint, held over the horizon.
 //
-// Solver "nlopt" (default): NLopt's SLSQP (or MMA, CCSAQ, COBYLA) with exact gradients
-// (adjoint) and exact constraint Jacobians, to convergence or max_iterations objective
-// evaluations. Solver "gauss-newton-rti": a Gauss-Newton real-time iteration
-// (controllers/numerics/gauss_newton_rti.h): rti_iterations Gauss-Newton SQP steps per tick, each one
-// dense QP (controllers/numerics/dense_qp.h). Both start from the shifted last plan (warm start); the
+// Solver "nlopt" (the parameter's default): NLopt's SLSQP (or MMA, CCSAQ, COBYLA) with exact
+// gradients (adjoint) and exact constraint Jacobians, to convergence or max_iterations objective
+// evaluations. Solver "gauss-newton-rti" (every shipped MPC preset's choice): a Gauss-Newton
+// real-time iteration (controllers/numerics/gauss_newton_rti.h): rti_iterations Gauss-Newton SQP
+// steps per tick (1: the real-time iteration; more: the SQP towards convergence), each one QP,
+// solved stage by stage by a Riccati recursion (qp "riccati", controllers/numerics/riccati_qp.h,
+// cost linear in N) or condensed (qp "dense", controllers/numerics/dense_qp.h, cubic in N). Its
+// worst case is bounded by rti_iterations and the QP's active-set cap; there is no wall-clock
+// cap, which would make a run depend on the machine's load (bench/bench_mpc.cc measures it). Both start from the shifted last plan (warm start); the
 // first guess after Reset or after a failed tick is the Kanayama terminal controller
 // (controllers/models/kanayama_law.h, gains k1, k2, k3) rolled out on the error model, each input
 // scaled into the tube.
@@ -49,7 +53,7 @@
 //   (Kanayama heading gain), terminal_constraint "hard" | "soft" | "none", slack_weight ρ = 1000
 //   [s/m], algorithm "SLSQP" | "MMA" | "CCSAQ" | "COBYLA", max_iterations 100, tolerance 1e-6
 //   (NLopt ftol_rel and xtol_rel; RTI relative step), constraint_tolerance 1e-6, solver
-//   "nlopt" | "gauss-newton-rti", rti_iterations 1, warm_start true; for paper 001's followers
+//   "nlopt" | "gauss-newton-rti", rti_iterations 1, qp "riccati" | "dense", warm_start true; for paper 001's followers
 //   (formation-dmpc) terminal_heading_gain k3 [m/(rad·s)] and terminal_bound [m/s] (terminal set
 //   k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| ≤ bound; defaults 0 and 0 = paper 000's a λ_tube), and
 //   look_ahead d [m] (the error of the point d ahead of the axle; default 0).
