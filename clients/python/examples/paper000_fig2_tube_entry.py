@@ -3,7 +3,8 @@
 #
 # The robust tube MPC of paper 000 (preset `rmpc-kinematic`, docs/papers.md) drives a kinematic
 # unicycle onto a reference unicycle. The paper reports that the error enters the tube
-# Ω_tube = {|x_e| + |y_e| < 0.0542} and stays there; wmrlab measures the entry at t = 2.0 s.
+# Ω_tube = {|x_e| + |y_e| < 0.0542} and stays there; wmrlab measures the entry at t = 2.1 s
+# (the preset's real-time iteration; 2.0 s with solver nlopt, SLSQP).
 # This script runs the preset on a wmrlab server, fetches the error channels as numpy arrays
 # and finds the entry time. With matplotlib it saves the figure (tube_entry.png); without it
 # (or with WMRLAB_NO_PLOT=1) it prints the figures instead.
