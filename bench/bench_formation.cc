@@ -1,7 +1,8 @@
 // bench_formation: how the distributed tube MPC (C2 formation-dmpc, paper 001) scales with the
 // group: presets/formation-five.json's controller and figure-eight reference, with groups of
-// R = 2, 5, 10, 20 unicycles in a V (robot 1 and 2 behind-left and behind-right of the lead at
-// 0.5 m, ψ = 5π/6 and 7π/6; robot k ≥ 3 behind robot k − 2 the same way, so each wing is a chain),
+// R = 2, 5, 10, 16 unicycles (16: the most sim/group_plant.h takes) in a V (robots 1 and 2
+// behind-left and behind-right of the lead at 0.5 m, ψ = 5π/6 and 7π/6; robot k ≥ 3 behind robot
+// k − 2 the same way, so each wing is a chain),
 // each follower starting 0.1 m and 0.1 rad off its slot. Every group is run with the worker pool
 // (threads 2: the robots' problems solved in parallel) and without it (threads 0), 20 simulated
 // seconds each, kRepetitions times. Figures: wall time per simulated second (median over the
@@ -79,7 +80,7 @@ int Main() {
   nlohmann::json rows = nlohmann::json::object();
   for (int threads : {2, 0}) {
     std::vector<double> log_r, log_t;
-    for (int robots : {2, 5, 10, 20}) {
+    for (int robots : {2, 5, 10, 16}) {
       std::vector<double> wall, median, p99;
       nlohmann::json solver;
       for (int repetition = 0; repetition < kRepetitions; ++repetition) {
