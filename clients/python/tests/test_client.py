@@ -300,7 +300,8 @@ class Example(unittest.TestCase):
         out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=240)
         self.assertEqual(out.returncode, 0, out.stdout + out.stderr)
         self.assertIn("enters the tube", out.stdout)
-        self.assertIn("t = 2.0 s", out.stdout)  # docs/papers.md: enters at t = 2.0 s and stays
+        # docs/papers.md: the preset's real-time iteration enters at t = 2.1 s and stays (SLSQP: 2.0 s)
+        self.assertIn("at t = 2.1 s and stays", out.stdout)
 
 
 if __name__ == "__main__":
