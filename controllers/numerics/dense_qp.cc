@@ -15,6 +15,17 @@ const char* ToString(DenseQpStatus status) {
   return "unknown";
 }
 
+MultiplierStep LargestMultiplierStep(const Eigen::VectorXd& u, const Eigen::VectorXd& r, int active) {
+  MultiplierStep step{std::numeric_limits<double>::infinity(), -1};
+  for (int j = 0; j < active; ++j) {
+    if (r[j] > 0.0 && u[j] / r[j] < step.t) {
+      step.t = u[j] / r[j];
+      step.drop = j;
+    }
+  }
+  return step;
+}
+
 void DenseQp::Resize(int variables, int constraints) {
   // Factorising an identity sizes the factor's storage (Eigen's LLT(Index) constructor leaves
   // members uninitialised that a copy would read).
@@ -137,14 +148,7 @@ DenseQpStatus DenseQp::Solve(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
         r_.head(q) = R_.topLeftCorner(q, q).triangularView<Eigen::Upper>().solve(d_.head(q));  // dual direction
       }
       // Partial step: the largest step keeping every active multiplier ≥ 0.
-      double t1 = kInfinity;
-      int drop = -1;
-      for (int j = 0; j < q; ++j) {
-        if (r_[j] > 0.0 && u_[j] / r_[j] < t1) {
-          t1 = u_[j] / r_[j];
-          drop = j;
-        }
-      }
+      const auto [t1, drop] = LargestMultiplierStep(u_, r_, q);
       // Full step: makes constraint p active.
       const double curvature = z_.dot(normal_);
       const double t2 = z_.squaredNorm() > std::numeric_limits<double>::epsilon() * std::numeric_limits<double>::epsilon()

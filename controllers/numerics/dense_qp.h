@@ -19,6 +19,15 @@ enum class DenseQpStatus { kSolved, kInfeasible, kNotPositiveDefinite, kIteratio
 
 const char* ToString(DenseQpStatus status);
 
+// Goldfarb-Idnani's partial step, shared by this solver and controllers/numerics/riccati_qp.h: the
+// largest t keeping every active multiplier u_j − t r_j ≥ 0 (j < active), and the position
+// that limits it (t = ∞ and drop = −1 when none does).
+struct MultiplierStep {
+  double t;
+  int drop;
+};
+MultiplierStep LargestMultiplierStep(const Eigen::VectorXd& u, const Eigen::VectorXd& r, int active);
+
 class DenseQp {
  public:
   void Resize(int variables, int constraints);

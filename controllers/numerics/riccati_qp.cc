@@ -199,14 +199,7 @@ DenseQpStatus RiccatiQp::Solve(double* step, double feasibility_tolerance) {
       Minimise(false, direction_);
       const double curvature = -RowDot(p, direction_);  // a_pᵀ H⁻¹ (a_p − A_Wᵀ r) ≥ 0
 
-      double t1 = kInfinity;
-      int drop = -1;
-      for (int j = 0; j < q; ++j) {
-        if (r_[j] > 0.0 && u_[j] / r_[j] < t1) {
-          t1 = u_[j] / r_[j];
-          drop = j;
-        }
-      }
+      const auto [t1, drop] = LargestMultiplierStep(u_, r_, q);
       // a_p depends on the active rows (in H⁻¹'s metric) when the curvature vanishes.
       // With n rows active the null space is empty: only a dual step is left (dense_qp's z = 0).
       const double t2 = q < n && curvature > 64.0 * kEpsilon * a_H_a ? -slack_p / curvature : kInfinity;
