@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "server/cli/batch_scale_out.h"
 #include "server/research/batch_manager.h"
 #include "server/scenarios/preset_directory.h"
 #include "server/storage/research_store.h"
@@ -32,6 +33,7 @@ constexpr const char* kUsage =
     "  --db FILE         another store file\n"
     "  --workers N       simulation threads (default: the cores)\n"
     "  --quiet           no progress output\n"
+    "  --shard i/N, --executor slurm: one shard, or all on Slurm (wmrlab batch --executor slurm --help)\n"
     "Exit status: 0 every member finished, 1 some did not, 2 bad input.\n";
 
 std::atomic<bool> g_interrupted{false};
@@ -45,6 +47,8 @@ std::string Bar(double fraction, int width) {
 }  // namespace
 
 int BatchCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err) {
+  // --shard and --executor: server/cli/batch_scale_out.h.
+  if (auto scaled = ScaleOutBatchCommand(args, out, err)) return *scaled;
   std::string file, data_dir = "data", database;
   int workers = 0;
   bool quiet = false;

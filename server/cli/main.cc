@@ -2,6 +2,7 @@
 //   wmrlab serve [--host H] [--port N] [--data-dir D]   the server (dashboard, REST, WebSocket)
 //   wmrlab run <scenario.json | preset> ...   one headless run, metrics as JSON on stdout
 //   wmrlab batch <batch.json> ...             a batch headless into the store, progress on stderr
+//   wmrlab merge --into STORE.db SHARD.db...  a batch's shard files merged into a store
 //   wmrlab export RUN_ID [--format mcap|json]  a stored run as an MCAP file or its JSON export
 //   wmrlab --help | --version
 
@@ -13,6 +14,7 @@
 
 #include "server/cli/batch_command.h"
 #include "server/cli/export_command.h"
+#include "server/cli/merge_command.h"
 #include "server/cli/run_command.h"
 #include "server/cli/serve_command.h"
 #include "server/common/version.h"
@@ -31,6 +33,7 @@ constexpr Subcommand kSubcommands[] = {
      &wmrlab::RunCommand},
     {"batch", "run a batch (grid, random, Latin hypercube, list, Monte Carlo seeds) headless into the store",
      &wmrlab::BatchCommand},
+    {"merge", "merge the shard files of a batch (wmrlab batch --shard i/N) into a store", &wmrlab::MergeCommand},
     {"export", "write a stored run as an MCAP file (Foxglove, Lichtblick) or as its JSON export", &wmrlab::ExportCommand},
     {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
      &wmrlab::ServeCommand},
