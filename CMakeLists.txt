@@ -175,6 +175,34 @@ endif()
 # libFuzzer targets (tests/fuzz/*_fuzz.cc), built only with -DWMRLAB_FUZZ=ON and clang, in a
 # build directory of their own (scripts/fuzz makes build-fuzz). They link the project's
 # libraries compiled with -fsanitize=fuzzer-no-link,address,undefined.
+# The Slurm tests (tests/slurm, label slurm): a one-node Slurm brought up by
+# tests/slurm/slurm-local.sh as a CTest fixture, shared by the tests and stopped after them.
+# They need Debian's slurm packages and munge (scripts/setup) and root (slurmd starts the jobs).
+find_program(WMRLAB_SLURMCTLD slurmctld PATHS /usr/sbin)
+find_program(WMRLAB_MUNGED munged PATHS /usr/sbin)
+find_program(WMRLAB_SBATCH sbatch)
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_SLURMCTLD AND WMRLAB_MUNGED AND WMRLAB_SBATCH
+   AND EXISTS /usr/bin/python3)
+  set(WMRLAB_SLURM_STATE "${PROJECT_BINARY_DIR}/slurm-local")
+  add_test(NAME slurm_cluster_start COMMAND bash tests/slurm/slurm-local.sh start "${WMRLAB_SLURM_STATE}"
+           WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+  add_test(NAME slurm_cluster_stop COMMAND bash tests/slurm/slurm-local.sh stop "${WMRLAB_SLURM_STATE}"
+           WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+  set_tests_properties(slurm_cluster_start PROPERTIES FIXTURES_SETUP slurm_cluster LABELS slurm TIMEOUT 60
+                       RESOURCE_LOCK slurm_cluster)
+  set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster LABELS slurm TIMEOUT 60
+                       RESOURCE_LOCK slurm_cluster)
+  foreach(slurm_test sweep shard_failure)
+    add_test(NAME slurm_${slurm_test} COMMAND bash "tests/slurm/${slurm_test}_test.sh"
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(slurm_${slurm_test} PROPERTIES FIXTURES_REQUIRED slurm_cluster LABELS slurm TIMEOUT 180
+      RESOURCE_LOCK slurm_cluster
+      ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;SLURM_CONF=${WMRLAB_SLURM_STATE}/slurm.conf;PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+elseif(WMRLAB_BUILD_TESTS)
+  message(STATUS "Slurm tests not registered: they need slurmctld, munged and sbatch (scripts/setup)")
+endif()
+
 if(WMRLAB_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "WMRLAB_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")

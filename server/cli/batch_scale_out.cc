@@ -170,7 +170,7 @@ std::string RerunAdvice(const std::string& work_dir, const std::vector<ShardFail
     tasks += std::to_string(failure.shard);
   }
   return "rerun: job=$(sbatch --parsable --array=" + tasks + " " + ShardScriptPath(work_dir) +
-         ") && sbatch --dependency=afterok:$job --kill-on-invalid-dep=yes " + MergeScriptPath(work_dir) +
+         ") && sbatch --parsable --dependency=afterok:$job --kill-on-invalid-dep=yes " + MergeScriptPath(work_dir) +
          "   (each shard resumes its file: members stored whole are not run again)";
 }
 

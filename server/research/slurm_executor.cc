@@ -147,6 +147,9 @@ SlurmSubmission SubmitBatchToSlurm(const json& document, const SlurmOptions& opt
   if (options.shards < 1) throw std::invalid_argument("--shards must be at least 1");
   const fs::path work(options.work_dir);
   fs::create_directories(work / "logs");
+  // Status files of an earlier submission in this directory would read as this one's outcome.
+  fs::remove(work / "merge.exit");
+  for (int shard = 0; shard < options.shards; ++shard) fs::remove(work / ("shard-" + std::to_string(shard) + ".exit"));
   WriteFile(work / "batch.json", document.dump(2) + "\n", false);
   WriteFile(ShardScriptPath(options.work_dir), ShardScript(options), true);
   WriteFile(MergeScriptPath(options.work_dir), MergeScript(options), true);
