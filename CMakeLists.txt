@@ -175,6 +175,14 @@ endif()
 # libFuzzer targets (tests/fuzz/*_fuzz.cc), built only with -DWMRLAB_FUZZ=ON and clang, in a
 # build directory of their own (scripts/fuzz makes build-fuzz). They link the project's
 # libraries compiled with -fsanitize=fuzzer-no-link,address,undefined.
+# deploy/kubernetes checked without a cluster: a schema check, then the pods' scripts run here.
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS /usr/bin/python3)
+  add_test(NAME deploy_kubernetes COMMAND /usr/bin/python3 -u tests/deploy/kubernetes_manifests_test.py
+           WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+  set_tests_properties(deploy_kubernetes PROPERTIES TIMEOUT 120 LABELS deploy
+    ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1")
+endif()
+
 # The Slurm tests (tests/slurm, label slurm): a one-node Slurm brought up by
 # tests/slurm/slurm-local.sh as a CTest fixture, shared by the tests and stopped after them.
 # They need Debian's slurm packages and munge (scripts/setup) and root (slurmd starts the jobs).
