@@ -200,9 +200,14 @@ if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND WMRLAB_SLURMCTLD AND WMRLAB_MUN
                        RESOURCE_LOCK slurm_cluster)
   set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster LABELS slurm TIMEOUT 60
                        RESOURCE_LOCK slurm_cluster)
-  foreach(slurm_test sweep shard_failure)
-    add_test(NAME slurm_${slurm_test} COMMAND bash "tests/slurm/${slurm_test}_test.sh"
-             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+  foreach(slurm_test sweep shard_failure server_executor)
+    if(EXISTS "${PROJECT_SOURCE_DIR}/tests/slurm/${slurm_test}_test.py")
+      add_test(NAME slurm_${slurm_test} COMMAND /usr/bin/python3 -u "tests/slurm/${slurm_test}_test.py"
+               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    else()
+      add_test(NAME slurm_${slurm_test} COMMAND bash "tests/slurm/${slurm_test}_test.sh"
+               WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    endif()
     set_tests_properties(slurm_${slurm_test} PROPERTIES FIXTURES_REQUIRED slurm_cluster LABELS slurm TIMEOUT 180
       RESOURCE_LOCK slurm_cluster
       ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;SLURM_CONF=${WMRLAB_SLURM_STATE}/slurm.conf;PYTHONDONTWRITEBYTECODE=1")

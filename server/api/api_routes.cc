@@ -385,6 +385,7 @@ bool RunsOffTheIoThreads(const RouteSpec& spec) {
       {http::verb::get, "/api/compare"},
       {http::verb::get, "/api/compare/bands"},
       {http::verb::post, "/api/batches"},
+      {http::verb::post, "/api/batches/{id}/cancel"},  // a Slurm batch's cancel runs scancel
       {http::verb::post, "/api/tunings"},
       {http::verb::post, "/api/tunings/{id}/apply"},
   };

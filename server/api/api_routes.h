@@ -46,6 +46,7 @@ class ResearchStore;
 class RequestPool;
 class BatchManager;
 class TuningManager;
+class SlurmBatches;
 struct OperationDeclaration;
 
 struct ApiContext {
@@ -58,6 +59,7 @@ struct ApiContext {
   ResearchStore* research = nullptr;             // golden runs, batches, tunings, promoted presets
   BatchManager* batches = nullptr;               // required by POST /api/batches
   TuningManager* tunings = nullptr;              // required by POST /api/tunings
+  SlurmBatches* slurm_batches = nullptr;         // POST /api/batches with "executor": "slurm"
   // /ws/runs/{id}: live viewers of one run beyond this are refused (503 too_many_viewers), and
   // a viewer connection with no message either way for this long is closed.
   std::size_t max_viewers_per_run = 16;

@@ -16,6 +16,7 @@
 #include "server/research/batch_manager.h"
 #include "server/research/compare.h"
 #include "server/research/golden_check.h"
+#include "server/research/slurm_batches.h"
 #include "server/research/tuning_manager.h"
 #include "server/scenarios/json_file.h"
 #include "server/storage/research_store.h"
@@ -26,10 +27,28 @@ using json = nlohmann::json;
 
 // --- batches ---------------------------------------------------------------------------------
 
+// "executor": "slurm": the shards go to Slurm, the server merges them as they end.
+static Response CreateSlurmBatch(const ApiContext& context, const json& body) {
+  if (!context.slurm_batches)
+    throw ApiError(http::status::service_unavailable, "no_slurm", "this server submits no batches to Slurm", "executor");
+  try {
+    const auto started = context.slurm_batches->Start(body);
+    return JsonResponse(http::status::created, {{"id", started.id}, {"status", "running"}, {"total", started.total},
+                                                {"executor", "slurm"}, {"array_job", started.array_job},
+                                                {"shards", started.shards}});
+  } catch (const ValidationError& e) {
+    return ValidationErrorResponse(e.issues());
+  } catch (const std::runtime_error& e) {
+    throw ApiError(http::status::service_unavailable, "slurm_unavailable", e.what(), "executor",
+                   "is Slurm reachable from the server (sbatch, SLURM_CONF)?");
+  }
+}
+
 Response HandleCreateBatch(const ApiContext& context, const RouteRequest& request) {
   RequireWritableStore(context);
   if (!context.batches) throw ApiError(http::status::service_unavailable, "no_batches", "this server runs no batches");
   const json body = RequireObjectBody(request);
+  if (SlurmBatches::Wants(body)) return CreateSlurmBatch(context, body);
   try {
     const auto started = context.batches->Start(body);
     return JsonResponse(http::status::created, {{"id", started.id}, {"status", "running"}, {"total", started.total}});
@@ -69,6 +88,8 @@ Response HandleCancelBatch(const ApiContext& context, const RouteRequest& reques
   const std::int64_t id = ParseRunId(request.Param("id"));
   if (context.batches && context.batches->Cancel(id))
     return JsonResponse(http::status::accepted, {{"id", id}, {"status", "cancelling"}});
+  if (context.slurm_batches && context.slurm_batches->Cancel(id))
+    return JsonResponse(http::status::accepted, {{"id", id}, {"status", "cancelled"}});
   if (!RequireResearch(context).GetBatch(id, false))
     throw ApiError(http::status::not_found, "batch_not_found", "no batch " + std::to_string(id), "id");
   throw ApiError(http::status::conflict, "batch_not_active", "batch " + std::to_string(id) + " has already ended", "id");

@@ -1,6 +1,7 @@
 #include "server/cli/serve_command.h"
 
 #include "server/research/batch_manager.h"
+#include "server/research/slurm_batches.h"
 #include "server/storage/research_store.h"
 #include "server/research/tuning_manager.h"
 
@@ -210,6 +211,12 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
     BatchManager batches(research, runs, MakePresetLoader(presets, &research));
     TuningManager tunings(research, runs, MakePresetLoader(presets, &research));
+    // POST /api/batches with "executor": "slurm" (docs/scale-out.md): shards in Slurm, merged here.
+    SlurmBatches slurm_batches(research, MakePresetLoader(presets, nullptr),
+                               {std::filesystem::absolute(std::filesystem::path(options.database).parent_path() / "shards")
+                                    .lexically_normal()
+                                    .string(),
+                                std::filesystem::read_symlink("/proc/self/exe").string(), 2.0});
 
     // One thread sends stored runs to viewers (bounded: 16 waiting; beyond, the viewer is told
     // "busy"); destroyed before the store and the context it reads.
@@ -224,6 +231,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     context->research = &research;
     context->batches = &batches;
     context->tunings = &tunings;
+    context->slurm_batches = &slurm_batches;
     context->max_viewers_per_run = options.max_viewers_per_run;
     context->viewer_idle_timeout = options.viewer_idle_timeout;
     context->history_pool = &history_pool;
@@ -252,6 +260,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     // Batches and tunings first (they would submit more), then the runs: running and queued
     // ones become interrupted; their samples so far are written.
     batches.Shutdown();
+    slurm_batches.Shutdown();
     tunings.Shutdown();
     runs.Shutdown();
     writer.Stop();

@@ -156,6 +156,7 @@ SlurmSubmission SubmitBatchToSlurm(const json& document, const SlurmOptions& opt
   SlurmSubmission submission;
   submission.work_dir = options.work_dir;
   submission.array_job = Submit({"sbatch", "--parsable", ShardScriptPath(options.work_dir)});
+  if (!options.merge_job) return submission;
   try {
     submission.merge_job = Submit({"sbatch", "--parsable", "--dependency=afterok:" + submission.array_job,
                                    "--kill-on-invalid-dep=yes", MergeScriptPath(options.work_dir)});

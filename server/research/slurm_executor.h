@@ -30,11 +30,13 @@ struct SlurmOptions {
   std::string database;                 // absolute; the store the merge writes
   std::string wmrlab;                   // absolute path of the binary the jobs run
   std::string name = "batch";
+  // false: no merge job (a server merges the shards itself as they end, slurm_batches.h).
+  bool merge_job = true;
 };
 
 struct SlurmSubmission {
   std::string array_job;
-  std::string merge_job;
+  std::string merge_job;  // "" without one
   std::string work_dir;
 };
 

@@ -157,6 +157,29 @@ void WriteShardIdentity(Store& store, const ShardIdentity& identity) {
   });
 }
 
+void RegisterMergedBatch(Store& store, const std::string& batch_key, std::int64_t batch_id, std::int64_t shard_count,
+                         const std::string& code_version) {
+  store.Write([&](Database& db) {
+    db.Execute(kMergedTables);
+    Statement remember(db, "INSERT OR REPLACE INTO main.wmrlab_merged_batches VALUES (?1, ?2, ?3, ?4)");
+    remember.Bind(1, std::string_view(batch_key))
+        .Bind(2, batch_id)
+        .Bind(3, shard_count)
+        .Bind(4, std::string_view(code_version))
+        .Run();
+  });
+}
+
+void SetBatchState(Store& store, std::int64_t batch_id, const std::string& status, const std::string& message) {
+  store.Write([&](Database& db) {
+    Statement update(db, "UPDATE batches SET status = ?2, message = ?3, ended_at = ?4 WHERE id = ?1");
+    update.Bind(1, batch_id).Bind(2, std::string_view(status)).Bind(3, std::string_view(message));
+    if (status == "running") update.BindNull(4);
+    else update.Bind(4, UnixMillisNow());
+    update.Run();
+  });
+}
+
 std::optional<ShardIdentity> ReadShardIdentity(Store& store) {
   std::optional<ShardIdentity> identity;
   store.Read([&](Database& db) { identity = ReadIdentity(db, "main"); });

@@ -66,6 +66,13 @@ class MergeRefused : public StoreError {
   using StoreError::StoreError;
 };
 
+// Names `batch_id` (a batch record made before any shard ended: a server's Slurm batch) as the
+// batch the shards of `batch_key` merge into.
+void RegisterMergedBatch(Store& store, const std::string& batch_key, std::int64_t batch_id, std::int64_t shard_count,
+                         const std::string& code_version);
+// Sets a batch's status and message (ended_at with a status other than running).
+void SetBatchState(Store& store, std::int64_t batch_id, const std::string& status, const std::string& message);
+
 // Checks the shard (PRAGMA integrity_check, schema version, identity), then merges it in one
 // transaction on its own connection to the store file `into` (created when missing), which a
 // running server may be using: the store is not opened as a Store here, which would mark that
