@@ -177,14 +177,10 @@ std::string RerunAdvice(const std::string& work_dir, const std::vector<ShardFail
 int RunOnSlurm(const ScaleOutOptions& options, const json& document, std::ostream& out, std::ostream& err) {
   {
     // Checked here, so a typo is exit 2 now rather than N failed shards in the queue later.
-    ValidationIssues issues;
-    const BatchSpec spec = ParseBatchSpec(document, issues);
-    auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
-    if (issues.empty())
-      if (auto base = ResolveBase(spec.base, "/base", MakePresetLoader(presets, nullptr), issues))
-        CheckPointersInBase(spec, base->scenario, issues);
-    if (!issues.empty()) {
-      for (const auto& issue : issues.issues()) err << options.file << ": " << issue.Message() << "\n";
+    try {
+      CheckBatchDocument(document, MakePresetLoader(std::make_shared<const PresetLibrary>(FindPresetsDirectory()), nullptr));
+    } catch (const ValidationError& e) {
+      for (const auto& issue : e.issues()) err << options.file << ": " << issue.Message() << "\n";
       return kExitBadInput;
     }
   }

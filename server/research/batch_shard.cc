@@ -77,16 +77,24 @@ ShardSelection ParseShardSelection(std::string_view text) {
   return shard;
 }
 
-ShardOutcome RunBatchShard(const json& document, const ShardSelection& shard, ResearchStore& research, RunManager& runs,
-                           const PresetLoader& presets, const std::function<void(const ShardProgress&)>& progress,
-                           const std::atomic<bool>& cancel) {
+CheckedBatch CheckBatchDocument(const json& document, const PresetLoader& presets) {
   ValidationIssues issues;
-  const BatchSpec spec = ParseBatchSpec(document, issues);
+  BatchSpec spec = ParseBatchSpec(document, issues);
   issues.ThrowIfAny();
   auto base = ResolveBase(spec.base, "/base", presets, issues);
   issues.ThrowIfAny();
   CheckPointersInBase(spec, base->scenario, issues);
   issues.ThrowIfAny();
+  return {std::move(spec), std::move(*base)};
+}
+
+ShardOutcome RunBatchShard(const json& document, const ShardSelection& shard, ResearchStore& research, RunManager& runs,
+                           const PresetLoader& presets, const std::function<void(const ShardProgress&)>& progress,
+                           const std::atomic<bool>& cancel) {
+  const CheckedBatch checked = CheckBatchDocument(document, presets);
+  const BatchSpec& spec = checked.spec;
+  const ResolvedBase* base = &checked.base;
+  ValidationIssues issues;
   const std::vector<BatchMember> members = ExpandBatch(spec);
   std::vector<std::size_t> mine;
   for (std::size_t i = 0; i < members.size(); ++i)

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/live/run_manager.h"
+#include "server/research/batch_plan.h"
 #include "server/scenarios/scenario_source.h"
 #include "server/storage/research_store.h"
 
@@ -34,6 +35,14 @@ struct ShardSelection {
 
 // "i/N" with 0 <= i < N <= kMaxShards; std::invalid_argument naming the rule otherwise.
 ShardSelection ParseShardSelection(std::string_view text);
+
+// A batch document checked as BatchManager::Start checks it (its members apart): parsed, its base
+// resolved, every pointer found in the base. ValidationError with every problem otherwise.
+struct CheckedBatch {
+  BatchSpec spec;
+  ResolvedBase base;
+};
+CheckedBatch CheckBatchDocument(const nlohmann::json& document, const PresetLoader& presets);
 
 struct ShardProgress {
   std::size_t total = 0;    // members of this shard

@@ -5,6 +5,7 @@
 
 #include "server/common/version.h"
 #include "server/research/batch_plan.h"
+#include "server/research/batch_shard.h"
 #include "server/storage/store_merge.h"
 #include "server/storage/stored_json.h"
 
@@ -82,12 +83,8 @@ SlurmBatches::Started SlurmBatches::Start(const json& posted) {
   json document = posted;
   ValidationIssues issues;
   SlurmOptions slurm = TakeExecutorFields(document, issues);
-  const BatchSpec spec = ParseBatchSpec(document, issues);
   issues.ThrowIfAny();
-  auto base = ResolveBase(spec.base, "/base", presets_, issues);
-  issues.ThrowIfAny();
-  CheckPointersInBase(spec, base->scenario, issues);
-  issues.ThrowIfAny();
+  const BatchSpec spec = CheckBatchDocument(document, presets_).spec;
   const std::vector<BatchMember> members = ExpandBatch(spec);
   json plan = json::array();
   for (const BatchMember& member : members) plan.push_back(member.ToJson());
@@ -123,6 +120,7 @@ SlurmBatches::Started SlurmBatches::Start(const json& posted) {
 }
 
 bool SlurmBatches::Cancel(std::int64_t id) {
+  std::lock_guard<std::mutex> polls(poll_mutex_);
   std::string array_job;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -159,7 +157,9 @@ void SlurmBatches::PollLoop() {
       if (stopping_) return;
       for (const auto& [id, active] : active_) batches.push_back(active);
     }
+    std::lock_guard<std::mutex> polls(poll_mutex_);
     for (Active& batch : batches) {
+      if (!IsActive(batch.id)) continue;  // cancelled since the copy
       try {
         Poll(batch);
       } catch (const std::exception& e) {

@@ -74,6 +74,9 @@ class SlurmBatches {
   ResearchStore& research_;
   PresetLoader presets_;
   SlurmBatchesOptions options_;
+  // Held through each round of polls and by Cancel, so that a cancel never lands in the middle of
+  // a poll that would write the batch back to running. Taken before mutex_.
+  std::mutex poll_mutex_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::map<std::int64_t, Active> active_;

@@ -27,21 +27,24 @@ def members(path):
     return batch_id, status, rows
 
 
+def start_server(binary, data_dir):
+    """`wmrlab serve --port 0` on data_dir: (process, port). The caller terminates it."""
+    server = subprocess.Popen([binary, "serve", "--port", "0", "--data-dir", data_dir],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for line in server.stdout:
+        found = re.search(r"listening on http://[^:]+:(\d+)/", line)
+        if found:
+            return server, int(found.group(1))
+    server.wait(timeout=30)
+    raise SystemExit("wmrlab serve did not say where it listens")
+
+
 def compare_api(path, batch_id, binary):
     """The metric table of GET /api/compare?batch=ID, the store served by a fresh wmrlab serve."""
     data_dir = tempfile.mkdtemp(prefix="wmrlab_slurm_compare_")
     os.symlink(os.path.abspath(path), os.path.join(data_dir, "wmrlab.db"))
-    server = subprocess.Popen([binary, "serve", "--port", "0", "--data-dir", data_dir],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    server, port = start_server(binary, data_dir)
     try:
-        port = None
-        for line in server.stdout:
-            found = re.search(r"listening on http://[^:]+:(\d+)/", line)
-            if found:
-                port = int(found.group(1))
-                break
-        if port is None:
-            raise SystemExit("wmrlab serve did not say where it listens")
         rows = []
         offset = 0
         while True:  # pages of at most 500 runs
@@ -56,6 +59,7 @@ def compare_api(path, batch_id, binary):
     finally:
         server.terminate()
         server.wait(timeout=30)
+        subprocess.run(["rm", "-rf", data_dir])
 
 
 def main():

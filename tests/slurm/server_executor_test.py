@@ -16,6 +16,8 @@ import urllib.error
 import urllib.request
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from compare_stores import start_server  # noqa: E402
 BINARY = os.environ["WMRLAB_BINARY"]
 
 
@@ -37,16 +39,8 @@ def queued(array_job):
 
 def main():
     work = tempfile.mkdtemp(prefix="wmrlab_slurm_server_")
-    server = subprocess.Popen([BINARY, "serve", "--port", "0", "--data-dir", os.path.join(work, "data")],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    server, port = start_server(BINARY, os.path.join(work, "data"))
     try:
-        port = None
-        for line in server.stdout:
-            found = re.search(r"listening on http://[^:]+:(\d+)/", line)
-            if found:
-                port = int(found.group(1))
-                break
-        assert port, "wmrlab serve did not start"
         sweep = json.load(open(os.path.join(HERE, "sweep200.json")))
 
         status, answer = call(port, "POST", "/api/batches", {**sweep, "executor": "slurm", "shards": 0})
