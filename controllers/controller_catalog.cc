@@ -5,6 +5,7 @@
 #include "controllers/backstepping_observer_controller.h"
 #include "controllers/cascade_controller.h"
 #include "controllers/computed_torque_controller.h"
+#include "controllers/external/external_controller.h"
 #include "controllers/feedback_linearization_controller.h"
 #include "controllers/formation_dmpc_controller.h"
 #include "controllers/fuzzy_slip_controller.h"
@@ -38,6 +39,7 @@ const ControllerCatalog& Controllers() {
       WmmSlidingModeEntry(),
       WmmImpedanceEntry(),
       HeadingEntry(),
+      ExternalEntry(),
   });
   return catalog;
 }

@@ -6,6 +6,8 @@
 // in ValidateChanges; a broken invariant -> assert; a numerical outcome (a solver that did not
 // converge) -> a status in ControllerOutput, never an exception.
 
+#include <atomic>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/channel_spec.h"
+#include "sim/run_settings.h"
+#include "sim/sink.h"
 #include "sim/types.h"
 #include "sim/validation.h"
 
@@ -45,9 +49,22 @@ struct ControllerOutput {
   SolverReport solver;
   // Predicted horizon of an MPC in world coordinates [x, y, θ], for the canvas; empty if none.
   std::vector<Eigen::Vector3d> predicted_poses;
-  // Set when the controller cannot go on (the run then ends as controller_failed).
+  // Set when the controller cannot go on (the run then ends as controller_failed, or as
+  // controller_timeout when `timed_out` is set too: an external controller that did not answer).
   bool failed = false;
+  bool timed_out = false;
   std::string failure_message;
+};
+
+// What Controller::Start reports.
+struct ControllerStart {
+  bool ok = true;
+  bool timed_out = false;  // with !ok: the run ends controller_timeout, else controller_failed
+  std::string message;     // with !ok: why
+  // diagnostic_channels() changed (an external controller declares its own): the loop lays out
+  // its channels again before the run's sinks see the layout.
+  bool channels_changed = false;
+  std::optional<RunEvent> event;  // recorded once the run's sinks have started
 };
 
 class Controller {
@@ -73,6 +90,22 @@ class Controller {
     std::string violation;
   };
   virtual SolverUnits solver_units() const { return {}; }
+
+  // Called once by Simulation::Run on the run's thread before anything else: a controller that
+  // lives in another process (controllers/external) connects to it here and learns what it
+  // declares (its diagnostics, so the layout is made after this). `stop` is the run's stop
+  // request, for a controller that waits here. Built-in controllers need nothing.
+  virtual ControllerStart Start(const RunSettings& settings, const std::atomic<bool>& stop) {
+    (void)settings;
+    (void)stop;
+    return {};
+  }
+  // Called once when the run has ended (whatever its status), before the sinks hear of the end;
+  // an event it returns is recorded (an external controller's log).
+  virtual std::optional<RunEvent> Finish(const RunOutcome& outcome) {
+    (void)outcome;
+    return std::nullopt;
+  }
 
   // Restores all memory (integrals, estimates, warm starts, observers) for a run that starts
   // with this observation and reference.

@@ -14,6 +14,7 @@ enum class RunStatus {
   kStorageFull,       // the store could not write its samples (disk full, or the store at its size
                       // cap): it was stopped; its record counts only the samples stored (server)
   kTimeout,           // ran longer than the server's wall-clock limit per run (server)
+  kControllerTimeout,  // an external controller did not answer within its deadline (controllers/external)
 };
 
 inline const char* ToString(RunStatus status) {
@@ -25,6 +26,7 @@ inline const char* ToString(RunStatus status) {
     case RunStatus::kInterrupted: return "interrupted";
     case RunStatus::kStorageFull: return "storage_full";
     case RunStatus::kTimeout: return "timeout";
+    case RunStatus::kControllerTimeout: return "controller_timeout";
   }
   return "unknown";
 }

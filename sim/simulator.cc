@@ -35,6 +35,19 @@ std::vector<std::string> NamesOf(const std::vector<ChannelSpec>& channels) {
   return names;
 }
 
+// A controller that gave up: timed out, failed, or (an external one waiting when the run was
+// stopped) a stop, not a failure.
+void EndedByController(bool stop_requested, bool timed_out, const std::string& message, const char* fallback,
+                       RunOutcome& outcome) {
+  if (stop_requested) {
+    outcome.status = RunStatus::kStopped;
+    outcome.message = "stop requested";
+    return;
+  }
+  outcome.status = timed_out ? RunStatus::kControllerTimeout : RunStatus::kControllerFailed;
+  outcome.message = message.empty() ? fallback : message;
+}
+
 std::vector<std::string> UnitsOf(const std::vector<ChannelSpec>& channels) {
   std::vector<std::string> units;
   for (const ChannelSpec& channel : channels) units.push_back(channel.unit);
@@ -223,7 +236,7 @@ bool Simulation::CanStart(RunOutcome& outcome) {
   return true;
 }
 
-Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks) {
+Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks, bool controller_started) {
   const auto wall_start = std::chrono::steady_clock::now();
   const double dt = settings_.dt;
   const auto total_steps = static_cast<std::uint64_t>(std::llround(settings_.duration / dt));
@@ -251,7 +264,7 @@ Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks) {
 
   reference_point_ = reference_->At(0.0);
   plant_->Observe(0.0, x_, sensor_noise_, 0, observation_);
-  controller_->Reset(observation_, reference_point_);
+  if (controller_started) controller_->Reset(observation_, reference_point_);
   Loop loop(sinks, std::move(metrics));
   loop.wall_start = wall_start;
   loop.dt = dt;
@@ -285,10 +298,11 @@ bool Simulation::ControlTick(Loop& loop, RunOutcome& outcome) {
   if (loop.step > 0) plant_->Observe(loop.t, x_, sensor_noise_, ++loop.observation_index, observation_);
   const ControllerInput input{observation_, reference_point_};
   output_.failed = false;
+  output_.timed_out = false;
   controller_->Compute(input, output_);
   if (output_.failed) {
-    outcome.status = RunStatus::kControllerFailed;
-    outcome.message = output_.failure_message.empty() ? "controller failed" : output_.failure_message;
+    EndedByController(stop_requested_.load(std::memory_order_relaxed), output_.timed_out, output_.failure_message,
+                      "controller failed", outcome);
     return false;
   }
   if (output_.solver.present) {
@@ -355,11 +369,21 @@ void Simulation::Pace(const Loop& loop) const {
   std::this_thread::sleep_until(due);
 }
 
-RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
-  RunOutcome outcome;
-  if (!CanStart(outcome)) return outcome;
-  Loop loop = StartLoop(sinks);
-  outcome.status = RunStatus::kFinished;
+bool Simulation::StartController(RunOutcome& outcome, std::optional<RunEvent>& event) {
+  ControllerStart start = controller_->Start(settings_, stop_requested_);
+  event = std::move(start.event);
+  if (start.channels_changed) {
+    diagnostics_ = controller_->diagnostic_channels();
+    BuildChannelTable();
+    BuildLayout();
+  }
+  if (start.ok) return true;
+  EndedByController(stop_requested_.load(std::memory_order_relaxed), start.timed_out, start.message,
+                    "the controller could not start", outcome);
+  return false;
+}
+
+void Simulation::RunSteps(Loop& loop, RunOutcome& outcome) {
   for (;; ++loop.step) {
     loop.t = static_cast<double>(loop.step) * loop.dt;  // no accumulated rounding over millions of steps
     t_ = loop.t;
@@ -377,10 +401,24 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
     if (!Advance(loop, outcome)) break;
     Pace(loop);
   }
+}
+
+RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
+  RunOutcome outcome;
+  if (!CanStart(outcome)) return outcome;
+  std::optional<RunEvent> start_event;
+  const bool started = StartController(outcome, start_event);
+  Loop loop = StartLoop(sinks, started);
+  if (start_event) loop.Emit(*start_event);
+  if (started) {
+    outcome.status = RunStatus::kFinished;
+    RunSteps(loop, outcome);
+  }
   outcome.end_time = loop.t;
   outcome.steps = loop.step;
   outcome.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop.wall_start).count();
   outcome.metrics = loop.metrics.Finish();
+  if (std::optional<RunEvent> end_event = controller_->Finish(outcome)) loop.Emit(*end_event);
   for (SampleSink* sink : sinks) sink->OnFinish(outcome);
   return outcome;
 }

@@ -11,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -47,9 +48,13 @@ class Simulation {
   const ChannelLayout& layout() const { return layout_; }
   const Plant& plant() const { return *plant_; }
   const Controller& controller() const { return *controller_; }
+  // For the code that prepares a run and must hand its controller what only it knows (an
+  // external controller's transport: controllers/external/external_controller.h), before Run.
+  Controller& controller() { return *controller_; }
   const RunSettings& settings() const { return settings_; }
 
-  // Runs to the end (or stop, or divergence). Call once.
+  // Runs to the end (or stop, or divergence). Call once. Controller::Start comes first; when
+  // the controller declares its diagnostics only then, layout() is final once Run has begun.
   RunOutcome Run(std::span<SampleSink* const> sinks);
 
   // Thread-safe: ends the run within one integration step.
@@ -86,7 +91,9 @@ class Simulation {
   void BuildChannelTable();
   void BuildLayout();
   bool CanStart(RunOutcome& outcome);
-  Loop StartLoop(std::span<SampleSink* const> sinks);
+  bool StartController(RunOutcome& outcome, std::optional<RunEvent>& event);  // false: it could not start
+  void RunSteps(Loop& loop, RunOutcome& outcome);  // the loop itself, to its end
+  Loop StartLoop(std::span<SampleSink* const> sinks, bool controller_started);
   void ApplyParameterChanges(const Loop& loop);
   bool ControlTick(Loop& loop, RunOutcome& outcome);  // false: the controller failed
   void AccumulateMetrics(Loop& loop);
@@ -102,7 +109,7 @@ class Simulation {
   std::vector<std::unique_ptr<Disturbance>> disturbances_;
   SensorNoise sensor_noise_;
   RunSettings settings_;
-  const std::vector<ChannelSpec> diagnostics_;  // the controller's, read once at construction
+  std::vector<ChannelSpec> diagnostics_;  // the controller's, read at construction (again after its Start when it says they changed)
 
   std::vector<ChannelGroup> channels_;  // the channel table, in layout order
   ChannelLayout layout_;

@@ -414,6 +414,14 @@ std::vector<OperationDeclaration> ApiOperations() {
   viewer.statuses = {101, 400, 404, 426, 503};
   viewer.websocket = true;
   operations.push_back(std::move(viewer));
+  OperationDeclaration control{http::verb::get, "/ws/runs/{id}/control",
+                               "WebSocket (upgrade, subprotocol wmrlab.controller.v1): the link of the run's external "
+                               "controller: hello, then setup, one step/command pair per tick, end "
+                               "(docs/external-controllers.md; server/api/controller_socket.cc)",
+                               {}};
+  control.statuses = {101, 400, 404, 409, 426};
+  control.websocket = true;
+  operations.push_back(std::move(control));
   return operations;
 }
 

@@ -19,6 +19,7 @@
 //   tunings (docs/research-api.md)
 //   GET    /api/openapi.json           this table, as OpenAPI 3.1 (server/api/openapi_document.h)
 //   WS     /ws/runs/{id}?rate=30       live frames (see server/api/run_viewer.cc)
+//   WS     /ws/runs/{id}/control       an external controller's link (server/api/controller_socket.cc)
 //
 // Query parameters are checked strictly, by the router from the table's query lists: an unknown
 // one is a 400 naming it (a typo such as ?limt=5 is reported, not silently ignored).
@@ -112,8 +113,10 @@ Response HandleApplyTuning(const ApiContext& context, const RouteRequest& reques
 nlohmann::json OpenApiDocument(const std::string& version);
 std::vector<OperationDeclaration> ApiOperations();
 
-// The live-run WebSocket endpoint /ws/runs/{id}.
+// The WebSocket endpoints: /ws/runs/{id} (live viewers) and /ws/runs/{id}/control (an external
+// controller: ControllerWebSocketRoute).
 std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext> context);
+WebSocketRoute ControllerWebSocketRoute(std::shared_ptr<const ApiContext> context);
 
 // Submits a run (RunManager::Submit prepares it once) and answers 201 {"id", "status"} plus
 // `extra`, 400 invalid_scenario with every issue, or 429 too_many_queued.

@@ -71,7 +71,7 @@ constexpr std::string_view kPieces[] = {
     R"json({
   "RunStatus": {
     "type": "string",
-    "enum": ["queued", "running", "finished", "stopped", "diverged", "controller_failed", "interrupted", "storage_full", "timeout"]
+    "enum": ["queued", "running", "finished", "stopped", "diverged", "controller_failed", "interrupted", "storage_full", "timeout", "controller_timeout"]
   },
   "RunSummary": {
     "type": "object",

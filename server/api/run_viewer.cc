@@ -220,7 +220,7 @@ std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext>
       broadcaster->ServerStopping(session.get());
   };
   route.idle_timeout = context->viewer_idle_timeout;
-  return {route};
+  return {route, ControllerWebSocketRoute(context)};
 }
 
 }  // namespace wmrlab

@@ -32,6 +32,7 @@ constexpr const char* kUsage =
     "  --db FILE         another store file\n"
     "  --workers N       simulation threads (default: the cores)\n"
     "  --quiet           no progress output\n"
+    "  --controller-cmd \"CMD\"  the command of the members' external controller: one process per member\n"
     "Exit status: 0 every member finished, 1 some did not, 2 bad input.\n";
 
 std::atomic<bool> g_interrupted{false};
@@ -45,7 +46,7 @@ std::string Bar(double fraction, int width) {
 }  // namespace
 
 int BatchCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err) {
-  std::string file, data_dir = "data", database;
+  std::string file, data_dir = "data", database, controller_command;
   int workers = 0;
   bool quiet = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -67,6 +68,9 @@ int BatchCommand(std::span<const std::string> args, std::ostream& out, std::ostr
         if (workers < 1 || workers > 256) throw std::invalid_argument("--workers must be from 1 to 256");
       } else if (arg == "--quiet") {
         quiet = true;
+      } else if (arg == "--controller-cmd") {
+        controller_command = value();
+        if (controller_command.empty()) throw std::invalid_argument("--controller-cmd needs a command line");
       } else if (!arg.empty() && arg.front() == '-') {
         throw std::invalid_argument("unknown option " + arg);
       } else if (file.empty()) {
@@ -99,6 +103,7 @@ int BatchCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     RunManagerOptions run_options;
     run_options.workers = workers;
     run_options.keep_worker_for_interactive = false;  // only the batch runs here
+    run_options.controller_command = controller_command;  // each external member starts its own
     RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());

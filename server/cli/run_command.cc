@@ -12,6 +12,8 @@
 #include <utility>
 
 #include "controllers/assembly/simulation_builder.h"
+#include "controllers/external/child_process_link.h"
+#include "controllers/external/external_controller.h"
 #include "server/cli/sample_files.h"
 #include "server/common/json_output.h"
 #include "server/scenarios/json_file.h"
@@ -28,12 +30,14 @@ namespace {
 using nlohmann::json;
 
 constexpr std::string_view kUsage =
-    "usage: wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]";
+    "usage: wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]\n"
+    "                  [--controller-cmd \"COMMAND LINE\"]";
 
 struct RunOptions {
   std::string scenario;
   std::string samples;
   std::vector<std::string> overrides;
+  std::string controller_command;  // --controller-cmd: starts the external controller
   bool help = false;
 };
 
@@ -64,8 +68,12 @@ RunOptions ParseOptions(std::span<const std::string> args) {
       if (options.samples.empty()) throw InputError("--samples needs a file name");
     } else if (!only_positional && is_option("--set")) {
       options.overrides.push_back(value_of("--set"));
+    } else if (!only_positional && is_option("--controller-cmd")) {
+      if (!options.controller_command.empty()) throw InputError("--controller-cmd given twice");
+      options.controller_command = value_of("--controller-cmd");
+      if (options.controller_command.empty()) throw InputError("--controller-cmd needs a command line");
     } else if (!only_positional && arg.size() > 1 && arg[0] == '-') {
-      throw InputError("unknown option '" + arg + "' (known: --samples, --set, --help)");
+      throw InputError("unknown option '" + arg + "' (known: --samples, --set, --controller-cmd, --help)");
     } else if (options.scenario.empty()) {
       options.scenario = arg;
     } else {
@@ -96,6 +104,9 @@ void PrintHelp(std::ostream& out) {
       << "                    .json ({\"channels\": [...], \"data\": {name: [...]}})\n"
       << "  --set /ptr=value  override one field before validation, e.g. --set /seed=7\n"
       << "                    --set /controller/params/k1=2 (value read as JSON, else as a string)\n"
+      << "  --controller-cmd \"CMD\"  start CMD (under /bin/sh -c) as the scenario's external controller\n"
+      << "                    (controller type \"external\"), speaking the protocol on its stdin/stdout\n"
+      << "                    (docs/external-controllers.md); its stderr is kept as the controller log\n"
       << "  -h, --help        this text\n\n"
       << "Exit status: 0 finished, 1 the run ended otherwise (diverged, controller_failed, stopped),\n"
       << "2 bad input or usage (the problems are listed on stderr, one per line).\n";
@@ -239,6 +250,17 @@ json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome) {
           {"metrics", outcome.metrics}};
 }
 
+void BindControllerCommand(const std::string& command_line, Simulation& simulation, const nlohmann::json& scenario) {
+  ExternalController* external = ExternalControllerOf(simulation);
+  if (!external && command_line.empty()) return;
+  if (!external)
+    throw InputError("--controller-cmd starts an external controller, but the scenario's controller is \"" +
+                     simulation.controller().type() + "\" (use {\"type\": \"external\"})");
+  if (command_line.empty())
+    throw InputError("the scenario's controller is external: give its command with --controller-cmd \"python3 my_law.py\"");
+  external->Bind({[command_line] { return std::make_unique<ChildProcessLink>(command_line); }, 0, scenario, command_line});
+}
+
 int ExitCodeOf(RunStatus status) { return status == RunStatus::kFinished ? kExitFinished : kExitRunEndedOtherwise; }
 
 int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostream& err) {
@@ -271,6 +293,7 @@ int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostrea
     PreparedRun prepared = PrepareRun(*document);  // validated and built once
     scenario = std::move(prepared.scenario);
     simulation = std::move(prepared.simulation);
+    BindControllerCommand(options.controller_command, *simulation, prepared.canonical);
     // Opened before the run so that a bad path costs no simulation time.
     if (!options.samples.empty()) samples = MakeSampleFileWriter(options.samples);
   } catch (const ValidationError& error) {

@@ -1,5 +1,6 @@
 #pragma once
-// `wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]`
+// `wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]
+//   [--controller-cmd "python3 my_law.py"]` (the command of an external controller: BindControllerCommand)
 //
 // Runs one scenario headless (paced only if its realtime_factor asks), prints the outcome and
 // metrics as one JSON object on one line of stdout, and writes the recorded samples when asked.
@@ -18,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/scenario.h"
+#include "sim/simulator.h"
 #include "sim/sink.h"
 
 namespace wmrlab {
@@ -53,5 +55,10 @@ void ApplyOverride(nlohmann::json& scenario, const std::string& assignment);
 nlohmann::json OutcomeJson(const Scenario& scenario, const RunOutcome& outcome);
 
 int ExitCodeOf(RunStatus status);
+
+// --controller-cmd: hands the simulation's external controller a child process running
+// `command_line` (nothing to do for another controller without one). Throws InputError when
+// the option and the scenario's controller do not go together.
+void BindControllerCommand(const std::string& command_line, Simulation& simulation, const nlohmann::json& scenario);
 
 }  // namespace wmrlab

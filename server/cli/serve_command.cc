@@ -5,6 +5,7 @@
 #include "server/research/tuning_manager.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
@@ -56,6 +57,9 @@ constexpr const char* kUsage =
     "  --max-connections N             live HTTP + WebSocket connections (default 256; lowered to fit\n"
     "                                  ulimit -n); beyond: 503 too_many_connections\n"
     "  --max-connections-per-client N  of them from one client address (default 32)\n"
+    "  --allow-controller-command NAME=CMD  a command an external controller's scenario may name\n"
+    "                   (/controller/params/command = NAME); the server starts CMD (under /bin/sh -c)\n"
+    "                   for each such run, batch member and tuning trial (repeatable)\n"
     "environment: WMRLAB_HOST, WMRLAB_PORT, WMRLAB_DATA_DIR, WMRLAB_ALLOWED_HOSTS (comma-separated),\n"
     "             WMRLAB_MAX_VIEWERS_PER_RUN, WMRLAB_VIEWER_IDLE_TIMEOUT (defaults for the options above);\n"
     "             WMRLAB_MAX_CONNECTIONS, WMRLAB_MAX_CONNECTIONS_PER_CLIENT;\n"
@@ -167,6 +171,17 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
       options.http.max_connections = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
     else if (option == "--max-connections-per-client")
       options.http.max_connections_per_client = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 1000000));
+    else if (option == "--allow-controller-command") {
+      const std::string assignment = take_value();
+      const std::size_t equals = assignment.find('=');
+      const std::string name = assignment.substr(0, std::min(equals, assignment.size()));
+      bool plain = !name.empty() && name.size() <= 64;
+      for (char c : name) plain = plain && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.');
+      if (equals == std::string::npos || !plain || equals + 1 >= assignment.size())
+        throw std::invalid_argument("--allow-controller-command must be NAME=CMD with NAME of [A-Za-z0-9_.-] (at most 64) "
+                                    "and a command, got '" + assignment + "'");
+      options.controller_commands[name] = assignment.substr(equals + 1);
+    }
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
   HostAllowlist{options.allowed_hosts};  // throws std::invalid_argument naming a bad --allowed-host
@@ -205,6 +220,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     run_options.max_queued_runs = options.max_queued_runs;
     run_options.max_samples_per_run = options.max_samples_per_run;
     run_options.run_time_limit_seconds = options.run_time_limit_seconds;
+    run_options.controller_commands = options.controller_commands;
     RunManager runs(store, writer, run_options);
     ResearchStore research(store);
     auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());

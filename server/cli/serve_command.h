@@ -23,6 +23,7 @@
 #include <chrono>
 #include <iosfwd>
 #include <span>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,9 @@ struct ServeOptions {
   HttpServerOptions http;
   // Transport: names the server answers to beside the loopback ones (--allowed-host,
   // WMRLAB_ALLOWED_HOSTS), live viewers per run, idle viewer timeout (0: none).
+  // --allow-controller-command NAME=CMD: commands an external controller's scenario may name
+  // (/controller/params/command = NAME); the server starts CMD under /bin/sh -c, one per run.
+  std::map<std::string, std::string> controller_commands;
   std::vector<std::string> allowed_hosts;
   std::size_t max_viewers_per_run = 16;
   std::chrono::seconds viewer_idle_timeout{300};

@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "controllers/assembly/simulation_builder.h"
+#include "controllers/external/child_process_link.h"
+#include "controllers/external/external_controller.h"
 #include "server/common/json_response.h"
 #include "server/common/version.h"
 #include "server/live/run_budget.h"
@@ -182,7 +184,58 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, st
 }
 
 PreparedRun RunManager::Prepare(const nlohmann::json& scenario) const {
-  return options_.catalogs ? PrepareRun(scenario, *options_.catalogs) : PrepareRun(scenario);
+  PreparedRun run = options_.catalogs ? PrepareRun(scenario, *options_.catalogs) : PrepareRun(scenario);
+  CheckControllerCommand(run);
+  return run;
+}
+
+namespace {
+// The allowlisted NAME an external run's scenario names ("" for none, or another controller).
+std::string ControllerCommandName(const Scenario& scenario) {
+  if (scenario.controller.type != "external") return {};
+  const auto command = scenario.controller.params.find("command");
+  return command != scenario.controller.params.end() && command->is_string() ? command->get<std::string>() : "";
+}
+}  // namespace
+
+void RunManager::CheckControllerCommand(const PreparedRun& run) const {
+  const std::string name = ControllerCommandName(run.scenario);
+  if (name.empty() || !options_.controller_command.empty() || options_.controller_commands.count(name)) return;
+  std::string allowed;
+  for (const auto& [known, command] : options_.controller_commands) allowed += (allowed.empty() ? "" : ", ") + known;
+  const nlohmann::json got = name;
+  throw ValidationError("/controller/params/command",
+                        "must name a controller command this server allows (" +
+                            (allowed.empty() ? std::string("none is: the operator allows one with wmrlab serve "
+                                                           "--allow-controller-command NAME=CMD")
+                                             : "allowed: " + allowed) +
+                            "); leave it out to connect the controller over /ws/runs/{id}/control",
+                        &got);
+}
+
+void RunManager::BindExternalController(ActiveRun& run, Simulation& simulation) const {
+  ExternalController* external = ExternalControllerOf(simulation);
+  if (!external) return;
+  ExternalBinding binding;
+  binding.run_id = run.id;
+  binding.scenario = run.external_scenario;
+  std::string command_line;
+  if (!options_.controller_command.empty()) {
+    command_line = options_.controller_command;
+    binding.command = command_line;
+  } else if (const std::string& name = external->command_name(); !name.empty()) {
+    const auto found = options_.controller_commands.find(name);
+    if (found != options_.controller_commands.end()) {
+      command_line = found->second;
+      binding.command = name + "=" + command_line;
+    }
+  }
+  if (!command_line.empty()) {
+    binding.open = [command_line] { return std::make_unique<ChildProcessLink>(command_line); };
+  } else if (run.mailbox) {
+    binding.open = [mailbox = run.mailbox] { return mailbox->Link(); };
+  }
+  external->Bind(std::move(binding));
 }
 
 RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, SubmitOptions options) {
@@ -191,6 +244,7 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, Su
 
 RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions options) {
   CheckRoom(prepared);  // 400 over_budget, 507 storage_full
+  CheckControllerCommand(prepared);
   // Validated against the built controller now, so a bad replay is a 400, not a failed run;
   // scheduled in the very Simulation that will run.
   if (!options.scheduled_changes.empty())
@@ -205,6 +259,11 @@ RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions opt
   const nlohmann::json manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
 
   run->origin = options.origin;
+  if (prepared.scenario.controller.type == "external") {
+    run->external_scenario = record.scenario;
+    if (ControllerCommandName(prepared.scenario).empty() && options_.controller_command.empty())
+      run->mailbox = std::make_shared<ControllerMailbox>();
+  }
 
   std::lock_guard<std::mutex> lock(mutex_);
   if (shutting_down_) throw std::runtime_error("the server is stopping");
@@ -334,10 +393,12 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
     outcome.message = "not started: " + *refusal;
     sinks.OnStart(ChannelLayout{});
     sinks.OnFinish(outcome);
+    if (run->mailbox) run->mailbox->Close();
     return;
   }
   // Destroyed here, on the worker, when the run has ended.
   const std::unique_ptr<Simulation> simulation = std::move(run->prepared);
+  BindExternalController(*run, *simulation);
   {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->simulation = simulation.get();
@@ -354,8 +415,16 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
     outcome.end_time = simulation->progress_time();
     sinks.OnFinish(outcome);
   }
+  if (run->mailbox) run->mailbox->Close();
   std::lock_guard<std::mutex> lock(run->mutex);
   run->simulation = nullptr;
+}
+
+std::shared_ptr<ControllerMailbox> RunManager::ControllerMailboxFor(std::int64_t id) const {
+  auto run = Find(id);
+  if (!run) return nullptr;
+  std::lock_guard<std::mutex> lock(run->mutex);
+  return run->ended ? nullptr : run->mailbox;
 }
 
 std::shared_ptr<RunManager::ActiveRun> RunManager::Find(std::int64_t id) const {
@@ -443,7 +512,10 @@ void RunManager::Shutdown() {
   for (const auto& run : never_started) writer_.RunFinished(run->id, interrupted);
   // Committed before the viewers hear of it, as for a run that ran.
   writer_.Flush();
-  for (const auto& run : never_started) run->broadcaster->OnFinish(interrupted);
+  for (const auto& run : never_started) {
+    run->broadcaster->OnFinish(interrupted);
+    if (run->mailbox) run->mailbox->Close();
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     active_.clear();

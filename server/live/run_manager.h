@@ -50,6 +50,7 @@
 
 #include "controllers/assembly/simulation_builder.h"
 #include "server/live/broadcaster.h"
+#include "server/live/controller_mailbox.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
 #include "sim/scenario.h"
@@ -73,6 +74,13 @@ struct RunManagerOptions {
   double run_time_limit_seconds = 3600;            // wall-clock s per run; 0 = none (--run-time-limit)
   // What scenarios are prepared with; null: BuiltInCatalogs(). Must outlive the manager.
   const SimulationCatalogs* catalogs = nullptr;
+  // External controllers (controllers/external): the commands the operator allowed by NAME
+  // (serve --allow-controller-command NAME=CMD), which a scenario's /controller/params/command
+  // may name; and, when not empty, the one command line every external run starts instead
+  // (`wmrlab batch --controller-cmd`). An external run with neither waits for its controller on
+  // /ws/runs/{id}/control (ControllerMailboxFor). Each run starts its own process.
+  std::map<std::string, std::string> controller_commands = {};
+  std::string controller_command = {};
 };
 
 inline constexpr std::chrono::milliseconds kWatchdogPeriod{200};
@@ -168,6 +176,11 @@ class RunManager {
   // stored as a "params_changed" event with that time.
   ChangeOutcome ChangeParameters(std::int64_t id, const nlohmann::json& params);
 
+  // The mailbox an external controller of run `id` connects to over the WebSocket; null when
+  // the run is not active here or its controller is not one that connects (another type, or a
+  // command the server starts).
+  std::shared_ptr<ControllerMailbox> ControllerMailboxFor(std::int64_t id) const;
+
   // The live run's broadcaster, null when the run is not queued or running here.
   std::shared_ptr<RunBroadcaster> Broadcaster(std::int64_t id) const;
   bool IsActive(std::int64_t id) const;
@@ -197,7 +210,16 @@ class RunManager {
     std::optional<RunStatus> stop_status;
     std::string stop_message;
     std::chrono::steady_clock::time_point started_at{};  // when its simulation began
+    // An external controller's: the canonical scenario (for its setup) and, when it connects
+    // over the WebSocket, its mailbox.
+    nlohmann::json external_scenario;
+    std::shared_ptr<ControllerMailbox> mailbox;
   };
+  // Refuses (ValidationError at /controller/params/command) an external run naming a command
+  // that is not allowlisted.
+  void CheckControllerCommand(const PreparedRun& run) const;
+  // Hands the run's external controller (if it has one) its transport, before it runs.
+  void BindExternalController(ActiveRun& run, Simulation& simulation) const;
 
   void WorkerLoop();
   // mutex_ held: the next run a free worker may take (interactive first), null when none.

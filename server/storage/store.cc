@@ -70,7 +70,8 @@ std::string ContainsPattern(const std::string& text) {
 
 const std::vector<std::string>& KnownRunStatuses() {
   static const std::vector<std::string> statuses = {"queued",      "running",      "finished", "stopped", "diverged",
-                                                    "controller_failed", "interrupted", "storage_full", "timeout"};
+                                                    "controller_failed", "interrupted", "storage_full", "timeout",
+                                                    "controller_timeout"};
   return statuses;
 }
 

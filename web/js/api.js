@@ -145,7 +145,7 @@ export const api = {
 };
 
 // Terminal statuses (sim/run_status.h and the store): such a run no longer changes.
-export const TERMINAL_STATUSES = new Set(['finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'storage_full', 'timeout', 'failed']);
+export const TERMINAL_STATUSES = new Set(['finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'storage_full', 'timeout', 'controller_timeout', 'failed']);
 
 export function isTerminal(status) {
   return TERMINAL_STATUSES.has(status);

@@ -32,7 +32,7 @@ export class RunList {
 
   build() {
     const status = element('select', { 'aria-label': 'filter by status', title: 'filter by status' });
-    for (const s of ['', 'running', 'queued', 'finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'storage_full', 'timeout'])
+    for (const s of ['', 'running', 'queued', 'finished', 'stopped', 'diverged', 'controller_failed', 'interrupted', 'storage_full', 'timeout', 'controller_timeout'])
       status.append(element('option', { value: s, text: s || 'all statuses' }));
     status.addEventListener('change', () => {
       this.filter.status = status.value;
