@@ -146,6 +146,12 @@ std::unique_ptr<Simulation> Assemble(Components parts, const Scenario& scenario,
   return nullptr;
 }
 
+// An external controller's diagnostics (external_<name>) are declared only when it connects
+// (controllers/external/external_controller.h), so a requested one cannot be checked here.
+bool DeclaredLater(const std::string& name, const Scenario& scenario) {
+  return scenario.controller.type == "external" && name.rfind("external_", 0) == 0;
+}
+
 // Checks the requested record channels against the layout of `probe` (built with all channels).
 void CheckRecordChannels(const Simulation& probe, const Scenario& scenario, ValidationIssues& issues) {
   const ChannelLayout& layout = probe.layout();
@@ -153,7 +159,7 @@ void CheckRecordChannels(const Simulation& probe, const Scenario& scenario, Vali
   for (const auto& name : layout.names) known += (known.empty() ? "" : ", ") + name;
   for (std::size_t i = 0; i < scenario.record.channels.size(); ++i) {
     const std::string& name = scenario.record.channels[i];
-    if (layout.IndexOf(name) >= 0) continue;
+    if (layout.IndexOf(name) >= 0 || DeclaredLater(name, scenario)) continue;
     const json value = name;
     issues.Add("/record/channels/" + std::to_string(i), "must be a channel of this simulation (" + known + ")", &value);
   }
@@ -163,7 +169,7 @@ void CheckRecordChannels(const Simulation& probe, const Scenario& scenario, Vali
 // leaves out a name that is not a channel).
 bool RecordsEveryRequestedChannel(const Simulation& simulation, const Scenario& scenario) {
   for (const std::string& name : scenario.record.channels)
-    if (simulation.layout().IndexOf(name) < 0) return false;
+    if (simulation.layout().IndexOf(name) < 0 && !DeclaredLater(name, scenario)) return false;
   return true;
 }
 
