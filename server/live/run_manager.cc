@@ -7,10 +7,9 @@
 #include <sstream>
 
 #include "controllers/assembly/simulation_builder.h"
-#include "controllers/external/child_process_link.h"
-#include "controllers/external/external_controller.h"
 #include "server/common/json_response.h"
 #include "server/common/version.h"
+#include "server/live/external_commands.h"
 #include "server/live/run_budget.h"
 #include "server/storage/manifest.h"
 #include "sim/simulator.h"
@@ -190,52 +189,15 @@ PreparedRun RunManager::Prepare(const nlohmann::json& scenario) const {
 }
 
 namespace {
-// The allowlisted NAME an external run's scenario names ("" for none, or another controller).
-std::string ControllerCommandName(const Scenario& scenario) {
-  if (scenario.controller.type != "external") return {};
-  const auto command = scenario.controller.params.find("command");
-  return command != scenario.controller.params.end() && command->is_string() ? command->get<std::string>() : "";
+ExternalCommands CommandsOf(const RunManagerOptions& options) {
+  return {options.controller_commands, options.controller_command};
 }
 }  // namespace
 
-void RunManager::CheckControllerCommand(const PreparedRun& run) const {
-  const std::string name = ControllerCommandName(run.scenario);
-  if (name.empty() || !options_.controller_command.empty() || options_.controller_commands.count(name)) return;
-  std::string allowed;
-  for (const auto& [known, command] : options_.controller_commands) allowed += (allowed.empty() ? "" : ", ") + known;
-  const nlohmann::json got = name;
-  throw ValidationError("/controller/params/command",
-                        "must name a controller command this server allows (" +
-                            (allowed.empty() ? std::string("none is: the operator allows one with wmrlab serve "
-                                                           "--allow-controller-command NAME=CMD")
-                                             : "allowed: " + allowed) +
-                            "); leave it out to connect the controller over /ws/runs/{id}/control",
-                        &got);
-}
+void RunManager::CheckControllerCommand(const PreparedRun& run) const { CommandsOf(options_).Check(run.scenario); }
 
 void RunManager::BindExternalController(ActiveRun& run, Simulation& simulation) const {
-  ExternalController* external = ExternalControllerOf(simulation);
-  if (!external) return;
-  ExternalBinding binding;
-  binding.run_id = run.id;
-  binding.scenario = run.external_scenario;
-  std::string command_line;
-  if (!options_.controller_command.empty()) {
-    command_line = options_.controller_command;
-    binding.command = command_line;
-  } else if (const std::string& name = external->command_name(); !name.empty()) {
-    const auto found = options_.controller_commands.find(name);
-    if (found != options_.controller_commands.end()) {
-      command_line = found->second;
-      binding.command = name + "=" + command_line;
-    }
-  }
-  if (!command_line.empty()) {
-    binding.open = [command_line] { return std::make_unique<ChildProcessLink>(command_line); };
-  } else if (run.mailbox) {
-    binding.open = [mailbox = run.mailbox] { return mailbox->Link(); };
-  }
-  external->Bind(std::move(binding));
+  CommandsOf(options_).Bind(simulation, run.id, run.external_scenario, run.mailbox);
 }
 
 RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, SubmitOptions options) {
@@ -261,7 +223,7 @@ RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions opt
   run->origin = options.origin;
   if (prepared.scenario.controller.type == "external") {
     run->external_scenario = record.scenario;
-    if (ControllerCommandName(prepared.scenario).empty() && options_.controller_command.empty())
+    if (CommandsOf(options_).ConnectsOverWebSocket(prepared.scenario))
       run->mailbox = std::make_shared<ControllerMailbox>();
   }
 

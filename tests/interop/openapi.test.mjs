@@ -307,6 +307,8 @@ test('a tour of every operation: each answer is one the document lists, in its s
   check('GET', `/ws/runs/${live.id}`, await upgrade(base, `/ws/runs/${live.id}?rate=10`));
   check('GET', `/ws/runs/${live.id}`, await upgrade(base, `/ws/runs/${live.id}?rate=1000`));
   check('GET', '/ws/runs/999999', await upgrade(base, '/ws/runs/999999'));
+  // The external controller's link: without its subprotocol the upgrade is refused (400).
+  check('GET', `/ws/runs/${live.id}/control`, await upgrade(base, `/ws/runs/${live.id}/control`));
   await call(base, 'GET', `/ws/runs/${live.id}`, 426);
   await call(base, 'POST', `/api/runs/${live.id}/stop`, 202);
   await until(`run ${live.id} to stop`, async () => (await call(base, 'GET', `/api/runs/${live.id}`, 200)).body.status === 'stopped');
