@@ -25,6 +25,7 @@
 #include <gtest/gtest.h>
 
 #include "server/scenarios/json_file.h"
+#include "fake_external_controller_path.h"  // generated: WMRLAB_FAKE_EXTERNAL_CONTROLLER
 #include "wmrlab_binary_path.h"  // generated: WMRLAB_BINARY
 
 extern char** environ;
@@ -180,6 +181,29 @@ TEST_F(RunCommandTest, RunsAScenarioFileAndPrintsOneJsonObject) {
   EXPECT_TRUE(outcome["metrics"].contains("errors")) << outcome["metrics"].dump();
   for (const char* key : {"status", "message", "end_time", "steps", "samples", "wall_seconds", "metrics"})
     EXPECT_TRUE(outcome.contains(key)) << key;
+}
+
+// --controller-cmd starts the scenario's external controller (controllers/external): here the
+// tests' fake, which computes Kanayama's law; the option and the controller type go together.
+TEST_F(RunCommandTest, ControllerCmdStartsTheExternalController) {
+  json scenario = Tracking();
+  scenario["controller"] = {{"type", "external"},
+                            {"params", {{"period", 0.01}, {"parameters", {{"k1", 1.0}, {"k2", 4.0}, {"k3", 2.0}}}}}};
+  const std::string file = Write("external.json", scenario.dump());
+  const std::string fake = std::string(WMRLAB_FAKE_EXTERNAL_CONTROLLER);
+  const Result ran = Run({"run", file, "--controller-cmd", fake + " kanayama"});
+  EXPECT_EQ(ran.exit_code, 0) << ran.err;
+  EXPECT_EQ(Stdout(ran)["status"], "finished");
+  const Result gone = Run({"run", file, "--controller-cmd", fake + " exit"});
+  EXPECT_EQ(gone.exit_code, 1);
+  EXPECT_EQ(Stdout(gone)["status"], "controller_failed");
+  EXPECT_THAT(gone.err, ::testing::HasSubstr("controller disconnected at t = 0.5 s"));
+  const Result missing = Run({"run", file});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, ::testing::HasSubstr("--controller-cmd"));
+  const Result built_in = Run({"run", Write("built-in.json", Tracking().dump()), "--controller-cmd", fake + " kanayama"});
+  EXPECT_EQ(built_in.exit_code, 2);
+  EXPECT_THAT(built_in.err, ::testing::HasSubstr("\"kanayama\""));
 }
 
 TEST_F(RunCommandTest, RunsAPresetByName) {
