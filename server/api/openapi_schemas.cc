@@ -36,10 +36,10 @@ constexpr std::string_view kPieces[] = {
     "type": "string",
     "description": "what went wrong, for programs to branch on",
     "enum": ["bad_request", "bad_target", "batch_not_active", "batch_not_found", "body_too_large", "busy",
-             "cross_origin", "golden_not_found", "headers_too_large", "internal", "invalid", "invalid_body",
+             "controller_connected", "cross_origin", "golden_not_found", "headers_too_large", "internal", "invalid", "invalid_body",
              "invalid_field", "invalid_json", "invalid_message", "invalid_parameter", "invalid_params",
              "invalid_scenario", "invalid_type", "method_not_allowed", "misdirected_host", "missing_field",
-             "missing_parameter", "no_baseline", "no_batches", "no_catalog", "no_manifest", "no_presets",
+             "missing_parameter", "missing_subprotocol", "no_baseline", "no_batches", "no_catalog", "no_external_controller", "no_manifest", "no_presets",
              "no_research", "no_runs", "no_store", "no_trials", "no_tunings", "not_found", "out_of_range",
              "over_budget", "preset_exists", "preset_not_found", "preset_unreadable", "run_active",
              "run_not_active", "run_not_found", "run_not_started", "storage_full", "too_deep",
@@ -71,7 +71,7 @@ constexpr std::string_view kPieces[] = {
     R"json({
   "RunStatus": {
     "type": "string",
-    "enum": ["queued", "running", "finished", "stopped", "diverged", "controller_failed", "interrupted", "storage_full", "timeout"]
+    "enum": ["queued", "running", "finished", "stopped", "diverged", "controller_failed", "interrupted", "storage_full", "timeout", "controller_timeout"]
   },
   "RunSummary": {
     "type": "object",
@@ -313,7 +313,7 @@ constexpr std::string_view kPieces[] = {
     "required": ["name", "kind", "description", "unit", "default", "tunable"],
     "properties": {
       "name": {"type": "string"},
-      "kind": {"type": "string", "enum": ["real", "integer", "boolean", "choice", "real_array", "object", "object_array", "table"]},
+      "kind": {"type": "string", "enum": ["real", "integer", "boolean", "choice", "string", "real_array", "object", "object_array", "table"]},
       "description": {"type": "string"},
       "unit": {"type": "string", "description": "\"\" when dimensionless"},
       "default": {},

@@ -9,6 +9,7 @@
 #include "controllers/assembly/simulation_builder.h"
 #include "server/common/json_response.h"
 #include "server/common/version.h"
+#include "server/live/external_commands.h"
 #include "server/live/run_budget.h"
 #include "server/storage/manifest.h"
 #include "sim/simulator.h"
@@ -182,7 +183,21 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, st
 }
 
 PreparedRun RunManager::Prepare(const nlohmann::json& scenario) const {
-  return options_.catalogs ? PrepareRun(scenario, *options_.catalogs) : PrepareRun(scenario);
+  PreparedRun run = options_.catalogs ? PrepareRun(scenario, *options_.catalogs) : PrepareRun(scenario);
+  CheckControllerCommand(run);
+  return run;
+}
+
+namespace {
+ExternalCommands CommandsOf(const RunManagerOptions& options) {
+  return {options.controller_commands, options.controller_command};
+}
+}  // namespace
+
+void RunManager::CheckControllerCommand(const PreparedRun& run) const { CommandsOf(options_).Check(run.scenario); }
+
+void RunManager::BindExternalController(ActiveRun& run, Simulation& simulation) const {
+  CommandsOf(options_).Bind(simulation, run.id, run.external_scenario, run.mailbox);
 }
 
 RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, SubmitOptions options) {
@@ -191,6 +206,7 @@ RunManager::Submitted RunManager::Submit(const nlohmann::json& scenario_json, Su
 
 RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions options) {
   CheckRoom(prepared);  // 400 over_budget, 507 storage_full
+  CheckControllerCommand(prepared);
   // Validated against the built controller now, so a bad replay is a 400, not a failed run;
   // scheduled in the very Simulation that will run.
   if (!options.scheduled_changes.empty())
@@ -205,6 +221,11 @@ RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions opt
   const nlohmann::json manifest = BuildManifest(record.scenario, options.replayed_from, options.scheduled_changes.size());
 
   run->origin = options.origin;
+  if (prepared.scenario.controller.type == "external") {
+    run->external_scenario = record.scenario;
+    if (CommandsOf(options_).ConnectsOverWebSocket(prepared.scenario))
+      run->mailbox = std::make_shared<ControllerMailbox>();
+  }
 
   std::lock_guard<std::mutex> lock(mutex_);
   if (shutting_down_) throw std::runtime_error("the server is stopping");
@@ -334,10 +355,12 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
     outcome.message = "not started: " + *refusal;
     sinks.OnStart(ChannelLayout{});
     sinks.OnFinish(outcome);
+    if (run->mailbox) run->mailbox->Close();
     return;
   }
   // Destroyed here, on the worker, when the run has ended.
   const std::unique_ptr<Simulation> simulation = std::move(run->prepared);
+  BindExternalController(*run, *simulation);
   {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->simulation = simulation.get();
@@ -354,8 +377,16 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
     outcome.end_time = simulation->progress_time();
     sinks.OnFinish(outcome);
   }
+  if (run->mailbox) run->mailbox->Close();
   std::lock_guard<std::mutex> lock(run->mutex);
   run->simulation = nullptr;
+}
+
+std::shared_ptr<ControllerMailbox> RunManager::ControllerMailboxFor(std::int64_t id) const {
+  auto run = Find(id);
+  if (!run) return nullptr;
+  std::lock_guard<std::mutex> lock(run->mutex);
+  return run->ended ? nullptr : run->mailbox;
 }
 
 std::shared_ptr<RunManager::ActiveRun> RunManager::Find(std::int64_t id) const {
@@ -443,7 +474,10 @@ void RunManager::Shutdown() {
   for (const auto& run : never_started) writer_.RunFinished(run->id, interrupted);
   // Committed before the viewers hear of it, as for a run that ran.
   writer_.Flush();
-  for (const auto& run : never_started) run->broadcaster->OnFinish(interrupted);
+  for (const auto& run : never_started) {
+    run->broadcaster->OnFinish(interrupted);
+    if (run->mailbox) run->mailbox->Close();
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     active_.clear();
