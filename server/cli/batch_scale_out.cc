@@ -41,6 +41,7 @@ constexpr const char* kUsage =
     "  --workers N       simulation threads of each shard (default: $SLURM_CPUS_PER_TASK, else 1)\n"
     "  --work-dir DIR    scripts, shard files and logs (default <store dir>/shards/<name>-<key>)\n"
     "  --db FILE         the store merged into (default <data-dir>/wmrlab.db)\n"
+    "  --controller-cmd \"CMD\"  the members' external controller, started once per member on the node\n"
     "  --wait            wait for the merge; exit 1 when a shard or the merge failed\n"
     "Exit status: 0 done (or submitted), 1 some members or shards did not end well, 2 bad input.\n";
 
@@ -51,6 +52,7 @@ extern "C" void OnCancelSignal(int) { g_cancel.store(true); }
 
 struct ScaleOutOptions {
   std::string file, data_dir = "data", database, shard, executor, partition, time, work_dir;
+  std::string controller_command;  // --controller-cmd: each external member starts its own process
   std::vector<std::string> sbatch_args;
   int shards = 4, workers = 0;
   bool wait = false, quiet = false;
@@ -89,6 +91,7 @@ ScaleOutOptions Parse(std::span<const std::string> args) {
     else if (arg == "--db") options.database = value();
     else if (arg == "--data-dir") options.data_dir = value();
     else if (arg == "--workers") options.workers = count(1, 256);
+    else if (arg == "--controller-cmd") options.controller_command = value();
     else if (arg == "--wait") options.wait = true;
     else if (arg == "--quiet") options.quiet = true;
     else if (!arg.empty() && arg.front() == '-') throw std::invalid_argument("unknown option " + arg);
@@ -119,6 +122,7 @@ int RunShard(const ScaleOutOptions& options, const json& document, std::ostream&
   RunManagerOptions run_options;
   run_options.workers = options.workers;
   run_options.keep_worker_for_interactive = false;
+  run_options.controller_command = options.controller_command;
   RunManager runs(store, writer, run_options);
   ResearchStore research(store);
   auto presets = std::make_shared<const PresetLibrary>(FindPresetsDirectory());
@@ -190,6 +194,7 @@ int RunOnSlurm(const ScaleOutOptions& options, const json& document, std::ostrea
   slurm.time = options.time;
   slurm.sbatch_args = options.sbatch_args;
   slurm.workers_per_shard = options.workers;
+  slurm.controller_command = options.controller_command;
   slurm.database = fs::absolute(options.database.empty() ? fs::path(options.data_dir) / "wmrlab.db"
                                                          : fs::path(options.database)).lexically_normal().string();
   slurm.name = document.value("name", std::string("batch"));

@@ -63,7 +63,9 @@ std::string ShardScript(const SlurmOptions& options) {
   const std::string workers =
       options.workers_per_shard > 0 ? std::to_string(options.workers_per_shard) : std::string("\"${SLURM_CPUS_PER_TASK:-1}\"");
   text += ShellQuote(options.wmrlab) + " batch \"$work/batch.json\" --shard \"$shard/" + std::to_string(options.shards) +
-          "\" --db \"$work/shard-$shard.db\" --workers " + workers + " --quiet\n";
+          "\" --db \"$work/shard-$shard.db\" --workers " + workers +
+          (options.controller_command.empty() ? std::string() : " --controller-cmd " + ShellQuote(options.controller_command)) +
+          " --quiet\n";
   text += "status=$?\necho \"$status\" > \"$work/shard-$shard.exit\"\nexit \"$status\"\n";
   return text;
 }

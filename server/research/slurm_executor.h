@@ -29,6 +29,7 @@ struct SlurmOptions {
   std::string work_dir;                 // absolute; scripts, shard files, logs/
   std::string database;                 // absolute; the store the merge writes
   std::string wmrlab;                   // absolute path of the binary the jobs run
+  std::string controller_command;       // --controller-cmd of every shard ("" = none)
   std::string name = "batch";
   // false: no merge job (a server merges the shards itself as they end, slurm_batches.h).
   bool merge_job = true;
