@@ -196,7 +196,8 @@ function connect(id) {
       const history = frame.history && frame.history.values;
       if (history && typeof history === 'object') runView.loadColumns(history);
       setRunHeader(run, frame.history && frame.history.downsampled ? 'history downsampled' : '');
-      tuning.load(controllerOf(run), !isTerminal(run.status));
+      tuning.load(controllerOf(run), !isTerminal(run.status), id);
+      awaitDeclaration(id, run);
       runList.setActive(id);
     },
     onSample(frame) {
@@ -212,6 +213,7 @@ function connect(id) {
     },
     onEvent(frame) {
       runView.addEvent(frame);
+      if (frame.kind === 'controller_hello') tuning.declare(id, frame.data);
     },
     onStatus(frame) {
       if (!state.run) state.run = { id };
@@ -314,10 +316,34 @@ async function replayStored(id, { afterStatus = false } = {}) {
       api.events(id).then((answer) => (answer.events || []).forEach((e) => runView.addEvent(e))).catch(() => {});
     }
     setRunHeader(run, [runView.summary(run.metrics), series.downsampled ? `${series.window_samples || ''} samples shown as min/max` : ''].filter(Boolean).join(' · '));
-    tuning.load(controllerOf(run), false);
+    const hello = (Array.isArray(run.events) ? run.events : []).find((e) => e && e.kind === 'controller_hello');
+    if (hello) tuning.declare(id, hello.data);
+    tuning.load(controllerOf(run), false, id);
+    if (!hello) awaitDeclaration(id, run);
     runList.setActive(id);
   } catch (error) {
     showMessage('error', `Run #${id} could not be opened`, error);
+  }
+}
+
+// An external controller's tunables are the ones its hello declares (the controller_hello
+// event). It may come after the run starts (a live event frame brings it then) or before this
+// page opened the run (the store has it): asked for a few times, half a second apart.
+const DECLARATION_POLLS = 20;
+async function awaitDeclaration(id, run) {
+  const controller = controllerOf(run);
+  if (!controller || controller.type !== 'external') return;
+  for (let attempt = 0; attempt < DECLARATION_POLLS; attempt++) {
+    if (!state.run || state.run.id !== id || tuning.declaredFor(id)) return;
+    try {
+      const answer = await api.events(id, { kind: 'controller_hello', limit: 1 });
+      const hello = (answer.events || [])[0];
+      if (hello) return tuning.declare(id, hello.data);
+    } catch {
+      // The next attempt asks again; the live event frame may bring the hello meanwhile.
+    }
+    if (isTerminal(state.run.status)) return;
+    await new Promise((resolve) => setTimeout(resolve, 500));
   }
 }
 

@@ -4,6 +4,9 @@
 // changes nest under "outer"/"inner"), and the row shows the server's ack or its error with
 // the field it names. Sliders are logarithmic for positive gains without an upper bound
 // (a decade either side of the start value), linear inside a declared range.
+// An `external` controller's tunables are not in the catalog: they are the ones its hello
+// declares (the run's controller_hello event, handed over by declare()); its changes nest under
+// "parameters", as ExternalController::ValidateChanges expects.
 
 import { element, describeRange } from './param_form.js';
 import { formatNumber } from './format.js';
@@ -50,6 +53,8 @@ export class TuningPanel {
     this.catalog = catalog;
     this.send = send;
     this.enabled = false;
+    this.declaration = null; // {runId, hello}: the last controller_hello seen
+    this.loaded = null; // [controller, live, runId] of the last load(), redone when a hello arrives
     this.showEmpty('Start or open a running run to tune its gains.');
   }
 
@@ -62,13 +67,40 @@ export class TuningPanel {
     return (this.catalog.controllers || []).find((c) => c.name === type);
   }
 
-  // controller: the run's {type, params}; live: whether changes can be sent now.
-  load(controller, live) {
+  // The data of run `runId`'s controller_hello event (name, parameters: the declared schema,
+  // params: the values in force at the start); the panel is rebuilt with its tunables.
+  declare(runId, hello) {
+    if (!hello || typeof hello !== 'object' || !Array.isArray(hello.parameters)) return;
+    if (this.declaration && this.declaration.runId === runId) return;
+    this.declaration = { runId, hello };
+    if (this.loaded && this.loaded[2] === runId) this.load(...this.loaded);
+  }
+
+  declaredFor(runId) {
+    return this.declaration && this.declaration.runId === runId ? this.declaration.hello : null;
+  }
+
+  // controller: the run's {type, params}; live: whether changes can be sent now; runId: whose
+  // controller_hello (declare()) an external controller's tunables come from.
+  load(controller, live, runId) {
+    this.loaded = [controller, live, runId];
     this.container.replaceChildren();
     this.rows = [];
     const groups = [];
+    let awaitingHello = false;
     const collect = (component, path, title) => {
       if (!component || typeof component !== 'object') return;
+      if (component.type === 'external') {
+        const hello = this.declaredFor(runId);
+        if (!hello) {
+          awaitingHello = true;
+          return;
+        }
+        const tunables = hello.parameters.filter((p) => p && p.tunable && (p.kind === 'real' || p.kind === 'integer'));
+        const params = hello.params && typeof hello.params === 'object' ? hello.params : {};
+        if (tunables.length) groups.push({ title: `${title} (${hello.name || 'external'}${hello.version ? ` ${hello.version}` : ''})`, type: component.type, path: [...path, 'parameters'], params, tunables });
+        return;
+      }
       const entry = this.controllerEntry(component.type);
       if (!entry) return;
       const params = component.params || {};
@@ -80,6 +112,10 @@ export class TuningPanel {
       }
     };
     collect(controller, [], controller ? controller.type : '');
+    if (!groups.length && awaitingHello) {
+      this.showEmpty(live ? 'Waiting for the external controller\'s hello: its declared tunable parameters appear here.' : 'The external controller sent no hello: it declared no parameters.');
+      return;
+    }
     if (!groups.length) {
       this.showEmpty(controller ? `${controller.type} declares no tunable parameters.` : 'No controller.');
       return;
@@ -102,6 +138,7 @@ export class TuningPanel {
 
   setLive(live) {
     this.enabled = live;
+    if (this.loaded) this.loaded[1] = live;
     for (const row of this.rows) {
       row.slider.disabled = !live;
       row.number.disabled = !live;
@@ -112,7 +149,7 @@ export class TuningPanel {
   row(spec, path, value, arrayInfo) {
     const name = arrayInfo ? `${spec.name}[${arrayInfo.index}]` : spec.name;
     const scale = sliderScale(spec, Number.isFinite(value) ? value : 0);
-    const pointer = ['', 'controller', 'params', ...path.flatMap((p) => [p, 'params']), spec.name].join('/') + (arrayInfo ? `/${arrayInfo.index}` : '');
+    const pointer = ['', 'controller', 'params', ...path.flatMap((p) => (p === 'parameters' ? [p] : [p, 'params'])), spec.name].join('/') + (arrayInfo ? `/${arrayInfo.index}` : '');
     const slider = element('input', { type: 'range', min: 0, max: STEPS, step: 1, 'aria-label': name, 'data-param': [...path, name].join('.'), title: `${spec.description}\n${describeRange(spec)}` });
     slider.value = String(toPosition(scale, value));
     const number = element('input', { type: 'number', step: 'any', class: 'tune-number', 'aria-label': `${name} value` });
