@@ -229,7 +229,8 @@ if(WMRLAB_WEB_TEST AND WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY)
   if(WMRLAB_NODE AND WMRLAB_CHROMIUM AND EXISTS "${PROJECT_SOURCE_DIR}/tests/web/node_modules/playwright-core"
      AND EXISTS "${PROJECT_SOURCE_DIR}/web/node_modules/uplot"
      AND EXISTS "${PROJECT_SOURCE_DIR}/tests/interop/node_modules/@foxglove/ws-protocol")
-    wmrlab_add_node_tests(web web browser "WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}")
+    wmrlab_add_node_tests(web web browser "WMRLAB_CHROMIUM=${WMRLAB_CHROMIUM}"
+                          "WMRLAB_FAKE_EXTERNAL_CONTROLLER=$<TARGET_FILE:fake_external_controller>")
     wmrlab_add_node_tests(interop interop interop)
   elseif(WMRLAB_REQUIRE_WEB_TEST)
     message(FATAL_ERROR "the browser and interop tests cannot be registered: they need node, /usr/bin/chromium, "
