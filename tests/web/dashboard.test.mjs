@@ -151,15 +151,7 @@ test('a gain slider changes the running controller and the store records params_
   assert.ok(await slider.isEnabled());
   const number = row.locator('.tune-number');
   const before = Number(await number.inputValue());
-  // Drag the thumb to the right, as a user would.
-  await slider.scrollIntoViewIfNeeded();
-  const box = await slider.boundingBox();
-  const position = Number(await slider.inputValue()) / Number(await slider.getAttribute('max'));
-  const x = box.x + 8 + position * (box.width - 16);
-  await page.mouse.move(x, box.y + box.height / 2);
-  await page.mouse.down();
-  await page.mouse.move(x + 25, box.y + box.height / 2, { steps: 5 });
-  await page.mouse.up();
+  await session.dragSlider(slider, 25);
   const after = Number(await number.inputValue());
   assert.ok(after > before, `the slider did not raise k1 (${before} -> ${after})`);
   const status = row.locator('.tune-status');

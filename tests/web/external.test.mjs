@@ -45,14 +45,7 @@ test('the sliders of an external controller come from its hello and tune the run
   const number = k1.locator('.tune-number');
   const before = Number(await number.inputValue());
   assert.equal(before, 1, 'k1 starts at its declared default');
-  await slider.scrollIntoViewIfNeeded();
-  const box = await slider.boundingBox();
-  const position = Number(await slider.inputValue()) / Number(await slider.getAttribute('max'));
-  const x = box.x + 8 + position * (box.width - 16);
-  await page.mouse.move(x, box.y + box.height / 2);
-  await page.mouse.down();
-  await page.mouse.move(x + 30, box.y + box.height / 2, { steps: 5 });
-  await page.mouse.up();
+  await session.dragSlider(slider, 30);
   const after = Number(await number.inputValue());
   assert.ok(after > before, `the slider did not raise k1 (${before} -> ${after})`);
   const status = k1.locator('.tune-status');

@@ -135,6 +135,18 @@ export async function startSession({ beforeLoad, token = '', serveArgs = [] } = 
       return Number(await page.evaluate(() => document.body.dataset.runId));
     },
 
+    // Drags a range input's thumb `dx` pixels to the right, as a user would (input, then change).
+    async dragSlider(slider, dx) {
+      await slider.scrollIntoViewIfNeeded();
+      const box = await slider.boundingBox();
+      const position = Number(await slider.inputValue()) / Number(await slider.getAttribute('max'));
+      const x = box.x + 8 + position * (box.width - 16);
+      await page.mouse.move(x, box.y + box.height / 2);
+      await page.mouse.down();
+      await page.mouse.move(x + dx, box.y + box.height / 2, { steps: 5 });
+      await page.mouse.up();
+    },
+
     // A digest of the canvas's pixels: changes when anything on it is redrawn differently.
     canvasDigest(selector) {
       return page.evaluate((s) => document.querySelector(s).toDataURL('image/png'), selector).then((url) => createHash('sha256').update(url).digest('hex'));
