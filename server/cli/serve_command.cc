@@ -51,6 +51,9 @@ constexpr const char* kUsage =
     "                   (default 3600; 0 = none); env WMRLAB_RUN_TIME_LIMIT\n"
     "  --allowed-host NAME  another name[:port] the server answers to (repeatable; without a port: the\n"
     "                   bound one); others get 421 misdirected_host. Always: 127.0.0.1, localhost, [::1]\n"
+    "  --allow-origin ORIGIN  a foreign web page (scheme://host[:port], e.g. https://app.foxglove.dev) whose\n"
+    "                   WebSocket upgrades to /foxglove are taken (repeatable); every other foreign Origin\n"
+    "                   gets 403 cross_origin, and REST routes never take it\n"
     "  --max-viewers-per-run N  live viewers of one run (default 16; beyond: 503 too_many_viewers)\n"
     "  --viewer-idle-timeout S  close a viewer with no message either way for S seconds (default 300; 0: never)\n"
     "  --max-connections N             live HTTP + WebSocket connections (default 256; lowered to fit\n"
@@ -159,6 +162,7 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
       allowed_hosts_given = true;
       options.allowed_hosts.push_back(take_value());
     }
+    else if (option == "--allow-origin") options.allowed_origins.push_back(take_value());
     else if (option == "--max-viewers-per-run")
       options.max_viewers_per_run = static_cast<std::size_t>(ParseNumber(option, take_value(), 1, 100000));
     else if (option == "--viewer-idle-timeout")
@@ -170,6 +174,7 @@ ServeOptions ParseServeOptions(std::span<const std::string> args) {
     else throw std::invalid_argument("unknown option '" + args[i] + "'");
   }
   HostAllowlist{options.allowed_hosts};  // throws std::invalid_argument naming a bad --allowed-host
+  OriginAllowlist{options.allowed_origins};  // ... and a bad --allow-origin
   if (options.data_dir.empty()) throw std::invalid_argument("--data-dir must not be empty");
   if (database && database->empty()) throw std::invalid_argument("--db must not be empty");
   options.database = database ? *database : (std::filesystem::path(options.data_dir) / "wmrlab.db").string();
@@ -231,6 +236,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     RouterOptions router_options;
     router_options.token = options.http.token;
     router_options.allowed_hosts = options.allowed_hosts;
+    router_options.allowed_origins = options.allowed_origins;
     std::error_code ec;
     if (std::filesystem::is_directory(options.web_root, ec)) {
       router_options.static_files = std::make_shared<StaticFiles>(options.web_root);
@@ -239,7 +245,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     }
     std::vector<WebSocketRoute> websocket_routes = ApiWebSocketRoutes(context);
     websocket_routes.push_back(FoxgloveWebSocketRoute({&runs, &store, MakeRunChannelSet, options.max_viewers_per_run,
-                                                       options.viewer_idle_timeout, CodeVersion()}));
+                                                       options.viewer_idle_timeout, CodeVersion(), &history_pool}));
     auto router = std::make_shared<const Router>(ApiRoutes(context), std::move(websocket_routes), router_options);
 
     HttpServer server(options.http, router);

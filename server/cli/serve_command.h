@@ -45,6 +45,7 @@ struct ServeOptions {
   // Transport: names the server answers to beside the loopback ones (--allowed-host,
   // WMRLAB_ALLOWED_HOSTS), live viewers per run, idle viewer timeout (0: none).
   std::vector<std::string> allowed_hosts;
+  std::vector<std::string> allowed_origins;  // --allow-origin: foreign pages taken on /foxglove
   std::size_t max_viewers_per_run = 16;
   std::chrono::seconds viewer_idle_timeout{300};
 };

@@ -9,6 +9,7 @@
 #include "server/common/version.h"
 #include "server/foxglove/foxglove_channels.h"
 #include "server/foxglove/mcap_writer.h"
+#include "server/foxglove/stored_sample_pages.h"
 
 namespace wmrlab {
 namespace {
@@ -44,27 +45,23 @@ std::map<std::string, std::string> ManifestMetadata(const json& manifest) {
 
 struct McapRunExport::State {
   State(Store& s, RunRecord r, SeriesPlan p, std::size_t piece_values)
-      : store(s), run(std::move(r)), plan(std::move(p)),
-        piece_samples(std::max<std::size_t>(1, piece_values / std::max<std::size_t>(1, plan.channels.size()))) {}
+      : run(std::move(r)), pages(s, run.id, std::move(p), piece_values) {}
 
-  Store& store;
   RunRecord run;
-  SeriesPlan plan;
-  std::size_t piece_samples;
+  StoredSamplePages pages;
   std::string pending;
   std::unique_ptr<McapWriter> writer;
   std::shared_ptr<const FoxgloveChannelSet> channels;
   std::unique_ptr<FoxgloveSampleEncoder> encoder;
   std::vector<std::uint16_t> channel_ids;
-  std::vector<std::vector<double>> columns;
-  std::vector<double> values;  // one sample, in plan.channels order
+  std::vector<double> values;  // one sample, in plan channels order
   std::vector<FoxgloveMessage> messages;
-  std::size_t next_chunk = 0;
-  std::size_t rows = 0, row = 0;  // the group read into `columns`, and the next sample of it
+  std::size_t row = 0;  // the next sample of the page read last
   bool static_sent = false;
   bool finished = false;
 
   void Begin() {
+    const SeriesPlan& plan = pages.plan();
     std::vector<std::string> units;
     for (int index : plan.channel_indices) {
       const auto i = static_cast<std::size_t>(index);
@@ -84,43 +81,23 @@ struct McapRunExport::State {
     writer->AddMetadata("run", RunMetadata(run));
     writer->AddMetadata("scenario", {{"json", Text(run.scenario)}});
     if (!run.manifest.is_null()) writer->AddMetadata("manifest", ManifestMetadata(run.manifest));
-    columns.resize(plan.channels.size());
   }
 
   void Write(const FoxgloveMessage& message) {
     writer->AddMessage(channel_ids[message.channel], message.log_time_ns, message.log_time_ns, message.payload);
   }
 
-  bool more() const { return row < rows || next_chunk < plan.chunks.size(); }
+  bool more() const { return row < pages.rows() || pages.more(); }
 
-  // The next group of store chunks: every channel's values (at most about piece_samples rows).
-  std::size_t ReadGroup() {
-    const std::size_t first = next_chunk;
-    std::size_t samples = 0;
-    while (next_chunk < plan.chunks.size() && (next_chunk == first || samples + plan.chunks[next_chunk].take <= piece_samples))
-      samples += plan.chunks[next_chunk++].take;
-    const std::span<const SeriesChunkSpan> group = std::span<const SeriesChunkSpan>(plan.chunks).subspan(first, next_chunk - first);
-    std::size_t held = 0;
-    for (std::size_t c = 0; c < columns.size(); ++c) {
-      columns[c].clear();
-      store.ReadSeriesChunks(run.id, plan.channel_indices[c], group, columns[c]);
-      if (columns[c].size() != samples) throw StoreError("run " + std::to_string(run.id) + ": a channel's samples changed while exported");
-      held += columns[c].capacity() * sizeof(double);
-    }
-    rows = samples;
-    row = 0;
-    return held;
-  }
-
-  // Samples' messages until the writer handed on about kMcapPieceBytes (or the group ends): the
+  // Samples' messages until the writer handed on about kMcapPieceBytes (or the page ends): the
   // text is a few hundred times the size of the values, so a piece is cut by its bytes.
   std::size_t Piece() {
-    std::size_t held = 0;
-    if (row == rows) held = ReadGroup();
-    else for (const auto& column : columns) held += column.capacity() * sizeof(double);
-    values.resize(columns.size());
-    for (; row < rows && pending.size() < kMcapPieceBytes; ++row) {
-      for (std::size_t c = 0; c < columns.size(); ++c) values[c] = columns[c][row];
+    if (row == pages.rows()) {
+      pages.ReadNext();
+      row = 0;
+    }
+    for (; row < pages.rows() && pending.size() < kMcapPieceBytes; ++row) {
+      pages.Row(row, values);
       if (!static_sent) {
         Write(encoder->StaticMessage(SimulatedTimeNs(values[static_cast<std::size_t>(channels->time_index())])));
         static_sent = true;
@@ -129,7 +106,7 @@ struct McapRunExport::State {
       encoder->SampleMessages(values, {}, messages);
       for (const auto& message : messages) Write(message);
     }
-    return held;
+    return pages.held_bytes();
   }
 };
 

@@ -139,4 +139,39 @@ std::string HostAllowlist::Describe() const {
   return out;
 }
 
+std::optional<OriginAllowlist::Origin> OriginAllowlist::Parse(std::string_view text) {
+  const std::size_t separator = text.find("://");
+  if (separator == text.npos) return std::nullopt;
+  Origin origin;
+  origin.scheme = Lower(text.substr(0, separator));
+  if (origin.scheme != "http" && origin.scheme != "https") return std::nullopt;
+  auto host = ParseHostAndPort(text.substr(separator + 3));
+  if (!host) return std::nullopt;
+  if (!host->port) host->port = origin.scheme == "https" ? 443u : kDefaultHttpPort;
+  origin.host = std::move(*host);
+  return origin;
+}
+
+OriginAllowlist::OriginAllowlist(std::vector<std::string> origins) {
+  for (const std::string& text : origins) {
+    auto origin = Parse(text);
+    if (!origin)
+      throw std::invalid_argument("--allow-origin '" + text +
+                                  "' is not an origin: scheme http or https, a host name and an optional :port, no "
+                                  "path (e.g. https://app.foxglove.dev)");
+    origins_.push_back(std::move(*origin));
+  }
+}
+
+bool OriginAllowlist::Allows(std::string_view origin_header) const {
+  if (origins_.empty()) return false;
+  auto candidate = Parse(origin_header);
+  if (!candidate) return false;
+  for (const Origin& origin : origins_)
+    if (origin.scheme == candidate->scheme && origin.host.host == candidate->host.host &&
+        origin.host.port == candidate->host.port)
+      return true;
+  return false;
+}
+
 }  // namespace wmrlab

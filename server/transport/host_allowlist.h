@@ -52,4 +52,26 @@ class HostAllowlist {
   unsigned short port_ = 0;          // 0: not bound yet
 };
 
+// The foreign web pages an operator lets open WebSocket connections (--allow-origin, e.g. a hosted
+// viewer such as https://app.foxglove.dev): exact origins "scheme://host[:port]", scheme http or
+// https, no path; a port left out means the scheme's default (80, 443). Names compare
+// case-insensitively. Only the upgrades of routes that take listed origins consult it
+// (WebSocketRoute::listed_origins in server/transport/router.h); REST stays closed to them.
+class OriginAllowlist {
+ public:
+  // Throws std::invalid_argument naming an ORIGIN that is not of that form.
+  explicit OriginAllowlist(std::vector<std::string> origins = {});
+
+  bool Allows(std::string_view origin_header) const;
+  bool empty() const { return origins_.empty(); }
+
+ private:
+  struct Origin {
+    std::string scheme;  // "http" or "https"
+    HostAndPort host;    // port always set
+  };
+  static std::optional<Origin> Parse(std::string_view text);
+  std::vector<Origin> origins_;
+};
+
 }  // namespace wmrlab

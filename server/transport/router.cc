@@ -199,14 +199,15 @@ Router::Router(std::vector<Route> routes, std::vector<WebSocketRoute> websocket_
     : routes_(std::move(routes)),
       websocket_routes_(std::move(websocket_routes)),
       options_(std::move(options)),
-      hosts_(options_.allowed_hosts) {}
+      hosts_(options_.allowed_hosts),
+      origins_(options_.allowed_origins) {}
 
 void Router::Bind(std::string_view address, unsigned short port) const {
   std::lock_guard<std::mutex> lock(hosts_mutex_);
   hosts_.Bind(address, port);
 }
 
-std::optional<Response> Router::CheckHostAndOrigin(const Request& request) const {
+std::optional<Response> Router::CheckHostAndOrigin(const Request& request, bool listed_origins) const {
   std::lock_guard<std::mutex> lock(hosts_mutex_);
   auto host = request.find(http::field::host);
   if (host == request.end() || !hosts_.AllowsHost(ToStd(host->value()))) {
@@ -218,12 +219,15 @@ std::optional<Response> Router::CheckHostAndOrigin(const Request& request) const
                          "WMRLAB_ALLOWED_HOSTS=NAME,...)");
   }
   auto origin = request.find(http::field::origin);
-  if (origin != request.end() && !hosts_.AllowsOrigin(ToStd(origin->value())))
+  if (origin != request.end() && !hosts_.AllowsOrigin(ToStd(origin->value())) &&
+      !(listed_origins && origins_.Allows(ToStd(origin->value()))))
     return ErrorResponse(http::status::forbidden, "cross_origin",
                          "Origin " + Quoted(ToStd(origin->value())) +
                              " is not this server's own: requests from other web pages are refused (allowed: http:// + " +
                              hosts_.Describe() + ")",
-                         "Origin", "open the dashboard from one of the allowed addresses");
+                         "Origin",
+                         "open the dashboard from one of the allowed addresses (a hosted viewer's WebSocket to "
+                         "/foxglove needs wmrlab serve --allow-origin ORIGIN)");
   return std::nullopt;
 }
 
@@ -325,7 +329,14 @@ bool Router::Offloads(const Request& request) const {
 
 Router::UpgradeDecision Router::Upgrade(const Request& request) const {
   UpgradeDecision decision;
-  if (auto refusal = CheckHostAndOrigin(request)) {
+  // Whether the target is a route that takes the operator's listed foreign origins (only the
+  // Origin check depends on it; the target itself is judged below, after Host and Origin).
+  bool listed_origins = false;
+  if (!origins_.empty())
+    if (auto target = ParseTarget(ToStd(request.target())))
+      for (const WebSocketRoute& route : websocket_routes_)
+        if (route.listed_origins && MatchPattern(route.pattern, target->path)) listed_origins = true;
+  if (auto refusal = CheckHostAndOrigin(request, listed_origins)) {
     decision.refusal = FinishResponse(std::move(*refusal), false);
     return decision;
   }

@@ -10,7 +10,8 @@
 // ?limt=5 is reported, not silently ignored; "token" is always allowed):
 //   421 misdirected_host  the Host header is not one this server answers to (server/transport/host_allowlist.h:
 //                         DNS rebinding);
-//   403 cross_origin      an Origin header that is not http://<an allowed host>;
+//   403 cross_origin      an Origin header that is not http://<an allowed host> (nor, on the upgrade
+//                         of a route with listed_origins, one of RouterOptions::allowed_origins);
 //   401 unauthorized      a token is set and the request does not carry it: every route but
 //                         GET /api/health and the static page. REST takes it only as
 //                         `Authorization: Bearer`; ?token= only on the WebSocket upgrade (browsers
@@ -85,6 +86,9 @@ struct WebSocketRoute {
   std::string subprotocol = {};
   // Binary messages (null: ignored). Last, so that positional initialisers keep their meaning.
   std::function<void(const std::shared_ptr<WebSocketSession>&, std::string_view bytes)> on_binary_message = nullptr;
+  // The upgrade also takes the foreign origins of RouterOptions::allowed_origins (a hosted viewer
+  // the operator lets in, --allow-origin); other routes never do.
+  bool listed_origins = false;
 };
 
 struct RouterOptions {
@@ -92,6 +96,10 @@ struct RouterOptions {
   std::shared_ptr<const StaticFiles> static_files;  // null: no static files
   // Host names (with or without :port) allowed beside the loopback ones; see HostAllowlist.
   std::vector<std::string> allowed_hosts;
+  // Foreign origins ("https://app.foxglove.dev") taken on the upgrades of routes with
+  // listed_origins; see OriginAllowlist. Throws std::invalid_argument from the Router's
+  // constructor for one that is not an origin.
+  std::vector<std::string> allowed_origins;
 };
 
 class Router {
@@ -123,7 +131,8 @@ class Router {
  private:
   Response Dispatch(const Request& request) const;
   // The 421 / 403 refusal for a request whose Host or Origin is not allowed.
-  std::optional<Response> CheckHostAndOrigin(const Request& request) const;
+  // `listed_origins`: the upgrade of a route that takes RouterOptions::allowed_origins too.
+  std::optional<Response> CheckHostAndOrigin(const Request& request, bool listed_origins = false) const;
   bool HasBearerToken(const Request& request) const;
 
   std::vector<Route> routes_;
@@ -131,6 +140,7 @@ class Router {
   RouterOptions options_;
   mutable std::mutex hosts_mutex_;  // Bind() may run while requests are answered
   mutable HostAllowlist hosts_;
+  OriginAllowlist origins_;  // never changes after construction
 };
 
 // Splits "/a/b?x=1&y=%20" into the decoded path and query; nullopt when the target is not an
