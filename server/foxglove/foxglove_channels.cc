@@ -82,11 +82,12 @@ std::optional<std::size_t> FoxgloveChannelSet::FindTopic(std::string_view topic)
 
 std::size_t FoxgloveChannelSet::robot_count() const { return scene_->robots.size(); }
 
-// The open block of each trail of the plan: its points and its number.
+// The open segment of each trail of the plan: its points, its number and when it opened.
 struct FoxgloveSampleEncoder::Trails {
   struct Open {
-    std::vector<Eigen::Vector3d> points;
-    std::size_t block = 0;
+    std::vector<Eigen::Vector3d> points;  // since the last segment closed (its last point first)
+    std::size_t segment = 0;
+    std::uint64_t opened_ns = 0;
   };
   std::vector<Open> open;
 };
@@ -94,7 +95,7 @@ struct FoxgloveSampleEncoder::Trails {
 FoxgloveSampleEncoder::FoxgloveSampleEncoder(std::shared_ptr<const FoxgloveChannelSet> channels)
     : channels_(std::move(channels)), trails_(std::make_unique<Trails>()) {
   trails_->open.resize(channels_->scene().trails.size());
-  for (auto& open : trails_->open) open.points.reserve(kTrailBlockPoints);
+  for (auto& open : trails_->open) open.points.reserve(64);
   for (const auto& name : channels_->names()) state_keys_.push_back(json(name).dump() + ":");
 }
 
@@ -154,78 +155,106 @@ void FoxgloveSampleEncoder::SampleMessages(std::span<const double> values, std::
     out.push_back({set.pose_channel(k), ns, text});
   }
 
-  // /scene
-  json entities = json::array();
-  json deletions = json::array();
+  // /scene: the trail segments that close at this sample, the markers, formation, horizon.
+  text.assign("{\"deletions\":[");
+  if (horizon.empty() && had_horizon_) {
+    text += "{\"timestamp\":";
+    AppendSceneTime(text, ns);
+    text += ",\"type\":0,\"id\":\"horizon\"}";
+    had_horizon_ = false;
+  }
+  text += "],\"entities\":[";
+  bool first_entity = true;
+  const auto next_entity = [&] {
+    if (!first_entity) text += ',';
+    first_entity = false;
+  };
+  std::string& items = items_;
+  std::string& more = more_;
   for (std::size_t i = 0; i < plan.trails.size(); ++i) {
     const auto& trail = plan.trails[i];
     auto& open = trails_->open[i];
     const Eigen::Vector3d point(at(trail.x), at(trail.y), trail.z < 0 ? 0.0 : at(trail.z));
     if (point.allFinite()) {
-      if (open.points.size() >= kTrailBlockPoints) {
-        // The closed block stays drawn (lifetime 0); the next starts at its last point so they join.
-        const Eigen::Vector3d last = open.points.back();
-        open.points.clear();
-        open.points.push_back(last);
-        ++open.block;
-      }
+      if (open.points.empty()) open.opened_ns = ns;
       open.points.push_back(point);
     }
-    if (open.points.size() < 2) continue;
-    json points = json::array();
-    for (const auto& p : open.points) points.push_back(ScenePoint(p.x(), p.y(), p.z()));
-    json entity = SceneEntity(ns, "world", trail.id + "/" + std::to_string(open.block));
-    entity["lines"].push_back(SceneLine(std::move(points), trail.color, trail.thickness));
-    entities.push_back(std::move(entity));
+    if (open.points.size() < 2 || (ns - open.opened_ns < kTrailPeriodNs && open.points.size() < kTrailSegmentPoints)) continue;
+    // The segment closes: sent once (lifetime 0, it stays drawn); the next starts at its last point.
+    items.clear();
+    for (std::size_t p = 0; p < open.points.size(); ++p) {
+      if (p) items += ',';
+      AppendScenePoint(items, open.points[p].x(), open.points[p].y(), open.points[p].z());
+    }
+    more.clear();
+    AppendSceneLine(more, items, trail.color, trail.thickness);
+    next_entity();
+    AppendSceneEntity(text, ns, trail.id + "/" + std::to_string(open.segment), "", "", more);
+    const Eigen::Vector3d last = open.points.back();
+    open.points.clear();
+    open.points.push_back(last);
+    open.opened_ns = ns;
+    ++open.segment;
   }
   const double size = plan.robot_size;
   for (const auto& marker : plan.markers) {
     const double x = at(marker.x), y = at(marker.y), z = marker.z < 0 ? 0.0 : at(marker.z);
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
-    json entity = SceneEntity(ns, "world", marker.id);
-    if (marker.theta >= 0 && std::isfinite(at(marker.theta)))
-      entity["arrows"].push_back(SceneArrow(x, y, 0.02 * size, at(marker.theta), size, marker.color));
-    else
-      entity["spheres"].push_back(SceneSphere(x, y, z, 0.3 * size, marker.color));
-    entities.push_back(std::move(entity));
+    items.clear();
+    next_entity();
+    if (marker.theta >= 0 && std::isfinite(at(marker.theta))) {
+      AppendSceneArrow(items, x, y, 0.02 * size, at(marker.theta), size, marker.color);
+      AppendSceneEntity(text, ns, marker.id, items, "", "");
+    } else {
+      AppendSceneSphere(items, x, y, z, 0.3 * size, marker.color);
+      AppendSceneEntity(text, ns, marker.id, "", items, "");
+    }
   }
   if (!plan.links.empty()) {
-    json formation = SceneEntity(ns, "world", "formation");
-    json points = json::array();
+    items.clear();  // the slots' arrows
+    more.clear();   // the links' points
     for (std::size_t k = 1; k < plan.links.size(); ++k) {
       const FormationLink& link = plan.links[k];
       if (link.leader < 0 || static_cast<std::size_t>(link.leader) >= plan.robots.size()) continue;
       const auto& leader = plan.robots[static_cast<std::size_t>(link.leader)];
       const auto& follower = plan.robots[k];
       if (!pose_finite(leader) || !pose_finite(follower)) continue;
-      points.push_back(ScenePoint(at(leader.x), at(leader.y), 0.01));
-      points.push_back(ScenePoint(at(follower.x), at(follower.y), 0.01));
+      if (!more.empty()) more += ',';
+      AppendScenePoint(more, at(leader.x), at(leader.y), 0.01);
+      more += ',';
+      AppendScenePoint(more, at(follower.x), at(follower.y), 0.01);
       const Eigen::Vector3d slot = FormationSlot(Eigen::Vector3d(at(leader.x), at(leader.y), at(leader.theta)), link);
       SceneColor ghost = follower.color;
       ghost.a = 0.45;
-      formation["arrows"].push_back(SceneArrow(slot.x(), slot.y(), 0.02 * size, slot.z(), size, ghost));
+      if (!items.empty()) items += ',';
+      AppendSceneArrow(items, slot.x(), slot.y(), 0.02 * size, slot.z(), size, ghost);
     }
-    if (!points.empty()) formation["lines"].push_back(SceneLine(std::move(points), ColorFromHex("#7f7f7f", 0.8), 0.004, 2));
-    entities.push_back(std::move(formation));
+    std::string lines;
+    if (!more.empty()) AppendSceneLine(lines, more, ColorFromHex("#7f7f7f", 0.8), 0.004, 2);
+    next_entity();
+    AppendSceneEntity(text, ns, "formation", items, "", lines);
   }
   if (!horizon.empty()) {
-    json points = json::array();
-    json entity = SceneEntity(ns, "world", "horizon");
     const SceneColor color = ColorFromHex(kHorizonColor);
+    items.clear();  // spheres
+    more.clear();   // points
     for (const auto& p : horizon) {
       if (!p.allFinite()) continue;
-      points.push_back(ScenePoint(p.x(), p.y(), 0.02));
-      entity["spheres"].push_back(SceneSphere(p.x(), p.y(), 0.02, 0.12 * size, color));
+      if (!more.empty()) {
+        more += ',';
+        items += ',';
+      }
+      AppendScenePoint(more, p.x(), p.y(), 0.02);
+      AppendSceneSphere(items, p.x(), p.y(), 0.02, 0.12 * size, color);
     }
-    entity["lines"].push_back(SceneLine(std::move(points), color, 0.005));
-    entities.push_back(std::move(entity));
+    std::string lines;
+    AppendSceneLine(lines, more, color, 0.005);
+    next_entity();
+    AppendSceneEntity(text, ns, "horizon", "", items, lines);
     had_horizon_ = true;
-  } else if (had_horizon_) {
-    deletions.push_back({{"timestamp", SceneTime(ns)}, {"type", 0}, {"id", "horizon"}});
-    had_horizon_ = false;
   }
-  json update = {{"deletions", std::move(deletions)}, {"entities", std::move(entities)}};
-  out.push_back({set.scene_channel(), ns, update.dump()});
+  text += "]}";
+  out.push_back({set.scene_channel(), ns, text});
 
   // /state: keys in layout order.
   text.assign("{");

@@ -10,7 +10,8 @@
 //   /robots/<i>/pose  foxglove.PoseInFrame      one topic per robot (a PoseInFrame holds one pose,
 //                                               and a panel shows the latest message of a topic,
 //                                               so robots sharing one topic would flicker)
-//   /scene            foxglove.SceneUpdate      one a sample: the trails (in blocks, see
+//   /scene            foxglove.SceneUpdate      one a sample: the trail segments that close
+//                                               then (about every 0.1 s of simulated time, see
 //                                               foxglove_scene.h), the reference pose, formation
 //                                               links and slots, estimated pose, look-ahead point,
 //                                               end effector, the MPC horizon when given
@@ -116,7 +117,7 @@ class FoxgloveSampleEncoder {
   std::unique_ptr<Trails> trails_;
   std::vector<std::string> state_keys_;  // "\"name\":" for each channel, quoted once
   bool had_horizon_ = false;
-  std::string scratch_;
+  std::string scratch_, items_, more_;  // reused text buffers
 };
 
 }  // namespace wmrlab

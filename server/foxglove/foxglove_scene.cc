@@ -1,6 +1,7 @@
 #include "server/foxglove/foxglove_scene.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <exception>
@@ -236,6 +237,113 @@ json StaticSceneEntities(const ScenePlan& plan, std::uint64_t ns) {
     entities.push_back(std::move(wall));
   }
   return entities;
+}
+
+void AppendSceneNumber(std::string& out, double value) {
+  value = Micro(value);
+  if (!std::isfinite(value)) {
+    out += "null";
+    return;
+  }
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  out.append(buffer, result.ptr);
+}
+
+void AppendSceneTime(std::string& out, std::uint64_t ns) {
+  out += "{\"sec\":";
+  out += std::to_string(ns / 1000000000u);
+  out += ",\"nsec\":";
+  out += std::to_string(ns % 1000000000u);
+  out += '}';
+}
+
+void AppendScenePoint(std::string& out, double x, double y, double z) {
+  out += "{\"x\":";
+  AppendSceneNumber(out, x);
+  out += ",\"y\":";
+  AppendSceneNumber(out, y);
+  out += ",\"z\":";
+  AppendSceneNumber(out, z);
+  out += '}';
+}
+
+void AppendSceneColor(std::string& out, const SceneColor& color) {
+  out += "{\"r\":";
+  AppendSceneNumber(out, color.r);
+  out += ",\"g\":";
+  AppendSceneNumber(out, color.g);
+  out += ",\"b\":";
+  AppendSceneNumber(out, color.b);
+  out += ",\"a\":";
+  AppendSceneNumber(out, color.a);
+  out += '}';
+}
+
+void AppendScenePose(std::string& out, double x, double y, double z, double yaw) {
+  out += "{\"position\":";
+  AppendScenePoint(out, x, y, z);
+  out += ",\"orientation\":{\"x\":0,\"y\":0,\"z\":";
+  AppendSceneNumber(out, std::sin(yaw / 2));
+  out += ",\"w\":";
+  AppendSceneNumber(out, std::cos(yaw / 2));
+  out += "}}";
+}
+
+void AppendSceneLine(std::string& out, std::string_view points, const SceneColor& color, double thickness, int type) {
+  out += "{\"type\":";
+  out += std::to_string(type);
+  out += ",\"pose\":";
+  AppendScenePose(out, 0, 0, 0, 0);
+  out += ",\"thickness\":";
+  AppendSceneNumber(out, thickness);
+  out += ",\"scale_invariant\":false,\"points\":[";
+  out += points;
+  out += "],\"color\":";
+  AppendSceneColor(out, color);
+  out += ",\"colors\":[],\"indices\":[]}";
+}
+
+void AppendSceneArrow(std::string& out, double x, double y, double z, double yaw, double length, const SceneColor& color) {
+  out += "{\"pose\":";
+  AppendScenePose(out, x, y, z, yaw);
+  out += ",\"shaft_length\":";
+  AppendSceneNumber(out, 0.7 * length);
+  out += ",\"shaft_diameter\":";
+  AppendSceneNumber(out, 0.12 * length);
+  out += ",\"head_length\":";
+  AppendSceneNumber(out, 0.3 * length);
+  out += ",\"head_diameter\":";
+  AppendSceneNumber(out, 0.3 * length);
+  out += ",\"color\":";
+  AppendSceneColor(out, color);
+  out += '}';
+}
+
+void AppendSceneSphere(std::string& out, double x, double y, double z, double diameter, const SceneColor& color) {
+  out += "{\"pose\":";
+  AppendScenePose(out, x, y, z, 0);
+  out += ",\"size\":";
+  AppendScenePoint(out, diameter, diameter, diameter);
+  out += ",\"color\":";
+  AppendSceneColor(out, color);
+  out += '}';
+}
+
+void AppendSceneEntity(std::string& out, std::uint64_t ns, std::string_view id, std::string_view arrows,
+                       std::string_view spheres, std::string_view lines) {
+  out += "{\"timestamp\":";
+  AppendSceneTime(out, ns);
+  // Our own ids ("trail/robot_0/12", "reference_pose"): plain ASCII, nothing to escape.
+  out += ",\"frame_id\":\"world\",\"id\":\"";
+  out += id;
+  out += "\",\"lifetime\":{\"sec\":0,\"nsec\":0},\"frame_locked\":false,\"metadata\":[],\"arrows\":[";
+  out += arrows;
+  out += "],\"cubes\":[],\"spheres\":[";
+  out += spheres;
+  out += "],\"cylinders\":[],\"lines\":[";
+  out += lines;
+  out += "],\"triangles\":[],\"texts\":[],\"models\":[]}";
 }
 
 }  // namespace wmrlab

@@ -7,16 +7,21 @@
 // (wmm's wall_x), the MPC horizon (orange) when the live sample carries it.
 //
 // ScenePlan is what the channel layout and the scenario say once (which channel holds what);
-// the entity builders write foxglove.SceneEntity JSON. Trails are cut into blocks of
-// kTrailBlockPoints samples: each /scene message carries only the open block of each trail
-// (entity id "<trail>/<block>", lifetime 0, so the closed blocks stay drawn), which keeps a
-// message's size bounded however long the run, where a whole-trail entity would grow without
-// end. A player that seeks shows the trail from the open block on.
+// the entity builders write foxglove.SceneEntity JSON: as a DOM for the /scene/static message
+// (once a run), as text appended to a string for the per-sample /scene messages (no DOM per
+// sample: it was most of the MCAP export's time). Trails are cut into segments: a segment is
+// sent ONCE, when it closes, every kTrailPeriodNs of simulated time (or after
+// kTrailSegmentPoints points), as entity "<trail>/<n>" with lifetime 0 (it stays drawn), the
+// next one starting at its last point so that they join. So a /scene message carries a trail's
+// new points about ten times a simulated second, and the markers otherwise: its size is bounded
+// however long the run, and every trail point is sent about once. The drawn trail lags the robot
+// by at most one period. A player that seeks shows the trail from the last segment on.
 
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -26,7 +31,8 @@
 
 namespace wmrlab {
 
-inline constexpr std::size_t kTrailBlockPoints = 16;
+inline constexpr std::uint64_t kTrailPeriodNs = 100000000;  // 0.1 s of simulated time
+inline constexpr std::size_t kTrailSegmentPoints = 256;
 // Points of the static reference path, sampled evenly over the scenario's duration.
 inline constexpr std::size_t kReferencePathPoints = 1000;
 
@@ -86,5 +92,20 @@ nlohmann::json SceneSphere(double x, double y, double z, double diameter, const 
 
 // The /scene/static entities: reference path, robot bodies (frame-locked to robot_<i>), wall.
 nlohmann::json StaticSceneEntities(const ScenePlan& plan, std::uint64_t ns);
+
+// The same pieces as JSON text appended to `out`, numbers rounded as above (non-finite: null).
+void AppendSceneNumber(std::string& out, double value);  // rounded to 1 µm
+void AppendSceneTime(std::string& out, std::uint64_t ns);
+void AppendScenePoint(std::string& out, double x, double y, double z);
+void AppendSceneColor(std::string& out, const SceneColor& color);
+void AppendScenePose(std::string& out, double x, double y, double z, double yaw);
+// `points`: the comma-separated point objects (AppendScenePoint's text).
+void AppendSceneLine(std::string& out, std::string_view points, const SceneColor& color, double thickness, int type = 0);
+void AppendSceneArrow(std::string& out, double x, double y, double z, double yaw, double length, const SceneColor& color);
+void AppendSceneSphere(std::string& out, double x, double y, double z, double diameter, const SceneColor& color);
+// One entity of frame "world" (every list present, as SceneEntity writes it); `arrows`,
+// `spheres`, `lines`: the comma-separated items of those lists (the others are empty).
+void AppendSceneEntity(std::string& out, std::uint64_t ns, std::string_view id, std::string_view arrows,
+                       std::string_view spheres, std::string_view lines);
 
 }  // namespace wmrlab

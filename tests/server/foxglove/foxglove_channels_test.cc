@@ -1,5 +1,6 @@
 #include "server/foxglove/foxglove_channels.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -94,32 +95,64 @@ TEST(FoxgloveChannels, ASampleGivesOneMessagePerChannelAtItsSimulatedTime) {
   EXPECT_EQ(pose.at("pose").at("position").at("y").get<double>(), y);
 }
 
-TEST(FoxgloveChannels, TrailsComeInJoinedBlocksOfBoundedSize) {
+TEST(FoxgloveChannels, TrailSegmentsAreSentOnceEachPeriodAndJoin) {
   auto set = std::make_shared<FoxgloveChannelSet>(CircleScenario("unicycle"), std::vector<std::string>{"t", "x", "y", "theta"},
                                                   std::vector<std::string>{});
   FoxgloveSampleEncoder encoder(set);
   std::vector<std::string> ids;
-  std::size_t largest = 0;
-  json last_block_points;
-  for (std::size_t i = 0; i < 2 * kTrailBlockPoints + 5; ++i) {
+  std::vector<json> segments;
+  std::size_t scenes = 0, with_trail = 0;
+  // 0.35 s at dt = 0.01: segments close at t = 0.10, 0.20, 0.30 (kTrailPeriodNs = 0.1 s).
+  for (std::size_t i = 0; i <= 35; ++i) {
     std::vector<FoxgloveMessage> messages;
     const double t = 0.01 * static_cast<double>(i);
     encoder.SampleMessages(std::vector<double>{t, t, 2 * t, 0.0}, {}, messages);
     const json scene = json::parse(Find(messages, set->scene_channel()).payload);
+    ++scenes;
+    bool trail = false;
     for (const auto& entity : scene.at("entities")) {
       const std::string id = entity.at("id");
       if (id.rfind("trail/robot_0/", 0) != 0) continue;
-      if (ids.empty() || ids.back() != id) ids.push_back(id);
-      largest = std::max(largest, entity.at("lines")[0].at("points").size());
-      if (id == "trail/robot_0/1" && entity.at("lines")[0].at("points").size() == 2) last_block_points = entity.at("lines")[0].at("points");
+      trail = true;
+      ids.push_back(id);
+      segments.push_back(entity.at("lines")[0].at("points"));
       EXPECT_EQ(entity.at("lifetime"), (json{{"sec", 0}, {"nsec", 0}}));
     }
+    with_trail += trail ? 1 : 0;
+    // Every sample still has its /scene message (the reference pose marker moves each sample).
+    EXPECT_FALSE(scene.at("entities").empty());
   }
+  EXPECT_EQ(scenes, 36u);
   EXPECT_EQ(ids, (std::vector<std::string>{"trail/robot_0/0", "trail/robot_0/1", "trail/robot_0/2"}));
-  EXPECT_EQ(largest, kTrailBlockPoints);
-  // Block 1 starts where block 0 ended (sample kTrailBlockPoints - 1).
-  ASSERT_FALSE(last_block_points.is_null());
-  EXPECT_DOUBLE_EQ(last_block_points[0].at("x").get<double>(), 0.01 * static_cast<double>(kTrailBlockPoints - 1));
+  EXPECT_EQ(with_trail, 3u);
+  ASSERT_EQ(segments.size(), 3u);
+  EXPECT_EQ(segments[0].size(), 11u);  // t = 0.00 .. 0.10
+  EXPECT_EQ(segments[1].size(), 11u);  // t = 0.10 .. 0.20: starts where the first ended
+  EXPECT_DOUBLE_EQ(segments[1][0].at("x").get<double>(), segments[0].back().at("x").get<double>());
+  EXPECT_DOUBLE_EQ(segments[1][0].at("x").get<double>(), 0.1);
+  // Each point once, but for the joins.
+  EXPECT_DOUBLE_EQ(segments[2].back().at("x").get<double>(), 0.3);
+}
+
+TEST(FoxgloveChannels, ALongSegmentIsCutAtItsPointCap) {
+  auto set = std::make_shared<FoxgloveChannelSet>(CircleScenario("unicycle"), std::vector<std::string>{"t", "x", "y", "theta"},
+                                                  std::vector<std::string>{});
+  FoxgloveSampleEncoder encoder(set);
+  std::size_t largest = 0, segments = 0;
+  // dt = 1e-5 s: a period would hold 10 000 points.
+  for (std::size_t i = 0; i < 3 * kTrailSegmentPoints; ++i) {
+    std::vector<FoxgloveMessage> messages;
+    const double t = 1e-5 * static_cast<double>(i);
+    encoder.SampleMessages(std::vector<double>{t, t, t, 0.0}, {}, messages);
+    const json scene = json::parse(Find(messages, set->scene_channel()).payload);
+    for (const auto& entity : scene.at("entities"))
+      if (std::string(entity.at("id")).rfind("trail/", 0) == 0) {
+        ++segments;
+        largest = std::max(largest, entity.at("lines")[0].at("points").size());
+      }
+  }
+  EXPECT_EQ(largest, kTrailSegmentPoints);
+  EXPECT_GE(segments, 2u);
 }
 
 TEST(FoxgloveChannels, StaticSceneHasTheReferencePathAndFrameLockedBodies) {
