@@ -291,7 +291,7 @@ const std::vector<RouteSpec>& RouteSpecs() {
       {verb::get, "/api/runs/{id}/events", &HandleListEvents, false, "the run's events (parameter changes, ...)",
        {Text("kind", "only events of this kind (params_changed, ...)"), Limit(100000, 1000), Offset()}, "", {200, 400},
        "EventList"},
-      {verb::post, "/api/runs/{id}/stop", &HandleStopRun, true, "stop a queued or running run", {}, "", {202, 409},
+      {verb::post, "/api/runs/{id}/stop", &HandleStopRun, true, "stop a queued or running run (no body, or {})", {}, "", {202, 400, 409},
        "Accepted"},
       {verb::patch, "/api/runs/{id}/params", &HandleChangeParams, true,
        "live tuning: validated now, applied at the next control tick, stored as an event", {}, "ParamsRequest",
@@ -312,12 +312,12 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "", {200, 400, 404}, "Bands"},
       {verb::get, "/api/golden", &HandleListGolden, false, "the golden (baseline) run of each preset", {}, "", {200, 503},
        "GoldenList"},
-      {verb::get, "/api/presets/{name}/golden", &HandleGetGolden, false, "a preset's golden run", {}, "", {200, 404, 503},
+      {verb::get, "/api/presets/{name}/golden", &HandleGetGolden, false, "a preset's golden run", {}, "", {200, 400, 404, 503},
        "Golden"},
       {verb::put, "/api/presets/{name}/golden", &HandleSetGolden, true, "mark an ended run as the preset's baseline", {},
        "GoldenRequest", {200, 400, 404, 409, 503, 507}, "Golden"},
       {verb::delete_, "/api/presets/{name}/golden", &HandleClearGolden, true, "unmark the preset's baseline", {}, "",
-       {200, 404, 503}, "Golden"},
+       {200, 400, 404, 503}, "Golden"},
       {verb::post, "/api/runs/{id}/check", &HandleCheckRun, true,
        "check a run against a baseline with abs/rel/time tolerances per channel and metric: pass/fail, first violations",
        {}, "CheckRequest", {200, 400, 404, 409}, "CheckReport", {}, true},
@@ -414,6 +414,20 @@ std::vector<OperationDeclaration> ApiOperations() {
   viewer.statuses = {101, 400, 404, 426, 503};
   viewer.websocket = true;
   operations.push_back(std::move(viewer));
+  // server/foxglove/foxglove_server.h: the live view of every active run, or (?replay) a stored one.
+  OperationDeclaration foxglove{
+      http::verb::get, "/foxglove",
+      "Foxglove WebSocket protocol (upgrade, subprotocol foxglove.websocket.v1; docs/foxglove.md): every queued or "
+      "running run live at ?rate= Hz, or with ?replay=RUN_ID a stored run replayed at ?speed= times simulated time "
+      "with the time capability",
+      {{"rate", Type::kNumber, "live view: sample frames per second per run, Hz (not with replay)", 0.1, 120.0, {}, 30.0},
+       {"replay", Type::kInteger, "replay this stored, ended run instead of the live view", 1.0,
+        static_cast<double>(std::numeric_limits<std::int64_t>::max())},
+       {"speed", Type::kNumber, "replay: times simulated time, above 0 and at most 100 (only with replay)", 0.0, 100.0,
+        {}, 1.0}}};
+  foxglove.statuses = {101, 400, 404, 409, 426};
+  foxglove.websocket = true;
+  operations.push_back(std::move(foxglove));
   return operations;
 }
 

@@ -194,8 +194,22 @@ Response HandleListGolden(const ApiContext& context, const RouteRequest& /*reque
   return JsonResponse(http::status::ok, {{"golden", std::move(list)}});
 }
 
+namespace {
+
+// A name no preset can have is the request's fault (400), for GET, PUT and DELETE alike; a valid
+// name without a golden run is 404.
+std::string GoldenPresetName(const RouteRequest& request) {
+  std::string preset = request.Param("name");
+  if (!IsValidPresetName(preset))
+    throw ApiError(http::status::bad_request, "invalid_parameter", "invalid preset name " + Quoted(preset), "name",
+                   "preset names are letters, digits, '-', '_' and '.', not starting with '.' (GET /api/presets lists them)");
+  return preset;
+}
+
+}  // namespace
+
 Response HandleGetGolden(const ApiContext& context, const RouteRequest& request) {
-  const std::string preset = request.Param("name");
+  const std::string preset = GoldenPresetName(request);
   auto golden = RequireResearch(context).Golden(preset);
   if (!golden)
     throw ApiError(http::status::not_found, "golden_not_found", "preset " + Quoted(preset) + " has no golden run", "name",
@@ -205,9 +219,7 @@ Response HandleGetGolden(const ApiContext& context, const RouteRequest& request)
 
 Response HandleSetGolden(const ApiContext& context, const RouteRequest& request) {
   RequireWritableStore(context);
-  const std::string preset = request.Param("name");
-  if (!IsValidPresetName(preset))
-    throw ApiError(http::status::bad_request, "invalid_parameter", "invalid preset name " + Quoted(preset), "name");
+  const std::string preset = GoldenPresetName(request);
   const json body = RequireObjectBody(request);
   for (const auto& [key, value] : body.items())
     if (key != "run_id")
@@ -227,7 +239,7 @@ Response HandleSetGolden(const ApiContext& context, const RouteRequest& request)
 }
 
 Response HandleClearGolden(const ApiContext& context, const RouteRequest& request) {
-  const std::string preset = request.Param("name");
+  const std::string preset = GoldenPresetName(request);
   if (!RequireResearch(context).ClearGolden(preset))
     throw ApiError(http::status::not_found, "golden_not_found", "preset " + Quoted(preset) + " has no golden run", "name");
   return JsonResponse(http::status::ok, {{"preset", preset}, {"run_id", nullptr}});

@@ -128,7 +128,7 @@ json Responses(const OperationDeclaration& operation) {
 
 std::string Tag(const std::string& pattern) {
   // "/api/runs/{id}/series" -> "runs"; "/ws/runs/{id}" -> "live".
-  if (pattern.rfind("/ws/", 0) == 0) return "live";
+  if (pattern.rfind("/ws/", 0) == 0 || pattern == "/foxglove") return "live";
   const std::size_t start = pattern.find('/', 1) + 1;
   std::string tag = pattern.substr(start, pattern.find('/', start) - start);
   if (tag == "compare" || tag == "golden") return "research";

@@ -39,6 +39,7 @@ constexpr std::string_view kPieces[] = {
              "cross_origin", "golden_not_found", "headers_too_large", "internal", "invalid", "invalid_body",
              "invalid_field", "invalid_json", "invalid_message", "invalid_parameter", "invalid_params",
              "invalid_scenario", "invalid_type", "method_not_allowed", "misdirected_host", "missing_field",
+             "missing_subprotocol",
              "missing_parameter", "no_baseline", "no_batches", "no_catalog", "no_manifest", "no_presets",
              "no_research", "no_runs", "no_store", "no_trials", "no_tunings", "not_found", "out_of_range",
              "over_budget", "preset_exists", "preset_not_found", "preset_unreadable", "run_active",
@@ -401,7 +402,7 @@ constexpr std::string_view kPieces[] = {
     "description": "the whole run: record (with scenario, metrics, manifest), every event, every sample (streamed)",
     "required": ["events", "run", "series"],
     "properties": {
-      "events": {"type": "array", "items": {"type": "object", "required": ["t", "kind", "data"], "properties": {"t": {"type": "number"}, "kind": {"type": "string"}, "data": {}}}},
+      "events": {"type": "array", "items": {"$ref": "#/components/schemas/Event"}},
       "run": {"$ref": "#/components/schemas/RunRecord"},
       "series": {
         "type": "object",

@@ -94,7 +94,13 @@ Response HandleCreateRun(const ApiContext& context, const RouteRequest& request)
 
 Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {
   const std::int64_t id = ParseRunId(request.Param("id"));
-  if (!request.http.body().empty()) ParseJsonBody(request.http.body());  // a body, if any, must be JSON
+  // No body, or an empty object: a stop has no options, and a field sent here would be ignored silently.
+  const json body = OptionalObjectBody(request);
+  if (!body.empty()) {
+    const std::string key = body.begin().key();
+    throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)) + ": a stop takes no body",
+                   "/" + EscapePointerToken(key), "send no body (or {})");
+  }
   RunManager& runs = RequireRuns(context);
   if (runs.Stop(id)) return JsonResponse(http::status::accepted, {{"id", id}, {"status", "stopping"}});
   if (!context.store || !context.store->GetRun(id)) throw RunNotFoundError(id);

@@ -212,7 +212,7 @@ class ExportBody final : public PeakCounting {
       const auto events = store_.ListEvents(run_.id, std::nullopt, kEventsPerPiece, event_offset_);
       for (const auto& event : events) {
         if (event_offset_++ > 0) piece += ',';
-        piece += SafeDump(json{{"t", event.t}, {"kind", event.kind}, {"data", event.data}});
+        piece += SafeDump(json{{"id", event.id}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}});
       }
       if (events.size() < static_cast<std::size_t>(kEventsPerPiece)) phase_ = Phase::kRun;
       Note(piece.capacity());

@@ -175,9 +175,9 @@ async function until(what, probe, timeoutMs = 60000) {
 }
 
 // A WebSocket upgrade of a documented endpoint: the status of the answer (101 when opened).
-function upgrade(base, target) {
+function upgrade(base, target, protocols = []) {
   return new Promise((resolve, reject) => {
-    const socket = new WebSocket(`ws://${base.host}${target}`);
+    const socket = new WebSocket(`ws://${base.host}${target}`, protocols);
     socket.on('upgrade', (res) => {
       resolve({ status: res.statusCode, headers: res.headers, bytes: Buffer.alloc(0) });
       socket.close();
@@ -308,10 +308,18 @@ test('a tour of every operation: each answer is one the document lists, in its s
   check('GET', `/ws/runs/${live.id}`, await upgrade(base, `/ws/runs/${live.id}?rate=1000`));
   check('GET', '/ws/runs/999999', await upgrade(base, '/ws/runs/999999'));
   await call(base, 'GET', `/ws/runs/${live.id}`, 426);
+  const foxglove = ['foxglove.websocket.v1'];
+  check('GET', '/foxglove', await upgrade(base, '/foxglove?rate=10', foxglove));
+  check('GET', '/foxglove', await upgrade(base, '/foxglove', []));  // 400 missing_subprotocol
+  check('GET', '/foxglove', await upgrade(base, '/foxglove?replay=abc', foxglove));
+  check('GET', '/foxglove', await upgrade(base, '/foxglove?replay=999999', foxglove));
+  check('GET', '/foxglove', await upgrade(base, `/foxglove?replay=${live.id}`, foxglove));  // 409 run_active
+  await call(base, 'GET', '/foxglove', 426);
   await call(base, 'POST', `/api/runs/${live.id}/stop`, 202);
   await until(`run ${live.id} to stop`, async () => (await call(base, 'GET', `/api/runs/${live.id}`, 200)).body.status === 'stopped');
   await call(base, 'POST', `/api/runs/${live.id}/stop`, 409);
   await call(base, 'POST', '/api/runs/999999/stop', 404);
+  await call(base, 'POST', `/api/runs/${live.id}/stop`, 400, { body: { force: true } });  // a stop takes no body
   await call(base, 'PATCH', `/api/runs/${live.id}/params`, 409, { body: { params: { k1: 2 } } });
   await call(base, 'GET', `/api/runs/${live.id}/events?kind=params_changed`, 200);
 
@@ -336,6 +344,8 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'PUT', '/api/presets/kanayama-circle/golden', 400, { body: { run_id: 0 } });
   await call(base, 'PUT', '/api/presets/kanayama-circle/golden', 404, { body: { run_id: 999999 } });
   await call(base, 'PUT', '/api/presets/.bad/golden', 400, { body: { run_id: id } });
+  await call(base, 'GET', '/api/presets/.bad/golden', 400);  // as PUT: a name no preset can have
+  await call(base, 'DELETE', '/api/presets/.bad/golden', 400);
   await call(base, 'GET', '/api/presets/kanayama-circle/golden', 200);
   await call(base, 'GET', '/api/golden', 200);
   const { body: report } = await call(base, 'POST', `/api/runs/${id}/check`, 200);
