@@ -5,11 +5,13 @@ live frames, waits, batches with compare, tunings, the example script. Run with
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
 import subprocess
 import sys
+import tempfile
 import unittest
 import urllib.request
 import warnings
@@ -301,6 +303,19 @@ class Example(unittest.TestCase):
         self.assertEqual(out.returncode, 0, out.stdout + out.stderr)
         self.assertIn("enters the tube", out.stdout)
         self.assertIn("t = 2.0 s", out.stdout)  # docs/papers.md: enters at t = 2.0 s and stays
+
+    @unittest.skipUnless(importlib.util.find_spec("matplotlib"), "matplotlib is not installed")
+    def test_the_paper_figure_example_saves_its_figure_with_matplotlib(self) -> None:
+        script = HERE.parent / "examples" / "paper000_fig2_tube_entry.py"
+        env = dict(os.environ, PYTHONPATH=str(HERE.parent), WMRLAB_URL=SERVER.url)
+        env.pop("WMRLAB_NO_PLOT", None)
+        with tempfile.TemporaryDirectory() as where:
+            out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=240,
+                                 cwd=where)
+            self.assertEqual(out.returncode, 0, out.stdout + out.stderr)
+            self.assertIn("saved tube_entry.png", out.stdout)
+            with open(os.path.join(where, "tube_entry.png"), "rb") as figure:
+                self.assertEqual(figure.read(8), b"\x89PNG\r\n\x1a\n")
 
 
 if __name__ == "__main__":
