@@ -24,14 +24,6 @@ void AppendNumber(std::string& out, double value) {
   out.append(buffer, result.ptr);
 }
 
-void AppendTime(std::string& out, std::uint64_t ns) {
-  out += "{\"sec\":";
-  out += std::to_string(ns / 1000000000u);
-  out += ",\"nsec\":";
-  out += std::to_string(ns % 1000000000u);
-  out += '}';
-}
-
 // {"x":..,"y":..,"z":0} and the quaternion of a turn `yaw` about z.
 void AppendTranslation(std::string& out, double x, double y) {
   out += "{\"x\":";
@@ -129,7 +121,7 @@ void FoxgloveSampleEncoder::SampleMessages(std::span<const double> values, std::
     if (!first) text += ',';
     first = false;
     text += "{\"timestamp\":";
-    AppendTime(text, ns);
+    AppendSceneTime(text, ns);
     text += ",\"parent_frame_id\":\"world\",\"child_frame_id\":\"";
     text += robot.frame;
     text += "\",\"translation\":";
@@ -146,7 +138,7 @@ void FoxgloveSampleEncoder::SampleMessages(std::span<const double> values, std::
     const auto& robot = plan.robots[k];
     if (!pose_finite(robot)) continue;
     text.assign("{\"timestamp\":");
-    AppendTime(text, ns);
+    AppendSceneTime(text, ns);
     text += ",\"frame_id\":\"world\",\"pose\":{\"position\":";
     AppendTranslation(text, at(robot.x), at(robot.y));
     text += ",\"orientation\":";

@@ -18,6 +18,15 @@ namespace wmrlab {
 
 using json = nlohmann::json;
 
+namespace {
+
+// Playback starts this long after the first subscription, so that the subscriptions a client
+// sends together (one subscribe per channel, as FoxgloveClient.subscribe does) all get the
+// first sample.
+constexpr std::chrono::milliseconds kReplayStartDelay{100};
+
+}  // namespace
+
 // Read and encoded by one pool job at a time (a replay has at most one in flight; the pool's
 // queue orders them), so only `cancelled` is shared with the strand.
 struct FoxgloveReplay::Source {
@@ -139,7 +148,6 @@ void FoxgloveReplay::OnLoaded(std::vector<LiveChannel> channels, std::string sta
     advertised.push_back({id, prefix + channels[i].topic, "json", channels[i].schema_name, channels[i].schema, "jsonschema"});
   }
   output_.send_text(AdvertiseMessage(advertised));
-  if (!subscriptions_.empty()) RequestPage();
 }
 
 void FoxgloveReplay::RequestPage() {
@@ -287,7 +295,13 @@ void FoxgloveReplay::OnText(std::string_view text) {
                 if (static_channel_ && channel->second == *static_channel_) static_pending_.insert(entry.id);
               }
             }
-            if (!subscriptions_.empty() && !playing_) RequestPage();
+            if (!subscriptions_.empty() && !playing_ && !start_scheduled_) {
+              start_scheduled_ = true;
+              const std::weak_ptr<FoxgloveReplay> weak = weak_from_this();
+              output_.post_after(kReplayStartDelay, [weak] {
+                if (auto self = weak.lock()) self->RequestPage();
+              });
+            }
           } else if constexpr (std::is_same_v<T, FoxgloveUnsubscribe>) {
             for (std::uint32_t id : message.subscription_ids) {
               if (!subscriptions_.erase(id)) Status(2, "unsubscribe: no subscription with id " + std::to_string(id));

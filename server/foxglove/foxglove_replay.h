@@ -4,8 +4,9 @@
 //
 // serverInfo claims the `time` capability (and neither parameters nor clientPublish); the run's
 // channels are advertised as the live endpoint advertises a live run ("/run/<id>" + the MCAP
-// export's topics, the same schemas: server/foxglove/foxglove_channels.h). Playback starts at the
-// client's first subscription (nothing is lost to the gap between advertise and subscribe) and
+// export's topics, the same schemas: server/foxglove/foxglove_channels.h). Playback starts 100 ms
+// after the client's first subscription (nothing is lost to the gap between advertise and
+// subscribe, and the subscriptions a client sends together all get the first sample) and
 // sends EVERY stored sample, in time order, at `speed` × simulated time: the sample at simulated
 // time t goes out (t - t0) / speed seconds of wall time after the first. Each batch of samples
 // (one every kReplayTick) is preceded by a Time frame (opcode 0x02) stamped with the batch's last
@@ -120,7 +121,7 @@ class FoxgloveReplay : public std::enable_shared_from_this<FoxgloveReplay> {
   std::string static_payload_;
   std::deque<Sample> ready_;
   bool loaded_ = false, page_in_flight_ = false, read_all_ = false;
-  bool playing_ = false, tick_scheduled_ = false, ended_ = false, closed_ = false;
+  bool playing_ = false, tick_scheduled_ = false, ended_ = false, closed_ = false, start_scheduled_ = false;
   std::uint64_t play_ns_ = 0, last_sent_ns_ = 0;
   std::chrono::steady_clock::time_point last_tick_{};
   std::uint64_t samples_sent_ = 0;

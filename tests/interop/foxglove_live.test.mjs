@@ -13,7 +13,7 @@ import WebSocket from 'ws';
 
 const { FoxgloveClient } = wsProtocol;
 
-import { startServer } from './server.mjs';
+import { nextEvent, startServer } from './server.mjs';
 
 let server;
 before(async () => {
@@ -25,20 +25,6 @@ after(async () => {
 
 const decoder = new TextDecoder();
 const port = () => Number(new URL(server.base).port);
-
-// Resolves with the first event `name` of `emitter` that `accept` takes, or rejects after `ms`.
-function nextEvent(client, name, accept = () => true, ms = 20000) {
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`no ${name} within ${ms} ms`)), ms);
-    const listener = (value) => {
-      if (!accept(value)) return;
-      clearTimeout(timer);
-      client.off(name, listener);
-      resolve(value);
-    };
-    client.on(name, listener);
-  });
-}
 
 async function until(check, what, ms = 20000) {
   const deadline = Date.now() + ms;

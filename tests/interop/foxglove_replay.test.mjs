@@ -13,7 +13,7 @@ import { McapIndexedReader } from '@mcap/core';
 import wsProtocol from '@foxglove/ws-protocol';
 import WebSocket from 'ws';
 
-import { startServer } from './server.mjs';
+import { nextEvent, startServer } from './server.mjs';
 
 const { FoxgloveClient } = wsProtocol;
 const decoder = new TextDecoder();
@@ -22,7 +22,7 @@ let server;
 let run;  // a stored rmpc-kinematic, ended
 before(async () => {
   server = await startServer();
-  run = await server.runToEnd('rmpc-kinematic', { '/duration': 10, '/realtime_factor': 0 });
+  run = await server.runToEnd('rmpc-kinematic', { '/duration': 20, '/realtime_factor': 0 });  // 201 samples (10 Hz recording)
 });
 after(async () => {
   await server?.stop();
@@ -44,19 +44,6 @@ function refusedUpgrade(query) {
       reject(new Error(`the upgrade ${query} was accepted`));
     });
     ws.on('error', () => {});
-  });
-}
-
-function nextEvent(client, name, accept = () => true, ms = 30000) {
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`no ${name} within ${ms} ms`)), ms);
-    const listener = (value) => {
-      if (!accept(value)) return;
-      clearTimeout(timer);
-      client.off(name, listener);
-      resolve(value);
-    };
-    client.on(name, listener);
   });
 }
 

@@ -39,6 +39,21 @@ export async function until(what, check, timeoutMs = 60000, intervalMs = 100) {
   throw new Error(`timed out waiting for ${what} (last: ${JSON.stringify(last)})`);
 }
 
+// Resolves with the first event `name` of `emitter` (a FoxgloveClient, say) that `accept` takes,
+// or rejects after `ms`.
+export function nextEvent(emitter, name, accept = () => true, ms = 20000) {
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`no ${name} within ${ms} ms`)), ms);
+    const listener = (value) => {
+      if (!accept(value)) return;
+      clearTimeout(timer);
+      emitter.off(name, listener);
+      resolve(value);
+    };
+    emitter.on(name, listener);
+  });
+}
+
 // `token`: WMRLAB_TOKEN for the server, sent by the helpers as a Bearer header. `args`: more
 // options for `wmrlab serve`.
 export async function startServer({ token = '', args = [] } = {}) {

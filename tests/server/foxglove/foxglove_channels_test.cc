@@ -119,8 +119,11 @@ TEST(FoxgloveChannels, TrailSegmentsAreSentOnceEachPeriodAndJoin) {
       EXPECT_EQ(entity.at("lifetime"), (json{{"sec", 0}, {"nsec", 0}}));
     }
     with_trail += trail ? 1 : 0;
-    // Every sample still has its /scene message (the reference pose marker moves each sample).
-    EXPECT_FALSE(scene.at("entities").empty());
+    // Every sample still has its /scene message; this layout has no markers, so between two
+    // segments it is empty.
+    if (!trail) {
+      EXPECT_TRUE(scene.at("entities").empty()) << "t = " << t;
+    }
   }
   EXPECT_EQ(scenes, 36u);
   EXPECT_EQ(ids, (std::vector<std::string>{"trail/robot_0/0", "trail/robot_0/1", "trail/robot_0/2"}));

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -171,9 +172,17 @@ TEST(FoxgloveEndpoint, TheUpgradeMustOfferTheSubprotocolAndTheRateIsBounded) {
   decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok&rate=500", "foxglove.websocket.v1"));
   ASSERT_TRUE(decision.refusal);
   EXPECT_EQ(json::parse(decision.refusal->body())["error"]["field"], "rate");
-  decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok&replay=1", "foxglove.websocket.v1"));
-  ASSERT_TRUE(decision.refusal);
-  EXPECT_EQ(json::parse(decision.refusal->body())["error"]["code"], "unknown_parameter");
+  // The replay's query (without a store the run itself is not looked up).
+  EXPECT_FALSE(router.Upgrade(UpgradeRequest("/foxglove?token=tok&replay=1&speed=2.5", "foxglove.websocket.v1")).refusal);
+  for (const auto& [query, field] : std::vector<std::pair<std::string, std::string>>{
+           {"&replay=abc", "replay"}, {"&replay=-1", "replay"}, {"&replay=1&speed=0", "speed"},
+           {"&replay=1&speed=100.5", "speed"}, {"&replay=1&speed=inf", "speed"}, {"&speed=2", "speed"},
+           {"&replay=1&rate=30", "rate"}, {"&replay=1&sped=2", "sped"}}) {
+    decision = router.Upgrade(UpgradeRequest("/foxglove?token=tok" + query, "foxglove.websocket.v1"));
+    ASSERT_TRUE(decision.refusal) << query;
+    EXPECT_EQ(decision.refusal->result(), http::status::bad_request) << query;
+    EXPECT_EQ(json::parse(decision.refusal->body())["error"]["field"], field) << query;
+  }
   // A plain GET of the endpoint says it is one.
   Request plain{http::verb::get, "/foxglove", 11};
   plain.set(http::field::host, "127.0.0.1:8080");
