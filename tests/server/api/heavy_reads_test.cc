@@ -71,7 +71,7 @@ json ExportAsBuiltInMemory(Store& store, std::int64_t id) {
   const RunRecord run = *store.GetRun(id);
   json events = json::array();
   for (const auto& event : store.ListEvents(id, std::nullopt, std::numeric_limits<int>::max(), 0))
-    events.push_back({{"t", event.t}, {"kind", event.kind}, {"data", event.data}});
+    events.push_back({{"id", event.id}, {"t", event.t}, {"kind", event.kind}, {"data", event.data}});
   auto series = store.GetSeries(id, SeriesQuery{});
   json values = json::object();
   for (std::size_t c = 0; c < series->channels.size(); ++c) values[series->channels[c]] = series->columns[c];

@@ -56,10 +56,11 @@ TEST(OpenApiTest, EveryRouteIsAnOperationWithItsQueryKeysTyped) {
       EXPECT_EQ(operation["security"], json::parse(R"([{"bearerAuth": []}])"));
     }
   }
-  // And nothing is documented that the table does not route (the WebSocket endpoint aside).
+  // And nothing is documented that the table does not route (the WebSocket endpoints aside:
+  // /ws/runs/{id} and /foxglove).
   std::size_t operations = 0;
   for (const auto& [path, item] : document["paths"].items()) operations += item.size();
-  EXPECT_EQ(operations, routes.size() + 1);
+  EXPECT_EQ(operations, routes.size() + 2);
 }
 
 TEST(OpenApiTest, NoParameterIsLeftUntypedAndEveryOperationHasAnId) {
