@@ -91,7 +91,7 @@ class FoxgloveChannelSet {
   std::size_t scene_channel_ = 0, static_channel_ = 0, state_channel_ = 0;
 };
 
-// Turns samples into messages. Keeps the open trail blocks, so one encoder follows one run's
+// Turns samples into messages. Keeps the open trail segments, so one encoder follows one run's
 // samples in order (the live endpoint keeps one a run and fans its messages out to every client).
 class FoxgloveSampleEncoder {
  public:
