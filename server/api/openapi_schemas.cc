@@ -401,7 +401,7 @@ constexpr std::string_view kPieces[] = {
     "description": "the whole run: record (with scenario, metrics, manifest), every event, every sample (streamed)",
     "required": ["events", "run", "series"],
     "properties": {
-      "events": {"type": "array", "items": {"type": "object", "required": ["t", "kind", "data"], "properties": {"t": {"type": "number"}, "kind": {"type": "string"}, "data": {}}}},
+      "events": {"type": "array", "items": {"$ref": "#/components/schemas/Event"}},
       "run": {"$ref": "#/components/schemas/RunRecord"},
       "series": {
         "type": "object",

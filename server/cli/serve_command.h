@@ -49,6 +49,7 @@ struct ServeOptions {
   // (/controller/params/command = NAME); the server starts CMD under /bin/sh -c, one per run.
   std::map<std::string, std::string> controller_commands;
   std::vector<std::string> allowed_hosts;
+  std::vector<std::string> allowed_origins;  // --allow-origin: foreign pages taken on /foxglove
   std::size_t max_viewers_per_run = 16;
   std::chrono::seconds viewer_idle_timeout{300};
 };
