@@ -5,7 +5,7 @@
 #   tests/slurm/slurm-local.sh start DIR   bring it up; prints the SLURM_CONF line to export
 #   tests/slurm/slurm-local.sh stop DIR    stop the daemons by their pid files
 #   tests/slurm/slurm-local.sh env DIR     print `export SLURM_CONF=...`
-# Needs Debian's slurm-wlm slurmctld slurmd slurm-client munge (scripts/setup), run as root
+# Needs Debian's slurm-wlm slurmctld slurmd slurm-client munge (scripts/setup --slurm), run as root
 # (slurmd starts the jobs as their users). Facts this follows are in issue 13 / docs/scale-out.md.
 set -euo pipefail
 
@@ -47,7 +47,7 @@ case "$command" in
   start)
     for tool in munged slurmctld slurmd sinfo; do
       command -v "$tool" >/dev/null 2>&1 || [ -x "/usr/sbin/$tool" ] || {
-        echo "slurm-local: $tool not found (scripts/setup installs slurm-wlm slurmctld slurmd slurm-client munge)" >&2
+        echo "slurm-local: $tool not found (scripts/setup --slurm installs slurm-wlm slurmctld slurmd slurm-client munge)" >&2
         exit 3
       }
     done
