@@ -159,6 +159,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sweep: %d members (%d finished) in %.1f s = %.2f runs/s; member wall median %.3f s p99 %.3f s; "
                  "wall / ideal %.2f\n", members, finished, wall, members / wall, Quantile(member_seconds, 0.5),
                  Quantile(member_seconds, 0.99), wall / ideal);
+    // The store's size per member: pages in use (the free list not counted) plus the WAL.
+    const double store_bytes = static_cast<double>(store.MeasureSize());
+    std::fprintf(stderr, "store: %.1f MB for %d members = %.1f kB per run (recorded at %g Hz)\n", store_bytes / 1e6,
+                 members, store_bytes / members / 1e3, scenario["record"]["rate"].get<double>());
+    figures["store_bytes"] = store_bytes;
+    figures["store_bytes_per_run"] = store_bytes / members;
     figures["sweep"] = {{"members", members}, {"finished", finished}, {"duration_s", duration}, {"workers", workers},
                         {"wall_s", wall}, {"runs_per_s", members / wall},
                         {"member_wall_median_s", Quantile(member_seconds, 0.5)},

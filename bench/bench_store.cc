@@ -11,7 +11,8 @@
 // the whole GET /api/runs/{id}/series handler for it (store read + JSON text), without sockets.
 // Ends with one JSON line of the figures.
 //
-// Usage: bench_store [samples_for_ingest (default 500000)] [channels (default 31)]
+// Usage: bench_store [samples_for_ingest (default 500000)] [channels (default 31)] [--ingest-only]
+//   --ingest-only: the chunked ingest alone, repeated 3 times (for a profiler).
 
 #include <algorithm>
 #include <chrono>
@@ -172,6 +173,16 @@ int main(int argc, char** argv) {
   const auto dir = std::filesystem::temp_directory_path() / ("wmrlab_bench_store_" + std::to_string(random()));
   std::filesystem::create_directories(dir);
 
+  if (argc > 3 && std::string(argv[3]) == "--ingest-only") {
+    for (int repeat = 0; repeat < 3; ++repeat) {
+      wmrlab::Store store((dir / ("ingest" + std::to_string(repeat) + ".db")).string());
+      std::int64_t run = 0;
+      std::printf("chunked ingest: %.0f samples/s\n", IngestChunked(store, ingest_samples, channels, run));
+    }
+    std::error_code ignored;
+    std::filesystem::remove_all(dir, ignored);
+    return 0;
+  }
   nlohmann::json out = {{"bench", "store"}, {"channels", channels}, {"ingest_samples", ingest_samples},
                         {"series_samples", kSeriesSamples}, {"series_channels", 3}};
   {

@@ -137,6 +137,7 @@ void RunManager::StopFor(ActiveRun& run, RunStatus status, const std::string& me
   run.stop_status = status;
   run.stop_message = message;
   run.simulation->RequestStop();
+  if (run.store_sink) run.store_sink->Cancel();
 }
 
 void RunManager::WatchdogLoop() {
@@ -341,8 +342,12 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->simulation = simulation.get();
+    run->store_sink = &store_sink;
     run->started_at = std::chrono::steady_clock::now();
-    if (run->stop_requested) simulation->RequestStop();
+    if (run->stop_requested) {
+      simulation->RequestStop();
+      store_sink.Cancel();
+    }
   }
   SampleSink* const sink_list[] = {&sinks};
   try {
@@ -356,6 +361,7 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   }
   std::lock_guard<std::mutex> lock(run->mutex);
   run->simulation = nullptr;
+  run->store_sink = nullptr;
 }
 
 std::shared_ptr<RunManager::ActiveRun> RunManager::Find(std::int64_t id) const {
@@ -371,6 +377,7 @@ bool RunManager::Stop(std::int64_t id) {
   if (run->ended) return false;
   run->stop_requested = true;
   if (run->simulation) run->simulation->RequestStop();
+  if (run->store_sink) run->store_sink->Cancel();
   return true;
 }
 
@@ -432,6 +439,7 @@ void RunManager::Shutdown() {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->stop_requested = true;
     if (run->simulation) run->simulation->RequestStop();
+    if (run->store_sink) run->store_sink->Cancel();
   }
   for (auto& thread : threads_)
     if (thread.joinable()) thread.join();

@@ -189,6 +189,8 @@ class RunManager {
     std::shared_ptr<RunBroadcaster> broadcaster;
     std::mutex mutex;  // guards simulation and stop_requested
     Simulation* simulation = nullptr;  // while it runs
+    // While it runs: a stop also releases its store sink from waiting for the store writer.
+    StoreSink* store_sink = nullptr;
     bool stop_requested = false;
     bool ended = false;  // Run returned; the worker waits for the store before forgetting it
     std::string final_status;  // as recorded (set by the sinks' OnFinish)

@@ -26,10 +26,12 @@ BatchManager::Started BatchManager::Start(const json& document) {
   issues.ThrowIfAny();
   auto batch = std::make_shared<ActiveBatch>();
   batch->members = ExpandBatch(spec);
-  // More members in flight than workers would only lengthen the research queue: they cannot
-  // run at once, and a second batch would wait behind all of them.
+  // Many more members in flight than workers would only lengthen the research queue: they cannot
+  // run at once, and a second batch would wait behind all of them. One more per worker, queued,
+  // keeps the workers busy while this driver prepares the next (see ActiveBatch::submit_ahead).
   const int workers = std::max(1, runs_.workers());
   batch->max_parallel = static_cast<std::size_t>(spec.max_parallel > 0 ? std::min(spec.max_parallel, workers) : workers);
+  batch->submit_ahead = batch->max_parallel >= static_cast<std::size_t>(workers) ? batch->max_parallel : 0;
   // Every member prepared now: a typo in a pointer or a gain outside its range is a 400 before
   // the first run, not the 57th member failing an hour in. Identical problems of many members
   // are reported for the first few only. The first max_parallel members, submitted at once,
@@ -132,7 +134,7 @@ void BatchManager::Fill(ActiveBatch& batch) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (stopping_ || batch.cancelled || batch.next >= batch.members.size() ||
-          batch.in_flight.size() >= batch.max_parallel)
+          batch.in_flight.size() >= batch.max_parallel + batch.submit_ahead)
         return;
       index = batch.next++;
     }

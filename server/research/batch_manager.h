@@ -1,8 +1,9 @@
 #pragma once
 // Drives batches (POST /api/batches, `wmrlab batch`): validates every member up front, takes
 // one of the RunManager's research slots (at most 16 batches and tunings are active at once;
-// beyond, QueueFullError), then keeps at most max_parallel of its members, and never more than
-// the server's workers, submitted to the RunManager at once as research runs (the rest wait
+// beyond, QueueFullError), then keeps at most max_parallel of its members running, and never more
+// than the server's workers (with one more per worker queued when max_parallel is the worker
+// count), submitted to the RunManager as research runs (the rest wait
 // here; those submitted wait in the research queue, which interactive runs overtake), and
 // records the batch's end. Every member is an ordinary stored run; the store is the truth for
 // progress (BatchJson reads it), this class only decides what to submit next.
@@ -71,6 +72,11 @@ class BatchManager {
     std::size_t next = 0;
     std::map<std::int64_t, std::size_t> in_flight;  // run id -> member index
     std::size_t max_parallel = 1;
+    // Members submitted beyond max_parallel, waiting in the research queue: when max_parallel is
+    // the worker count, a worker that finishes a member takes the next one at once instead of
+    // idling while this driver prepares and records it (the RunManager still runs at most one
+    // research run per worker, so no more run at once). 0 when max_parallel is below it.
+    std::size_t submit_ahead = 0;
     bool cancelled = false;
     std::size_t failed_submissions = 0;
     RunManager::ResearchSlot slot;  // held while the batch is active

@@ -123,6 +123,12 @@ Statement& Statement::BindBlob(int index, std::span<const std::byte> blob) {
   return *this;
 }
 
+Statement& Statement::BindBlobNoCopy(int index, std::span<const std::byte> blob) {
+  // SQLITE_STATIC (a null destructor): SQLite reads the caller's bytes in place.
+  db_->Check(sqlite3_bind_blob(stmt_, index, blob.data(), ToInt(blob.size(), "bind"), nullptr), "bind");
+  return *this;
+}
+
 Statement& Statement::BindNull(int index) {
   db_->Check(sqlite3_bind_null(stmt_, index), "bind");
   return *this;

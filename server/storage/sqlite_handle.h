@@ -74,6 +74,9 @@ class Statement {
   Statement& Bind(int index, double value);
   Statement& Bind(int index, std::string_view text);
   Statement& BindBlob(int index, std::span<const std::byte> blob);
+  // Without SQLite's copy: `blob` must stay valid and unchanged until the statement is stepped
+  // to its end and reset (or rebound). For the store's large sample blobs.
+  Statement& BindBlobNoCopy(int index, std::span<const std::byte> blob);
   Statement& BindNull(int index);
   Statement& Bind(int index, const std::optional<std::int64_t>& value);
   Statement& Bind(int index, const std::optional<std::string>& value);

@@ -94,6 +94,11 @@ std::int64_t UnixMillisNow() {
 Store::Store(const std::string& path) : path_(path) {
   writer_ = std::make_unique<Database>(path, /*create=*/true);
   writer_->SetBusyTimeout(kStoreBusyTimeoutMs);
+  // Only a new (empty) file takes it; an existing store keeps the page size it was made with.
+  // A chunk's row (8 KB of one channel) fits in a 32 KiB page with three others instead of
+  // spilling into overflow pages: a quarter of the WAL frames and write calls of 4 KiB pages
+  // (bench/bench_store: 0.5 instead of 1.0 CPU seconds for 600k samples of 31 channels).
+  writer_->Execute("PRAGMA page_size = " + std::to_string(kStorePageBytes));
   // WAL: readers see the last commit while the writer appends; one fsync per checkpoint rather
   // than per transaction with synchronous=NORMAL (durable across process crashes; a power cut
   // may lose the last transactions, never corrupt the file).
@@ -220,12 +225,37 @@ void StoreWriteTransaction::PutChunk(std::int64_t run_id, const ChunkData& chunk
   if (chunk.columns.empty() || chunk.columns[0].empty()) return;
   const std::size_t count = chunk.columns[0].size();
   const std::vector<double>& t = chunk.columns[0];
-  Statement& put = Cached(put_chunk_, R"sql(
-    INSERT OR REPLACE INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
-    VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql");
-  for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
-    const std::vector<double>& column = chunk.columns[channel];
+  for (const auto& column : chunk.columns)
     if (column.size() != count) throw StoreError("store: chunk columns of unequal length");
+  if (chunk.stored_before) {
+    Statement& update = Cached(update_chunk_, R"sql(
+      UPDATE samples SET first_seq = ?4, count = ?5, t_first = ?6, t_last = ?7, data = ?8
+      WHERE run_id = ?1 AND channel = ?2 AND chunk = ?3)sql");
+    bool all_there = true;
+    for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
+      if (channel > 0) update.Reset();
+      update.Bind(1, run_id)
+          .Bind(2, static_cast<std::int64_t>(channel))
+          .Bind(3, chunk.chunk_index)
+          .Bind(4, chunk.first_seq)
+          .Bind(5, static_cast<std::int64_t>(count))
+          .Bind(6, t.front())
+          .Bind(7, t.back())
+          .BindBlobNoCopy(8, AsBytes(chunk.columns[channel]))
+          .Run();
+      all_there = all_there && db_.Changes() == 1;
+    }
+    if (all_there) return;
+  }
+  // A partial chunk not found where it was written (never expected) is replaced whole.
+  Statement& put = chunk.stored_before
+                       ? Cached(replace_chunk_, R"sql(
+      INSERT OR REPLACE INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
+      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql")
+                       : Cached(insert_chunk_, R"sql(
+      INSERT INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
+      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql");
+  for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
     if (channel > 0) put.Reset();
     put.Bind(1, run_id)
         .Bind(2, static_cast<std::int64_t>(channel))
@@ -234,7 +264,7 @@ void StoreWriteTransaction::PutChunk(std::int64_t run_id, const ChunkData& chunk
         .Bind(5, static_cast<std::int64_t>(count))
         .Bind(6, t.front())
         .Bind(7, t.back())
-        .BindBlob(8, AsBytes(column))
+        .BindBlobNoCopy(8, AsBytes(chunk.columns[channel]))
         .Run();
   }
 }
@@ -273,7 +303,9 @@ void StoreWriteTransaction::Finish(std::int64_t run_id, std::string_view status,
 }
 
 void StoreWriteTransaction::Commit() {
-  put_chunk_.reset();
+  insert_chunk_.reset();
+  replace_chunk_.reset();
+  update_chunk_.reset();
   add_event_.reset();
   set_count_.reset();
   try {

@@ -13,7 +13,7 @@
 // ranges over three runs):
 //   one row per sample (values blob), 10k rows per transaction:
 //       ingest 0.49-0.59 M samples/s;  read median 15-18 ms, p99 17-129 ms (reads every row)
-//   chunked column blobs, 1000 samples per chunk, through StoreSink -> StoreWriter:
+//   chunked column blobs, 1000 samples per chunk, through StoreSink -> StoreWriter (4 KiB pages):
 //       ingest 0.79-0.97 M samples/s;  read median 1.6-1.8 ms, p99 1.8-3.2 ms
 //       (all 31 channels: median 15-19 ms; min/max-downsampled to 2000 points: median 2.2-2.4 ms;
 //        the whole series handler with its 2.5 MB JSON text: median 14 ms)
@@ -76,6 +76,7 @@ class UnknownChannelError : public StoreError {
 };
 
 inline constexpr std::size_t kSamplesPerChunk = 1000;
+inline constexpr int kStorePageBytes = 32768;  // page size of a store created now
 inline constexpr int kStoreSchemaVersion = 3;
 inline constexpr int kStoreBusyTimeoutMs = 5000;
 inline constexpr std::int64_t kDefaultMaxStoreBytes = std::int64_t{8} << 30;  // 8 GiB
@@ -118,7 +119,7 @@ struct RunRecord {
   std::string code_version;
   std::optional<double> end_time;  // simulated seconds reached (null until it ended)
   std::int64_t sample_count = 0;
-  std::int64_t samples_dropped = 0;  // lost to a full writer queue
+  std::int64_t samples_dropped = 0;  // recorded but not stored (a full disk, the size cap, a writer failure)
   std::optional<std::int64_t> steps;
   std::optional<double> wall_seconds;
   // Filled by GetRun only (ListRuns leaves them empty/null to stay light).
@@ -194,6 +195,11 @@ struct ChunkData {
   std::int64_t chunk_index = 0;
   std::int64_t first_seq = 0;
   std::span<const std::vector<double>> columns;
+  // The chunk is stored already (a partial chunk that grew): its rows are updated in place.
+  // Otherwise they are inserted with a plain INSERT, which (unlike INSERT OR REPLACE, a delete
+  // and an insert that SQLite must be able to undo alone) needs no statement journal: that
+  // journal copied every page the insert touched once more.
+  bool stored_before = false;
 };
 
 class Store;
@@ -227,7 +233,7 @@ class StoreWriteTransaction {
   std::unique_lock<std::mutex> lock_;
   Database& db_;
   WriteTransaction transaction_;
-  std::optional<Statement> put_chunk_, add_event_, set_count_;
+  std::optional<Statement> insert_chunk_, replace_chunk_, update_chunk_, add_event_, set_count_;
 };
 
 class Store {

@@ -25,7 +25,33 @@ void StoreWriter::Stop() {
     stopping_ = true;
   }
   wake_.notify_one();
+  room_.notify_all();
   if (thread_.joinable()) thread_.join();
+}
+
+void StoreWriter::WakeProducers() {
+  // Under the mutex: a producer between its check of `cancel` and its wait cannot miss this.
+  std::lock_guard lock(mutex_);
+  room_.notify_all();
+}
+
+bool StoreWriter::WaitForRoom(std::unique_lock<std::mutex>& lock, std::size_t weight, const std::atomic<bool>* cancel) {
+  auto fits = [&] {
+    return queued_values_ == 0 || queued_values_ + weight <= options_.capacity_values || stopping_ ||
+           (cancel && cancel->load(std::memory_order_relaxed));
+  };
+  if (!fits()) {
+    // The writer takes the queue at once when someone waits (Loop's predicate), not at its next
+    // flush interval.
+    const auto since = std::chrono::steady_clock::now();
+    ++producers_waiting_;
+    wake_.notify_one();
+    room_.wait(lock, fits);
+    --producers_waiting_;
+    ++stats_.producer_waits;
+    stats_.producer_wait_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+  }
+  return !ended_;
 }
 
 void StoreWriter::Enqueue(Message message, std::size_t weight, bool urgent) {
@@ -44,12 +70,12 @@ void StoreWriter::RunStarted(std::int64_t run_id, const ChannelLayout& layout) {
   Enqueue(Start{run_id, layout.names, layout.units, UnixMillisNow()}, 0, /*urgent=*/true);
 }
 
-bool StoreWriter::PushSamples(std::int64_t run_id, SampleBatch&& batch) {
+bool StoreWriter::PushSamples(std::int64_t run_id, SampleBatch&& batch, const std::atomic<bool>* cancel) {
   const std::size_t weight = batch.values.size();
   bool wake = false;
   {
-    std::lock_guard lock(mutex_);
-    if (queued_values_ + weight > options_.capacity_values) {
+    std::unique_lock lock(mutex_);
+    if (!WaitForRoom(lock, weight, cancel)) {
       stats_.samples_dropped += batch.count();
       if (buffer_pool_.size() < kMaxPooledBuffers) {
         batch.values.clear();
@@ -65,15 +91,19 @@ bool StoreWriter::PushSamples(std::int64_t run_id, SampleBatch&& batch) {
   return true;
 }
 
-bool StoreWriter::PushEvent(std::int64_t run_id, const RunEvent& event) {
+bool StoreWriter::PushEvent(std::int64_t run_id, const RunEvent& event, const std::atomic<bool>* cancel) {
+  bool wake = false;
   {
-    std::lock_guard lock(mutex_);
-    if (queued_values_ + kEventWeight > options_.capacity_values) {
+    std::unique_lock lock(mutex_);
+    if (!WaitForRoom(lock, kEventWeight, cancel)) {
       ++stats_.events_dropped;
       return false;
     }
+    queue_.push_back(Event{run_id, event});
+    queued_values_ += kEventWeight;
+    wake = queued_values_ >= options_.batch_values;
   }
-  Enqueue(Event{run_id, event}, kEventWeight, /*urgent=*/false);
+  if (wake) wake_.notify_one();
   return true;
 }
 
@@ -110,7 +140,7 @@ void StoreWriter::Loop() {
   auto last_commit = std::chrono::steady_clock::now();
   while (true) {
     wake_.wait_until(lock, last_commit + options_.flush_interval,
-                     [this] { return stopping_ || urgent_ || queued_values_ >= options_.batch_values; });
+                     [this] { return stopping_ || urgent_ || producers_waiting_ > 0 || queued_values_ >= options_.batch_values; });
     if (queue_.empty()) {
       if (store_.cannot_write()) {
         lock.unlock();
@@ -123,7 +153,11 @@ void StoreWriter::Loop() {
         RetryPending();  // on stopping: a last try; what still cannot be written is left to recovery
         lock.lock();
       }
-      if (stopping_) return;
+      if (stopping_) {
+        ended_ = true;
+        room_.notify_all();
+        return;
+      }
       last_commit = std::chrono::steady_clock::now();
       continue;
     }
@@ -132,6 +166,7 @@ void StoreWriter::Loop() {
     queued_values_ = 0;
     urgent_ = false;
     lock.unlock();
+    room_.notify_all();  // the queue is empty again (what was taken is held here until written)
 
     WriteBatch(messages);
 
@@ -292,6 +327,7 @@ void StoreWriter::Apply(StoreWriteTransaction& tx, Message& message) {
     RunOutcome outcome = finish->outcome;
     auto it = runs_.find(finish->run_id);
     std::int64_t stored = 0;
+    bool incomplete = lost_.count(finish->run_id) > 0;
     if (it != runs_.end()) {
       RunState& run = it->second;
       WriteCurrentChunk(tx, finish->run_id, run);
@@ -299,14 +335,16 @@ void StoreWriter::Apply(StoreWriteTransaction& tx, Message& message) {
       if (outcome.samples > run.next_seq) run.dropped += static_cast<std::int64_t>(outcome.samples - run.next_seq);
       tx.SetSampleCount(finish->run_id, run.stored, run.dropped);
       stored = run.stored;
+      // A run without channels records nothing; any other must have every sample it recorded.
+      incomplete = incomplete || (run.width > 0 && (run.dropped > 0 || stored < static_cast<std::int64_t>(outcome.samples)));
       runs_.erase(it);
     }
-    if (lost_.count(finish->run_id)) {
+    if (incomplete) {
       // Whatever ended it, its record must not look complete: some of it never reached the disk.
       outcome.status = RunStatus::kStorageFull;
       outcome.message = "the store could not write all of this run (" +
-                        (outcome.message.empty() ? std::string("the disk is full") : outcome.message) + "): " +
-                        std::to_string(stored) + " of " + std::to_string(outcome.samples) + " samples stored";
+                        (outcome.message.empty() ? std::string("the disk is full or the writer stopped") : outcome.message) +
+                        "): " + std::to_string(stored) + " of " + std::to_string(outcome.samples) + " samples stored";
     }
     const std::optional<double> wall =
         std::isfinite(outcome.wall_seconds) ? std::optional<double>(outcome.wall_seconds) : std::nullopt;
@@ -331,10 +369,15 @@ void StoreWriter::AppendSamples(StoreWriteTransaction& tx, std::int64_t run_id, 
     if (run.chunk[0].empty()) run.chunk_first_seq = run.next_seq;
     const std::size_t room = kSamplesPerChunk - run.chunk[0].size();
     const std::size_t take = std::min(room, count - i);
-    for (std::size_t c = 0; c < run.width; ++c) {
+    // Transposed column by column into space sized once (no per-value capacity checks).
+    const std::size_t have = run.chunk[0].size();
+    const std::size_t width = run.width;
+    for (std::size_t c = 0; c < width; ++c) {
       std::vector<double>& column = run.chunk[c];
-      const double* row = batch.values.data() + i * run.width + c;
-      for (std::size_t k = 0; k < take; ++k) column.push_back(row[k * run.width]);
+      column.resize(have + take);
+      double* const out = column.data() + have;
+      const double* const in = batch.values.data() + i * width + c;
+      for (std::size_t k = 0; k < take; ++k) out[k] = in[k * width];
     }
     i += take;
     run.next_seq += take;
@@ -347,13 +390,16 @@ void StoreWriter::AppendSamples(StoreWriteTransaction& tx, std::int64_t run_id, 
 
 void StoreWriter::WriteCurrentChunk(StoreWriteTransaction& tx, std::int64_t run_id, RunState& run) {
   if (run.chunk.empty() || run.chunk[0].empty()) return;
-  tx.PutChunk(run_id, ChunkData{run.chunk_index, static_cast<std::int64_t>(run.chunk_first_seq), run.chunk});
+  tx.PutChunk(run_id, ChunkData{run.chunk_index, static_cast<std::int64_t>(run.chunk_first_seq), run.chunk,
+                                run.chunk_stored});
+  run.chunk_stored = true;
 }
 
 void StoreWriter::CloseChunk(StoreWriteTransaction& tx, std::int64_t run_id, RunState& run) {
   if (run.chunk.empty() || run.chunk[0].empty()) return;
   WriteCurrentChunk(tx, run_id, run);
   ++run.chunk_index;
+  run.chunk_stored = false;
   for (auto& column : run.chunk) column.clear();
 }
 
@@ -370,21 +416,25 @@ void StoreSink::OnStart(const ChannelLayout& layout) {
 
 void StoreSink::OnSample(const Sample& sample) {
   if (batch_.width == 0) return;  // no channels: nothing to record
-  const auto now = std::chrono::steady_clock::now();
   if (batch_.values.empty()) {
     batch_.first_seq = sample.seq;
-    batch_started_ = now;
+    batch_started_ = std::chrono::steady_clock::now();
   }
   const std::size_t given = std::min(sample.values.size(), batch_.width);
   batch_.values.insert(batch_.values.end(), sample.values.begin(), sample.values.begin() + static_cast<std::ptrdiff_t>(given));
   // A short sample breaks the sink contract; pad so the columns stay aligned.
   for (std::size_t c = given; c < batch_.width; ++c) batch_.values.push_back(std::numeric_limits<double>::quiet_NaN());
-  if (batch_.count() >= batch_samples_ || now - batch_started_ >= max_delay_) PushBatch();
+  if (batch_.count() >= batch_samples_ || std::chrono::steady_clock::now() - batch_started_ >= max_delay_) PushBatch();
 }
 
 void StoreSink::OnEvent(const RunEvent& event) {
   PushBatch();  // keep the samples before the event ahead of it
-  writer_.PushEvent(run_id_, event);
+  writer_.PushEvent(run_id_, event, &cancelled_);
+}
+
+void StoreSink::Cancel() {
+  cancelled_.store(true, std::memory_order_relaxed);
+  writer_.WakeProducers();
 }
 
 void StoreSink::OnFinish(const RunOutcome& outcome) {
@@ -395,7 +445,7 @@ void StoreSink::OnFinish(const RunOutcome& outcome) {
 void StoreSink::PushBatch() {
   if (batch_.values.empty()) return;
   const std::size_t width = batch_.width;
-  if (!writer_.PushSamples(run_id_, std::move(batch_))) ++batches_dropped_;
+  if (!writer_.PushSamples(run_id_, std::move(batch_), &cancelled_)) ++batches_dropped_;
   batch_ = SampleBatch{};
   batch_.width = width;
   batch_.values = writer_.TakeBuffer();

@@ -2,17 +2,23 @@
 // The one thread that writes runs' samples, events and outcomes to the Store, and the SampleSink
 // that feeds it from a simulation thread.
 //
-// Producers (simulation threads, through StoreSink) never block on SQLite: they append to a
-// bounded in-memory queue under a mutex held for a push only. The writer thread drains the
-// queue in batches, each batch one BEGIN IMMEDIATE transaction: a commit happens when
-// `flush_interval` has passed since the last one, when `batch_values` values are waiting, or at
-// once for a run's start, finish or an explicit Flush(). Samples are transposed into per-run
-// column chunks of kSamplesPerChunk; a partial chunk is written (and rewritten as it grows) at
-// the end of every transaction, so a crash loses at most one flush interval.
+// Producers (simulation threads, through StoreSink) never touch SQLite: they append to a bounded
+// in-memory queue under a mutex held for a push only. The writer thread drains the queue in
+// batches, each batch one BEGIN IMMEDIATE transaction: a commit happens when `flush_interval` has
+// passed since the last one, when `batch_values` values are waiting, when a producer waits for
+// room, or at once for a run's start, finish or an explicit Flush(). Samples are transposed into
+// per-run column chunks of kSamplesPerChunk; a partial chunk is written (and rewritten as it
+// grows) at the end of every transaction, so a crash loses at most one flush interval.
 //
-// Bound: at most `capacity_values` sample values (and events, counted as 64 values each) wait in
-// the queue. When full, a sample batch or event is dropped and counted (the simulation keeps its
-// pace; the run's record says how many samples it lost). Starts and finishes are never dropped.
+// Bound and back-pressure: at most `capacity_values` sample values (and events, counted as 64
+// values each) wait in the queue. A stored run keeps every sample: when the queue is full, the
+// producer (a simulation thread, never an I/O thread) waits until the writer has taken the queue,
+// so a run the disk cannot keep up with runs at the disk's pace instead of losing samples
+// (dropping is for live viewers only, server/live/broadcaster.h). The wait ends early, the batch
+// queued beyond the bound, when the run is stopped (StoreSink::Cancel: a stop never waits for the
+// disk, and the run stops within one more batch per producer) or when the writer stops; a batch
+// offered after the writer has ended is dropped and counted. Starts and finishes never wait and
+// are never dropped.
 //
 // A failed transaction is rolled back and counted in stats() with its message; the writer goes
 // on. Each run's counters (stored, dropped, its partial chunk) are restored to what the last
@@ -52,11 +58,13 @@ struct StoreWriterOptions {
 
 struct StoreWriterStats {
   std::uint64_t samples_written = 0;
-  std::uint64_t samples_dropped = 0;  // refused because the queue was full
+  std::uint64_t samples_dropped = 0;  // not written: the store could not, or the writer had ended
   std::uint64_t events_dropped = 0;
   std::uint64_t transactions = 0;
   std::uint64_t failed_transactions = 0;
   std::uint64_t records_pending = 0;  // starts and finishes waiting for the store to write again
+  std::uint64_t producer_waits = 0;   // pushes that waited for room in the queue (back-pressure)
+  double producer_wait_seconds = 0;   // their waiting, added up
   std::string last_error;
 };
 
@@ -77,15 +85,19 @@ class StoreWriter {
   StoreWriter(const StoreWriter&) = delete;
   StoreWriter& operator=(const StoreWriter&) = delete;
 
-  // Producer side: thread-safe, never waits for SQLite.
+  // Producer side: thread-safe, never runs SQLite. RunStarted and RunFinished never wait.
   void RunStarted(std::int64_t run_id, const ChannelLayout& layout);
-  // False when the queue was full and the batch was dropped; the batch's buffer is recycled
-  // either way.
-  bool PushSamples(std::int64_t run_id, SampleBatch&& batch);
-  bool PushEvent(std::int64_t run_id, const RunEvent& event);
+  // Waits while the queue is full (see the header comment) unless `cancel` is set or becomes set
+  // (WakeProducers wakes the wait). False only when the writer has ended and the batch was
+  // dropped; the batch's buffer is recycled then.
+  bool PushSamples(std::int64_t run_id, SampleBatch&& batch, const std::atomic<bool>* cancel = nullptr);
+  bool PushEvent(std::int64_t run_id, const RunEvent& event, const std::atomic<bool>* cancel = nullptr);
   void RunFinished(std::int64_t run_id, const RunOutcome& outcome);
   // A cleared buffer from the recycling pool (allocates only when the pool is empty).
   std::vector<double> TakeBuffer();
+
+  // Wakes the producers waiting for room so that they look at their `cancel` flag again.
+  void WakeProducers();
 
   // Blocks until everything queued before the call is committed (or failed).
   void Flush();
@@ -125,6 +137,7 @@ class StoreWriter {
     std::vector<std::vector<double>> chunk;  // columns of the chunk being filled
     std::int64_t chunk_index = 0;
     std::uint64_t chunk_first_seq = 0;
+    bool chunk_stored = false;   // the current chunk has rows in the store (committed or in this transaction)
     std::uint64_t next_seq = 0;  // seq expected next; a gap means dropped samples
     std::int64_t stored = 0;     // samples stored (full chunks + current chunk)
     std::int64_t dropped = 0;
@@ -132,6 +145,9 @@ class StoreWriter {
   };
 
   void Enqueue(Message message, std::size_t weight, bool urgent);
+  // mutex_ held by `lock`: waits until `weight` values fit in the queue, the queue is empty, the
+  // writer stops or `cancel` is set. False when the writer has ended (nothing would write it).
+  bool WaitForRoom(std::unique_lock<std::mutex>& lock, std::size_t weight, const std::atomic<bool>* cancel);
   void Loop();
   void WriteBatch(std::deque<Message>& messages);
   // One transaction over `messages`; on failure the runs' state is restored and false returned
@@ -153,6 +169,9 @@ class StoreWriter {
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
+  std::condition_variable room_;  // producers waiting for room in the queue
+  std::size_t producers_waiting_ = 0;
+  bool ended_ = false;            // the writer thread has returned: nothing more is written
   std::deque<Message> queue_;
   std::size_t queued_values_ = 0;
   bool urgent_ = false;
@@ -169,7 +188,8 @@ class StoreWriter {
 };
 
 // Copies each sample into a batch and hands full batches (or every `max_delay` of wall time) to
-// the StoreWriter. Runs on the simulation thread: no SQLite, no waiting; allocation only when
+// the StoreWriter. Runs on the simulation thread: no SQLite; it waits only when the writer's queue
+// is full (back-pressure, see StoreWriter) and not once Cancel() was called; allocation only when
 // the writer's buffer pool is empty.
 class StoreSink : public SampleSink {
  public:
@@ -181,6 +201,8 @@ class StoreSink : public SampleSink {
   void OnFinish(const RunOutcome& outcome) override;
 
   std::uint64_t batches_dropped() const { return batches_dropped_; }
+  // Thread-safe: the run is stopping; its pushes no longer wait for room (a waiting one returns).
+  void Cancel();
 
  private:
   void PushBatch();
@@ -192,6 +214,7 @@ class StoreSink : public SampleSink {
   SampleBatch batch_;
   std::chrono::steady_clock::time_point batch_started_;
   std::uint64_t batches_dropped_ = 0;
+  std::atomic<bool> cancelled_{false};
 };
 
 }  // namespace wmrlab

@@ -1,9 +1,12 @@
 #include "server/storage/store.h"
 
+#include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <limits>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -338,37 +341,118 @@ TEST(StoreTest, ListRunsPagesNewestFirstAndFilters) {
   EXPECT_EQ(page.runs[0].id, ids[3]);
 }
 
-TEST(StoreTest, FullQueueDropsAndCountsSamples) {
+// Back-pressure: a queue far smaller than the run (and a writer that would otherwise wait a
+// minute between commits) makes the producer wait for the writer instead of dropping: every
+// sample is stored and the run ends finished.
+TEST(StoreTest, FullQueueMakesTheProducerWaitAndKeepsEverySample) {
   TempDatabase db;
   Store store(db.path());
   StoreWriterOptions options;
   options.capacity_values = 300;  // 100 samples of 3 channels
   options.batch_values = 1u << 30;
-  options.flush_interval = std::chrono::milliseconds(60000);  // nothing drains until Flush
+  options.flush_interval = std::chrono::milliseconds(60000);  // only a waiting producer wakes it
   StoreWriter writer(store, options);
-  const std::int64_t id = store.CreateRun(MakeRun("lossy"));
+  const std::int64_t id = store.CreateRun(MakeRun("slow writer"));
   StoreSink sink(writer, id, /*batch_samples=*/50, std::chrono::milliseconds(60000));
   sink.OnStart(ChannelLayout{{"t", "x", "y"}});
-  writer.Flush();  // the start is written; from here nothing drains until the next Flush
   std::vector<double> values(3);
-  for (std::size_t i = 0; i < 500; ++i) {
-    values = {static_cast<double>(i), 0.0, 0.0};
+  constexpr std::size_t kSamples = 5000;
+  for (std::size_t i = 0; i < kSamples; ++i) {
+    values = {static_cast<double>(i), 0.5 * static_cast<double>(i), 0.0};
     sink.OnSample(Sample{i, values[0], values, {}});
   }
   RunOutcome outcome;
-  outcome.samples = 500;
+  outcome.samples = kSamples;
   sink.OnFinish(outcome);
   writer.Flush();
   auto run = store.GetRun(id);
-  EXPECT_EQ(run->sample_count, 100);
-  EXPECT_EQ(run->samples_dropped, 400);
+  EXPECT_EQ(run->sample_count, static_cast<std::int64_t>(kSamples));
+  EXPECT_EQ(run->samples_dropped, 0);
   EXPECT_EQ(run->status, "finished");
-  EXPECT_EQ(sink.batches_dropped(), 8u);
-  EXPECT_EQ(writer.stats().samples_dropped, 400u);
-  // The stored samples are the first 100, consecutive.
+  EXPECT_EQ(sink.batches_dropped(), 0u);
+  const StoreWriterStats stats = writer.stats();
+  EXPECT_EQ(stats.samples_dropped, 0u);
+  EXPECT_EQ(stats.samples_written, kSamples);
+  EXPECT_GT(stats.producer_waits, 0u);  // it did wait: the queue holds 100 of the 5000 samples
   auto series = store.GetSeries(id, {});
-  ASSERT_EQ(series->columns[0].size(), 100u);
-  EXPECT_EQ(series->columns[0].back(), 99.0);
+  ASSERT_EQ(series->columns[0].size(), kSamples);
+  for (std::size_t i = 0; i < kSamples; ++i) ASSERT_EQ(series->columns[1][i], 0.5 * static_cast<double>(i)) << i;
+}
+
+// A stop releases a producer waiting for room: while the writer thread cannot commit (the test
+// holds the store's write connection through Store::Write), the producer waits on the full queue;
+// Cancel() (what RunManager calls on a stop) lets it return at once, its batches queued beyond
+// the bound rather than dropped, and they are all stored once the writer can write again.
+TEST(StoreTest, CancelReleasesAProducerWaitingForAFullQueue) {
+  TempDatabase db;
+  Store store(db.path());
+  StoreWriterOptions options;
+  options.capacity_values = 30;
+  StoreWriter writer(store, options);
+  const std::int64_t id = store.CreateRun(MakeRun("stopped while waiting"));
+  StoreSink sink(writer, id, /*batch_samples=*/10, std::chrono::milliseconds(60000));
+  sink.OnStart(ChannelLayout{{"t", "x", "y"}});
+  writer.Flush();
+  std::promise<void> entered, release;
+  std::shared_future<void> released = release.get_future().share();
+  // Holds the write connection: the writer thread blocks at its next BEGIN until released.
+  std::thread holder([&] {
+    store.Write([&](Database&) {
+      entered.set_value();
+      released.wait();
+    });
+  });
+  entered.get_future().wait();
+  std::atomic<bool> pushed_all{false};
+  std::thread producer([&] {
+    std::vector<double> values(3);
+    for (std::size_t i = 0; i < 100; ++i) {
+      values = {static_cast<double>(i), 0.0, 0.0};
+      sink.OnSample(Sample{i, values[0], values, {}});
+    }
+    pushed_all = true;
+  });
+  // The writer is stuck, so the producer must be waiting for room by now.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (writer.stats().producer_waits == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_FALSE(pushed_all.load());
+  sink.Cancel();
+  producer.join();  // returns while the writer is still stuck
+  EXPECT_TRUE(pushed_all.load());
+  release.set_value();
+  holder.join();
+  RunOutcome outcome;
+  outcome.status = RunStatus::kStopped;
+  outcome.samples = 100;
+  sink.OnFinish(outcome);
+  writer.Flush();
+  auto run = store.GetRun(id);
+  EXPECT_EQ(run->sample_count, 100);  // nothing was dropped
+  EXPECT_EQ(run->status, "stopped");
+}
+
+// A run whose samples did not all reach the store never ends `finished`.
+TEST(StoreTest, ARunMissingSamplesEndsStorageFull) {
+  TempDatabase db;
+  Store store(db.path());
+  StoreWriter writer(store);
+  const std::int64_t id = store.CreateRun(MakeRun("gap"));
+  writer.RunStarted(id, ChannelLayout{{"t", "x"}});
+  SampleBatch first{0, 2, {0.0, 1.0, 0.1, 1.1}};
+  SampleBatch after_gap{5, 2, {0.5, 1.5}};
+  writer.PushSamples(id, std::move(first));
+  writer.PushSamples(id, std::move(after_gap));
+  RunOutcome outcome;
+  outcome.samples = 6;
+  writer.RunFinished(id, outcome);
+  writer.Flush();
+  auto run = store.GetRun(id);
+  EXPECT_EQ(run->status, "storage_full");
+  EXPECT_EQ(run->sample_count, 3);
+  EXPECT_EQ(run->samples_dropped, 3);
+  EXPECT_NE(run->message.find("3 of 6 samples stored"), std::string::npos) << run->message;
 }
 
 TEST(StoreTest, NonFiniteValuesAndInvalidUtf8AreStoredSafely) {
