@@ -227,14 +227,12 @@ void StoreWriteTransaction::PutChunk(std::int64_t run_id, const ChunkData& chunk
   const std::vector<double>& t = chunk.columns[0];
   for (const auto& column : chunk.columns)
     if (column.size() != count) throw StoreError("store: chunk columns of unequal length");
-  if (chunk.stored_before) {
-    Statement& update = Cached(update_chunk_, R"sql(
-      UPDATE samples SET first_seq = ?4, count = ?5, t_first = ?6, t_last = ?7, data = ?8
-      WHERE run_id = ?1 AND channel = ?2 AND chunk = ?3)sql");
-    bool all_there = true;
+  // Writes every channel's row with `statement` (parameters as below); true when each changed one.
+  auto write_rows = [&](Statement& statement) {
+    bool all_changed = true;
     for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
-      if (channel > 0) update.Reset();
-      update.Bind(1, run_id)
+      if (channel > 0) statement.Reset();
+      statement.Bind(1, run_id)
           .Bind(2, static_cast<std::int64_t>(channel))
           .Bind(3, chunk.chunk_index)
           .Bind(4, chunk.first_seq)
@@ -243,30 +241,21 @@ void StoreWriteTransaction::PutChunk(std::int64_t run_id, const ChunkData& chunk
           .Bind(7, t.back())
           .BindBlobNoCopy(8, AsBytes(chunk.columns[channel]))
           .Run();
-      all_there = all_there && db_.Changes() == 1;
+      all_changed = all_changed && db_.Changes() == 1;
     }
-    if (all_there) return;
-  }
+    return all_changed;
+  };
+  if (chunk.stored_before && write_rows(Cached(update_chunk_, R"sql(
+      UPDATE samples SET first_seq = ?4, count = ?5, t_first = ?6, t_last = ?7, data = ?8
+      WHERE run_id = ?1 AND channel = ?2 AND chunk = ?3)sql")))
+    return;
   // A partial chunk not found where it was written (never expected) is replaced whole.
-  Statement& put = chunk.stored_before
-                       ? Cached(replace_chunk_, R"sql(
+  write_rows(chunk.stored_before ? Cached(replace_chunk_, R"sql(
       INSERT OR REPLACE INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
       VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql")
-                       : Cached(insert_chunk_, R"sql(
+                                 : Cached(insert_chunk_, R"sql(
       INSERT INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
-      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql");
-  for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
-    if (channel > 0) put.Reset();
-    put.Bind(1, run_id)
-        .Bind(2, static_cast<std::int64_t>(channel))
-        .Bind(3, chunk.chunk_index)
-        .Bind(4, chunk.first_seq)
-        .Bind(5, static_cast<std::int64_t>(count))
-        .Bind(6, t.front())
-        .Bind(7, t.back())
-        .BindBlobNoCopy(8, AsBytes(chunk.columns[channel]))
-        .Run();
-  }
+      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql"));
 }
 
 void StoreWriteTransaction::SetSampleCount(std::int64_t run_id, std::int64_t sample_count,

@@ -140,7 +140,11 @@ void StoreWriter::Loop() {
   auto last_commit = std::chrono::steady_clock::now();
   while (true) {
     wake_.wait_until(lock, last_commit + options_.flush_interval,
-                     [this] { return stopping_ || urgent_ || producers_waiting_ > 0 || queued_values_ >= options_.batch_values; });
+                     [this] {
+                       // A waiting producer needs values taken; with none queued it is about to go on.
+                       return stopping_ || urgent_ || (producers_waiting_ > 0 && queued_values_ > 0) ||
+                              queued_values_ >= options_.batch_values;
+                     });
     if (queue_.empty()) {
       if (store_.cannot_write()) {
         lock.unlock();
