@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -42,7 +43,15 @@ double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::d
 
 struct Percentiles {
   double median_ms = 0, p99_ms = 0;
+  double cpu_median_ms = 0;  // CPU time of the calling thread: what a shared machine's load does not inflate
 };
+
+// CPU seconds used so far by this thread, or by the whole process (every thread: the writer too).
+double CpuSeconds(clockid_t clock) {
+  timespec now{};
+  clock_gettime(clock, &now);
+  return static_cast<double>(now.tv_sec) + static_cast<double>(now.tv_nsec) * 1e-9;
+}
 
 Percentiles Summarise(std::vector<double> ms) {
   std::sort(ms.begin(), ms.end());
@@ -71,7 +80,11 @@ void FillSample(std::vector<double>& values, std::size_t seq) {
   for (std::size_t c = 1; c < values.size(); ++c) values[c] = t * static_cast<double>(c) + 0.5;
 }
 
-// Chunked layout through the real writer path. Returns samples/s.
+// CPU seconds (all threads: producer and writer) of the last IngestChunked.
+double last_ingest_cpu_seconds = 0;
+
+// Chunked layout through the real writer path, from the first sample to the last commit (the
+// Flush after the finish). Returns samples/s.
 double IngestChunked(wmrlab::Store& store, std::size_t samples, std::size_t channels, std::int64_t& run_id) {
   // Queue large enough for the whole run: this measures how fast the writer stores, not how
   // much a too-fast producer loses (with the default 64 MiB bound it would drop the excess).
@@ -82,6 +95,7 @@ double IngestChunked(wmrlab::Store& store, std::size_t samples, std::size_t chan
   wmrlab::StoreSink sink(writer, run_id, /*batch_samples=*/1000);
   std::vector<double> values(channels);
   const auto start = Clock::now();
+  const double cpu_start = CpuSeconds(CLOCK_PROCESS_CPUTIME_ID);
   sink.OnStart(wmrlab::ChannelLayout{ChannelNames(channels)});
   for (std::size_t i = 0; i < samples; ++i) {
     FillSample(values, i);
@@ -98,6 +112,7 @@ double IngestChunked(wmrlab::Store& store, std::size_t samples, std::size_t chan
                  static_cast<unsigned long long>(stats.samples_written), samples, stats.last_error.c_str());
     std::exit(1);
   }
+  last_ingest_cpu_seconds = CpuSeconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start;
   return static_cast<double>(samples) / Seconds(start, end);
 }
 
@@ -147,18 +162,22 @@ std::size_t ReadRows(Database& db, std::int64_t run_id, std::size_t channels) {
 
 template <typename Read>
 Percentiles TimeReads(int repeats, std::size_t expected, Read read) {
-  std::vector<double> ms;
+  std::vector<double> ms, cpu_ms;
   for (int r = 0; r < repeats + 2; ++r) {
     const auto start = Clock::now();
+    const double cpu_start = CpuSeconds(CLOCK_THREAD_CPUTIME_ID);
     const std::size_t got = read();
     const double elapsed = Seconds(start, Clock::now()) * 1e3;
+    if (r >= 2) cpu_ms.push_back((CpuSeconds(CLOCK_THREAD_CPUTIME_ID) - cpu_start) * 1e3);
     if (got != expected) {
       std::fprintf(stderr, "bench_store: read %zu samples, expected %zu\n", got, expected);
       std::exit(1);
     }
     if (r >= 2) ms.push_back(elapsed);  // the first two warm the page cache
   }
-  return Summarise(ms);
+  Percentiles result = Summarise(ms);
+  result.cpu_median_ms = Summarise(cpu_ms).median_ms;
+  return result;
 }
 
 }  // namespace
@@ -189,8 +208,10 @@ int main(int argc, char** argv) {
     wmrlab::Store store((dir / "chunked.db").string());
     std::int64_t big = 0, series_run = 0;
     const double rate = IngestChunked(store, ingest_samples, channels, big);
-    std::printf("chunked ingest: %.0f samples/s (%zu samples x %zu channels, StoreSink -> StoreWriter)\n", rate,
-                ingest_samples, channels);
+    const double ingest_cpu = last_ingest_cpu_seconds;
+    std::printf("chunked ingest, first sample to last commit: %.0f samples/s (%zu samples x %zu channels, StoreSink -> "
+                "StoreWriter); %.2f CPU s = %.0f samples per CPU second\n",
+                rate, ingest_samples, channels, ingest_cpu, static_cast<double>(ingest_samples) / ingest_cpu);
     IngestChunked(store, kSeriesSamples, channels, series_run);
     wmrlab::SeriesQuery query;
     query.channels = {"x", "y"};
@@ -219,8 +240,9 @@ int main(int argc, char** argv) {
       body_bytes = response.body().size();
       return response.result() == wmrlab::http::status::ok ? kSeriesSamples : 0;
     });
-    std::printf("series handler, JSON response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms\n",
-                body_bytes, handler.median_ms, handler.p99_ms);
+    std::printf("series handler, JSON response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms "
+                "(CPU median %.2f ms)\n",
+                body_bytes, handler.median_ms, handler.p99_ms, handler.cpu_median_ms);
     std::size_t binary_bytes = 0;
     const auto binary = TimeReads(kRepeats, kSeriesSamples, [&] {
       const wmrlab::Response response = wmrlab::HandleGetSeries(
@@ -229,12 +251,13 @@ int main(int argc, char** argv) {
       return response.result() == wmrlab::http::status::ok ? kSeriesSamples : 0;
     });
     std::printf("series handler, f64 response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms "
-                "(JSON / f64 %.2f)\n",
-                binary_bytes, binary.median_ms, binary.p99_ms, handler.median_ms / binary.median_ms);
+                "(CPU median %.2f ms; JSON / f64 %.2f)\n",
+                binary_bytes, binary.median_ms, binary.p99_ms, binary.cpu_median_ms, handler.median_ms / binary.median_ms);
     out["chunked"] = {{"ingest_samples_per_s", std::round(rate)},
-                      {"series_handler_json_ms", {{"median", handler.median_ms}, {"p99", handler.p99_ms}}},
+                      {"ingest_samples_per_cpu_s", std::round(static_cast<double>(ingest_samples) / ingest_cpu)},
+                      {"series_handler_json_ms", {{"median", handler.median_ms}, {"p99", handler.p99_ms}, {"cpu_median", handler.cpu_median_ms}}},
                       {"series_handler_json_bytes", body_bytes},
-                      {"series_handler_f64_ms", {{"median", binary.median_ms}, {"p99", binary.p99_ms}}},
+                      {"series_handler_f64_ms", {{"median", binary.median_ms}, {"p99", binary.p99_ms}, {"cpu_median", binary.cpu_median_ms}}},
                       {"series_handler_f64_bytes", binary_bytes},
                       {"series_read_ms", {{"median", read.median_ms}, {"p99", read.p99_ms}}},
                       {"series_read_all_channels_ms", {{"median", all.median_ms}, {"p99", all.p99_ms}}},

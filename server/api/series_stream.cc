@@ -44,34 +44,6 @@ void AppendCsvRows(std::string& out, const std::vector<std::vector<double>>& col
   }
 }
 
-// The JSON numbers of `values`, comma-separated (a comma first unless `first`), byte for byte
-// what AppendJsonNumberList (server/common/json_response.h) writes: shortest round-trip
-// std::to_chars, a non-finite value as its quoted NonFiniteText. Written straight into space
-// sized once for the longest number, with no per-character append: the formatting is all that
-// is left of a JSON series' cost.
-void AppendJsonNumbersFast(std::string& out, std::span<const double> values, bool& first) {
-  // The longest shortest-round-trip double is 24 characters ("-2.2250738585072014e-308");
-  // 25 with its comma; a quoted "-Infinity" is shorter.
-  constexpr std::size_t kMaxNumber = 25;
-  const std::size_t start = out.size();
-  out.resize(start + values.size() * kMaxNumber);
-  char* at = out.data() + start;
-  char* const end = out.data() + out.size();
-  for (const double v : values) {
-    if (!first) *at++ = ',';
-    first = false;
-    if (std::isfinite(v)) {
-      at = std::to_chars(at, end, v).ptr;
-    } else {
-      const std::string_view text = NonFiniteText(v);
-      *at++ = '"';
-      at = std::copy(text.begin(), text.end(), at);
-      *at++ = '"';
-    }
-  }
-  out.resize(static_cast<std::size_t>(at - out.data()));
-}
-
 void AppendRawDoubles(std::string& out, std::span<const double> values) {
   static_assert(std::endian::native == std::endian::little, "the f64 format is little-endian");
   const std::size_t offset = out.size();
@@ -127,7 +99,9 @@ class ColumnsProducer {
       if (!groups_.done(plan_.chunks)) {
         values_.clear();
         store_.ReadSeriesChunks(run_id_, plan_.channel_indices[order_[k_]], groups_.Next(plan_.chunks), values_);
-        if (text_) AppendJsonNumbersFast(piece, values_, first_value_);
+        // Sized once (a number is at most 25 characters with its comma), not grown by doubling.
+        piece.reserve(piece.size() + values_.size() * (text_ ? 25 : sizeof(double)));
+        if (text_) AppendJsonNumberList(piece, values_, first_value_);
         else AppendRawDoubles(piece, values_);
         held_ = values_.capacity() * sizeof(double);
         return true;
@@ -332,10 +306,8 @@ Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat 
       for (std::size_t c = 0; c < series.channels.size(); ++c) {
         if (c) body += ',';
         body += SafeDump(json(series.channels[c]));
-        body += ":[";
-        bool first = true;
-        AppendJsonNumbersFast(body, series.columns[c], first);
-        body += ']';
+        body += ':';
+        AppendJsonNumbers(body, series.columns[c]);
       }
       body += "}}";
       break;
