@@ -95,11 +95,11 @@ Store::Store(const std::string& path) : path_(path) {
   writer_ = std::make_unique<Database>(path, /*create=*/true);
   writer_->SetBusyTimeout(kStoreBusyTimeoutMs);
   // Only a new (empty) file takes it; an existing store keeps the page size it was made with.
-  // A chunk's row (8 KB of one channel) fits in one 8 KiB page instead of spilling into an
-  // overflow chain of 4 KiB pages: fewer WAL frames and write calls (bench/bench_store, 600k
-  // samples of 31 channels: 0.85 CPU s with 8 KiB pages, 1.03 with 4 KiB). 32 KiB pages cost
-  // 0.51 CPU s but a delete on a full disk then needs more WAL than the store's reserve holds
-  // (tests/server/storage/storage_full_test.cc failed): not worth it.
+  // 4 KiB pages, measured against larger ones (bench/bench_store, 600k samples of 31 channels;
+  // bench/bench_batch, 10 Hz runs of 600 samples): 8 KiB pages took 0.85 CPU s instead of 1.03
+  // but each 4.8 KB chunk row of a short run then fills a page of its own (336 instead of about
+  // 180 kB a run: SQLite packs a row's overflow into full pages); 32 KiB pages took 0.51 CPU s
+  // but a delete on a full disk then needs more WAL than the store's 512 KiB reserve holds.
   writer_->Execute("PRAGMA page_size = " + std::to_string(kStorePageBytes));
   // WAL: readers see the last commit while the writer appends; one fsync per checkpoint rather
   // than per transaction with synchronous=NORMAL (durable across process crashes; a power cut

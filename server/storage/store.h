@@ -76,7 +76,7 @@ class UnknownChannelError : public StoreError {
 };
 
 inline constexpr std::size_t kSamplesPerChunk = 1000;
-inline constexpr int kStorePageBytes = 8192;  // page size of a store created now
+inline constexpr int kStorePageBytes = 4096;  // page size of a store created now (SQLite's default)
 inline constexpr int kStoreSchemaVersion = 3;
 inline constexpr int kStoreBusyTimeoutMs = 5000;
 inline constexpr std::int64_t kDefaultMaxStoreBytes = std::int64_t{8} << 30;  // 8 GiB
