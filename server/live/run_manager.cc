@@ -138,6 +138,7 @@ void RunManager::StopFor(ActiveRun& run, RunStatus status, const std::string& me
   run.stop_status = status;
   run.stop_message = message;
   run.simulation->RequestStop();
+  if (run.store_sink) run.store_sink->Cancel();
 }
 
 void RunManager::WatchdogLoop() {
@@ -364,8 +365,12 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->simulation = simulation.get();
+    run->store_sink = &store_sink;
     run->started_at = std::chrono::steady_clock::now();
-    if (run->stop_requested) simulation->RequestStop();
+    if (run->stop_requested) {
+      simulation->RequestStop();
+      store_sink.Cancel();
+    }
   }
   SampleSink* const sink_list[] = {&sinks};
   try {
@@ -380,6 +385,7 @@ void RunManager::Execute(const std::shared_ptr<ActiveRun>& run) {
   if (run->mailbox) run->mailbox->Close();
   std::lock_guard<std::mutex> lock(run->mutex);
   run->simulation = nullptr;
+  run->store_sink = nullptr;
 }
 
 std::shared_ptr<ControllerMailbox> RunManager::ControllerMailboxFor(std::int64_t id) const {
@@ -402,6 +408,7 @@ bool RunManager::Stop(std::int64_t id) {
   if (run->ended) return false;
   run->stop_requested = true;
   if (run->simulation) run->simulation->RequestStop();
+  if (run->store_sink) run->store_sink->Cancel();
   return true;
 }
 
@@ -463,6 +470,7 @@ void RunManager::Shutdown() {
     std::lock_guard<std::mutex> lock(run->mutex);
     run->stop_requested = true;
     if (run->simulation) run->simulation->RequestStop();
+    if (run->store_sink) run->store_sink->Cancel();
   }
   for (auto& thread : threads_)
     if (thread.joinable()) thread.join();

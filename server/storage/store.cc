@@ -95,6 +95,13 @@ std::int64_t UnixMillisNow() {
 Store::Store(const std::string& path) : path_(path) {
   writer_ = std::make_unique<Database>(path, /*create=*/true);
   writer_->SetBusyTimeout(kStoreBusyTimeoutMs);
+  // Only a new (empty) file takes it; an existing store keeps the page size it was made with.
+  // 4 KiB pages, measured against larger ones (bench/bench_store, 600k samples of 31 channels;
+  // bench/bench_batch, 10 Hz runs of 600 samples): 8 KiB pages took 0.85 CPU s instead of 1.03
+  // but each 4.8 KB chunk row of a short run then fills a page of its own (336 instead of about
+  // 180 kB a run: SQLite packs a row's overflow into full pages); 32 KiB pages took 0.51 CPU s
+  // but a delete on a full disk then needs more WAL than the store's 512 KiB reserve holds.
+  writer_->Execute("PRAGMA page_size = " + std::to_string(kStorePageBytes));
   // WAL: readers see the last commit while the writer appends; one fsync per checkpoint rather
   // than per transaction with synchronous=NORMAL (durable across process crashes; a power cut
   // may lose the last transactions, never corrupt the file).
@@ -221,23 +228,37 @@ void StoreWriteTransaction::PutChunk(std::int64_t run_id, const ChunkData& chunk
   if (chunk.columns.empty() || chunk.columns[0].empty()) return;
   const std::size_t count = chunk.columns[0].size();
   const std::vector<double>& t = chunk.columns[0];
-  Statement& put = Cached(put_chunk_, R"sql(
-    INSERT OR REPLACE INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
-    VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql");
-  for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
-    const std::vector<double>& column = chunk.columns[channel];
+  for (const auto& column : chunk.columns)
     if (column.size() != count) throw StoreError("store: chunk columns of unequal length");
-    if (channel > 0) put.Reset();
-    put.Bind(1, run_id)
-        .Bind(2, static_cast<std::int64_t>(channel))
-        .Bind(3, chunk.chunk_index)
-        .Bind(4, chunk.first_seq)
-        .Bind(5, static_cast<std::int64_t>(count))
-        .Bind(6, t.front())
-        .Bind(7, t.back())
-        .BindBlob(8, AsBytes(column))
-        .Run();
-  }
+  // Writes every channel's row with `statement` (parameters as below); true when each changed one.
+  auto write_rows = [&](Statement& statement) {
+    bool all_changed = true;
+    for (std::size_t channel = 0; channel < chunk.columns.size(); ++channel) {
+      if (channel > 0) statement.Reset();
+      statement.Bind(1, run_id)
+          .Bind(2, static_cast<std::int64_t>(channel))
+          .Bind(3, chunk.chunk_index)
+          .Bind(4, chunk.first_seq)
+          .Bind(5, static_cast<std::int64_t>(count))
+          .Bind(6, t.front())
+          .Bind(7, t.back())
+          .BindBlobNoCopy(8, AsBytes(chunk.columns[channel]))
+          .Run();
+      all_changed = all_changed && db_.Changes() == 1;
+    }
+    return all_changed;
+  };
+  if (chunk.stored_before && write_rows(Cached(update_chunk_, R"sql(
+      UPDATE samples SET first_seq = ?4, count = ?5, t_first = ?6, t_last = ?7, data = ?8
+      WHERE run_id = ?1 AND channel = ?2 AND chunk = ?3)sql")))
+    return;
+  // A partial chunk not found where it was written (never expected) is replaced whole.
+  write_rows(chunk.stored_before ? Cached(replace_chunk_, R"sql(
+      INSERT OR REPLACE INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
+      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql")
+                                 : Cached(insert_chunk_, R"sql(
+      INSERT INTO samples (run_id, channel, chunk, first_seq, count, t_first, t_last, data)
+      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8))sql"));
 }
 
 void StoreWriteTransaction::SetSampleCount(std::int64_t run_id, std::int64_t sample_count,
@@ -274,7 +295,9 @@ void StoreWriteTransaction::Finish(std::int64_t run_id, std::string_view status,
 }
 
 void StoreWriteTransaction::Commit() {
-  put_chunk_.reset();
+  insert_chunk_.reset();
+  replace_chunk_.reset();
+  update_chunk_.reset();
   add_event_.reset();
   set_count_.reset();
   try {
