@@ -75,6 +75,11 @@ struct HttpServer::Impl {
         return;
       }
       accept_backoff = std::chrono::milliseconds(0);
+      // Small messages go out at once: an external controller's lock-step step/command pair
+      // and a viewer's frames must not wait for Nagle's algorithm to coalesce them with a
+      // reply that never comes before the peer's delayed ACK. A failure only costs latency.
+      beast::error_code no_delay_ec;
+      socket.set_option(tcp::no_delay(true), no_delay_ec);
       Admit(std::move(socket));
       Accept();
     });
