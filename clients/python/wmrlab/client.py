@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 from ._http import Transport
 from .campaigns import Batch, Tuning
 from .compare import comparison_table
+from .controller import Controller
 from .runs import Run
 
 Scenario = Dict[str, Any]
@@ -72,6 +73,66 @@ class Client:
         run = Run(self, created, tags)
         return run.wait(timeout) if wait else run
 
+    def run_external(self, preset_or_scenario: Union[str, Scenario], controller: Union[Controller, type],
+                     overrides: Optional[Mapping[str, Any]] = None, name: Optional[str] = None,
+                     wait: bool = True, timeout: Optional[float] = None) -> Run:
+        """Runs a preset or scenario with a Python law (a wmrlab.Controller instance or class)
+        in place of its controller, served from this process over the run's control
+        WebSocket; returns the Run once it has ended (``wait``), else at once while a
+        background thread serves it (``run.wait()`` then waits for both).
+
+        The scenario's controller becomes ``{"type": "external", "params": {"period": <the
+        replaced controller's period, else 0.01>}}``; ``overrides`` apply after that, so
+        ``{"/controller/params/parameters/k2": 3}`` sets a declared parameter and
+        ``/controller/params/timeout_s`` the per-tick deadline. A preset keeps its name on the
+        run (compare finds its golden run). The law's own exception is raised here once the
+        server has been told (the run ends controller_failed with its message).
+        """
+        from .controller_links import WebSocketLink
+        from .controller_protocol import serve
+
+        law = controller() if isinstance(controller, type) else controller
+        if not isinstance(law, Controller):
+            raise TypeError("run_external() takes a wmrlab.Controller subclass or instance, got "
+                            + type(law).__name__)
+        law.hello()  # a bad declaration fails before anything is posted
+        source = self.preset(preset_or_scenario) if isinstance(preset_or_scenario, str) else preset_or_scenario
+        if not isinstance(source, Mapping):
+            raise TypeError("run_external() takes a preset name or a scenario dict, got "
+                            + type(preset_or_scenario).__name__)
+        pointers: Dict[str, Any] = {"/controller": _external_controller(source.get("controller"))}
+        pointers.update(overrides or {})
+        if name is not None:
+            pointers["/name"] = name
+        if isinstance(preset_or_scenario, str):
+            body: Dict[str, Any] = {"preset": preset_or_scenario, "overrides": pointers}
+        else:
+            body = _with_overrides(source, pointers)
+        run = Run(self, self._transport.json("POST", "/api/runs", body=body))
+        url = "ws" + self._transport.url(f"/ws/runs/{run.id}/control")[len("http"):]
+        try:
+            link = WebSocketLink(url, self._transport.token, connect_timeout=self.timeout)
+        except Exception:
+            try:  # nobody will serve it: end it now rather than after its connect_timeout_s
+                run.stop()
+            except Exception:
+                pass
+            raise
+
+        def serve_run() -> None:
+            try:
+                run.ending = serve(law, link)
+            finally:
+                link.close()
+
+        if not wait:
+            import threading
+            run._serving = threading.Thread(target=serve_run, name=f"wmrlab-controller-{run.id}", daemon=True)
+            run._serving.start()
+            return run
+        serve_run()
+        return run.wait(timeout)
+
     def get_run(self, run_id: int) -> Run:
         """One stored or live run (GET /api/runs/{id})."""
         return Run(self, self._transport.json("GET", f"/api/runs/{int(run_id)}"))
@@ -118,6 +179,17 @@ class Client:
 
     def __repr__(self) -> str:
         return f"<wmrlab.Client {self.url}>"
+
+
+def _external_controller(replaced: Any) -> Dict[str, Any]:
+    """The external controller that takes the place of a scenario's controller: an external
+    one keeps its params (but not a server-side ``command``), another keeps only its period."""
+    params: Dict[str, Any] = dict(replaced.get("params") or {}) if isinstance(replaced, Mapping) else {}
+    if isinstance(replaced, Mapping) and replaced.get("type") == "external":
+        params.pop("command", None)
+        return {"type": "external", "params": params}
+    period = params.get("period")
+    return {"type": "external", "params": {"period": period if isinstance(period, (int, float)) and period > 0 else 0.01}}
 
 
 def _with_overrides(scenario: Mapping[str, Any], pointers: Mapping[str, Any]) -> Scenario:

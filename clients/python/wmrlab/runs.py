@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .client import Client
 
 #: The statuses of a run that has not ended; every other one (finished, stopped, diverged,
-#: controller_failed, interrupted, storage_full, timeout) is an end.
+#: controller_failed, controller_timeout, interrupted, storage_full, timeout) is an end.
 ACTIVE_RUN_STATUSES = ("queued", "running")
 
 #: The longest ?wait= the server takes (seconds); longer waits are several requests.
@@ -35,6 +35,10 @@ class Run(Record):
         super().__init__(client, data)
         #: Kept on this object only: the server does not store tags yet (see docs/python.md).
         self.tags: List[str] = list(tags or [])
+        #: For a run served by Client.run_external: the server's end message to the law
+        #: (controller_protocol.Ending), once the run has ended.
+        self.ending = None
+        self._serving = None  # run_external(wait=False)'s thread
 
     @property
     def ended(self) -> bool:
@@ -93,6 +97,11 @@ class Run(Record):
         out first; the run goes on and ``status`` holds its state then.
         """
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
+        if self._serving is not None:  # run_external(wait=False): the law's thread ends with the run
+            self._serving.join(timeout)
+            if self._serving.is_alive():
+                raise WaitTimeout(f"run {self.id}'s controller is still serving after {timeout} s")
+            self._serving = None
         while True:
             remaining = MAX_WAIT_SECONDS if deadline is None else deadline - time.monotonic()
             if self.ended and "metrics" in self._data:
