@@ -172,6 +172,20 @@ if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS /usr/bin/python3)
   endif()
 endif()
 
+# External controllers in Python (issue 15; docs/external-controllers.md): the protocol loop
+# without a server (python_controller_protocol, seconds) and the examples against the real
+# `wmrlab run --controller-cmd` and `wmrlab serve` over both transports (python_external: the
+# Kanayama example equal to the built-in to 1e-12, PID, scipy MPC, misbehaving laws). Same
+# conditions as python_client; the MPC test skips without python3-scipy (scripts/setup).
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS /usr/bin/python3 AND NOT WMRLAB_PYTHON_NUMPY_MISSING)
+  foreach(external_test controller_protocol external)
+    add_test(NAME python_${external_test} COMMAND /usr/bin/python3 -u clients/python/tests/test_${external_test}.py
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(python_${external_test} PROPERTIES TIMEOUT 600 LABELS python
+      ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_SOURCE_DIR}/clients/python")
+  endforeach()
+endif()
+
 # libFuzzer targets (tests/fuzz/*_fuzz.cc), built only with -DWMRLAB_FUZZ=ON and clang, in a
 # build directory of their own (scripts/fuzz makes build-fuzz). They link the project's
 # libraries compiled with -fsanitize=fuzzer-no-link,address,undefined.
