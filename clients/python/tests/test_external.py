@@ -9,13 +9,11 @@ serving. Run with /usr/bin/python3 (numpy, scipy, python3-websocket); CTest: pyt
 from __future__ import annotations
 
 import json
-import math
 import os
 import shlex
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 import unittest
 from pathlib import Path
@@ -163,15 +161,6 @@ class Misbehaving(unittest.TestCase):
     """The issue's third done-when point, from Python: each ends its run with the right status
     and a message naming what went wrong; the server keeps serving."""
 
-    def run_ws(self, law: wmrlab.Controller, **params: Any) -> wmrlab.Run:
-        overrides = {"/duration": 3.0}
-        overrides.update({f"/controller/params/{k}": v for k, v in params.items()})
-        try:
-            return CLIENT.run_external("kanayama-circle", law, overrides)
-        except Exception as error:  # the law's own exception, raised after the server heard of it
-            self.assertIsInstance(error, (ZeroDivisionError, wmrlab.ConnectionFailed, SystemExit))
-            return None
-
     def last_run(self) -> wmrlab.Run:
         return CLIENT.runs(limit=1)[0].refresh()
 
@@ -283,7 +272,7 @@ class LiveTuning(unittest.TestCase):
         while not law.seen and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(0.3)
-        run.set_params({"/controller/params/parameters/k2": 6.5})
+        run.set_params({"parameters": {"k2": 6.5}})
         run.wait(60)
         self.assertEqual(run.status, "finished", run.message)
         self.assertEqual(law.seen[0], 4.0)
