@@ -67,8 +67,11 @@ def leaves(value: Any, pointer: str = "") -> Iterator[Tuple[str, Any]]:
 
 
 def relative_differences(a: Dict[str, Any], b: Dict[str, Any]) -> Dict[str, float]:
-    """Every numeric leaf of two metric documents: |a − b| / max(|a|, |b|) (0 when both are 0)."""
-    left, right = dict(leaves(a)), dict(leaves(b))
+    """Every numeric leaf of two metric documents: |a − b| / max(|a|, |b|) (0 when both are 0).
+    The external law's diagnostics are channels external_<name>, the built-in's kanayama_<name>:
+    their metrics (/outputs/...) are paired by that name."""
+    left = {k.replace("/external_", "/kanayama_"): v for k, v in leaves(a)}
+    right = dict(leaves(b))
     assert set(left) == set(right), sorted(set(left) ^ set(right))
     out = {}
     for pointer, x in left.items():
@@ -114,7 +117,7 @@ class KanayamaEqualsBuiltIn(unittest.TestCase):
         self.assertEqual(run.status, "finished", run.message)
         self.assertEqual(run.preset, "kanayama-circle")
         self.assertEqual(run.ending.status, "finished")
-        self.assertEqual(run.ending.steps, 2000)  # 20 s at 0.01 s: lock-step, one command per tick
+        self.assertEqual(run.ending.steps, 2001)  # t = 0, 0.01, ..., 20 s: lock-step, one command per tick
         self.assert_equal_metrics(run.metrics, self.builtin.metrics)
         # The declared diagnostics are recorded channels, and equal the built-in's bit for bit.
         ours = run.series(["t", "x", "y", "external_y_e"])
@@ -221,17 +224,19 @@ class Misbehaving(unittest.TestCase):
         assert_server_still_serves(self)
 
     def test_a_line_that_is_not_json_over_stdio(self) -> None:
-        with tempfile.NamedTemporaryFile("w", suffix=".sh", delete=False) as script:
-            script.write("read line\necho 'this is not json'\nsleep 5\n")
-        try:
-            code, document, err = cli_run("kanayama-circle", "--set", "/duration=1", "--set",
-                                          "/controller=" + json.dumps(EXTERNAL), "--controller-cmd",
-                                          f"sh {script.name}")
-        finally:
-            os.unlink(script.name)
-        self.assertEqual(code, 1, err)
-        self.assertEqual(document["status"], "controller_failed")
-        self.assertIn("hello", document["message"])
+        hello = json.dumps({"type": "hello", "protocol": "wmrlab.controller.v1", "name": "sh", "version": "1"})
+        scripts = {"instead of the hello": "echo 'this is not json'\nsleep 5\n",
+                   "instead of a command": f"echo '{hello}'\nread setup\nread step\necho 'garbage'\nsleep 5\n"}
+        for where, text in scripts.items():
+            with self.subTest(where=where), tempfile.NamedTemporaryFile("w", suffix=".sh") as script:
+                script.write(text)
+                script.flush()
+                code, document, err = cli_run("kanayama-circle", "--set", "/duration=1", "--set",
+                                              "/controller=" + json.dumps(EXTERNAL), "--controller-cmd",
+                                              f"sh {script.name}")
+                self.assertEqual(code, 1, err)
+                self.assertEqual(document["status"], "controller_failed")
+                self.assertIn("not JSON", document["message"])
 
 
 class OtherExamples(unittest.TestCase):

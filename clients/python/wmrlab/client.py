@@ -89,7 +89,6 @@ class Client:
         server has been told (the run ends controller_failed with its message).
         """
         from .controller_links import WebSocketLink
-        from .controller_protocol import serve
 
         law = controller() if isinstance(controller, type) else controller
         if not isinstance(law, Controller):
@@ -119,19 +118,11 @@ class Client:
                 pass
             raise
 
-        def serve_run() -> None:
-            try:
-                run.ending = serve(law, link)
-            finally:
-                link.close()
-
-        if not wait:
-            import threading
-            run._serving = threading.Thread(target=serve_run, name=f"wmrlab-controller-{run.id}", daemon=True)
-            run._serving.start()
-            return run
-        serve_run()
-        return run.wait(timeout)
+        # The law runs on its own thread while this one waits for the run's end on the server:
+        # a law stuck in its step() (the run then ends controller_timeout) cannot hold the caller.
+        run._serving = _ServingThread(law, link, run)
+        run._serving.start()
+        return run.wait(timeout) if wait else run
 
     def get_run(self, run_id: int) -> Run:
         """One stored or live run (GET /api/runs/{id})."""
@@ -179,6 +170,40 @@ class Client:
 
     def __repr__(self) -> str:
         return f"<wmrlab.Client {self.url}>"
+
+
+class _ServingThread:
+    """Serves one run's law on a daemon thread; keeps what the law raised for Run.wait()."""
+
+    def __init__(self, law: Controller, link: Any, run: Run) -> None:
+        import threading
+
+        self._law, self._link, self._run = law, link, run
+        self.error: Optional[BaseException] = None
+        self._thread = threading.Thread(target=self._serve, name=f"wmrlab-controller-{run.id}", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _serve(self) -> None:
+        from .controller_protocol import serve
+
+        try:
+            self._run.ending = serve(self._law, self._link)
+        except BaseException as error:  # raised again by Run.wait() in the caller's thread
+            self.error = error
+        finally:
+            self._link.close()
+
+    def finish(self, grace: float) -> None:
+        """After the run's end: lets the law read the end message (``grace`` seconds), then
+        closes the link (a law stuck in step() stays behind, on its daemon thread)."""
+        self._thread.join(grace)
+        if self._thread.is_alive():
+            self._link.close()
+        if self.error is not None:
+            error, self.error = self.error, None
+            raise error
 
 
 def _external_controller(replaced: Any) -> Dict[str, Any]:

@@ -19,6 +19,10 @@ if TYPE_CHECKING:  # pragma: no cover
 #: controller_failed, controller_timeout, interrupted, storage_full, timeout) is an end.
 ACTIVE_RUN_STATUSES = ("queued", "running")
 
+#: After the end of a run served by Client.run_external, how long the law's thread may take to
+#: read the end message before its link is closed (seconds).
+SERVING_GRACE_SECONDS = 5.0
+
 #: The longest ?wait= the server takes (seconds); longer waits are several requests.
 MAX_WAIT_SECONDS = 300.0
 
@@ -38,7 +42,7 @@ class Run(Record):
         #: For a run served by Client.run_external: the server's end message to the law
         #: (controller_protocol.Ending), once the run has ended.
         self.ending = None
-        self._serving = None  # run_external(wait=False)'s thread
+        self._serving = None  # run_external's thread serving the law (client._ServingThread)
 
     @property
     def ended(self) -> bool:
@@ -97,14 +101,12 @@ class Run(Record):
         out first; the run goes on and ``status`` holds its state then.
         """
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
-        if self._serving is not None:  # run_external(wait=False): the law's thread ends with the run
-            self._serving.join(timeout)
-            if self._serving.is_alive():
-                raise WaitTimeout(f"run {self.id}'s controller is still serving after {timeout} s")
-            self._serving = None
         while True:
             remaining = MAX_WAIT_SECONDS if deadline is None else deadline - time.monotonic()
             if self.ended and "metrics" in self._data:
+                if self._serving is not None:  # run_external: the law's thread, and what it raised
+                    serving, self._serving = self._serving, None
+                    serving.finish(SERVING_GRACE_SECONDS)
                 return self
             if remaining <= 0:
                 self.refresh()
