@@ -262,6 +262,45 @@ class OtherExamples(unittest.TestCase):
         self.assertGreater(float(series["external_solver_ok"].mean()), 0.9)
 
 
+class Campaigns(unittest.TestCase):
+    """A sweep and a tuning of the external law's k2 through the server (one law process per
+    member, started by the server under its allowlisted name), in compare with a built-in run.
+    The 50-member, 20-trial version is examples/controllers/sweep_and_tune.py."""
+
+    def test_sweep_and_tuning_of_k2_in_compare(self) -> None:
+        k2 = "/controller/params/parameters/k2"
+        external = {"type": "external", "params": {"period": 0.01, "command": "kanayama_py", "parameters": {"k2": 4.0}}}
+        base = {"preset": "kanayama-circle", "overrides": {"/duration": 2.0, "/controller": external}}
+        sweep = CLIENT.batch({"base": base, "mode": "grid", "parameters": [{"pointer": k2, "values": [1, 4, 8]}]},
+                             progress=False)
+        self.assertEqual(sweep.statuses, {"finished": 3})
+        tuning = CLIENT.tune({"base": base, "gains": [{"pointer": k2, "min": 1, "max": 8}],
+                              "objective": {"terms": [{"metric": "/errors/position_error/itae", "weight": 1}]},
+                              "algorithm": "bobyqa", "budget": {"trials": 3}}, progress=False)
+        self.assertEqual(tuning.status, "finished", tuning.message)
+        self.assertEqual(len(tuning.trials), 3)
+        builtin = CLIENT.run("kanayama-circle", {"/duration": 2.0})
+        ids = [builtin.id] + [run.id for run in sweep.runs()] + [tuning.best["run_ids"][0]]
+        answer = CLIENT._transport.json("GET", "/api/compare", {"ids": ids})
+        self.assertEqual([run["controller"] for run in answer["runs"]], ["kanayama"] + ["external"] * (len(ids) - 1))
+        itae = next(m for m in answer["metrics"] if m["pointer"] == "/errors/position_error/itae")["values"]
+        self.assertEqual(itae[0], itae[2])  # the built-in and the external law at k2 = 4: the same
+        self.assertGreater(itae[1], itae[3])  # k2 = 1 tracks worse than k2 = 8
+
+
+class Token(unittest.TestCase):
+    def test_run_external_on_a_server_with_a_token(self) -> None:
+        server = Server(["--workers", "1"], token="s3cret-token").start()
+        try:
+            with self.assertRaises(wmrlab.ApiError):
+                wmrlab.Client(server.url).run_external("kanayama-circle", kanayama.Kanayama, {"/duration": 0.5})
+            run = wmrlab.Client(server.url, token="s3cret-token").run_external("kanayama-circle", kanayama.Kanayama,
+                                                                               {"/duration": 0.5})
+            self.assertEqual(run.status, "finished", run.message)
+        finally:
+            server.stop()
+
+
 class LiveTuning(unittest.TestCase):
     def test_patch_reaches_the_law_at_the_next_tick(self) -> None:
         class Recording(kanayama.Kanayama):
