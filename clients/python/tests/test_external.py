@@ -151,7 +151,7 @@ class KanayamaEqualsBuiltIn(unittest.TestCase):
 
     def test_parameter_override_and_bound(self) -> None:
         run = CLIENT.run_external("kanayama-circle", kanayama.Kanayama,
-                                  {"/duration": 1.0, "/controller/params/parameters": {"k2": 8.0}})
+                                  {"/duration": 1.0, "/controller/params/parameters/k2": 8.0})
         self.assertEqual(run.status, "finished", run.message)
         self.assertEqual(run.scenario["controller"]["params"]["parameters"]["k2"], 8.0)
         run = CLIENT.run_external("kanayama-circle", kanayama.Kanayama,

@@ -82,7 +82,8 @@ class Client:
         background thread serves it (``run.wait()`` then waits for both).
 
         The scenario's controller becomes ``{"type": "external", "params": {"period": <the
-        replaced controller's period, else 0.01>}}``; ``overrides`` apply after that, so
+        replaced controller's period, else 0.01>, "parameters": {}}}``; ``overrides`` apply
+        after that, so
         ``{"/controller/params/parameters/k2": 3}`` sets a declared parameter and
         ``/controller/params/timeout_s`` the per-tick deadline. A preset keeps its name on the
         run (compare finds its golden run). The law's own exception is raised here once the
@@ -212,9 +213,12 @@ def _external_controller(replaced: Any) -> Dict[str, Any]:
     params: Dict[str, Any] = dict(replaced.get("params") or {}) if isinstance(replaced, Mapping) else {}
     if isinstance(replaced, Mapping) and replaced.get("type") == "external":
         params.pop("command", None)
-        return {"type": "external", "params": params}
-    period = params.get("period")
-    return {"type": "external", "params": {"period": period if isinstance(period, (int, float)) and period > 0 else 0.01}}
+    else:
+        period = params.get("period")
+        params = {"period": period if isinstance(period, (int, float)) and period > 0 else 0.01}
+    # Present, so that an override /controller/params/parameters/<name> has its parent.
+    params["parameters"] = dict(params.get("parameters") or {})
+    return {"type": "external", "params": params}
 
 
 def _with_overrides(scenario: Mapping[str, Any], pointers: Mapping[str, Any]) -> Scenario:
