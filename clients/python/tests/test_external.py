@@ -301,6 +301,26 @@ class Token(unittest.TestCase):
             server.stop()
 
 
+class OneControllerPerRun(unittest.TestCase):
+    def test_a_second_controller_is_refused_and_the_first_serves_on(self) -> None:
+        from wmrlab.controller_links import WebSocketLink
+        from wmrlab.controller_protocol import serve
+
+        run = CLIENT.run("kanayama-circle", {"/duration": 1.0, "/controller": EXTERNAL}, wait=False)
+        url = f"ws://127.0.0.1:{SERVER.port}/ws/runs/{run.id}/control"
+        first = WebSocketLink(url)
+        with self.assertRaisesRegex(wmrlab.ConnectionFailed, "409: this run takes no controller"):
+            WebSocketLink(url)
+        with self.assertRaisesRegex(wmrlab.ConnectionFailed, "404: no such run"):
+            WebSocketLink(f"ws://127.0.0.1:{SERVER.port}/ws/runs/999999/control")
+        try:
+            ending = serve(kanayama.Kanayama(), first)
+        finally:
+            first.close()
+        self.assertEqual(ending.status, "finished")
+        self.assertEqual(run.wait(60).status, "finished", run.message)
+
+
 class LiveTuning(unittest.TestCase):
     def test_patch_reaches_the_law_at_the_next_tick(self) -> None:
         class Recording(kanayama.Kanayama):

@@ -105,15 +105,30 @@ class WebSocketLink:
             pass
 
 
+#: What a refused upgrade of /ws/runs/{id}/control means, for a websocket-client too old to
+#: hand over the server's error JSON (Debian 12's 1.2.3 gives only the status line).
+_REFUSALS = {
+    400: "the upgrade was refused (it must offer the subprotocol " + PROTOCOL + ")",
+    401: "the server wants its token (--token, or Client(token=...))",
+    403: "a foreign Origin or Host",
+    404: "no such run",
+    409: "this run takes no controller over the WebSocket: it has ended, its controller is not external, "
+         "the server starts its command itself, or a controller is (or was) connected already",
+}
+
+
 def _refusal(error: Exception) -> str:
-    """The server's error JSON message from a refused upgrade, else the exception's text."""
+    """The server's error JSON message from a refused upgrade, else what its status means."""
     import json
 
+    status = getattr(error, "status_code", None)
     body = getattr(error, "resp_body", None)
     if body:
         try:
             detail = json.loads(body.decode("utf-8", "replace") if isinstance(body, bytes) else body)["error"]
-            return f"{getattr(error, 'status_code', '')} {detail.get('code')}: {detail.get('message')}".strip()
+            return f"{status or ''} {detail.get('code')}: {detail.get('message')}".strip()
         except (ValueError, KeyError, TypeError):
             pass
+    if status in _REFUSALS:
+        return f"{status}: {_REFUSALS[status]}"
     return str(error)
