@@ -8,7 +8,7 @@
   over stdio (`wmrlab run --controller-cmd`), over the WebSocket (Client.run_external against
   `wmrlab serve`) and with the built-in `kanayama`.
 
-    /usr/bin/python3 bench/bench_external.py [--binary build/wmrlab] [--repeats 3]
+    /usr/bin/python3 bench/bench_external_python.py [--binary build/wmrlab] [--repeats 3]
 
 Prints the figures, then one JSON line. Not a test (nothing here asserts on time); run on a
 quiet machine and quote `uptime` with the figures.
@@ -90,7 +90,7 @@ def main() -> int:
     args = parser.parse_args()
     os.environ["WMRLAB_BINARY"] = os.path.abspath(args.binary)
     env = dict(os.environ, PYTHONPATH=str(PACKAGE), PYTHONDONTWRITEBYTECODE="1")
-    command = (f"{shlex.quote(sys.executable)} -m wmrlab.serve_controller bench_external:TimedKanayama "
+    command = (f"{shlex.quote(sys.executable)} -m wmrlab.serve_controller bench_external_python:TimedKanayama "
                f"--path {shlex.quote(str(EXAMPLES))} --path {shlex.quote(str(Path(__file__).resolve().parent))}")
 
     figures = {"stdio": [], "websocket": []}
