@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 from ._http import Transport
 from .campaigns import Batch, Tuning
 from .compare import comparison_table
+from .controller import Controller
 from .runs import Run
 
 Scenario = Dict[str, Any]
@@ -72,6 +73,58 @@ class Client:
         run = Run(self, created, tags)
         return run.wait(timeout) if wait else run
 
+    def run_external(self, preset_or_scenario: Union[str, Scenario], controller: Union[Controller, type],
+                     overrides: Optional[Mapping[str, Any]] = None, name: Optional[str] = None,
+                     wait: bool = True, timeout: Optional[float] = None) -> Run:
+        """Runs a preset or scenario with a Python law (a wmrlab.Controller instance or class)
+        in place of its controller, served from this process over the run's control
+        WebSocket; returns the Run once it has ended (``wait``), else at once while a
+        background thread serves it (``run.wait()`` then waits for both).
+
+        The scenario's controller becomes ``{"type": "external", "params": {"period": <the
+        replaced controller's period, else 0.01>, "parameters": {}}}``; ``overrides`` apply
+        after that, so
+        ``{"/controller/params/parameters/k2": 3}`` sets a declared parameter and
+        ``/controller/params/timeout_s`` the per-tick deadline. A preset keeps its name on the
+        run (compare finds its golden run). The law's own exception is raised here once the
+        server has been told (the run ends controller_failed with its message).
+        """
+        from .controller_links import WebSocketLink
+
+        law = controller() if isinstance(controller, type) else controller
+        if not isinstance(law, Controller):
+            raise TypeError("run_external() takes a wmrlab.Controller subclass or instance, got "
+                            + type(law).__name__)
+        law.hello()  # a bad declaration fails before anything is posted
+        source = self.preset(preset_or_scenario) if isinstance(preset_or_scenario, str) else preset_or_scenario
+        if not isinstance(source, Mapping):
+            raise TypeError("run_external() takes a preset name or a scenario dict, got "
+                            + type(preset_or_scenario).__name__)
+        pointers: Dict[str, Any] = {"/controller": _external_controller(source.get("controller"))}
+        pointers.update(overrides or {})
+        if name is not None:
+            pointers["/name"] = name
+        if isinstance(preset_or_scenario, str):
+            body: Dict[str, Any] = {"preset": preset_or_scenario, "overrides": pointers}
+        else:
+            body = _with_overrides(source, pointers)
+        run = Run(self, self._transport.json("POST", "/api/runs", body=body))
+        url = "ws" + self._transport.url(f"/ws/runs/{run.id}/control")[len("http"):]
+        try:
+            link = WebSocketLink(url, self._transport.token, connect_timeout=self.timeout)
+        except Exception:
+            try:  # nobody will serve it: end it now rather than after its connect_timeout_s
+                run.stop()
+            except Exception:
+                pass
+            raise
+
+        # The law runs on its own thread while this one waits for the run's end on the server:
+        # a law stuck in its step() (the run then ends controller_timeout) cannot hold the caller.
+        run._serving = _ServingThread(law, link, run)
+        run._serving.start()
+        return run.wait(timeout) if wait else run
+
     def get_run(self, run_id: int) -> Run:
         """One stored or live run (GET /api/runs/{id})."""
         return Run(self, self._transport.json("GET", f"/api/runs/{int(run_id)}"))
@@ -118,6 +171,54 @@ class Client:
 
     def __repr__(self) -> str:
         return f"<wmrlab.Client {self.url}>"
+
+
+class _ServingThread:
+    """Serves one run's law on a daemon thread; keeps what the law raised for Run.wait()."""
+
+    def __init__(self, law: Controller, link: Any, run: Run) -> None:
+        import threading
+
+        self._law, self._link, self._run = law, link, run
+        self.error: Optional[BaseException] = None
+        self._thread = threading.Thread(target=self._serve, name=f"wmrlab-controller-{run.id}", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _serve(self) -> None:
+        from .controller_protocol import serve
+
+        try:
+            self._run.ending = serve(self._law, self._link)
+        except BaseException as error:  # raised again by Run.wait() in the caller's thread
+            self.error = error
+        finally:
+            self._link.close()
+
+    def finish(self, grace: float) -> None:
+        """After the run's end: lets the law read the end message (``grace`` seconds), then
+        closes the link (a law stuck in step() stays behind, on its daemon thread)."""
+        self._thread.join(grace)
+        if self._thread.is_alive():
+            self._link.close()
+        if self.error is not None:
+            error, self.error = self.error, None
+            raise error
+
+
+def _external_controller(replaced: Any) -> Dict[str, Any]:
+    """The external controller that takes the place of a scenario's controller: an external
+    one keeps its params (but not a server-side ``command``), another keeps only its period."""
+    params: Dict[str, Any] = dict(replaced.get("params") or {}) if isinstance(replaced, Mapping) else {}
+    if isinstance(replaced, Mapping) and replaced.get("type") == "external":
+        params.pop("command", None)
+    else:
+        period = params.get("period")
+        params = {"period": period if isinstance(period, (int, float)) and period > 0 else 0.01}
+    # Present, so that an override /controller/params/parameters/<name> has its parent.
+    params["parameters"] = dict(params.get("parameters") or {})
+    return {"type": "external", "params": params}
 
 
 def _with_overrides(scenario: Mapping[str, Any], pointers: Mapping[str, Any]) -> Scenario:

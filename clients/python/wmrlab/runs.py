@@ -16,8 +16,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from .client import Client
 
 #: The statuses of a run that has not ended; every other one (finished, stopped, diverged,
-#: controller_failed, interrupted, storage_full, timeout) is an end.
+#: controller_failed, controller_timeout, interrupted, storage_full, timeout) is an end.
 ACTIVE_RUN_STATUSES = ("queued", "running")
+
+#: After the end of a run served by Client.run_external, how long the law's thread may take to
+#: read the end message before its link is closed (seconds).
+SERVING_GRACE_SECONDS = 5.0
 
 #: The longest ?wait= the server takes (seconds); longer waits are several requests.
 MAX_WAIT_SECONDS = 300.0
@@ -35,6 +39,10 @@ class Run(Record):
         super().__init__(client, data)
         #: Kept on this object only: the server does not store tags yet (see docs/python.md).
         self.tags: List[str] = list(tags or [])
+        #: For a run served by Client.run_external: the server's end message to the law
+        #: (controller_protocol.Ending), once the run has ended.
+        self.ending = None
+        self._serving = None  # run_external's thread serving the law (client._ServingThread)
 
     @property
     def ended(self) -> bool:
@@ -96,6 +104,9 @@ class Run(Record):
         while True:
             remaining = MAX_WAIT_SECONDS if deadline is None else deadline - time.monotonic()
             if self.ended and "metrics" in self._data:
+                if self._serving is not None:  # run_external: the law's thread, and what it raised
+                    serving, self._serving = self._serving, None
+                    serving.finish(SERVING_GRACE_SECONDS)
                 return self
             if remaining <= 0:
                 self.refresh()
