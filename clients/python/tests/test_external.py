@@ -252,7 +252,7 @@ class OtherExamples(unittest.TestCase):
         try:
             import mpc_scipy
         except ImportError as missing:
-            self.skipTest(f"{missing}: scripts/setup installs python3-scipy")
+            self.skipTest(f"{missing}: scripts/setup --browser installs python3-scipy")
         run = CLIENT.run_external("kanayama-circle", mpc_scipy.UnicycleMpc(),
                                   {"/duration": 10.0, "/controller/params/period": 0.1}, name="py mpc")
         self.assertEqual(run.status, "finished", run.message)
