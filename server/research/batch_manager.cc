@@ -134,7 +134,10 @@ void BatchManager::Fill(ActiveBatch& batch) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (stopping_ || batch.cancelled || batch.next >= batch.members.size() ||
-          batch.in_flight.size() >= batch.max_parallel + batch.submit_ahead)
+          // Ahead only while this batch drives alone: with several, each one's own members
+          // already keep the workers busy, and submitting ahead for all would fill the run
+          // queue (10 batches would queue 4 members each).
+          batch.in_flight.size() >= batch.max_parallel + (active_.size() == 1 ? batch.submit_ahead : 0))
         return;
       index = batch.next++;
     }

@@ -75,7 +75,8 @@ class BatchManager {
     // Members submitted beyond max_parallel, waiting in the research queue: when max_parallel is
     // the worker count, a worker that finishes a member takes the next one at once instead of
     // idling while this driver prepares and records it (the RunManager still runs at most one
-    // research run per worker, so no more run at once). 0 when max_parallel is below it.
+    // research run per worker, so no more run at once). 0 when max_parallel is below it; used
+  // only while this is the one active batch.
     std::size_t submit_ahead = 0;
     bool cancelled = false;
     std::size_t failed_submissions = 0;
