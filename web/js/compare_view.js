@@ -9,6 +9,7 @@ import { TimeChart, joinSeries, PALETTE } from './charts.js';
 import { element } from './param_form.js';
 import { KEY_METRICS, formatNumber, metricAt } from './format.js';
 import { ResearchCompare } from './research_compare.js';
+import { COMPARE_PAGE, aggregateSelection, aggregateTable, sampleIds, sampleNote } from './compare_scale.js';
 
 const SERIES_POINTS = 3000;
 
@@ -33,10 +34,18 @@ export class CompareView {
   }
 
   // `selection`: what GET /api/compare is asked (default {ids}); a batch or tuning passes its own.
+  // A batch or tuning of more than one compare page (COMPARE_PAGE runs) is drawn from a
+  // deterministic sample, its metrics summarised over every member, and its research half paged.
   async show(ids, selection = null) {
+    const large = selection !== null && ids.length > COMPARE_PAGE;
+    const total = ids.length;
+    if (large) ids = sampleIds(ids);
     const points = ids.length > 10 ? 500 : SERIES_POINTS;
     this.root.dataset.state = 'loading';
-    this.tableBox.replaceChildren(element('p', { class: 'muted', text: `Loading runs ${ids.join(', ')}…` }));
+    this.root.dataset.members = String(total);
+    this.showSampleNote(large ? `Paths, position errors and the table below: ${sampleNote(ids.length, total)}.` : null);
+    this.tableBox.replaceChildren(element('p', { class: 'muted', text: large ? `Loading a sample of ${ids.length} of ${total} runs…` : `Loading runs ${ids.join(', ')}…` }));
+    const aggregates = large ? this.showAggregates(selection, total) : (this.aggregatesBox().replaceChildren(), null);
     let runs;
     try {
       runs = await Promise.all(
@@ -60,9 +69,48 @@ export class CompareView {
     this.drawErrors(runs);
     this.drawTable(runs);
     this.loadDifferences(ids);
-    await this.research.show(selection || { ids: ids.join(',') });
+    await Promise.all([this.research.show(selection || { ids: ids.join(',') }), aggregates]);
     this.root.dataset.state = 'ready';
     this.root.dataset.runs = ids.join(',');
+  }
+
+  showSampleNote(text) {
+    let note = this.root.querySelector('#compare-sample-note');
+    if (!note) {
+      note = element('p', { class: 'muted small', id: 'compare-sample-note' });
+      this.root.querySelector('.compare-top').before(note);
+    }
+    note.hidden = !text;
+    note.textContent = text || '';
+  }
+
+  aggregatesBox() {
+    let box = this.root.querySelector('#compare-aggregates');
+    if (!box) {
+      box = element('div', { class: 'compare-aggregates', id: 'compare-aggregates' });
+      this.tableBox.after(box);
+    }
+    return box;
+  }
+
+  // Statistics of every metric over all `total` members, paged from the server (bounded:
+  // ⌈total / COMPARE_PAGE⌉ requests, two at a time).
+  async showAggregates(selection, total) {
+    const box = this.aggregatesBox();
+    box.dataset.state = 'loading';
+    const status = element('p', { class: 'muted', text: `Summarising all ${total} runs…` });
+    box.replaceChildren(element('h3', { text: `Metrics over all ${total.toLocaleString('en-US')} runs` }), status);
+    try {
+      const result = await aggregateSelection(selection, total, (done, pages) => (status.textContent = `Summarising all ${total} runs… page ${done} of ${pages}`));
+      status.textContent = `min, median, mean and max of each metric over the ${result.runs} stored runs (each in its metric's unit, as in the sampled table above); NaN and absent values are counted apart.`;
+      box.append(aggregateTable(result));
+      box.dataset.runs = String(result.runs);
+      box.dataset.state = 'ready';
+    } catch (error) {
+      box.dataset.state = 'error';
+      status.className = 'error-text';
+      status.textContent = error.describe ? error.describe() : String(error);
+    }
   }
 
   label(run) {

@@ -8,6 +8,7 @@ import { api, fetchWithToken } from './api.js';
 import { TimeChart, joinSeries, PALETTE } from './charts.js';
 import { element } from './param_form.js';
 import { bars, band, downloadBlob, downloadSvg, parallelCoordinates, scatter } from './research_plots.js';
+import { pageText, sampleIds, sampleNote } from './compare_scale.js';
 
 const CHANNEL_POINTS = 1500;
 const DEFAULT_METRICS = ['/errors/position_error/itae', '/errors/position_error/rms', '/effort'];
@@ -43,6 +44,9 @@ export class ResearchCompare {
       this.root.replaceChildren(element('p', { class: 'error-text', text: error.describe ? error.describe() : String(error) }));
       return;
     }
+    const page = this.comparison.page;
+    // Only a selection larger than one page is paged; a small one renders as it always did.
+    this.paged = Boolean(page && (page.total > page.returned || page.offset > 0));
     this.colors = this.comparison.runs.map((_, i) => PALETTE[i % PALETTE.length]);
     this.labels = this.comparison.runs.map((run) => `#${run.id}`);
     this.render();
@@ -98,11 +102,13 @@ export class ResearchCompare {
     for (const select of [xSelect, ySelect, barSelect]) select.addEventListener('change', redraw);
 
     this.root.replaceChildren(
+      ...(this.paged ? [this.pager()] : []),
       toolbar,
       this.checks,
       element('h3', { text: 'Parameters' }),
       this.parameters,
       element('div', { class: 'research-row' }, [element('label', {}, [document.createTextNode('Channel '), channelSelect]), bandButton]),
+      ...(this.paged ? [this.channelNote = element('p', { class: 'muted small', id: 'compare-channel-note' })] : []),
       this.channelBox,
       this.bandBox,
       element('h3', { text: 'Parameters and metrics' }),
@@ -118,6 +124,18 @@ export class ResearchCompare {
     redraw();
     if (channelSelect.value) this.drawChannel(channelSelect.value);
     this.root.dataset.state = 'ready';
+  }
+
+  // "runs 501–1,000 of 10,000" with previous/next: one GET /api/compare page at a time.
+  pager() {
+    const { offset, limit, returned, total } = this.comparison.page;
+    const go = (to) => this.show({ ...this.selection, offset: to, limit });
+    const previous = this.button('compare-page-prev', '‹ previous', `the previous ${limit} runs`, () => go(Math.max(0, offset - limit)));
+    const next = this.button('compare-page-next', 'next ›', `the next ${limit} runs`, () => go(offset + limit));
+    previous.disabled = offset === 0;
+    next.disabled = offset + returned >= total;
+    const text = element('span', { id: 'compare-page-text', text: `${pageText(offset, returned, total)}: the table and plots below show this page` });
+    return element('div', { class: 'research-toolbar', id: 'compare-pager', 'data-offset': String(offset), 'data-total': String(total) }, [previous, text, next]);
   }
 
   button(id, label, title, onClick) {
@@ -165,7 +183,9 @@ export class ResearchCompare {
   }
 
   drawParallel(axes) {
-    this.parallel = parallelCoordinates(axes, this.colors, { title: `Parallel coordinates over ${this.comparison.runs.length} runs` });
+    const page = this.comparison.page;
+    const over = this.paged ? `${pageText(page.offset, page.returned, page.total)}` : `${this.comparison.runs.length} runs`;
+    this.parallel = parallelCoordinates(axes, this.colors, { title: `Parallel coordinates over ${over}` });
     this.parallel.id = 'compare-parallel';
     this.plots.replaceChildren(this.parallel);
   }
@@ -182,16 +202,21 @@ export class ResearchCompare {
     this.barsBox.replaceChildren(this.barsPlot);
   }
 
+  // A paged selection overlays a deterministic sample of the page's runs (one series request each).
   async drawChannel(channel) {
-    const runs = this.comparison.runs;
-    const points = runs.length > 20 ? 300 : CHANNEL_POINTS;
-    const answers = await Promise.all(runs.map((run) => api.series(run.id, [channel], points).catch(() => null)));
+    const all = this.comparison.runs;
+    const indices = this.paged ? sampleIds(all.map((_, i) => i)) : all.map((_, i) => i);
+    const points = indices.length > 20 ? 300 : CHANNEL_POINTS;
+    const answers = await Promise.all(indices.map((i) => api.series(all[i].id, [channel], points).catch(() => null)));
     const pairs = [], series = [];
-    answers.forEach((answer, i) => {
+    answers.forEach((answer, k) => {
+      const i = indices[k];
       if (!answer || !answer.values || !answer.values.t) return;
       pairs.push([answer.values.t, answer.values[channel]]);
       series.push({ label: this.labels[i], color: this.colors[i], scale: 'left' });
     });
+    this.channelBox.dataset.sample = this.paged ? `${indices.length} of ${all.length}` : '';
+    if (this.paged) this.channelNote.textContent = `Channel overlay: ${sampleNote(indices.length, all.length)} of this page.`;
     if (this.chart) this.chart.destroy();
     this.channelBox.replaceChildren();
     this.chart = new TimeChart(this.channelBox, { series, left: { label: channel }, maxPoints: 1e6 });

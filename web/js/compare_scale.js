@@ -1,0 +1,85 @@
+// The compare view of a selection larger than one GET /api/compare page (a 10,000-member batch,
+// docs/scale-out.md): a deterministic sample of the runs for the plots that draw one line per
+// run, and per-metric statistics over every member, computed here by paging the server's
+// compare route (which answers at most COMPARE_PAGE runs per request, server/api/compare_handlers.cc).
+
+import { api } from './api.js';
+import { element } from './param_form.js';
+import { formatNumber } from './format.js';
+
+export const COMPARE_PAGE = 500;   // kMaxCompareRuns on the server
+export const SAMPLE_RUNS = 50;     // lines a chart can still show apart
+
+// Evenly spaced members (the first, then every ⌈M/N⌉-th): the same batch gives the same sample.
+export function sampleIds(ids, count = SAMPLE_RUNS) {
+  if (ids.length <= count) return ids.slice();
+  const out = [];
+  for (let i = 0; i < count; i++) out.push(ids[Math.floor((i * ids.length) / count)]);
+  return out;
+}
+
+export function sampleNote(shown, total) {
+  return `a sample of ${shown} of ${total.toLocaleString('en-US')} runs (evenly spaced over the members)`;
+}
+
+export function pageText(offset, returned, total) {
+  const fmt = (n) => n.toLocaleString('en-US');
+  return `runs ${fmt(offset + 1)}–${fmt(offset + returned)} of ${fmt(total)}`;
+}
+
+// Pages through GET /api/compare for `selection` ({batch} or {tuning}); two requests at a time
+// so the server's two workers share them. Returns {runs, metrics: [{pointer, count, missing,
+// min, median, mean, max}]}, counting every member, not a sample.
+export async function aggregateSelection(selection, total, onProgress = () => {}) {
+  const offsets = [];
+  for (let offset = 0; offset < total; offset += COMPARE_PAGE) offsets.push(offset);
+  const values = new Map();
+  let runs = 0, done = 0;
+  const worker = async () => {
+    while (offsets.length) {
+      const offset = offsets.shift();
+      const page = await api.compareSelection({ ...selection, offset, limit: COMPARE_PAGE });
+      runs += page.runs.length;
+      for (const metric of page.metrics) {
+        if (!values.has(metric.pointer)) values.set(metric.pointer, { finite: [], missing: 0 });
+        const entry = values.get(metric.pointer);
+        for (const v of metric.values) {
+          if (Number.isFinite(v)) entry.finite.push(v);
+          else entry.missing += 1;
+        }
+      }
+      onProgress(++done, Math.ceil(total / COMPARE_PAGE));
+    }
+  };
+  await Promise.all([worker(), worker()]);
+  const metrics = [];
+  for (const [pointer, { finite, missing }] of values) {
+    finite.sort((a, b) => a - b);
+    const n = finite.length;
+    // A run without the metric (no solver on a kinematic law) counts as missing too.
+    const absent = runs - n - missing;
+    const median = n === 0 ? NaN : n % 2 ? finite[(n - 1) / 2] : (finite[n / 2 - 1] + finite[n / 2]) / 2;
+    const mean = n === 0 ? NaN : finite.reduce((s, v) => s + v, 0) / n;
+    metrics.push({ pointer, count: n, missing: missing + Math.max(0, absent), min: finite[0], median, mean, max: finite[n - 1] });
+  }
+  metrics.sort((a, b) => a.pointer.localeCompare(b.pointer));
+  return { runs, metrics };
+}
+
+// The statistics as a table; the units are those of each metric (the run's metric table).
+export function aggregateTable(result) {
+  const table = element('table', { class: 'metrics', id: 'compare-aggregates-table' });
+  table.append(element('thead', {}, [element('tr', {}, ['metric', 'runs', 'missing/NaN', 'min', 'median', 'mean', 'max'].map((h) => element('th', { class: h === 'metric' ? '' : 'num', text: h })))]));
+  const body = element('tbody');
+  for (const m of result.metrics) {
+    const cell = (v) => element('td', { class: 'num mono', text: Number.isFinite(v) ? formatNumber(v, 4) : '—' });
+    body.append(element('tr', { 'data-pointer': m.pointer, 'data-count': String(m.count) }, [
+      element('td', { class: 'mono', text: m.pointer }),
+      element('td', { class: 'num', text: String(m.count) }),
+      element('td', { class: 'num', text: String(m.missing) }),
+      cell(m.min), cell(m.median), cell(m.mean), cell(m.max),
+    ]));
+  }
+  table.append(body);
+  return table;
+}
