@@ -40,6 +40,13 @@ test(`the compare view of a ${MEMBERS}-member batch opens, pages and aggregates 
   for (const [pointer, count, missing] of rows) assert.equal(count + missing, MEMBERS, pointer);
   const itae = rows.find(([pointer]) => pointer === '/errors/position_error/itae');
   assert.ok(itae && itae[1] === MEMBERS, JSON.stringify(itae));
+  // min and max of /effort over all members, against the API's own two pages.
+  const pages = [await session.getJson(`/api/compare?batch=${id}&limit=500&metrics=/effort`), await session.getJson(`/api/compare?batch=${id}&offset=500&limit=500&metrics=/effort`)];
+  const effort = pages.flatMap((p) => p.metrics[0].values);
+  assert.equal(effort.length, MEMBERS);
+  const row = page.locator('#compare-aggregates-table tr[data-pointer="/effort"]');
+  assert.equal(Number(await row.getAttribute('data-min')), Math.min(...effort));
+  assert.equal(Number(await row.getAttribute('data-max')), Math.max(...effort));
 
   // The research half: one page of 500, then the last 100; the channel overlay is a sample.
   const research = page.locator('#compare-research');

@@ -27,9 +27,20 @@ export function pageText(offset, returned, total) {
   return `runs ${fmt(offset + 1)}–${fmt(offset + returned)} of ${fmt(total)}`;
 }
 
+// Every number (and null: a metric that does not apply, or NaN) of a run's metrics object,
+// by JSON pointer: the pointers GET /api/compare's metric table uses.
+function metricLeaves(node, pointer, out) {
+  if (node === null || typeof node === 'number') out.push([pointer, node]);
+  else if (node && typeof node === 'object' && !Array.isArray(node))
+    for (const [key, value] of Object.entries(node)) metricLeaves(value, `${pointer}/${key.replace(/~/g, '~0').replace(/\//g, '~1')}`, out);
+  return out;
+}
+
 // Pages through GET /api/compare for `selection` ({batch} or {tuning}); two requests at a time
-// so the server's two workers share them. Returns {runs, metrics: [{pointer, count, missing,
-// min, median, mean, max}]}, counting every member, not a sample.
+// so the server's two workers share them. Each run of a page carries its whole metrics object,
+// so the route's own metric table is cut to one column (&metrics=/effort: building the full
+// table for 500 runs is most of a page's cost, ~0.6 of 0.7 s measured). Returns {runs,
+// metrics: [{pointer, count, missing, min, median, mean, max}]}, counting every member.
 export async function aggregateSelection(selection, total, onProgress = () => {}) {
   const offsets = [];
   for (let offset = 0; offset < total; offset += COMPARE_PAGE) offsets.push(offset);
@@ -38,12 +49,12 @@ export async function aggregateSelection(selection, total, onProgress = () => {}
   const worker = async () => {
     while (offsets.length) {
       const offset = offsets.shift();
-      const page = await api.compareSelection({ ...selection, offset, limit: COMPARE_PAGE });
+      const page = await api.compareSelection({ ...selection, offset, limit: COMPARE_PAGE, metrics: '/effort' });
       runs += page.runs.length;
-      for (const metric of page.metrics) {
-        if (!values.has(metric.pointer)) values.set(metric.pointer, { finite: [], missing: 0 });
-        const entry = values.get(metric.pointer);
-        for (const v of metric.values) {
+      for (const run of page.runs) {
+        for (const [pointer, v] of metricLeaves(run.metrics || {}, '', [])) {
+          if (!values.has(pointer)) values.set(pointer, { finite: [], missing: 0 });
+          const entry = values.get(pointer);
           if (Number.isFinite(v)) entry.finite.push(v);
           else entry.missing += 1;
         }
@@ -73,7 +84,7 @@ export function aggregateTable(result) {
   const body = element('tbody');
   for (const m of result.metrics) {
     const cell = (v) => element('td', { class: 'num mono', text: Number.isFinite(v) ? formatNumber(v, 4) : '—' });
-    body.append(element('tr', { 'data-pointer': m.pointer, 'data-count': String(m.count) }, [
+    body.append(element('tr', { 'data-pointer': m.pointer, 'data-count': String(m.count), 'data-min': String(m.min), 'data-max': String(m.max) }, [
       element('td', { class: 'mono', text: m.pointer }),
       element('td', { class: 'num', text: String(m.count) }),
       element('td', { class: 'num', text: String(m.missing) }),
