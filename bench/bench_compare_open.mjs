@@ -6,7 +6,11 @@
 // paths and table (#compare-table filled), to the research half's first page, and to the view's
 // "ready" (the metric aggregates over all M members included), then one JSON line.
 //
+// With --db STORE --batch ID it opens that store's batch instead (e.g. one merged from Slurm
+// shards, docs/scale-out.md) and runs nothing.
+//
 //   node bench/bench_compare_open.mjs [--binary build/wmrlab] [--members 10000] [--repeats 3]
+//   node bench/bench_compare_open.mjs --db store.db --batch 1 [--repeats 3]
 
 const args = process.argv.slice(2);
 const option = (name, fallback) => {
@@ -19,20 +23,24 @@ const repeats = Number(option('repeats', 3));
 // The harness reads WMRLAB_BINARY when it loads, hence the late import.
 const { startSession, until } = await import('../tests/web/harness.mjs');
 
-const session = await startSession();
+const session = await startSession({ db: option('db', '') });
 const { page } = session;
 try {
-  const started = Date.now();
-  const answer = await session.sendJson('POST', '/api/batches', {
-    name: `compare bench ${members}`,
-    base: { preset: 'kanayama-circle', overrides: { '/duration': 0.5, '/record/rate': 10 } },
-    seeds: { first: 1, count: members },
-  });
-  if (answer.status !== 201) throw new Error(JSON.stringify(answer.body));
-  const id = answer.body.id;
-  await until('the batch to finish', async () => (await session.getJson(`/api/batches/${id}`)).status === 'finished', 3600e3, 1000);
-  const batchSeconds = (Date.now() - started) / 1000;
-  console.log(`batch of ${members} members ran in ${batchSeconds.toFixed(1)} s`);
+  let id = Number(option('batch', 0));
+  let batchSeconds = null;
+  if (!id) {
+    const started = Date.now();
+    const answer = await session.sendJson('POST', '/api/batches', {
+      name: `compare bench ${members}`,
+      base: { preset: 'kanayama-circle', overrides: { '/duration': 0.5, '/record/rate': 10 } },
+      seeds: { first: 1, count: members },
+    });
+    if (answer.status !== 201) throw new Error(JSON.stringify(answer.body));
+    id = answer.body.id;
+    await until('the batch to finish', async () => (await session.getJson(`/api/batches/${id}`)).status === 'finished', 3600e3, 1000);
+    batchSeconds = (Date.now() - started) / 1000;
+    console.log(`batch of ${members} members ran in ${batchSeconds.toFixed(1)} s`);
+  }
 
   const opens = [];
   for (let i = 0; i < repeats; i++) {
@@ -52,7 +60,7 @@ try {
   const median = (key) => opens.map((o) => o[key]).sort((a, b) => a - b)[Math.floor(opens.length / 2)];
   const max = (key) => Math.max(...opens.map((o) => o[key]));
   console.log(`median: table ${median('table')} ms, research ${median('research')} ms, ready ${median('ready')} ms (max ${max('ready')} ms)`);
-  console.log(JSON.stringify({ members, repeats, batch_s: batchSeconds, table_ms_median: median('table'), research_ms_median: median('research'),
+  console.log(JSON.stringify({ batch: id, repeats, batch_s: batchSeconds, table_ms_median: median('table'), research_ms_median: median('research'),
     ready_ms_median: median('ready'), ready_ms_max: max('ready'), aggregated: opens.map((o) => o.aggregated) }));
 } finally {
   await session.close();

@@ -67,14 +67,15 @@ export async function until(what, check, timeoutMs = 20000, intervalMs = 200) {
 // `token`: start the server with WMRLAB_TOKEN set; getJson/sendJson then send it as a Bearer
 // header (the page itself must be opened as /?token=...).
 // `serveArgs`: more options for `wmrlab serve` (e.g. --allow-controller-command NAME=CMD).
-export async function startSession({ beforeLoad, token = '', serveArgs = [] } = {}) {
+// `db`: serve this store instead of a fresh one (bench/bench_compare_open.mjs on a merged batch).
+export async function startSession({ beforeLoad, token = '', serveArgs = [], db = '' } = {}) {
   assert.ok(fs.existsSync(binary), `no server binary at ${binary} (set WMRLAB_BINARY)`);
   assert.ok(fs.existsSync(chromiumPath), `no Chromium at ${chromiumPath} (scripts/setup --browser installs it)`);
   assert.ok(fs.existsSync(path.join(repo, 'web', 'node_modules', 'uplot', 'dist', 'uPlot.esm.js')), 'uPlot missing: run scripts/setup (npm ci --prefix web)');
   fs.mkdirSync(artifacts, { recursive: true });
   const scratch = fs.mkdtempSync(path.join(os.tmpdir(), 'wmrlab-web-test-'));
   const log = { text: '' };
-  const server = spawn(binary, ['serve', '--port', '0', '--db', path.join(scratch, 'data', 'wmrlab.db'), '--web', path.join(repo, 'web'), ...serveArgs], {
+  const server = spawn(binary, ['serve', '--port', '0', '--db', db || path.join(scratch, 'data', 'wmrlab.db'), '--web', path.join(repo, 'web'), ...serveArgs], {
     cwd: repo,
     env: { ...process.env, WMRLAB_TOKEN: token },
     stdio: ['ignore', 'pipe', 'pipe'],
