@@ -1,6 +1,5 @@
 #include "server/foxglove/foxglove_channels.h"
 
-#include <charconv>
 #include <cmath>
 #include <stdexcept>
 
@@ -13,30 +12,20 @@ using nlohmann::json;
 
 constexpr const char* kHorizonColor = "#e8710a";
 
-// Shortest round-trip text of a finite double (what nlohmann-json writes too); null otherwise.
-void AppendNumber(std::string& out, double value) {
-  if (!std::isfinite(value)) {
-    out += "null";
-    return;
-  }
-  char buffer[32];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, result.ptr);
-}
 
 // {"x":..,"y":..,"z":0} and the quaternion of a turn `yaw` about z.
 void AppendTranslation(std::string& out, double x, double y) {
   out += "{\"x\":";
-  AppendNumber(out, x);
+  AppendExactNumber(out, x);
   out += ",\"y\":";
-  AppendNumber(out, y);
+  AppendExactNumber(out, y);
   out += ",\"z\":0}";
 }
 void AppendYaw(std::string& out, double yaw) {
   out += "{\"x\":0,\"y\":0,\"z\":";
-  AppendNumber(out, std::sin(yaw / 2));
+  AppendExactNumber(out, std::sin(yaw / 2));
   out += ",\"w\":";
-  AppendNumber(out, std::cos(yaw / 2));
+  AppendExactNumber(out, std::cos(yaw / 2));
   out += '}';
 }
 
@@ -253,7 +242,7 @@ void FoxgloveSampleEncoder::SampleMessages(std::span<const double> values, std::
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) text += ',';
     text += state_keys_[i];
-    AppendNumber(text, values[i]);
+    AppendExactNumber(text, values[i]);
   }
   text += '}';
   out.push_back({set.state_channel(), ns, text});

@@ -239,8 +239,7 @@ json StaticSceneEntities(const ScenePlan& plan, std::uint64_t ns) {
   return entities;
 }
 
-void AppendSceneNumber(std::string& out, double value) {
-  value = Micro(value);
+void AppendExactNumber(std::string& out, double value) {
   if (!std::isfinite(value)) {
     out += "null";
     return;
@@ -249,6 +248,8 @@ void AppendSceneNumber(std::string& out, double value) {
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
   out.append(buffer, result.ptr);
 }
+
+void AppendSceneNumber(std::string& out, double value) { AppendExactNumber(out, Micro(value)); }
 
 void AppendSceneTime(std::string& out, std::uint64_t ns) {
   out += "{\"sec\":";

@@ -93,6 +93,11 @@ nlohmann::json SceneSphere(double x, double y, double z, double diameter, const 
 // The /scene/static entities: reference path, robot bodies (frame-locked to robot_<i>), wall.
 nlohmann::json StaticSceneEntities(const ScenePlan& plan, std::uint64_t ns);
 
+// A double as JSON text, exactly (shortest round-trip form); null when not finite, which the
+// Foxglove schemas' number fields take. For /state and the transforms, which carry samples
+// bit for bit.
+void AppendExactNumber(std::string& out, double value);
+
 // The same pieces as JSON text appended to `out`, numbers rounded as above (non-finite: null).
 void AppendSceneNumber(std::string& out, double value);  // rounded to 1 µm
 void AppendSceneTime(std::string& out, std::uint64_t ns);
