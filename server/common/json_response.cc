@@ -91,7 +91,13 @@ void AppendJsonNumberList(std::string& out, std::span<const double> values, bool
       out += '"';
       continue;
     }
-    // Shortest representation that reads back to the same double (what JSON.parse needs).
+    // Shortest representation that reads back to the same double (what JSON.parse needs),
+    // except −0: to_chars writes "-0", which nlohmann-json and Python's json read as the
+    // integer 0 and so as +0; "-0.0" reads back as −0 everywhere.
+    if (v == 0 && std::signbit(v)) {
+      out += "-0.0";
+      continue;
+    }
     const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
     out.append(buffer, result.ptr);
   }

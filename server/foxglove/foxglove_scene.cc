@@ -244,6 +244,10 @@ void AppendExactNumber(std::string& out, double value) {
     out += "null";
     return;
   }
+  if (value == 0 && std::signbit(value)) {  // to_chars' "-0" would read back as the integer 0
+    out += "-0.0";
+    return;
+  }
   char buffer[32];
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
   out.append(buffer, result.ptr);

@@ -162,10 +162,9 @@ test('FoxgloveClient sees a live rmpc-kinematic: advertise, increasing simulated
       const stored = column(name)[row];
       const sent = payload[name];
       if (Number.isNaN(stored)) assert.ok(sent === null || sent === 'NaN', `${name} at ${timestamp}`);
-      // Equal as numbers (===): bit for bit except that an exact zero may arrive as +0 where
-      // the store holds −0 (seen once the RTI default drove y_e to exactly 0 at the end; noted
-      // as an open finding in the session note, not yet explained).
-      else assert.ok(sent === stored, `${name} at ${timestamp} ns: sent ${sent}, stored ${stored}`);
+      // Bit for bit, the sign of zero included (a −0 once arrived as +0: the viewer frame wrote
+      // "-0", which the endpoint's JSON parser read as the integer 0; now written "-0.0").
+      else assert.equal(sent, stored, `${name} at ${timestamp} ns`);
       ++compared;
     }
   }

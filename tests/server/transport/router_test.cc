@@ -276,6 +276,18 @@ TEST(JsonResponseTest, NumberArraysRoundTripAndWriteNonFiniteAsStrings) {
   EXPECT_EQ(parsed[5].get<double>(), 3.0);
 }
 
+TEST(JsonResponseTest, NegativeZeroKeepsItsSignThroughAJsonParser) {
+  // to_chars writes −0 as "-0", which nlohmann-json (the Foxglove endpoint's reader of viewer
+  // frames) and Python's json read as the integer 0, i.e. +0.
+  std::string text;
+  const double values[] = {-0.0, 0.0};
+  AppendJsonNumbers(text, values);
+  EXPECT_EQ(text, "[-0.0,0]");
+  const json parsed = json::parse(text);
+  EXPECT_TRUE(std::signbit(parsed[0].get<double>()));
+  EXPECT_FALSE(std::signbit(parsed[1].get<double>()));
+}
+
 TEST(JsonResponseTest, ParseJsonBodyRejectsDeepMalformedAndEmptyInput) {
   EXPECT_EQ(ParseJsonBody(R"({"a": [1, {"b": null}]})")["a"][1]["b"], nullptr);
   // 100 000 levels would crash nlohmann-json 3.11.2 when copied or dumped; it must never parse.
