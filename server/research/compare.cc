@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -253,7 +254,7 @@ json ChannelBands(const std::vector<Series>& series, const std::string& channel,
   std::vector<std::size_t> cursors(columns.size(), 0);
   for (int p = 0; p < points; ++p) {
     const double at = points == 1 ? 0.0 : end * p / (points - 1);
-    double sum = 0, sum_sq = 0, minimum = INFINITY, maximum = -INFINITY;
+    double sum = 0, sum_sq = 0, minimum = std::numeric_limits<double>::infinity(), maximum = -minimum;
     int n = 0;
     for (std::size_t r = 0; r < columns.size(); ++r) {
       const double value = Interpolate(*columns[r].first, *columns[r].second, at, cursors[r]);
