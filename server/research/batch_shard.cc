@@ -124,10 +124,10 @@ ShardOutcome RunBatchShard(const json& document, const ShardSelection& shard, Re
       else research.runs().DeleteRun(*member.run_id);  // half-way: its partial run goes, it runs again
     }
   }
-  std::vector<std::size_t> todo;
+  std::vector<std::size_t> members_to_run;
   for (std::size_t i : mine) {
     if (whole.count(i)) ++outcome.progress.skipped;
-    else todo.push_back(i);
+    else members_to_run.push_back(i);
   }
   if (progress) progress(outcome.progress);
 
@@ -144,12 +144,12 @@ ShardOutcome RunBatchShard(const json& document, const ShardSelection& shard, Re
   std::size_t next = 0;
   bool stop_sent = false;
   for (;;) {
-    while (!cancel.load() && next < todo.size()) {
+    while (!cancel.load() && next < members_to_run.size()) {
       {
         std::lock_guard<std::mutex> lock(state->mutex);
         if (state->in_flight.size() >= max_parallel) break;
       }
-      const std::size_t index = todo[next++];
+      const std::size_t index = members_to_run[next++];
       RunManager::SubmitOptions options;
       options.preset = base->preset;
       options.origin = RunOrigin::kResearch;
@@ -167,7 +167,7 @@ ShardOutcome RunBatchShard(const json& document, const ShardSelection& shard, Re
     std::vector<std::int64_t> to_stop;
     {
       std::unique_lock<std::mutex> lock(state->mutex);
-      if (state->in_flight.empty() && (cancel.load() || next >= todo.size())) break;
+      if (state->in_flight.empty() && (cancel.load() || next >= members_to_run.size())) break;
       state->changed.wait_for(lock, std::chrono::milliseconds(100), [&] { return !state->ended.empty(); });
       for (auto& item : state->ended) {
         state->in_flight.erase(item.first);

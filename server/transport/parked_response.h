@@ -48,7 +48,8 @@ class ParkedResponseScope {
   std::shared_ptr<ParkedResponse> parked_;
 };
 
-// Hands `parked` to the open scope (returning an empty placeholder the session never sends) or,
+// Hands `parked` to the open scope (the Response returned then is empty and discarded: the
+// session sends the parked answer when it wakes) or,
 // without one, waits on this thread for its wake-up or deadline and returns its answer.
 Response ParkOrWait(std::shared_ptr<ParkedResponse> parked);
 
