@@ -129,6 +129,14 @@ def main():
             except (websocket.WebSocketException, OSError) as e:
                 results.check("viewer within the cap opens", False, repr(e))
         results.check("4 viewers within the per-run cap open", len(viewers) == 4, f"{len(viewers)} open")
+        # A viewer counts once the server has joined it, just after its 101 (an upgrade that
+        # slips in before that gets an error frame and a close instead of the 503, see
+        # server/api/run_viewer.cc): each viewer's first frame says it is joined.
+        for viewer in viewers:
+            try:
+                viewer.recv()
+            except (websocket.WebSocketException, OSError) as e:
+                results.check("a viewer within the cap gets its first frame", False, repr(e))
         try:
             extra = harness.open_viewer(server, run_id)
             extra.close()
