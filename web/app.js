@@ -13,6 +13,7 @@ import { TuningPanel } from './js/tuning_panel.js';
 import { RunList } from './js/run_list.js';
 import { CompareView } from './js/compare_view.js';
 import { ResearchPanel } from './js/research_panel.js';
+import { installSweepButtons } from './js/study_sweep_hook.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -446,7 +447,9 @@ async function compareGroup(kind, id) {
     return;
   }
   showTab('compare');
-  setHash(`${kind}=${id}`);
+  // #batch=ID is the batch's compare (a shared link of old); a tuning's compare says so, as
+  // #tuning=ID opens the tuning in the Sweeps & tuning tab.
+  setHash(kind === 'batch' ? `batch=${id}` : `tuning=${id}&view=compare`);
   $('compare-hint').textContent = `${kind} #${id}: ${ids.length} runs`;
   await compareView.show(ids, { [kind]: id });
 }
@@ -476,6 +479,7 @@ async function init() {
       showTab('live');
       openRun({ id });
     },
+    onHash: setHash,
   });
   for (const tab of document.querySelectorAll('.tab')) tab.addEventListener('click', () => showTab(tab.dataset.tab));
 
@@ -500,6 +504,11 @@ async function init() {
   }
   form.instance = new ScenarioForm($('scenario-form'), state.catalog);
   tuning = new TuningPanel($('tuning-panel'), state.catalog, sendParams);
+  installSweepButtons($('scenario-form'), (pointer, value) => {
+    const preset = $('preset-select').value;
+    showTab('research');
+    research.sweepField(preset && preset !== BLANK ? { preset } : { scenario: form.instance.value() }, pointer, value);
+  });
   let lastListError = '';
   runList = new RunList($('run-list'), {
     onOpen: openRun,
@@ -542,9 +551,18 @@ function openFromHash() {
     const id = Number(hash.get('run'));
     if (Number.isInteger(id) && id > 0) api.run(id).then(openRun).catch((error) => showMessage('error', `Run #${id}`, error));
   } else if (hash.get('batch') || hash.get('tuning')) {
+    // #batch=ID: the batch compared; #batch=ID&view=study and #tuning=ID: opened in the
+    // Sweeps & tuning tab; #tuning=ID&view=compare: the tuning's trial runs compared.
     const kind = hash.get('batch') ? 'batch' : 'tuning';
     const id = Number(hash.get(kind));
-    if (Number.isInteger(id) && id > 0) compareGroup(kind, id);
+    const inTab = kind === 'batch' ? hash.get('view') === 'study' : hash.get('view') !== 'compare';
+    if (!Number.isInteger(id) || id <= 0) return;
+    if (!inTab) compareGroup(kind, id);
+    else {
+      showTab('research');
+      if (kind === 'batch') research.openBatch(id);
+      else research.openTuning(id);
+    }
   } else if (hash.get('compare')) {
     const ids = hash.get('compare').split(',').map(Number).filter((n) => Number.isInteger(n) && n > 0);
     runList.select(ids);

@@ -142,6 +142,9 @@ export const api = {
   tuning: (id) => request('GET', `/api/tunings/${id}`),
   cancelTuning: (id) => request('POST', `/api/tunings/${id}/cancel`, {}),
   applyTuning: (id) => request('POST', `/api/tunings/${id}/apply`, {}),
+  // The stored studies, newest first (the Sweeps & tuning tab's list).
+  listBatches: (limit, offset) => request('GET', `/api/batches${query({ limit, offset })}`),
+  listTunings: (limit, offset) => request('GET', `/api/tunings${query({ limit, offset })}`),
 };
 
 // Terminal statuses (sim/run_status.h and the store): such a run no longer changes.
