@@ -36,8 +36,12 @@ export function sweptPointers(spec) {
   return [...keys];
 }
 
+// "/controller/params/k1" -> "k1", "/plant/params/initial_pose/0" -> "initial_pose/0",
+// "/errors/position_error/rms" -> "position_error/rms": enough to tell columns apart.
 export function shortPointer(pointer) {
   const parts = String(pointer).split('/').filter(Boolean);
+  const params = parts.lastIndexOf('params');
+  if (params >= 0 && params < parts.length - 1) return parts.slice(params + 1).join('/');
   return parts.slice(-2).join('/') || pointer;
 }
 

@@ -14,15 +14,13 @@ import { importance, metricUnit, axisTitle, isNumber } from './study_stats.js';
 import { shortPointer } from './study_results.js';
 
 // The objective's unit: a single term's metric unit times its weight's (a bare 1 or −1 keeps it).
+// Several terms: "objective rms + 0.001·effort [m + input²·s]" (each term in its own unit).
 export function objectiveLabel(spec) {
   const terms = (spec && spec.objective && spec.objective.terms) || [];
-  if (terms.length === 1) {
-    const unit = metricUnit(terms[0].metric);
-    const w = terms[0].weight ?? 1;
-    const name = w === 1 ? shortPointer(terms[0].metric) : `${formatNumber(w)}·${shortPointer(terms[0].metric)}`;
-    return axisTitle(`objective ${name}`, unit);
-  }
-  return 'objective Σ wᵢ·metricᵢ [weighted units]';
+  if (!terms.length) return axisTitle('objective', '');
+  const name = terms.map((t) => `${(t.weight ?? 1) === 1 ? '' : `${formatNumber(t.weight)}·`}${shortPointer(t.metric)}`).join(' + ');
+  const units = terms.map((t) => metricUnit(t.metric) || '1');
+  return axisTitle(`objective ${name}`, units.every((u) => u === units[0]) ? units[0] : units.join(' + '));
 }
 
 export class TuningView {
