@@ -128,7 +128,7 @@ test('after a reload the sweep is reopened from the list: results, seed groups w
   assert.equal(first.length, 2);
   const mean = (first[0] + first[1]) / 2;
   const sd = Math.abs(first[0] - first[1]) / Math.SQRT2;
-  const half = (12.706 * sd) / Math.SQRT2; // t(0.975, 1) = 12.706
+  const half = (12.706205 * sd) / Math.SQRT2; // t(0.975, 1) = 12.706205 (scipy.stats.t.ppf)
   assert.ok(sd > 0, 'the two seeds gave the same RMS: the noise override did not reach them');
   const cells = await page.locator('#batch-groups-table').evaluate((table, pointer) => {
     const keys = [...table.querySelectorAll('th')].map((th) => th.dataset.key);
@@ -207,7 +207,8 @@ test('a small tuning from the form, reopened: trials table, history, slices, con
   for (const value of Object.values(importance)) assert.ok(value === null || (value >= 0 && value <= 1), JSON.stringify(importance));
   await assertAxisUnits('#tuning-history');
   await assertNoOverprint('#tuning-history');
-  assert.match(await page.locator('#tuning-history-plot text.y-title').textContent(), /^objective position_error\/rms \+ 0\.001·effort \[m \+ input²·s\]$/);
+  assert.equal(await page.locator('#tuning-history-plot text.y-title').textContent(), 'objective [m + input²·s]');
+  assert.match(await page.locator('#tuning-objective-note').textContent(), /^objective position_error\/rms \+ 0\.001·effort \[m \+ input²·s\], minimised/);
   await page.locator('#tuning-results, #tuning-history').first().evaluate((node) => node.scrollIntoView({ block: 'start' }));
   await session.screenshot('studies-tuning-trials.png');
   await page.locator('#tuning-contour').evaluate((node) => node.scrollIntoView({ block: 'end' }));

@@ -35,10 +35,12 @@ function short(value) {
   return Math.abs(value) >= 1e4 || (Math.abs(value) < 1e-3 && value !== 0) ? value.toExponential(2) : String(+value.toPrecision(3));
 }
 
-// The y axis title, vertical, left of the tick labels.
+// The y axis title, vertical, left of the tick labels; a long one gets a smaller font so that
+// it stays within the axis (≈ 0.58 em per character of the sans-serif font).
 function yTitle(label, top, bottom) {
   const y = (top + bottom) / 2;
-  return text(12, y, label, { 'text-anchor': 'middle', transform: `rotate(-90 12 ${y})`, class: 'axis-title y-title' });
+  const size = Math.max(6, Math.min(10, (bottom - top) / (0.58 * Math.max(1, String(label).length))));
+  return text(12, y, label, { 'text-anchor': 'middle', transform: `rotate(-90 12 ${y})`, class: 'axis-title y-title', 'font-size': +size.toFixed(1) });
 }
 
 function frame(width, height, title) {

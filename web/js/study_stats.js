@@ -4,8 +4,8 @@
 // confidence interval, and |Spearman rank correlation| as a parameter importance. Pure
 // functions, no DOM, so a test can call them from the page.
 
-// Two-sided 95 % quantile t_{0.975, ν} for ν = 1..30 (standard tables; scipy.stats.t.ppf agrees to 1e-3).
-const T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.16, 2.145, 2.131, 2.12, 2.11, 2.101, 2.093, 2.086, 2.08, 2.074, 2.069, 2.064, 2.06, 2.056, 2.052, 2.048, 2.045, 2.042];
+// Two-sided 95 % quantile t_{0.975, ν} for ν = 1..30 (scipy.stats.t.ppf(0.975, ν), to 6 decimals).
+const T975 = [12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004, 2.262157, 2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.13145, 2.119905, 2.109816, 2.100922, 2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529, 2.051831, 2.048407, 2.04523, 2.042272];
 
 // t_{0.975, ν}: the table up to 30 degrees of freedom, above it the Cornish-Fisher expansion
 // around the normal quantile (error below 1e-4 for ν > 30).

@@ -14,13 +14,15 @@ import { importance, metricUnit, axisTitle, isNumber } from './study_stats.js';
 import { shortPointer } from './study_results.js';
 
 // The objective's unit: a single term's metric unit times its weight's (a bare 1 or −1 keeps it).
-// Several terms: "objective rms + 0.001·effort [m + input²·s]" (each term in its own unit).
-export function objectiveLabel(spec) {
+// Several terms: "objective rms + 0.001·effort [m + input²·s]" (each term in its own unit);
+// short: "objective [m + input²·s]" for an axis, where the whole formula would not fit.
+export function objectiveLabel(spec, short = false) {
   const terms = (spec && spec.objective && spec.objective.terms) || [];
   if (!terms.length) return axisTitle('objective', '');
   const name = terms.map((t) => `${(t.weight ?? 1) === 1 ? '' : `${formatNumber(t.weight)}·`}${shortPointer(t.metric)}`).join(' + ');
   const units = terms.map((t) => metricUnit(t.metric) || '1');
-  return axisTitle(`objective ${name}`, units.every((u) => u === units[0]) ? units[0] : units.join(' + '));
+  const unit = units.every((u) => u === units[0]) ? units[0] : units.join(' + ');
+  return axisTitle(short && terms.length > 1 ? 'objective' : `objective ${name}`, unit);
 }
 
 export class TuningView {
@@ -55,7 +57,7 @@ export class TuningView {
     const table = sortableTable(columns, trials, { id: 'tuning-trials-table', pageSize: 100, rowAttributes: (t) => ({ 'data-trial': t.index, class: t.index === bestIndex ? 'best-row' : '' }) });
 
     const scored = trials.filter((t) => t.status === 'finished' && isNumber(t.objective));
-    const yLabel = objectiveLabel(tuning.spec);
+    const yLabel = objectiveLabel(tuning.spec, true);
     const history = lines(
       [
         { values: trials.map((t) => (t.status === 'finished' && isNumber(t.objective) ? t.objective : null)), color: '#94a3b8', label: 'objective' },
@@ -120,9 +122,9 @@ export class TuningView {
     this.root.replaceChildren(
       element('h4', { text: `Trials of tuning #${tuning.id} (${trials.length})` }),
       table,
-      element('p', { class: 'muted small', text: `Plots over the ${scored.length} finished trials${left ? ` (${left} not finished, scored with the penalty, left out)` : ''}.` }),
+      element('p', { class: 'muted small', id: 'tuning-objective-note', text: `${objectiveLabel(tuning.spec)}, minimised. Plots over the ${scored.length} finished trials${left ? ` (${left} not finished, scored with the penalty, left out)` : ''}.` }),
       element('div', { class: 'study-plots' }, [history, importancePlot]),
-      save,
+      element('div', { class: 'study-form-row' }, [save]),
       element('h4', { text: 'Slices: the objective against each gain' }),
       slices,
       contourBox,
