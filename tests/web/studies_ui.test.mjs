@@ -101,6 +101,9 @@ test('after a reload the sweep is reopened from the list: results, seed groups w
   assert.match(await item.textContent(), /browser sweep k1.*6\/6 runs/);
   await item.click();
   await page.locator(`#batch-results[data-state="ready"][data-batch="${batchId}"]`).waitFor({ timeout: 20000 });
+  // The form shows the stored document again (ready to run once more).
+  assert.equal(await page.locator('#sf-name').inputValue(), 'browser sweep k1');
+  assert.equal((await jsonOf('#batch-json')).base.overrides['/sensor_noise/position_std'], 0.02);
 
   // One row per member.
   assert.equal(await page.locator('#batch-results-table tbody tr').count(), 6);
@@ -149,6 +152,36 @@ test('after a reload the sweep is reopened from the list: results, seed groups w
   await session.screenshot('studies-sweep-results.png');
   await page.locator('#batch-ci-plot').evaluate((node) => node.scrollIntoView({ block: 'end' }));
   await session.screenshot('studies-sweep-ci-plot.png');
+});
+
+test('a running sweep reopened after a reload shows its progress to the end', async () => {
+  // Paced at 2x real time, one member at a time: about 4 s of wall time, so it still runs.
+  const started = await session.sendJson('POST', '/api/batches', {
+    name: 'paced sweep', base: { preset: 'kanayama-circle', overrides: { '/duration': 2, '/realtime_factor': 2 } },
+    mode: 'grid', parameters: [{ pointer: K1, values: [1, 2] }], seeds: [1, 2], max_parallel: 1,
+  });
+  assert.equal(started.status, 201, JSON.stringify(started.body));
+  const id = started.body.id;
+  await session.open('/');
+  await openTab();
+  const item = page.locator(`#batch-list li[data-id="${id}"]`);
+  await item.waitFor({ timeout: 10000 });
+  assert.equal(await item.getAttribute('data-status'), 'running');
+  await item.click();
+  const fractions = [];
+  await until('the paced sweep to finish', async () => {
+    // One read of both attributes: the page sets them together.
+    const seen = await page.locator('#research-panel').evaluate((node) => ({ ...node.dataset }));
+    if (seen.openBatch !== String(id) || seen.batchFraction === undefined) return false;
+    fractions.push(Number(seen.batchFraction));
+    return seen.batchStatus === 'finished';
+  }, 30000, 100);
+  assert.ok(fractions[0] < 1, `already done when reopened: ${fractions}`);
+  for (let i = 1; i < fractions.length; i++) assert.ok(fractions[i] >= fractions[i - 1], `progress went back: ${fractions}`);
+  assert.equal(fractions.at(-1), 1);
+  await until('the list to show it finished', async () => (await item.getAttribute('data-status')) === 'finished');
+  await page.locator(`#batch-results[data-state="ready"][data-batch="${id}"]`).waitFor({ timeout: 20000 });
+  assert.equal(await page.locator('#batch-results-table tbody tr').count(), 4);
 });
 
 test('share links: #batch=ID&view=study opens the tab, #batch=ID still compares', async () => {

@@ -171,6 +171,7 @@ export class ResearchPanel {
     this.batchCompare.disabled = false;
     this.list.setActive('batch', id);
     this.onHash(`batch=${id}&view=study`);
+    for (const key of ['openBatch', 'batchStatus', 'batchFraction']) delete this.root.dataset[key];
     this.tuningView.clear();
     this.results.clear();
     clearTimeout(this.batchTimer);
@@ -227,6 +228,7 @@ export class ResearchPanel {
     this.tuningCompare.disabled = false;
     this.list.setActive('tuning', id);
     this.onHash(`tuning=${id}`);
+    for (const key of ['openTuning', 'tuningStatus']) delete this.root.dataset[key];
     this.results.clear();
     this.tuningView.clear();
     clearTimeout(this.tuningTimer);
