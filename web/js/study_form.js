@@ -197,6 +197,20 @@ export class StudyForm {
     mode.addEventListener('change', () => {
       doc.mode = mode.value;
       if (doc.mode !== 'grid' && doc.samples === undefined) doc.samples = 10;
+      // Random and Latin-hypercube sampling draw from a range: a list becomes its span, and
+      // steps (a grid's) go; a grid needs steps on every range.
+      for (const p of doc.parameters) {
+        if (doc.mode === 'grid') {
+          if (!Array.isArray(p.values) && p.steps === undefined) p.steps = 3;
+        } else {
+          if (Array.isArray(p.values)) {
+            const finite = p.values.filter(Number.isFinite);
+            Object.assign(p, { min: Math.min(...finite), max: Math.max(...finite) });
+            delete p.values;
+          }
+          delete p.steps;
+        }
+      }
       this.changed();
       this.render();
     });
