@@ -42,10 +42,15 @@ const EXAMPLE_TUNING = {
   seed: 1,
 };
 
+// One line: the code and every issue (each issue's message already names its pointer), or the
+// error's own description.
 function describe(error) {
   if (!error) return '';
-  const issues = Array.isArray(error.issues) && error.issues.length ? ` (${error.issues.slice(0, 4).map((i) => `${i.pointer || ''} ${i.message || ''}`.trim()).join('; ')}${error.issues.length > 4 ? `; +${error.issues.length - 4} more` : ''})` : '';
-  return (error.describe ? error.describe() : String(error.message || error)) + issues;
+  if (Array.isArray(error.issues) && error.issues.length) {
+    const shown = error.issues.slice(0, 6).map((i) => i.message || `${i.pointer || ''} ${i.rule || ''}`.trim());
+    return `${error.code || 'invalid'}: ${shown.join('; ')}${error.issues.length > 6 ? `; +${error.issues.length - 6} more` : ''}`;
+  }
+  return error.describe ? error.describe() : String(error.message || error);
 }
 
 const clone = (value) => JSON.parse(JSON.stringify(value));

@@ -171,7 +171,8 @@ function axesBox(svg, { left, right, top, bottom, x0, x1, y0, y1, xLabel, yLabel
 }
 
 // Means with 95 % CI error bars against a swept parameter. series: [{label, color, points:
-// [{x, mean, lower, upper, n}]}]; a point with one seed (no interval) is drawn without a bar.
+// [{x, mean, lower, upper, n}], connect}]; a point with one seed (no interval) is drawn without
+// a bar; `connect: false` (scattered samples) draws no line through the means.
 export function errorBars(series, { width = 560, height = 280, title = '', xLabel = '', yLabel = '', logX = false } = {}) {
   const svg = frame(width, height, title);
   const top = 28, bottom = height - 36, left = 64, right = width - (series.length > 1 ? 150 : 16);
@@ -185,7 +186,7 @@ export function errorBars(series, { width = 560, height = 280, title = '', xLabe
   axesBox(svg, { left, right, top, bottom, x0, x1, y0, y1, xLabel: useLog ? `${xLabel} (log scale)` : xLabel, yLabel, height });
   series.forEach((s, si) => {
     const drawn = s.points.filter((p) => Number.isFinite(p.x) && Number.isFinite(p.mean) && (!useLog || p.x > 0)).sort((a, b) => a.x - b.x);
-    svg.append(svgEl('polyline', { points: drawn.map((p) => `${X(p.x)},${Y(p.mean)}`).join(' '), fill: 'none', stroke: s.color, 'stroke-width': 1.2, opacity: 0.7 }));
+    if (s.connect !== false) svg.append(svgEl('polyline', { points: drawn.map((p) => `${X(p.x)},${Y(p.mean)}`).join(' '), fill: 'none', stroke: s.color, 'stroke-width': 1.2, opacity: 0.7 }));
     for (const p of drawn) {
       const x = X(p.x);
       if (Number.isFinite(p.lower) && Number.isFinite(p.upper)) {

@@ -201,11 +201,12 @@ export class StudyForm {
       // steps (a grid's) go; a grid needs steps on every range.
       for (const p of doc.parameters) {
         if (doc.mode === 'grid') {
+          delete doc.samples; // the server refuses samples on a grid
           if (!Array.isArray(p.values) && p.steps === undefined) p.steps = 3;
         } else {
           if (Array.isArray(p.values)) {
             const finite = p.values.filter(Number.isFinite);
-            Object.assign(p, { min: Math.min(...finite), max: Math.max(...finite) });
+            Object.assign(p, finite.length ? { min: Math.min(...finite), max: Math.max(...finite) } : { min: 0, max: 1 });
             delete p.values;
           }
           delete p.steps;

@@ -191,7 +191,11 @@ export class BatchResults {
       this.plotY = ySelect.value;
       this.plotLog = logX.checked;
       const x = xSelect.value, m = ySelect.value;
-      const others = this.pointers.filter((p) => p !== x);
+      // One series per combination of the other swept values (a grid's lines); sampled points
+      // (random, lhs) share no other values, so they form one series.
+      const sampled = ['random', 'lhs'].includes(this.batch.spec.mode);
+      const combos = new Set(groups.map((g) => JSON.stringify(this.pointers.filter((p) => p !== x).map((p) => g.values[p]))));
+      const others = sampled || combos.size > COLORS.length ? [] : this.pointers.filter((p) => p !== x);
       const series = new Map();
       for (const g of groups) {
         const key = others.map((p) => `${shortPointer(p)} = ${formatNumber(g.values[p])}`).join(', ');
@@ -199,7 +203,7 @@ export class BatchResults {
         const s = g.stats[m];
         series.get(key).push({ x: g.values[x], mean: s.mean, lower: s.lower, upper: s.upper, half: s.half, n: s.n });
       }
-      const list = [...series.entries()].slice(0, COLORS.length).map(([label, points], i) => ({ label, points, color: COLORS[i] }));
+      const list = [...series.entries()].slice(0, COLORS.length).map(([label, points], i) => ({ label, points, color: COLORS[i], connect: !sampled }));
       const xu = this.unitsOf(x) || '';
       const svg = errorBars(list, {
         title: `${shortPointer(m)}: mean ± 95 % CI over seeds vs ${shortPointer(x)}`,
