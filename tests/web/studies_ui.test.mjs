@@ -54,9 +54,9 @@ let batchId;
 
 test('a sweep started from "sweep this field": form and JSON both ways, 3 values x 2 seeds', async () => {
   await session.choosePreset('kanayama-circle');
-  await page.locator(`#scenario-form .sweep-field-button[data-pointer="${K1}"]`).click();
+  await page.locator(`#scenario-form .sweep-field-button[data-sweep-pointer="${K1}"]`).click();
   await page.locator('#research-panel').waitFor({ state: 'visible' });
-  await page.locator(`#sf-form .sf-param[data-pointer="${K1}"]`).waitFor({ timeout: 10000 });
+  await page.locator(`#sf-form .sf-param[data-field="${K1}"]`).waitFor({ timeout: 10000 });
 
   // Prefilled: k1 of kanayama-circle, 3 steps around its value 1, 2 seeds.
   let doc = await jsonOf('#batch-json');
@@ -198,7 +198,7 @@ test('a small tuning from the form, reopened: trials table, history, slices, con
   await openTab();
   await page.locator('#tf-form .tf-gain').first().waitFor();
   // Two gains (k1, k2): the example's third one removed in the form.
-  await page.locator(`#tf-form .tf-gain[data-pointer="/controller/params/k3"] .tf-remove`).click();
+  await page.locator(`#tf-form .tf-gain[data-field="/controller/params/k3"] .tf-remove`).click();
   await page.locator('#tf-duration').fill('1');
   await page.locator('#tf-metric').fill(RMS);
   await page.locator('#tf-trials').fill('8');

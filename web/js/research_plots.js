@@ -265,7 +265,7 @@ export function hbars(rows, { width = 420, title = '', xLabel = '' } = {}) {
     const y = top + 22 * i;
     const v = Number.isFinite(row.value) ? Math.min(1, Math.max(0, row.value)) : 0;
     svg.append(text(left - 6, y + 12, row.label, { 'text-anchor': 'end' }));
-    const bar = svgEl('rect', { x: left, y: y + 2, width: Math.max(1, v * (right - left)), height: 14, fill: '#1d4ed8', class: 'importance-bar', 'data-pointer': row.pointer || '' });
+    const bar = svgEl('rect', { x: left, y: y + 2, width: Math.max(1, v * (right - left)), height: 14, fill: '#1d4ed8', class: 'importance-bar', 'data-field': row.pointer || '' });
     bar.append(svgEl('title', {}, [document.createTextNode(`${row.label}: ${Number.isFinite(row.value) ? row.value.toFixed(3) : 'n/a'}`)]));
     svg.append(bar);
     svg.append(text(left + v * (right - left) + 4, y + 12, Number.isFinite(row.value) ? row.value.toFixed(2) : 'n/a'));

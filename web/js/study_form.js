@@ -337,7 +337,7 @@ export class StudyForm {
       cells.push(labelled('scale', scale));
     }
     cells.push(remove);
-    return element('div', { class: 'study-form-row sf-param', 'data-pointer': parameter.pointer }, cells);
+    return element('div', { class: 'study-form-row sf-param', 'data-field': parameter.pointer }, cells);
   }
 
   // --- tuning --------------------------------------------------------------------------------
@@ -443,7 +443,7 @@ export class StudyForm {
       this.changed();
       this.render();
     });
-    return element('div', { class: 'study-form-row tf-gain', 'data-pointer': gain.pointer }, [
+    return element('div', { class: 'study-form-row tf-gain', 'data-field': gain.pointer }, [
       labelled('gain', field), labelled(`min${u}`, min), labelled(`max${u}`, max), labelled(`initial${u}`, initial), remove,
     ]);
   }

@@ -2,6 +2,8 @@
 // param_form.js marks with data-pointer) that opens the Sweeps & tuning tab with that field
 // prefilled. Added from outside the form by watching it, so the form itself needs no change:
 // whenever the form is redrawn (another preset, another controller type) the buttons return.
+// The button names its field in data-sweep-pointer, not data-pointer: the form's issue marking
+// (and the tests) look up inputs by data-pointer.
 
 import { element } from './param_form.js';
 
@@ -14,7 +16,7 @@ export function installSweepButtons(form, onSweep) {
       const pointer = input.dataset.pointer;
       if (SKIPPED.has(pointer) || input.dataset.sweepButton) continue;
       input.dataset.sweepButton = 'true';
-      const button = element('button', { type: 'button', class: 'sweep-field-button', 'data-pointer': pointer, title: `sweep ${pointer} (opens the Sweeps & tuning tab)`, 'aria-label': `sweep ${pointer}`, text: '⇶' });
+      const button = element('button', { type: 'button', class: 'sweep-field-button', 'data-sweep-pointer': pointer, title: `sweep ${pointer} (opens the Sweeps & tuning tab)`, 'aria-label': `sweep ${pointer}`, text: '⇶' });
       button.addEventListener('click', (event) => {
         event.preventDefault();
         const value = Number(input.value);
