@@ -78,18 +78,28 @@ export function parallelCoordinates(axes, colors, { width = 720, height = 260, t
   return svg;
 }
 
-export function scatter(xs, ys, colors, labels, { width = 360, height = 260, xLabel = '', yLabel = '', title = 'Scatter' } = {}) {
-  const svg = frame(width, height, title);
-  const top = 28, bottom = height - 36, left = 64, right = width - 12;
-  const [x0, x1] = extent(xs), [y0, y1] = extent(ys);
+// Linear or log position of v in [lo, hi] as a fraction (log needs lo > 0).
+function fraction(v, lo, hi, log) {
+  if (log) return (Math.log(v) - Math.log(lo)) / (Math.log(hi) - Math.log(lo));
+  return (v - lo) / (hi - lo);
+}
+
+function axesBox(svg, { left, right, top, bottom, x0, x1, y0, y1, xLabel, yLabel, height }) {
   svg.append(svgEl('line', { x1: left, y1: bottom, x2: right, y2: bottom, stroke: '#94a3b8' }));
   svg.append(svgEl('line', { x1: left, y1: top, x2: left, y2: bottom, stroke: '#94a3b8' }));
-  svg.append(text((left + right) / 2, height - 8, xLabel, { 'text-anchor': 'middle', class: 'axis-title x-title' }));
+  svg.append(text((left + right) / 2, height - 6, xLabel, { 'text-anchor': 'middle', class: 'axis-title x-title' }));
   svg.append(yTitle(yLabel, top, bottom));
   svg.append(text(left, bottom + 12, short(x0), { 'text-anchor': 'middle' }));
   svg.append(text(right, bottom + 12, short(x1), { 'text-anchor': 'end' }));
   svg.append(text(left - 4, bottom, short(y0), { 'text-anchor': 'end' }));
   svg.append(text(left - 4, top + 8, short(y1), { 'text-anchor': 'end' }));
+}
+
+export function scatter(xs, ys, colors, labels, { width = 360, height = 260, xLabel = '', yLabel = '', title = 'Scatter' } = {}) {
+  const svg = frame(width, height, title);
+  const top = 28, bottom = height - 36, left = 64, right = width - 12;
+  const [x0, x1] = extent(xs), [y0, y1] = extent(ys);
+  axesBox(svg, { left, right, top, bottom, x0, x1, y0, y1, xLabel, yLabel, height });
   xs.forEach((x, i) => {
     const y = ys[i];
     if (typeof x !== 'number' || typeof y !== 'number') return;
@@ -151,23 +161,6 @@ export function lines(series, { width = 420, height = 200, title = '', xLabel = 
   }
   series.forEach((s, i) => svg.append(text(right - 120, top + 10 + 12 * i, s.label, { fill: s.color })));
   return svg;
-}
-
-// Linear or log position of v in [lo, hi] as a fraction (log needs lo > 0).
-function fraction(v, lo, hi, log) {
-  if (log) return (Math.log(v) - Math.log(lo)) / (Math.log(hi) - Math.log(lo));
-  return (v - lo) / (hi - lo);
-}
-
-function axesBox(svg, { left, right, top, bottom, x0, x1, y0, y1, xLabel, yLabel, height }) {
-  svg.append(svgEl('line', { x1: left, y1: bottom, x2: right, y2: bottom, stroke: '#94a3b8' }));
-  svg.append(svgEl('line', { x1: left, y1: top, x2: left, y2: bottom, stroke: '#94a3b8' }));
-  svg.append(text((left + right) / 2, height - 6, xLabel, { 'text-anchor': 'middle', class: 'axis-title x-title' }));
-  svg.append(yTitle(yLabel, top, bottom));
-  svg.append(text(left, bottom + 12, short(x0), { 'text-anchor': 'middle' }));
-  svg.append(text(right, bottom + 12, short(x1), { 'text-anchor': 'end' }));
-  svg.append(text(left - 4, bottom, short(y0), { 'text-anchor': 'end' }));
-  svg.append(text(left - 4, top + 8, short(y1), { 'text-anchor': 'end' }));
 }
 
 // Means with 95 % CI error bars against a swept parameter. series: [{label, color, points:
