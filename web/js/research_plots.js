@@ -172,7 +172,9 @@ export function errorBars(series, { width = 560, height = 280, title = '', xLabe
   const points = series.flatMap((s) => s.points);
   const xs = points.map((p) => p.x).filter((x) => typeof x === 'number' && Number.isFinite(x) && (!logX || x > 0));
   const [x0, x1] = extent(xs);
-  const [y0, y1] = extent(points.flatMap((p) => [p.mean, p.lower, p.upper]));
+  // 5 % headroom, so that no error bar ends on the frame.
+  const [lowY, highY] = extent(points.flatMap((p) => [p.mean, p.lower, p.upper]));
+  const y0 = lowY - 0.05 * (highY - lowY), y1 = highY + 0.05 * (highY - lowY);
   const useLog = logX && x0 > 0;
   const X = (v) => left + fraction(v, x0, x1, useLog) * (right - left);
   const Y = (v) => bottom - ((v - y0) / (y1 - y0)) * (bottom - top);
