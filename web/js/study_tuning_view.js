@@ -25,6 +25,15 @@ export function objectiveLabel(spec, short = false) {
   return axisTitle(short && terms.length > 1 ? 'objective' : `objective ${name}`, unit);
 }
 
+// The running minimum of the finished trials' objectives (null before the first).
+function bestSoFar(trials) {
+  let best = null;
+  return trials.map((t) => {
+    if (t.status === 'finished' && isNumber(t.objective) && (best === null || t.objective < best)) best = t.objective;
+    return best;
+  });
+}
+
 export class TuningView {
   constructor(root, { units = () => ({}) } = {}) {
     this.root = root;
@@ -61,7 +70,8 @@ export class TuningView {
     const history = lines(
       [
         { values: trials.map((t) => (t.status === 'finished' && isNumber(t.objective) ? t.objective : null)), color: '#94a3b8', label: 'objective' },
-        { values: trials.map((t) => t.best_so_far), color: '#1d4ed8', label: 'best so far' },
+        // Over finished trials only: a penalised first trial (1e9) would flatten the whole line.
+        { values: bestSoFar(trials), color: '#1d4ed8', label: 'best so far' },
       ],
       { title: `tuning #${tuning.id}: objective per trial`, xLabel: 'trial [index]', yLabel, width: 520, height: 240 },
     );
