@@ -15,7 +15,8 @@ import { TuningView } from './study_tuning_view.js';
 import { fieldByPointer } from './study_fields.js';
 
 const POLL_MS = 400;
-// Results of a running batch are re-read at most this often (they page through compare).
+// Results of a running batch are re-read at most this often per 500 members (they page
+// through compare).
 const RESULTS_MS = 2000;
 
 const EXAMPLE_BATCH = {
@@ -199,7 +200,9 @@ export class ResearchPanel {
         this.root.dataset.batchFraction = String(p.fraction);
         const running = batch.status === 'running';
         const done = p.done + p.failed;
-        if ((!running || (done !== lastDone && Date.now() - lastResults > RESULTS_MS)) && done !== lastDone) {
+        // A large batch's results are several compare pages: re-read them less often.
+        const every = RESULTS_MS * Math.max(1, Math.ceil(p.total / 500));
+        if (done !== lastDone && (!running || Date.now() - lastResults > every)) {
           lastDone = done;
           lastResults = Date.now();
           await this.results.show(await api.batch(id, true));
