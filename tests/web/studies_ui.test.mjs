@@ -253,6 +253,29 @@ test('a small tuning from the form, reopened: trials table, history, slices, con
   assert.equal(await page.evaluate(() => document.body.dataset.tab), 'research');
 });
 
+test('the statistics the tab shows: t quantiles, Spearman, grouping (against scipy)', async () => {
+  const got = await page.evaluate(async () => {
+    const stats = await import('/js/study_stats.js');
+    const groups = stats.groupBySweptValues(
+      [{ values: { a: 1 }, metrics: { m: 1 } }, { values: { a: 1 }, metrics: { m: 3 } }, { values: { a: 2 }, metrics: { m: NaN } }, { values: { a: 2 }, metrics: { m: 5 } }],
+      ['a'], ['m']);
+    return {
+      t: [1, 2, 10, 30, 31, 50, 100, 1000].map((d) => stats.studentT975(d)),
+      rho: [stats.spearman([1, 2, 3, 4, 5], [2, 1, 4, 3, 5]), stats.spearman([1, 1, 2, 3], [1, 2, 3, 3]), stats.spearman([1, 2, 3], [5, 5, 5])],
+      groups: groups.map((g) => [g.values.a, g.count, g.stats.m.n, g.stats.m.excluded, g.stats.m.mean, g.stats.m.half]),
+    };
+  });
+  // scipy.stats.t.ppf(0.975, dof) and scipy.stats.spearmanr(x, y).correlation.
+  const t = [12.706205, 4.302653, 2.228139, 2.042272, 2.039513, 2.008559, 1.983972, 1.962339];
+  got.t.forEach((v, i) => assert.ok(Math.abs(v - t[i]) < 2e-5, `t(${i}): ${v} vs ${t[i]}`));
+  assert.ok(Math.abs(got.rho[0] - 0.8) < 1e-12 && Math.abs(got.rho[1] - 0.888888888888889) < 1e-12, JSON.stringify(got.rho));
+  assert.ok(Number.isNaN(got.rho[2])); // a constant side has no rank correlation
+  assert.deepEqual(got.groups[0].slice(0, 5), [1, 2, 2, 0, 2]);
+  assert.ok(Math.abs(got.groups[0][5] - 12.706205) < 1e-5); // sd = √2, n = 2: half = t·√2/√2
+  assert.deepEqual(got.groups[1].slice(0, 5), [2, 2, 1, 1, 5]);
+  assert.ok(Number.isNaN(got.groups[1][5])); // one finite value: no interval
+});
+
 test('the page raised no script errors', () => {
   assert.deepEqual(session.pageErrors, []);
 });
