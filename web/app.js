@@ -14,6 +14,7 @@ import { RunList } from './js/run_list.js';
 import { CompareView } from './js/compare_view.js';
 import { ResearchPanel } from './js/research_panel.js';
 import { installSweepButtons } from './js/study_sweep_hook.js';
+import { baseFromForm } from './js/study_fields.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -507,7 +508,7 @@ async function init() {
   installSweepButtons($('scenario-form'), (pointer, value) => {
     const preset = $('preset-select').value;
     showTab('research');
-    research.sweepField(preset && preset !== BLANK ? { preset } : { scenario: form.instance.value() }, pointer, value);
+    research.sweepField(baseFromForm(preset && preset !== BLANK ? preset : '', state.presetScenario, form.instance.value()), pointer, value);
   });
   let lastListError = '';
   runList = new RunList($('run-list'), {

@@ -54,6 +54,8 @@ let batchId;
 
 test('a sweep started from "sweep this field": form and JSON both ways, 3 values x 2 seeds', async () => {
   await session.choosePreset('kanayama-circle');
+  // An edit in the run form travels with the sweep as an override of the preset.
+  await page.locator('#scenario-form [data-pointer="/controller/params/k2"]').fill('5');
   await page.locator(`#scenario-form .sweep-field-button[data-sweep-pointer="${K1}"]`).click();
   await page.locator('#research-panel').waitFor({ state: 'visible' });
   await page.locator(`#sf-form .sf-param[data-field="${K1}"]`).waitFor({ timeout: 10000 });
@@ -61,6 +63,7 @@ test('a sweep started from "sweep this field": form and JSON both ways, 3 values
   // Prefilled: k1 of kanayama-circle, 3 steps around its value 1, 2 seeds.
   let doc = await jsonOf('#batch-json');
   assert.equal(doc.base.preset, 'kanayama-circle');
+  assert.deepEqual(doc.base.overrides, { '/controller/params/k2': 5 });
   assert.deepEqual(doc.parameters.map((p) => [p.pointer, p.min, p.max, p.steps]), [[K1, 0.5, 2, 3]]);
   assert.deepEqual(doc.seeds, { first: 1, count: 2 });
 

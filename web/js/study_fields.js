@@ -43,6 +43,8 @@ export function numericFields(scenario, catalog) {
       if (typeof value === 'number') push({ pointer, label: `${label} ${name}`, value, ...common });
       else if (Array.isArray(value))
         value.forEach((v, i) => typeof v === 'number' && push({ pointer: `${pointer}/${i}`, label: `${label} ${name}[${i}]`, value: v, ...common }));
+      // A nested law (a cascade's outer and inner controller) has its own schema.
+      else if (value && typeof value === 'object' && typeof value.type === 'string') component(kind, value, pointer, `${label} ${name}`);
     }
     for (const spec of specs)
       if (numericKind(spec) && !(spec.name in params) && typeof spec.default === 'number')
@@ -73,4 +75,31 @@ export function defaultRange(field) {
   if (!(max > min)) max = min + 1;
   const round = (x) => +x.toPrecision(4);
   return { min: round(min), max: round(max) };
+}
+
+// Every scalar of a scenario by its pointer (array elements too: the form fills in catalog
+// defaults beside the preset's values, which compare equal element by element).
+function leaves(node, pointer, out) {
+  if (Array.isArray(node)) node.forEach((value, i) => leaves(value, `${pointer}/${i}`, out));
+  else if (node && typeof node === 'object') for (const [key, value] of Object.entries(node)) leaves(value, `${pointer}/${escapeToken(key)}`, out);
+  else out.set(pointer, node);
+  return out;
+}
+
+// The base of a sweep started from the run form: the preset plus the values the form changed
+// (as overrides, so the batch keeps the preset's name), or the form's whole scenario when its
+// structure differs from the preset's (another plant, reference or controller type, other
+// disturbances) or no preset is chosen.
+export function baseFromForm(preset, presetScenario, formScenario) {
+  if (!preset || !presetScenario) return { scenario: formScenario };
+  const type = (s, key) => s[key] && s[key].type;
+  const sameShape = ['plant', 'reference', 'controller'].every((k) => type(presetScenario, k) === type(formScenario, k))
+    && (presetScenario.disturbances || []).length === (formScenario.disturbances || []).length
+    && JSON.stringify((presetScenario.disturbances || []).map((d) => d.type)) === JSON.stringify((formScenario.disturbances || []).map((d) => d.type));
+  if (!sameShape) return { scenario: formScenario };
+  const before = leaves(presetScenario, '', new Map());
+  const overrides = {};
+  for (const [pointer, value] of leaves(formScenario, '', new Map()))
+    if (before.has(pointer) && JSON.stringify(before.get(pointer)) !== JSON.stringify(value) && !['/name', '/description'].includes(pointer)) overrides[pointer] = value;
+  return { preset, overrides };
 }

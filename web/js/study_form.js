@@ -449,13 +449,16 @@ export class StudyForm {
   }
 }
 
-// The document "sweep this field" opens: one field of the run form's preset (or, with no
-// preset, of its whole scenario: base {scenario}), 3 values around its current value, 2 seeds.
+// The document "sweep this field" opens: one field of the run form's scenario (base: the
+// preset with the form's changes as overrides, or the whole scenario: study_fields.js
+// baseFromForm), 3 values around its current value, 2 seeds.
 export function sweepDocument(base, pointer, value, field) {
   const range = defaultRange(field || { value });
+  const overrides = { ...(base.overrides || {}) };
+  delete overrides[pointer]; // the swept field's own value is the sweep's
   return {
     name: `sweep ${pointer.split('/').pop()}${base.preset ? ` (${base.preset})` : ''}`,
-    base: base.preset ? { preset: base.preset, overrides: {} } : { scenario: base.scenario },
+    base: base.preset ? { preset: base.preset, overrides } : { scenario: base.scenario },
     mode: 'grid',
     parameters: [{ pointer, ...range, steps: 3 }],
     seeds: { first: 1, count: 2 },
