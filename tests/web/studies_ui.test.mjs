@@ -170,6 +170,7 @@ test('a running sweep reopened after a reload shows its progress to the end', as
   const item = page.locator(`#batch-list li[data-id="${id}"]`);
   await item.waitFor({ timeout: 10000 });
   assert.equal(await item.getAttribute('data-status'), 'running');
+  await session.screenshot('studies-list-running.png');
   await item.click();
   const fractions = [];
   await until('the paced sweep to finish', async () => {
