@@ -1,14 +1,16 @@
 // bench_formation: how the distributed tube MPC (C2 formation-dmpc, paper 001) scales with the
-// group: presets/formation-five.json's controller and figure-eight reference, with groups of
-// R = 2, 5, 10, 16 unicycles (16: the most sim/group_plant.h takes) in a V (robots 1 and 2
-// behind-left and behind-right of the lead at 0.5 m, ψ = 5π/6 and 7π/6; robot k ≥ 3 behind robot
-// k − 2 the same way, so each wing is a chain),
-// each follower starting 0.1 m and 0.1 rad off its slot. Every group is run with the worker pool
-// (threads 2: the robots' problems solved in parallel) and without it (threads 0), 20 simulated
-// seconds each, kRepetitions times. Figures: wall time per simulated second (median over the
-// repetitions), the controller's solve time per tick (median, p99: all robots of one tick), solver
-// failures, and the exponent of wall time against R (least squares in log-log). Solves are
-// bit-for-bit the same with and without the pool (tests/controllers/formation_dmpc_test.cc).
+// group: presets/formation-v20.json (a V of 20 unicycles, each wing a chain, on a figure-eight
+// sized for it) cut to its first R = 2, 5, 10, 20 robots (a prefix of the V is a V: every robot's
+// leader comes before it). Every group is run with the worker pool (threads 2: the robots'
+// problems solved in parallel beside the simulation thread) and without it (threads 0: one robot
+// after the other), kDuration simulated seconds each, kRepetitions times. Figures: wall time per
+// simulated second (median over the repetitions), the controller's solve time per tick (median,
+// p99: all robots of one tick), solver failures (ticks where a robot's plan failed rmpc's check,
+// so the Kanayama law scaled into the input set drove it: which robot and its lowest solver
+// status, rmpc's SolverStatusCodes), and the exponent of wall time against R (least squares in
+// log-log). Then the same groups with paper 001's broadcast (broadcast command: a leader sends
+// the [v, ω] it applied) to show where those failures come from. Solves are bit-for-bit the same
+// for any thread count (tests/controllers/formation_dmpc_test.cc).
 // The last line of output is one JSON object.
 
 #include <algorithm>
@@ -32,7 +34,9 @@ namespace wmrlab {
 namespace {
 
 constexpr int kRepetitions = 3;
-constexpr double kDuration = 20.0;  // s simulated
+constexpr double kDuration = 40.0;  // s simulated
+constexpr double kDelta = 0.1;      // s, formation-v20's control interval
+constexpr int kGroupSizes[] = {2, 5, 10, 20};
 
 double Median(std::vector<double> values) {
   std::sort(values.begin(), values.end());
@@ -46,59 +50,78 @@ std::string Load() {
   return one + " " + five + " " + fifteen;
 }
 
-// formation-five with `robots` robots in the V described above.
-nlohmann::json GroupScenario(int robots, int threads) {
-  nlohmann::json scenario = PresetLibrary(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets").Load("formation-five");
+// formation-v20's first `robots` robots.
+nlohmann::json GroupScenario(int robots, int threads, const std::string& broadcast) {
+  nlohmann::json scenario = PresetLibrary(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets").Load("formation-v20");
   scenario["name"] = "formation-v" + std::to_string(robots);
   scenario["duration"] = kDuration;
   scenario["controller"]["params"]["threads"] = threads;
-  const double left = 5.0 * M_PI / 6.0, right = 7.0 * M_PI / 6.0, distance = 0.5;
-  std::vector<Eigen::Vector3d> slots = {Eigen::Vector3d(0.0, 0.0, M_PI / 4.0)};
-  nlohmann::json list = nlohmann::json::array();
-  list.push_back({{"plant", {{"type", "unicycle"}, {"params", {{"initial_pose", {0.0, 0.0, M_PI / 4.0}}}}}}});
-  for (int k = 1; k < robots; ++k) {
-    const int leader = k <= 2 ? 0 : k - 2;
-    const double bearing = k % 2 == 1 ? left : right;
-    const Eigen::Vector3d& p = slots[static_cast<std::size_t>(leader)];
-    const Eigen::Vector3d slot(p.x() + distance * std::cos(bearing + p.z()), p.y() + distance * std::sin(bearing + p.z()), p.z());
-    slots.push_back(slot);
-    list.push_back({{"plant",
-                     {{"type", "unicycle"},
-                      {"params", {{"initial_pose", {slot.x() - 0.1, slot.y(), slot.z() + 0.1}}}}}},
-                    {"leader", leader},
-                    {"distance", distance},
-                    {"bearing", bearing}});
-  }
-  scenario["plant"]["params"]["robots"] = list;
+  scenario["controller"]["params"]["broadcast"] = broadcast;
+  nlohmann::json& list = scenario["plant"]["params"]["robots"];
+  list.erase(list.begin() + robots, list.end());
   return scenario;
+}
+
+// " r7: 2 ticks, lowest status -1; ..." for the robots that fell back.
+std::string FallbackRobots(const nlohmann::json& outputs, int robots) {
+  std::string failing;
+  for (int k = 0; k < robots; ++k) {
+    const std::string suffix = "_r" + std::to_string(k);
+    const double fraction = outputs["solver_failed" + suffix]["mean"].get<double>();
+    if (fraction <= 0) continue;
+    char line[96];
+    std::snprintf(line, sizeof line, " r%d: %.0f ticks, lowest status %.0f;", k, fraction * kDuration / kDelta,
+                  outputs["solver_status" + suffix]["min"].get<double>());
+    failing += line;
+  }
+  return failing.empty() ? "" : " (fallback:" + failing + ")";
+}
+
+double LargestFormationError(const nlohmann::json& outputs, int robots) {
+  double worst = 0;
+  for (int k = 1; k < robots; ++k) worst = std::max(worst, outputs["formation_error_r" + std::to_string(k)]["max"].get<double>());
+  return worst;
+}
+
+// One group: the figures above, printed and returned as JSON.
+nlohmann::json MeasureGroup(int robots, int threads, const std::string& broadcast, int repetitions, double& per_second) {
+  std::vector<double> wall, median, p99;
+  nlohmann::json metrics;
+  for (int repetition = 0; repetition < repetitions; ++repetition) {
+    const RunOutcome outcome = PrepareRun(GroupScenario(robots, threads, broadcast)).simulation->Run({});
+    metrics = outcome.metrics;
+    wall.push_back(outcome.wall_seconds / kDuration);
+    median.push_back(metrics["solver"]["solve_us_median"].get<double>());
+    p99.push_back(metrics["solver"]["solve_us_p99"].get<double>());
+  }
+  per_second = Median(wall);
+  const nlohmann::json& solver = metrics["solver"];
+  const nlohmann::json& outputs = metrics["outputs"];
+  std::printf("broadcast %s, threads %d, %2d robots: wall %.2f ms per simulated second; solve per tick median %.1f us, "
+              "p99 %.1f us; solves %s, failures %s%s; largest formation error %.3f m, closest robots %.3f m\n",
+              broadcast.c_str(), threads, robots, 1e3 * per_second, Median(median), Median(p99),
+              solver["solves"].dump().c_str(), solver["failures"].dump().c_str(), FallbackRobots(outputs, robots).c_str(),
+              LargestFormationError(outputs, robots), outputs["min_distance"]["min"].get<double>());
+  return {{"wall_ms_per_simulated_s", 1e3 * per_second},
+          {"solve_median_us", Median(median)},
+          {"solve_p99_us", Median(p99)},
+          {"failures", solver["failures"]},
+          {"largest_formation_error_m", LargestFormationError(outputs, robots)}};
 }
 
 int Main() {
   nlohmann::json summary = {{"bench", "formation"},
+                            {"preset", "formation-v20"},
+                            {"simulated_s", kDuration},
                             {"machine_threads", std::thread::hardware_concurrency()},
                             {"load_before", Load()}};
   nlohmann::json rows = nlohmann::json::object();
   for (int threads : {2, 0}) {
     std::vector<double> log_r, log_t;
-    for (int robots : {2, 5, 10, 16}) {
-      std::vector<double> wall, median, p99;
-      nlohmann::json solver;
-      for (int repetition = 0; repetition < kRepetitions; ++repetition) {
-        const RunOutcome outcome = PrepareRun(GroupScenario(robots, threads)).simulation->Run({});
-        solver = outcome.metrics["solver"];
-        wall.push_back(outcome.wall_seconds / kDuration);
-        median.push_back(solver["solve_us_median"].get<double>());
-        p99.push_back(solver["solve_us_p99"].get<double>());
-      }
-      const double per_second = Median(wall);
-      std::printf("threads %d, %2d robots: wall %.2f ms per simulated second; solve per tick median %.1f us, p99 %.1f us; "
-                  "solves %s, failures %s\n",
-                  threads, robots, 1e3 * per_second, Median(median), Median(p99), solver["solves"].dump().c_str(),
-                  solver["failures"].dump().c_str());
-      rows["threads_" + std::to_string(threads)][std::to_string(robots)] = {{"wall_ms_per_simulated_s", 1e3 * per_second},
-                                                                            {"solve_median_us", Median(median)},
-                                                                            {"solve_p99_us", Median(p99)},
-                                                                            {"failures", solver["failures"]}};
+    for (int robots : kGroupSizes) {
+      double per_second = 0;
+      rows["threads_" + std::to_string(threads)][std::to_string(robots)] =
+          MeasureGroup(robots, threads, "reference", kRepetitions, per_second);
       log_r.push_back(std::log(robots));
       log_t.push_back(std::log(per_second));
     }
@@ -112,7 +135,14 @@ int Main() {
     std::printf("threads %d: wall time grows as R^%.2f\n", threads, num / den);
     rows["threads_" + std::to_string(threads)]["exponent"] = num / den;
   }
+  // Paper 001's broadcast on the same groups (once each, with the pool): where the failures are.
+  nlohmann::json paper = nlohmann::json::object();
+  for (int robots : kGroupSizes) {
+    double per_second = 0;
+    paper[std::to_string(robots)] = MeasureGroup(robots, 2, "command", 1, per_second);
+  }
   summary["groups"] = rows;
+  summary["broadcast_command"] = paper;
   summary["load_after"] = Load();
   std::printf("%s\n", summary.dump().c_str());
   return 0;

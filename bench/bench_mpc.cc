@@ -230,11 +230,16 @@ std::unique_ptr<BenchSolver> MakeSolver(const std::string& name, TubeMpcProblem&
 nlohmann::json PresetTimings() {
   nlohmann::json figures = nlohmann::json::object();
   const PresetLibrary library(std::filesystem::path(WMRLAB_SOURCE_DIR) / "presets");
-  for (const char* name : {"rmpc-kinematic", "rmpc-cascade", "formation-line", "formation-five"}) {
+  for (const char* name : {"rmpc-kinematic", "rmpc-cascade", "formation-line", "formation-five", "formation-v20"}) {
     std::vector<double> medians, p99s;
     nlohmann::json solver, last_metrics;
+    const nlohmann::json preset = library.Load(name);
+    // The solver the preset runs (a cascade's is its outer MPC's); absent = the schema's default.
+    const nlohmann::json& params = preset["controller"]["params"];
+    const nlohmann::json& mpc = params.contains("outer") ? params["outer"]["params"] : params;
+    const std::string solver_name = mpc.value("solver", std::string("gauss-newton-rti"));
     for (int repetition = 0; repetition < kLoopRepetitions; ++repetition) {
-      const std::unique_ptr<Simulation> simulation = PrepareRun(library.Load(name)).simulation;
+      const std::unique_ptr<Simulation> simulation = PrepareRun(preset).simulation;
       const RunOutcome outcome = simulation->Run({});
       solver = outcome.metrics["solver"];
       last_metrics = outcome.metrics;
@@ -242,10 +247,11 @@ nlohmann::json PresetTimings() {
       p99s.push_back(solver["solve_us_p99"].get<double>());
     }
     const double median = Percentile(medians, 0.5), p99 = Percentile(p99s, 0.5);
-    std::printf("preset %-15s solve (controller's solve_us, median of %d runs): median %.1f us, p99 %.1f us; "
+    std::printf("preset %-15s solver %s, solve (controller's solve_us, median of %d runs): median %.1f us, p99 %.1f us; "
                 "solves %s, failures %s\n",
-                name, kLoopRepetitions, median, p99, solver["solves"].dump().c_str(), solver["failures"].dump().c_str());
-    figures[name] = {{"median_us", median}, {"p99_us", p99}, {"failures", solver["failures"]}};
+                name, solver_name.c_str(), kLoopRepetitions, median, p99, solver["solves"].dump().c_str(),
+                solver["failures"].dump().c_str());
+    figures[name] = {{"solver", solver_name}, {"median_us", median}, {"p99_us", p99}, {"failures", solver["failures"]}};
     if (const char* dump = std::getenv("BENCH_MPC_METRICS")) {
       std::ofstream(std::string(dump) + "/" + name + ".json") << nlohmann::json(last_metrics).dump(1);
     }

@@ -1,8 +1,10 @@
 #include "controllers/cascade_controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
+#include "controllers/rmpc_controller.h"
 #include "sim/unicycle_plant.h"
 
 namespace wmrlab {
@@ -10,6 +12,9 @@ namespace wmrlab {
 namespace {
 
 constexpr const char* kRoles[] = {"outer", "inner"};
+// A tube ratio above 1 by more than this is outside U_tube (rmpc's constraint_tolerance default:
+// an active tube constraint sits at 1 up to rounding).
+constexpr double kTubeTolerance = 1e-6;
 
 // A part's construction problems carry pointers rooted at /controller (the part does not know it
 // is nested); move them under /controller/params/<role>.
@@ -122,6 +127,9 @@ CascadeController::CascadeController(const nlohmann::json& params, const Control
   inner_output_ = SizedOutput(*inner_);
   desired_ = Eigen::VectorXd::Zero(2);
   desired_rate_ = Eigen::VectorXd::Zero(2);
+  const PlantPorts ports = context.plant.ports();
+  if (std::find(ports.measured.begin(), ports.measured.end(), kVelocitySignal) != ports.measured.end())
+    tube_outer_ = dynamic_cast<const RmpcController*>(outer_.get());
   // The parts own their parameters; keep only the cascade's own here.
   params_.erase("outer");
   params_.erase("inner");
@@ -140,6 +148,13 @@ std::vector<ChannelSpec> CascadeController::diagnostic_channels() const {
   };
   append("outer.", *outer_);
   append("inner.", *inner_);
+  if (tube_outer_) {
+    channels.push_back({"command_tube_ratio", "1", "(|v_d|/a + |ω_d|/b) / λ_tube of the outer MPC's command (≤ 1: in U_tube)"});
+    channels.push_back({"actual_velocity_tube_ratio", "1",
+                        "(|v|/a + |ω|/b) / λ_tube of the robot's measured velocity (≤ 1: in U_tube)"});
+    channels.push_back({"command_time_outside_tube", "s", "time so far with command_tube_ratio > 1"});
+    channels.push_back({"actual_velocity_time_outside_tube", "s", "time so far with actual_velocity_tube_ratio > 1"});
+  }
   return channels;
 }
 
@@ -152,6 +167,9 @@ void CascadeController::Reset(const Observation& first, const ReferencePoint& re
   outer_ticks_ = 0;
   last_outer_time_ = first.t;
   outer_ran_ = false;
+  last_tick_time_ = first.t;
+  command_outside_s_ = 0.0;
+  actual_outside_s_ = 0.0;
 }
 
 void CascadeController::Compute(const ControllerInput& in, ControllerOutput& out) {
@@ -201,6 +219,20 @@ void CascadeController::Compute(const ControllerInput& in, ControllerOutput& out
   out.diagnostics[k++] = desired_rate_[1];
   for (Eigen::Index i = 0; i < outer_output_.diagnostics.size(); ++i) out.diagnostics[k++] = outer_output_.diagnostics[i];
   for (Eigen::Index i = 0; i < inner_output_.diagnostics.size(); ++i) out.diagnostics[k++] = inner_output_.diagnostics[i];
+  if (tube_outer_) {
+    const double size = tube_outer_->input_tube_size();
+    const double command = tube_outer_->InputTubeMeasure(desired_[0], desired_[1]) / size;
+    const Eigen::VectorXd& velocity = in.observation.velocity;
+    const double actual = velocity.size() >= 2 ? tube_outer_->InputTubeMeasure(velocity[0], velocity[1]) / size : 0.0;
+    const double interval = t - last_tick_time_;
+    if (command > 1.0 + kTubeTolerance) command_outside_s_ += interval;
+    if (actual > 1.0 + kTubeTolerance) actual_outside_s_ += interval;
+    last_tick_time_ = t;
+    out.diagnostics[k++] = command;
+    out.diagnostics[k++] = actual;
+    out.diagnostics[k++] = command_outside_s_;
+    out.diagnostics[k++] = actual_outside_s_;
+  }
 }
 
 nlohmann::json CascadeController::parameters() const {

@@ -26,7 +26,15 @@
 // Output: the inner command; the outer's SolverReport (present only on ticks where the outer ran,
 // so solve metrics count each solve once) and predicted_poses (held between outer ticks).
 // Diagnostics: v_d, omega_d, v_d_rate, omega_d_rate, then the outer's prefixed "outer.", then the
-// inner's prefixed "inner.".
+// inner's prefixed "inner.". When the outer is a tube MPC (rmpc) on a plant that measures its
+// velocity, four more at the end tell whether the tube of paper 000 holds for the command and for
+// the robot (issue 16: the command can stay in U_tube while the tracked velocity leaves it):
+//   command_tube_ratio                 (|v_d|/a + |ω_d|/b) / λ_tube   (≤ 1: inside U_tube)
+//   actual_velocity_tube_ratio         (|v|/a + |ω|/b) / λ_tube of the measured [v, ω]
+//   command_time_outside_tube          s the ratio above was > 1 + 1e-6 so far (cumulative)
+//   actual_velocity_time_outside_tube  s the same for the measured velocity
+// Each tick's ratio counts for the interval since the previous tick. Their run metrics (outputs)
+// are the studies' names: actual_velocity_tube_ratio.max and actual_velocity_time_outside_tube.final.
 
 #include <memory>
 #include <string>
@@ -39,6 +47,8 @@
 #include "sim/plant.h"
 
 namespace wmrlab {
+
+class RmpcController;
 
 class CascadeController final : public Controller {
  public:
@@ -81,6 +91,11 @@ class CascadeController final : public Controller {
   long long outer_ticks_ = 0;      // k of the next due outer tick
   double last_outer_time_ = 0.0;
   bool outer_ran_ = false;
+
+  // The tube metrics above: set when the outer is an rmpc and the plant measures [v, ω].
+  const RmpcController* tube_outer_ = nullptr;
+  double last_tick_time_ = 0.0;
+  double command_outside_s_ = 0.0, actual_outside_s_ = 0.0;
 };
 
 // `cascade` in the controller catalog (controllers/controller_catalog.cc).

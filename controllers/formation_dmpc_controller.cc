@@ -38,11 +38,16 @@ const ParameterSchema& FormationDmpcController::Schema() {
       Choice("slot_heading", "path", {"path", "leader"},
              "the follower's desired heading: path = the slot's direction of motion θ_i + β (equals θ_i on a "
              "straight line); leader = θ_i as paper 001 writes θ_ij (unreachable while the leader turns)"),
+      Choice("broadcast", "command", {"command", "reference"},
+             "the velocity u_i a leader broadcasts: command = the [v, ω] it applied over the last interval (paper 001); "
+             "reference = the motion it tracks itself this tick (the lead: [v_r, ω_r]; a follower: its slot's), which "
+             "keeps a leader's corrections out of its followers' predictions (long chains, bench_formation)"),
       Choice("terminal_constraint", "hard", {"hard", "soft", "none"},
              "terminal set Ω of eq. 8: hard constraint, softened by a penalised slack, or dropped"),
       Positive(Real("slack_weight", 1000.0, "s/m", "soft terminal set: cost per m/s of terminal-set excess")),
-      Choice("solver", "nlopt", {"nlopt", "gauss-newton-rti"},
-             "nlopt: SLSQP with exact gradients to convergence; gauss-newton-rti: rti_iterations Gauss-Newton steps"),
+      Choice("solver", "gauss-newton-rti", {"gauss-newton-rti", "nlopt"},
+             "gauss-newton-rti (default): rti_iterations Gauss-Newton SQP steps per tick, QP by a Riccati recursion; "
+             "nlopt: SLSQP with exact gradients to convergence"),
       Between(Integer("max_iterations", 100, "nlopt: most objective evaluations per solve"), 1, 100000),
       Positive(Real("tolerance", 1e-6, "", "relative stopping tolerance (nlopt ftol_rel and xtol_rel; RTI step)")),
       Between(Integer("rti_iterations", 1, "gauss-newton-rti: SQP steps per tick"), 1, 1000),
@@ -94,6 +99,7 @@ FormationDmpcController::FormationDmpcController(const nlohmann::json& params, c
       delta_(params.at("delta").get<double>()),
       look_ahead_(params.at("look_ahead").get<double>()),
       path_heading_(params.at("slot_heading").get<std::string>() == "path"),
+      broadcast_reference_(params.at("broadcast").get<std::string>() == "reference"),
       a_(params.at("a").get<double>()),
       b_(params.at("b").get<double>()) {
   // A group of unicycles (its needs, FormationDmpcEntry); the links are read from its parameters.
@@ -156,10 +162,13 @@ void FormationDmpcController::Compute(const ControllerInput& in, ControllerOutpu
       robot.error = TrackingError(robot.pose, in.reference.pose);
       robot.motion = {in.reference.v, 0.0, in.reference.omega};
     } else {
+      // The leader (index < k) has its motion of this tick already: broadcast "reference" reads it.
       const Robot& leader = robots_[static_cast<std::size_t>(robot.link.leader)];
       const Eigen::Vector3d leader_pose = in.observation.extra.segment<3>(3 * robot.link.leader);
       Eigen::Vector3d slot = FormationSlot(leader_pose, robot.link);
-      const double v_i = leader.broadcast_velocity.x(), omega_i = leader.broadcast_velocity.y();
+      const Eigen::Vector2d u_i =
+          broadcast_reference_ ? Eigen::Vector2d(leader.motion.v, leader.motion.omega) : leader.broadcast_velocity;
+      const double v_i = u_i.x(), omega_i = u_i.y();
       const double L = robot.link.distance, psi = robot.link.bearing;
       // The slot's velocity in the leader's frame.
       const double along = v_i - L * omega_i * std::sin(psi), across = L * omega_i * std::cos(psi);
@@ -222,8 +231,8 @@ ControllerCatalog::Entry FormationDmpcEntry() {
       "problem in parallel each δ, the lead on the reference, each follower on its slot (distance L, bearing psi) from "
       "its leader's broadcast pose and velocity; cost ‖e‖²_Q + ‖u_e‖²_P, Q = diag(q1, q2, q2), P = diag(p1, p2), "
       "terminal cost ½x² + ½y² + d k3/(2k2) θ², input set |v|/a + |ω|/b ≤ 1, terminal set k1|x| + k2|y| + k3|θ| ≤ "
-      "a(1 − λ_r). Each problem is rmpc's tube MPC (NLopt SLSQP or Gauss-Newton RTI) on the derived follower error "
-      "model. Command [v, ω] per robot; per-robot solve time and status as diagnostics.");
+      "a(1 − λ_r). Each problem is rmpc's tube MPC on the derived follower error model, by the Gauss-Newton RTI "
+      "with a Riccati QP (default) or NLopt SLSQP. Command [v, ω] per robot; per-robot solve time and status as diagnostics.");
 }
 
 }  // namespace wmrlab

@@ -58,8 +58,8 @@
 // outweighs the lateral error over a 1 s horizon and formation-line's follower creeps: 0.19 m
 // off its slot after 20 s; see presets/formation-line.json), a = 2 m/s, b = 2 rad/s, lambda_r = 0.12, k1 = 1.2, k2 = 0.8,
 // k3 = 1.2 [1/s], look_ahead d = 0 m (then the terminal heading weight d k3/(2 k2) is 0),
-// terminal_constraint hard | soft | none, solver nlopt (SLSQP) | gauss-newton-rti (the presets'
-// choice; its QP by the Riccati recursion of controllers/numerics/riccati_qp.h),
+// terminal_constraint hard | soft | none, solver gauss-newton-rti (the default and the presets'
+// choice; its QP by the Riccati recursion of controllers/numerics/riccati_qp.h) | nlopt (SLSQP),
 // max_iterations 100, tolerance 1e-6, threads 2 (worker threads beside the simulation thread;
 // 0 = solve one robot after the other; the result is identical either way). Tunable: q, p.
 
@@ -119,6 +119,7 @@ class FormationDmpcController final : public SchemaTunedController {
   double delta_ = 0.1;
   double look_ahead_ = 0.0;
   bool path_heading_ = true;
+  bool broadcast_reference_ = false;
   double a_ = 2.0, b_ = 2.0;
   std::vector<Robot> robots_;
   std::unique_ptr<WorkerPool> pool_;

@@ -85,8 +85,9 @@ const ParameterSchema& RmpcController::Schema() {
       Positive(Real("tolerance", 1e-6, "", "relative stopping tolerance on the cost and on the inputs (ftol_rel, xtol_rel)")),
       Positive(Real("constraint_tolerance", 1e-6, "",
                     "largest violation of the input tube and the hard terminal set accepted from a solve")),
-      Choice("solver", "nlopt", {"nlopt", "gauss-newton-rti"},
-             "nlopt: the algorithm above to convergence; gauss-newton-rti: rti_iterations Gauss-Newton SQP steps per tick"),
+      Choice("solver", "gauss-newton-rti", {"gauss-newton-rti", "nlopt"},
+             "gauss-newton-rti (default): rti_iterations Gauss-Newton SQP steps per tick, each QP by qp (1 = the "
+             "real-time iteration; more = SQP towards convergence); nlopt: the algorithm above to convergence"),
       Between(Integer("rti_iterations", 1, "gauss-newton-rti: SQP steps per tick (1 = real-time iteration)"), 1, 1000),
       Choice("qp", "riccati", {"riccati", "dense"},
              "gauss-newton-rti: the step's QP stage by stage (Riccati recursion, cost linear in N) or condensed "
@@ -278,8 +279,9 @@ ControllerCatalog::Entry RmpcEntry() {
       "rmpc", {.plants = {"unicycle", "velcmd"}, .commands = {kBodyVelocities}, .measures = {kPoseSignal}},
       "C1: robust tube MPC for the unicycle's tracking error (paper 000, Algorithm 1, eqs. 5-10): single shooting over "
       "N intervals of δ on the exact error map, cost of eq. 9 (or a tracking reading), input tube |v|/a + |ω|/b ≤ "
-      "λ_tube, terminal set k1|x_e| + k2|y_e| ≤ aλ_tube (hard, soft or none). NLopt SLSQP with exact gradients "
-      "(or MMA, CCSAQ, COBYLA), or a Gauss-Newton real-time iteration; warm start from the shifted plan; every "
+      "λ_tube, terminal set k1|x_e| + k2|y_e| ≤ aλ_tube (hard, soft or none). Solved by a Gauss-Newton real-time "
+      "iteration with a Riccati QP (default), the SQP to convergence (rti_iterations > 1), or NLopt SLSQP with exact "
+      "gradients (or MMA, CCSAQ, COBYLA); warm start from the shifted plan; every "
       "solution checked, the Kanayama law scaled into the tube as first guess and fallback. Command [v, ω].");
 }
 

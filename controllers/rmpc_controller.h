@@ -14,9 +14,10 @@
 //   3. apply u_0 for δ;  4. shift and repeat.
 // The reference's v_r, ω_r are those of the current ReferencePoint, held over the horizon.
 //
-// Solver "nlopt" (the parameter's default): NLopt's SLSQP (or MMA, CCSAQ, COBYLA) with exact
-// gradients (adjoint) and exact constraint Jacobians, to convergence or max_iterations objective
-// evaluations. Solver "gauss-newton-rti" (every shipped MPC preset's choice): a Gauss-Newton
+// Solver "nlopt": NLopt's SLSQP (or MMA, CCSAQ, COBYLA) with exact gradients (adjoint) and exact
+// constraint Jacobians, to convergence or max_iterations objective evaluations (kept for
+// comparison: its p99 is tens of times its median). Solver "gauss-newton-rti" (the parameter's
+// default since issue 17, and every shipped MPC preset's choice): a Gauss-Newton
 // real-time iteration (controllers/numerics/gauss_newton_rti.h): rti_iterations Gauss-Newton SQP
 // steps per tick (1: the real-time iteration; more: the SQP towards convergence), each one QP,
 // solved stage by stage by a Riccati recursion (qp "riccati", controllers/numerics/riccati_qp.h,
@@ -53,7 +54,7 @@
 //   (Kanayama heading gain), terminal_constraint "hard" | "soft" | "none", slack_weight ρ = 1000
 //   [s/m], algorithm "SLSQP" | "MMA" | "CCSAQ" | "COBYLA", max_iterations 100, tolerance 1e-6
 //   (NLopt ftol_rel and xtol_rel; RTI relative step), constraint_tolerance 1e-6, solver
-//   "nlopt" | "gauss-newton-rti", rti_iterations 1, qp "riccati" | "dense", warm_start true; for paper 001's followers
+//   "gauss-newton-rti" (default) | "nlopt", rti_iterations 1, qp "riccati" | "dense", warm_start true; for paper 001's followers
 //   (formation-dmpc) terminal_heading_gain k3 [m/(rad·s)] and terminal_bound [m/s] (terminal set
 //   k1|x_e,N| + k2|y_e,N| + k3|θ_e,N| ≤ bound; defaults 0 and 0 = paper 000's a λ_tube), and
 //   look_ahead d [m] (the error of the point d ahead of the axle; default 0).
@@ -109,6 +110,10 @@ class RmpcController final : public SchemaTunedController {
 
   // The plan applied at the last tick (z of tube_mpc_problem.h), for tests and benchmarks.
   const std::vector<double>& last_plan() const { return plan_; }
+  // The input tube U_tube = {|v|/a + |ω|/b ≤ λ_tube}: its measure of a velocity and its size, so
+  // that a cascade can tell whether the robot's actual velocity stays in it (CascadeController).
+  double InputTubeMeasure(double v, double omega) const { return problem_.InputTube(v, omega); }
+  double input_tube_size() const { return settings_.lambda_tube; }
 
  private:
   static double ObjectiveCallback(unsigned n, const double* z, double* gradient, void* data);

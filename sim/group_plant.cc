@@ -11,7 +11,9 @@ namespace wmrlab {
 
 namespace {
 
-constexpr int kMaxRobots = 16;
+// 32: bench_formation runs 20; the per-step minimum distance is O(R²) and every robot adds its own
+// channels and, under formation-dmpc, one MPC per tick, so the bound keeps a run's cost sensible.
+constexpr int kMaxRobots = 32;
 const char* const kMemberTypes[] = {"unicycle", "diffdrive"};
 
 std::string Prefix(int k) { return k == 0 ? "" : "r" + std::to_string(k) + "_"; }

@@ -267,9 +267,11 @@ TEST(FormationDmpc, PaperHeadingReadingLosesTheFormationInTurns) {
 // Runs `preset` for `duration` s with the solves in sequence (threads 0) and on `threads`
 // workers, and expects every recorded value but the solve times (wall clock) to be the same bit
 // for bit; `compared` counts the values compared.
-void ExpectParallelEqualsSequential(const std::string& preset, double duration, int threads, std::size_t& compared) {
+void ExpectParallelEqualsSequential(const std::string& preset, double duration, int threads, std::size_t& compared,
+                                    const nlohmann::json& controller_params = nlohmann::json::object()) {
   nlohmann::json scenario = LoadPreset(preset);
   scenario["duration"] = duration;
+  scenario["controller"]["params"].update(controller_params);
   scenario["controller"]["params"]["threads"] = 0;
   const RecordedRun sequential = RunScenario(scenario);
   scenario["controller"]["params"]["threads"] = threads;
@@ -294,10 +296,19 @@ TEST(FormationDmpc, ParallelSolveEqualsSequentialBitForBit) {
 }
 
 TEST(FormationDmpc, ParallelNloptSolvesEqualSequentialOnes) {
-  // formation-line solves with NLopt's SLSQP: one optimiser per robot, used from worker threads.
+  // formation-line with NLopt's SLSQP: one optimiser per robot, used from worker threads.
   std::size_t compared = 0;
-  ExpectParallelEqualsSequential("formation-line", 5.0, 1, compared);
+  ExpectParallelEqualsSequential("formation-line", 5.0, 1, compared, {{"solver", "nlopt"}});
   EXPECT_GT(compared, 0u);
+}
+
+TEST(FormationDmpc, TwentyRobotsGiveTheSameRunForAnyThreadCount) {
+  // formation-v20 (bench_formation's largest group): threads 1, 2 and 7 against 0, bit for bit.
+  for (int threads : {1, 2, 7}) {
+    std::size_t compared = 0;
+    ExpectParallelEqualsSequential("formation-v20", 3.0, threads, compared);
+    EXPECT_GT(compared, 20000u) << "threads " << threads;
+  }
 }
 
 TEST(FormationDmpc, TunesItsWeightsOnEveryRobot) {

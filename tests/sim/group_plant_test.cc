@@ -144,6 +144,21 @@ TEST(GroupPlant, RefusesCyclesUnknownKeysAndNestedGroups) {
   EXPECT_TRUE(HasIssueAt(ResolveIssues({{"robots", {Robot("unicycle", {0, 0, 0}), 3}}}), "/plant/params/robots/1"));
 }
 
+TEST(GroupPlant, TakesUpTo32RobotsAndNamesTheBoundBeyond) {
+  // A line of robots, each 0.5 m behind the previous one.
+  const auto line = [](int count) {
+    nlohmann::json robots = nlohmann::json::array({Robot("unicycle", {0, 0, 0})});
+    for (int k = 1; k < count; ++k) robots.push_back(Follower("unicycle", {-0.5 * k, 0, 0}, k - 1, 0.5, M_PI));
+    return nlohmann::json{{"robots", robots}};
+  };
+  EXPECT_TRUE(ResolveIssues(line(20)).empty()) << ResolveIssues(line(20)).Message();
+  EXPECT_TRUE(ResolveIssues(line(32)).empty()) << ResolveIssues(line(32)).Message();
+  const ValidationIssues too_many = ResolveIssues(line(33));
+  ASSERT_TRUE(HasIssueAt(too_many, "/plant/params/robots")) << too_many.Message();
+  EXPECT_NE(too_many.Message().find("between 2 and 32"), std::string::npos) << too_many.Message();
+  EXPECT_EQ(MakeGroup(line(32))->robot_count(), 32);
+}
+
 TEST(GroupPlant, LeaderDefaultsToThePreviousRobot) {
   nlohmann::json third = Robot("unicycle", {-2, 0, 0});
   auto group = MakeGroup({{"robots", {Robot("unicycle", {0, 0, 0}), Robot("unicycle", {-1, 0, 0}), third}}});
