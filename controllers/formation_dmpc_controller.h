@@ -7,7 +7,12 @@
 // at t_k and its velocity u_i = [v_i, ω_i], read as the command the leader applied over the last
 // interval (the leaders solve at the same instant, so this tick's command is not known yet;
 // before the first tick it is the reference's [v_r, ω_r]). The lead robot's "leader" is the
-// reference itself (its pose, v_r, ω_r; L = 0).
+// reference itself (its pose, v_r, ω_r; L = 0). Parameter broadcast "reference" replaces u_i by
+// the motion the leader tracks itself at t_k (the lead: [v_r, ω_r]; a follower: its slot's [speed,
+// ω_i] below): a leader's command carries its own corrections, and down a chain of followers at
+// slow speed each link amplifies them (bench_formation's 10- and 20-robot V: from 0.2 s plans that
+// miss the terminal set and infeasible QPs, each a Kanayama fallback; presets/formation-v20.json).
+// The leaders come before their followers in the robot list, so their motion of this tick is known.
 //
 // Error model (derived, not copied: paper 001's printed eq. 3 is garbled in its third row).
 // The slot p_d = p_i + L [cos(ψ + θ_i), sin(ψ + θ_i)] with heading θ_i; the follower's point
@@ -58,7 +63,7 @@
 // outweighs the lateral error over a 1 s horizon and formation-line's follower creeps: 0.19 m
 // off its slot after 20 s; see presets/formation-line.json), a = 2 m/s, b = 2 rad/s, lambda_r = 0.12, k1 = 1.2, k2 = 0.8,
 // k3 = 1.2 [1/s], look_ahead d = 0 m (then the terminal heading weight d k3/(2 k2) is 0),
-// terminal_constraint hard | soft | none, solver gauss-newton-rti (the default and the presets'
+// broadcast command (paper 001) | reference, terminal_constraint hard | soft | none, solver gauss-newton-rti (the default and the presets'
 // choice; its QP by the Riccati recursion of controllers/numerics/riccati_qp.h) | nlopt (SLSQP),
 // max_iterations 100, tolerance 1e-6, threads 2 (worker threads beside the simulation thread;
 // 0 = solve one robot after the other; the result is identical either way). Tunable: q, p.

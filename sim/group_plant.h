@@ -2,7 +2,7 @@
 // P5 `group`: several robots, one lead robot on the run's reference and followers that each keep
 // a distance L and a bearing ψ to their own leader (paper 001, section 2.1; docs/models.md P5).
 //
-// Robots: robot 0 is the lead; robot k ≥ 1 names its leader i < k (so the leaders form a chain or
+// Robots (2 to 32; more is a validation error naming the bound): robot 0 is the lead; robot k ≥ 1 names its leader i < k (so the leaders form a chain or
 // a tree and never a cycle), a distance L_k > 0 and a bearing ψ_k. Each robot is a `unicycle`
 // (P1) or a `diffdrive` (P2) with its own parameters. The follower's slot is its leader's pose
 // moved by L at the angle ψ + θ_i, with the leader's heading:

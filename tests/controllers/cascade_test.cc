@@ -238,6 +238,39 @@ TEST(Cascade, PresetRmpcCascadeRunsTheTubeMpcOverComputedTorque) {
   EXPECT_GE(run.layout.IndexOf("solve_us"), 0);
 }
 
+// Issue 16: the MPC's command stays in U_tube, the robot's actual velocity leaves it (the
+// cascade's tube diagnostics and their run metrics); a tube tightened for the inner loop's error
+// and a stiff inner loop keep it inside (the remedy presets/rmpc-cascade.json describes).
+TEST(Cascade, RmpcCascadeKeepsItsCommandInTheInputTubeButNotTheActualVelocity) {
+  if (!Controllers().Find("rmpc")) GTEST_SKIP() << "rmpc is not registered in this build";
+  const auto run = testing::RunPreset("rmpc-cascade");
+  ASSERT_EQ(run.outcome.status, RunStatus::kFinished) << run.outcome.message;
+  const json& outputs = run.outcome.metrics["outputs"];
+  // Measured: command ratio max 1.0000 (on the boundary during the turn), actual 1.250, 1.48 s outside.
+  EXPECT_LE(outputs["command_tube_ratio"]["max"].get<double>(), 1.0 + 1e-6);
+  EXPECT_EQ(outputs["command_time_outside_tube"]["final"].get<double>(), 0.0);
+  EXPECT_GT(outputs["actual_velocity_tube_ratio"]["max"].get<double>(), 1.1);
+  EXPECT_GT(outputs["actual_velocity_time_outside_tube"]["final"].get<double>(), 0.5);
+  // The time outside only grows, and the ratio is the outer's input_tube over λ_tube for the command.
+  EXPECT_EQ(outputs["actual_velocity_time_outside_tube"]["max"], outputs["actual_velocity_time_outside_tube"]["final"]);
+  EXPECT_NEAR(outputs["command_tube_ratio"]["max"].get<double>(),
+              outputs["outer.input_tube"]["max"].get<double>() / 0.6636, 1e-9);
+
+  const double paper_lambda = 0.6636, tightened = 0.655;
+  const auto remedy = testing::RunPreset(
+      "rmpc-cascade", {{"controller",
+                        {{"params",
+                          {{"desired_rate", "zero"},
+                           {"outer", {{"params", {{"lambda_tube", tightened}}}}},
+                           {"inner", {{"params", {{"kp", {100.0, 100.0}}, {"ki", {100.0, 100.0}}}}}}}}}}});
+  ASSERT_EQ(remedy.outcome.status, RunStatus::kFinished) << remedy.outcome.message;
+  const json& kept = remedy.outcome.metrics["outputs"];
+  // Measured: 0.9963 of the paper's tube at most; no solver failure; final error 5.9e-5 m.
+  EXPECT_LT(kept["actual_velocity_tube_ratio"]["max"].get<double>() * tightened / paper_lambda, 1.0);
+  EXPECT_EQ(remedy.outcome.metrics["solver"]["failures"], 0);
+  EXPECT_LT(std::hypot(remedy.Last("x_e"), remedy.Last("y_e")), 1e-3);
+}
+
 // The preset drives its outer MPC with the Gauss-Newton real-time iteration (12-25x faster than
 // NLopt's SLSQP here, see bench_sim); both solve the same problem, so the closed loops must agree.
 TEST(Cascade, PresetRmpcCascadeTracksAlikeWithTheRtiAndWithSlsqp) {

@@ -131,6 +131,9 @@ TEST(RmpcController, RegisteredWithItsSchema) {
   EXPECT_EQ(params["cost_reading"], "paper-eq9");
   EXPECT_EQ(params["lambda_tube"], 0.6636);
   EXPECT_EQ(params["algorithm"], "SLSQP");
+  // Issue 17: the fast path is the default; NLopt stays selectable.
+  EXPECT_EQ(params["solver"], "gauss-newton-rti");
+  EXPECT_EQ(params["qp"], "riccati");
 
   // Every problem reported at once, each with its pointer.
   entry->schema.Resolve({{"horizon", 0}, {"a", -1}, {"algorithm", "BFGS"}}, "/controller/params", issues);
@@ -296,6 +299,7 @@ void CompareConvergedSolvers(const nlohmann::json& common, int ticks, Check&& ch
   nlopt_params["warm_start"] = gauss_newton_params["warm_start"] = false;
   nlopt_params["tolerance"] = gauss_newton_params["tolerance"] = 1e-10;
   nlopt_params["max_iterations"] = 2000;
+  nlopt_params["solver"] = "nlopt";
   gauss_newton_params["solver"] = "gauss-newton-rti";
   gauss_newton_params["rti_iterations"] = 200;
   RmpcController nlopt_controller(ResolveParams(nlopt_params), context);
