@@ -7,7 +7,8 @@
 // simulated second (median over the repetitions), the controller's solve time per tick (median,
 // p99: all robots of one tick), solver failures (ticks where a robot's plan failed rmpc's check,
 // so the Kanayama law scaled into the input set drove it: which robot and its lowest solver
-// status, rmpc's SolverStatusCodes), and the exponent of wall time against R (least squares in
+// status, rmpc's SolverStatusCodes), the process's CPU time over wall time (above 1: the pool
+// really ran robots at the same time), and the exponent of wall time against R (least squares in
 // log-log). Then the same groups with paper 001's broadcast (broadcast command: a leader sends
 // the [v, ω] it applied) to show where those failures come from. Solves are bit-for-bit the same
 // for any thread count (tests/controllers/formation_dmpc_test.cc).
@@ -22,6 +23,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include <nlohmann/json.hpp>
 
@@ -77,6 +80,15 @@ std::string FallbackRobots(const nlohmann::json& outputs, int robots) {
   return failing.empty() ? "" : " (fallback:" + failing + ")";
 }
 
+// CPU seconds of the whole process so far (every thread): CPU over wall above 1 shows the pool
+// really solving in parallel, whatever the machine's load does to the wall time.
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
 double LargestFormationError(const nlohmann::json& outputs, int robots) {
   double worst = 0;
   for (int k = 1; k < robots; ++k) worst = std::max(worst, outputs["formation_error_r" + std::to_string(k)]["max"].get<double>());
@@ -85,10 +97,13 @@ double LargestFormationError(const nlohmann::json& outputs, int robots) {
 
 // One group: the figures above, printed and returned as JSON.
 nlohmann::json MeasureGroup(int robots, int threads, const std::string& broadcast, int repetitions, double& per_second) {
-  std::vector<double> wall, median, p99;
+  std::vector<double> wall, median, p99, cpu_over_wall;
   nlohmann::json metrics;
   for (int repetition = 0; repetition < repetitions; ++repetition) {
-    const RunOutcome outcome = PrepareRun(GroupScenario(robots, threads, broadcast)).simulation->Run({});
+    const auto simulation = PrepareRun(GroupScenario(robots, threads, broadcast)).simulation;
+    const double cpu_start = ProcessCpuSeconds();
+    const RunOutcome outcome = simulation->Run({});
+    cpu_over_wall.push_back((ProcessCpuSeconds() - cpu_start) / outcome.wall_seconds);
     metrics = outcome.metrics;
     wall.push_back(outcome.wall_seconds / kDuration);
     median.push_back(metrics["solver"]["solve_us_median"].get<double>());
@@ -98,13 +113,14 @@ nlohmann::json MeasureGroup(int robots, int threads, const std::string& broadcas
   const nlohmann::json& solver = metrics["solver"];
   const nlohmann::json& outputs = metrics["outputs"];
   std::printf("broadcast %s, threads %d, %2d robots: wall %.2f ms per simulated second; solve per tick median %.1f us, "
-              "p99 %.1f us; solves %s, failures %s%s; largest formation error %.3f m, closest robots %.3f m\n",
-              broadcast.c_str(), threads, robots, 1e3 * per_second, Median(median), Median(p99),
+              "p99 %.1f us; CPU/wall %.2f; solves %s, failures %s%s; largest formation error %.3f m, closest robots %.3f m\n",
+              broadcast.c_str(), threads, robots, 1e3 * per_second, Median(median), Median(p99), Median(cpu_over_wall),
               solver["solves"].dump().c_str(), solver["failures"].dump().c_str(), FallbackRobots(outputs, robots).c_str(),
               LargestFormationError(outputs, robots), outputs["min_distance"]["min"].get<double>());
   return {{"wall_ms_per_simulated_s", 1e3 * per_second},
           {"solve_median_us", Median(median)},
           {"solve_p99_us", Median(p99)},
+          {"cpu_over_wall", Median(cpu_over_wall)},
           {"failures", solver["failures"]},
           {"largest_formation_error_m", LargestFormationError(outputs, robots)}};
 }
