@@ -307,7 +307,7 @@ TEST(FormationDmpc, TwentyRobotsGiveTheSameRunForAnyThreadCount) {
   for (int threads : {1, 2, 7}) {
     std::size_t compared = 0;
     ExpectParallelEqualsSequential("formation-v20", 3.0, threads, compared);
-    EXPECT_GT(compared, 20000u) << "threads " << threads;
+    EXPECT_GT(compared, 6000u) << "threads " << threads;  // 31 rows of about 214 channels
   }
 }
 
