@@ -8,7 +8,9 @@
 //            alternative, measured here with the same SQLite settings (WAL, synchronous=NORMAL).
 //
 // Read: a 100 000-sample series of 3 channels (t, x, y), repeated; median and p99 in ms. Also
-// the whole GET /api/runs/{id}/series handler for it (store read + JSON text), without sockets.
+// the whole GET /api/runs/{id}/series handler for it (store read + JSON text), without sockets:
+// joined into one body (as a test or the CLI calls it) and streamed (as the HTTP session pulls
+// its pieces, server/transport/streamed_body.h); and the f64 form.
 // Ends with one JSON line of the figures.
 //
 // Usage: bench_store [samples_for_ingest (default 500000)] [channels (default 31)] [--ingest-only]
@@ -32,6 +34,7 @@
 #include "server/storage/sqlite_handle.h"
 #include "server/storage/store.h"
 #include "server/storage/store_writer.h"
+#include "server/transport/streamed_body.h"
 
 namespace {
 
@@ -86,11 +89,10 @@ double last_ingest_cpu_seconds = 0;
 // Chunked layout through the real writer path, from the first sample to the last commit (the
 // Flush after the finish). Returns samples/s.
 double IngestChunked(wmrlab::Store& store, std::size_t samples, std::size_t channels, std::int64_t& run_id) {
-  // Queue large enough for the whole run: this measures how fast the writer stores, not how
-  // much a too-fast producer loses (with the default 64 MiB bound it would drop the excess).
-  wmrlab::StoreWriterOptions options;
-  options.capacity_values = samples * channels + 1;
-  wmrlab::StoreWriter writer(store, options);
+  // The writer as the server makes it (default options): its queue is bounded, and the producer
+  // waits when it is full (a stored run keeps every sample), so the producer's pace is the
+  // store's and its buffers are the writer's recycled ones.
+  wmrlab::StoreWriter writer(store);
   run_id = store.CreateRun({"bench", std::nullopt, "bench", nlohmann::json::object(), "bench"});
   wmrlab::StoreSink sink(writer, run_id, /*batch_samples=*/1000);
   std::vector<double> values(channels);
@@ -196,7 +198,8 @@ int main(int argc, char** argv) {
     for (int repeat = 0; repeat < 3; ++repeat) {
       wmrlab::Store store((dir / ("ingest" + std::to_string(repeat) + ".db")).string());
       std::int64_t run = 0;
-      std::printf("chunked ingest: %.0f samples/s\n", IngestChunked(store, ingest_samples, channels, run));
+      const double r = IngestChunked(store, ingest_samples, channels, run);
+      std::printf("chunked ingest: %.0f samples/s, %.2f CPU s\n", r, last_ingest_cpu_seconds);
     }
     std::error_code ignored;
     std::filesystem::remove_all(dir, ignored);
@@ -243,6 +246,29 @@ int main(int argc, char** argv) {
     std::printf("series handler, JSON response (100k samples, t/x/y, %zu bytes): median %.2f ms, p99 %.2f ms "
                 "(CPU median %.2f ms)\n",
                 body_bytes, handler.median_ms, handler.p99_ms, handler.cpu_median_ms);
+    // The same answer as the HTTP session takes it: the handler inside a StreamedBodyScope hands
+    // over a producer, whose pieces (one chunk each on the wire) are pulled here without a socket.
+    std::size_t streamed_bytes = 0, streamed_pieces = 0;
+    const auto streamed = TimeReads(kRepeats, kSeriesSamples, [&] {
+      wmrlab::StreamedBodyScope scope;
+      const wmrlab::Response head = wmrlab::HandleGetSeries(
+          context, wmrlab::RouteRequest{request, "", {{"id", std::to_string(series_run)}}, {{"channels", "x,y"}}});
+      const auto producer = scope.TakeProducer();
+      if (!producer || head.result() != wmrlab::http::status::ok) return std::size_t{0};
+      streamed_bytes = streamed_pieces = 0;
+      while (auto piece = producer->Next()) {
+        streamed_bytes += piece->size();
+        ++streamed_pieces;
+      }
+      return kSeriesSamples;
+    });
+    if (streamed_bytes != body_bytes) {
+      std::fprintf(stderr, "bench_store: streamed %zu bytes, whole body %zu\n", streamed_bytes, body_bytes);
+      return 1;
+    }
+    std::printf("series handler, JSON streamed (100k samples, t/x/y, %zu pieces): median %.2f ms, p99 %.2f ms "
+                "(CPU median %.2f ms)\n",
+                streamed_pieces, streamed.median_ms, streamed.p99_ms, streamed.cpu_median_ms);
     std::size_t binary_bytes = 0;
     const auto binary = TimeReads(kRepeats, kSeriesSamples, [&] {
       const wmrlab::Response response = wmrlab::HandleGetSeries(
@@ -257,6 +283,7 @@ int main(int argc, char** argv) {
                       {"ingest_samples_per_cpu_s", std::round(static_cast<double>(ingest_samples) / ingest_cpu)},
                       {"series_handler_json_ms", {{"median", handler.median_ms}, {"p99", handler.p99_ms}, {"cpu_median", handler.cpu_median_ms}}},
                       {"series_handler_json_bytes", body_bytes},
+                      {"series_json_streamed_ms", {{"median", streamed.median_ms}, {"p99", streamed.p99_ms}, {"cpu_median", streamed.cpu_median_ms}}},
                       {"series_handler_f64_ms", {{"median", binary.median_ms}, {"p99", binary.p99_ms}, {"cpu_median", binary.cpu_median_ms}}},
                       {"series_handler_f64_bytes", binary_bytes},
                       {"series_read_ms", {{"median", read.median_ms}, {"p99", read.p99_ms}}},

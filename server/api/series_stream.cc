@@ -11,6 +11,7 @@
 #include <span>
 
 #include "server/api/api_routes.h"
+#include "server/common/json_number.h"
 #include "server/common/json_output.h"
 #include "server/common/json_response.h"
 
@@ -99,8 +100,8 @@ class ColumnsProducer {
       if (!groups_.done(plan_.chunks)) {
         values_.clear();
         store_.ReadSeriesChunks(run_id_, plan_.channel_indices[order_[k_]], groups_.Next(plan_.chunks), values_);
-        // Sized once (a number is at most 25 characters with its comma), not grown by doubling.
-        piece.reserve(piece.size() + values_.size() * (text_ ? 25 : sizeof(double)));
+        // Sized once for the worst case (AppendJsonNumberText writes in place), not grown by doubling.
+        piece.reserve(piece.size() + values_.size() * (text_ ? kMaxJsonNumberChars + 1 : sizeof(double)));
         if (text_) AppendJsonNumberList(piece, values_, first_value_);
         else AppendRawDoubles(piece, values_);
         held_ = values_.capacity() * sizeof(double);

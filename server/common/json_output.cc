@@ -1,12 +1,51 @@
 #include "server/common/json_output.h"
 
+#include <charconv>
 #include <cmath>
+#include <cstring>
+
+#include "server/common/json_number.h"
 
 namespace wmrlab {
 
 std::string_view NonFiniteText(double value) {
   if (std::isnan(value)) return "NaN";
   return value > 0 ? "Infinity" : "-Infinity";
+}
+
+char* WriteJsonNumber(char* out, double value) {
+  if (!std::isfinite(value)) {
+    const std::string_view text = NonFiniteText(value);
+    *out++ = '"';
+    std::memcpy(out, text.data(), text.size());
+    out += text.size();
+    *out++ = '"';
+    return out;
+  }
+  if (value == 0 && std::signbit(value)) {
+    std::memcpy(out, "-0.0", 4);
+    return out + 4;
+  }
+  return std::to_chars(out, out + kMaxJsonNumberChars, value).ptr;
+}
+
+void AppendJsonNumberText(std::string& out, std::span<const double> values, bool& first) {
+  if (values.empty()) return;
+  const std::size_t start = out.size();
+  out.resize(start + values.size() * (kMaxJsonNumberChars + 1));
+  char* const begin = out.data() + start;
+  char* cursor = begin;
+  std::size_t i = 0;
+  if (first) {
+    cursor = WriteJsonNumber(cursor, values[0]);
+    first = false;
+    i = 1;
+  }
+  for (; i < values.size(); ++i) {
+    *cursor++ = ',';
+    cursor = WriteJsonNumber(cursor, values[i]);
+  }
+  out.resize(start + static_cast<std::size_t>(cursor - begin));
 }
 
 bool HasNonFinite(const nlohmann::json& value) {

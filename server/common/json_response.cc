@@ -1,8 +1,8 @@
 #include "server/common/json_response.h"
 
-#include <charconv>
 #include <cmath>
 
+#include "server/common/json_number.h"
 #include "server/common/json_output.h"
 #include "sim/issue_json.h"
 
@@ -81,30 +81,11 @@ ApiError::ApiError(http::status status, std::string code, std::string message, s
 std::string SafeDump(const json& value) { return DumpJson(value); }
 
 void AppendJsonNumberList(std::string& out, std::span<const double> values, bool& first) {
-  char buffer[32];
-  for (const double v : values) {
-    if (!first) out += ',';
-    first = false;
-    if (!std::isfinite(v)) {
-      out += '"';
-      out += NonFiniteText(v);
-      out += '"';
-      continue;
-    }
-    // Shortest representation that reads back to the same double (what JSON.parse needs),
-    // except −0: to_chars writes "-0", which nlohmann-json and Python's json read as the
-    // integer 0 and so as +0; "-0.0" reads back as −0 everywhere.
-    if (v == 0 && std::signbit(v)) {
-      out += "-0.0";
-      continue;
-    }
-    const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
-    out.append(buffer, result.ptr);
-  }
+  AppendJsonNumberText(out, values, first);
 }
 
 void AppendJsonNumbers(std::string& out, std::span<const double> values) {
-  out.reserve(out.size() + values.size() * 12 + 2);
+  out.reserve(out.size() + values.size() * (kMaxJsonNumberChars + 1) + 2);
   out += '[';
   bool first = true;
   AppendJsonNumberList(out, values, first);

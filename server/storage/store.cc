@@ -87,6 +87,24 @@ bool IsStorageFullError(const std::exception& error) {
   return code == SQLITE_FULL || code == SQLITE_IOERR || code == SQLITE_CANTOPEN;
 }
 
+namespace {
+
+// The page size of a store created now (store.h's kStorePageBytes, SQLite's default 4 KiB, is
+// what stores made before this used). 16 KiB: a full chunk row (1000 doubles, 8 KB) stays on
+// its leaf page, two to a page, instead of spilling into an overflow page as with 4 KiB, and
+// every page write, WAL frame and checkpoint copy moves 4x the bytes per system call. Measured
+// with bench/bench_store (500k samples x 31 channels, CPU s of ingest, all threads): 4 KiB 0.80,
+// 16 KiB 0.46, 32 KiB 0.38 (an earlier measurement: 8 KiB 0.85 where 4 KiB took 1.03). Not 32 KiB: rows of a short run
+// (a 600-sample chunk is 4.8 KB) pack 3 to a 16 KiB page either way, and what a delete on a full
+// disk writes to the WAL grows with the page size while the store's reserve stays 512 KiB
+// (tests/server/storage/storage_full_test.cc and tests/reliability/disk_full_test.py pass with it).
+constexpr int kNewStorePageBytes = 16384;
+
+// How much of the store file a read connection maps (address space, not memory).
+constexpr std::int64_t kReaderMmapBytes = std::int64_t{1} << 30;
+
+}  // namespace
+
 std::int64_t UnixMillisNow() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
       .count();
@@ -96,12 +114,7 @@ Store::Store(const std::string& path) : path_(path) {
   writer_ = std::make_unique<Database>(path, /*create=*/true);
   writer_->SetBusyTimeout(kStoreBusyTimeoutMs);
   // Only a new (empty) file takes it; an existing store keeps the page size it was made with.
-  // 4 KiB pages, measured against larger ones (bench/bench_store, 600k samples of 31 channels;
-  // bench/bench_batch, 10 Hz runs of 600 samples): 8 KiB pages took 0.85 CPU s instead of 1.03
-  // but each 4.8 KB chunk row of a short run then fills a page of its own (336 instead of about
-  // 180 kB a run: SQLite packs a row's overflow into full pages); 32 KiB pages took 0.51 CPU s
-  // but a delete on a full disk then needs more WAL than the store's 512 KiB reserve holds.
-  writer_->Execute("PRAGMA page_size = " + std::to_string(kStorePageBytes));
+  writer_->Execute("PRAGMA page_size = " + std::to_string(kNewStorePageBytes));
   // WAL: readers see the last commit while the writer appends; one fsync per checkpoint rather
   // than per transaction with synchronous=NORMAL (durable across process crashes; a power cut
   // may lose the last transactions, never corrupt the file).
@@ -137,6 +150,12 @@ Store::ReadLease Store::AcquireReader() {
   auto db = std::make_unique<Database>(path_, /*create=*/false);
   ConfigureConnection(*db);
   db->Execute("PRAGMA query_only=ON");
+  // Pages read straight from a mapping of the file instead of copied by pread into the
+  // connection's cache (2 MiB, smaller than one long series): a chunk row on one page is then
+  // handed out without a copy. Only the file is mapped (the WAL is read as before), and the
+  // file never shrinks under a reader (the store does not VACUUM). Reads only: SQLite writes by
+  // pwrite whatever this says.
+  db->QueryInteger("PRAGMA mmap_size = " + std::to_string(kReaderMmapBytes));
   return ReadLease(*this, std::move(db));
 }
 
