@@ -199,7 +199,10 @@ int main(int argc, char** argv) {
       wmrlab::Store store((dir / ("ingest" + std::to_string(repeat) + ".db")).string());
       std::int64_t run = 0;
       const double r = IngestChunked(store, ingest_samples, channels, run);
-      std::printf("chunked ingest: %.0f samples/s, %.2f CPU s\n", r, last_ingest_cpu_seconds);
+      std::error_code no_wal;
+      const auto wal = std::filesystem::file_size(store.path() + "-wal", no_wal);
+      std::printf("chunked ingest: %.0f samples/s, %.2f CPU s (WAL %.1f MB after)\n", r, last_ingest_cpu_seconds,
+                  no_wal ? 0.0 : static_cast<double>(wal) / 1e6);
     }
     std::error_code ignored;
     std::filesystem::remove_all(dir, ignored);
