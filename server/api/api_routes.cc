@@ -12,6 +12,7 @@
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
 #include "server/common/json_response.h"
+#include "sim/channel_spec.h"
 #include "sim/validation.h"
 
 namespace wmrlab {
@@ -47,6 +48,7 @@ json RunToJson(const RunRecord& run, bool detail) {
     out["scenario"] = run.scenario;
     out["channels"] = run.channels;
     out["channel_units"] = run.channel_units;
+    out["channel_meta"] = ChannelMetaJson(run.channels, run.channel_units, run.scenario);  // charts8: units, codes
     out["metrics"] = run.metrics;
     out["event_count"] = run.event_count;
     out["manifest"] = run.manifest;
@@ -132,6 +134,21 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request) {
       [&context, id] { return RunResponse(context, id); });
 }
 
+namespace {
+
+// The unit of each of `channels` from the run's channel table ("" unknown, as for runs stored
+// before units were).
+std::vector<std::string> UnitsOfSeries(Store& store, std::int64_t id, const std::vector<std::string>& channels) {
+  std::vector<std::string> units(channels.size());
+  if (auto run = store.GetRun(id))
+    for (std::size_t c = 0; c < channels.size(); ++c)
+      for (std::size_t i = 0; i < run->channels.size() && i < run->channel_units.size(); ++i)
+        if (run->channels[i] == channels[c]) units[c] = run->channel_units[i];
+  return units;
+}
+
+}  // namespace
+
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request) {
   const std::int64_t id = RunId(request);
   const std::string format = request.Query("format").value_or("json");
@@ -142,6 +159,7 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
   if (auto channels = request.Query("channels")) query.channels = SplitList(*channels, "channels");
   if (auto max_points = OptionalInteger(request, "max_points", 2, static_cast<std::int64_t>(kMaxSeriesPoints)))
     query.max_points = static_cast<std::size_t>(*max_points);
+  const bool with_units = OptionalInteger(request, "units", 0, 1).value_or(0) == 1;  // charts8: units row
   query.t_from = OptionalFinite(request, "from");
   query.t_to = OptionalFinite(request, "to");
   if (query.t_from && query.t_to && *query.t_from > *query.t_to)
@@ -156,9 +174,10 @@ Response HandleGetSeries(const ApiContext& context, const RouteRequest& request)
   try {
     std::optional<SeriesPlan> plan = store.PlanSeries(id, query);
     if (!plan) throw RunNotFoundError(id);
+    const std::vector<std::string> units = with_units ? UnitsOfSeries(store, id, plan->channels) : std::vector<std::string>{};
     if (!query.max_points || plan->window_samples <= *query.max_points)
-      return StreamedSeriesResponse(store, id, std::move(*plan), series_format);
-    return SeriesResponse(id, DownsampleSeries(store, id, *plan, *query.max_points), series_format);
+      return StreamedSeriesResponse(store, id, std::move(*plan), series_format, kStreamPieceValues, units);
+    return SeriesResponse(id, DownsampleSeries(store, id, *plan, *query.max_points), series_format, units);
   } catch (const UnknownChannelError& e) {
     std::string available;
     for (const auto& name : e.available()) available += (available.empty() ? "" : ", ") + name;
@@ -286,7 +305,8 @@ const std::vector<RouteSpec>& RouteSpecs() {
        {Text("channels", "channel names, comma-separated (default: all)"),
         Integer("max_points", 2, static_cast<std::int64_t>(kMaxSeriesPoints), "downsample (min/max) to at most this many rows"),
         {"from", Type::kNumber, "window start, simulated s"}, {"to", Type::kNumber, "window end, simulated s"},
-        Choice("format", {"json", "csv", "f64"}, "json", "json, csv or f64 (raw little-endian doubles)")},
+        Choice("format", {"json", "csv", "f64"}, "json", "json, csv or f64 (raw little-endian doubles)"),
+        Integer("units", 0, 1, "1: add the channels' units (CSV: a second header row; JSON: \"units\"; f64: X-Wmrlab-Units)")},
        "", {200, 400}, "Series", {"text/csv", "application/octet-stream"}},
       {verb::get, "/api/runs/{id}/events", &HandleListEvents, false, "the run's events (parameter changes, ...)",
        {Text("kind", "only events of this kind (params_changed, ...)"), Limit(100000, 1000), Offset()}, "", {200, 400},

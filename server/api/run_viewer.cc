@@ -4,7 +4,8 @@
 // downsampled history), live sample and event frames, a final status frame, then the close.
 // A finished run's viewer gets hello with the stored series min/max-downsampled to
 // kHistoryRows points per channel, then the status frame. Client messages: set_params (live
-// tuning, answered by ack or error) and set_rate; anything else gets an error frame naming the
+// tuning, answered by ack carrying the simulated time t the change took effect at, or error)
+// and set_rate; anything else gets an error frame naming the
 // field, and the connection stays open.
 //
 // Limits: a live run takes at most context.max_viewers_per_run viewers (the upgrade beyond is
@@ -166,11 +167,24 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
       known({"type", "request_id", "params"});
       if (!message.contains("params") || !message["params"].is_object() || message["params"].empty())
         throw ApiError(http::status::bad_request, "invalid_type", "params must be a non-empty object", "/params");
-      const auto outcome = context.runs ? context.runs->ChangeParameters(id, message["params"]) : RunManager::ChangeOutcome{};
+      // The ack waits for the control tick that applies the change, so that it can say when
+      // (t, simulated s; "applied at t = ..." in the tuning panel). It is sent from the run's
+      // worker, which only queues the frame; a run that ends first answers run_not_active.
+      std::weak_ptr<WebSocketSession> weak = session;
+      auto on_applied = [weak, request_id, params = message["params"]](double t) {
+        auto viewer = weak.lock();
+        if (!viewer) return;
+        if (std::isfinite(t))
+          viewer->Send(SafeDump(json{{"type", "ack"}, {"request_id", request_id}, {"params", params}, {"t", t}}));
+        else
+          viewer->Send(ErrorFrame(request_id, ApiError(http::status::conflict, "run_not_active",
+                                                       "the run ended before the change took effect", "/params")));
+      };
+      const auto outcome =
+          context.runs ? context.runs->ChangeParameters(id, message["params"], on_applied) : RunManager::ChangeOutcome{};
       switch (outcome.result) {
         case RunManager::ChangeResult::kAccepted:
-          session->Send(SafeDump(json{{"type", "ack"}, {"request_id", request_id}, {"params", message["params"]}}));
-          return;
+          return;  // acked by on_applied
         case RunManager::ChangeResult::kRejected:
           session->Send(SafeDump(json{{"type", "error"},
                                       {"request_id", request_id},

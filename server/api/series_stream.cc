@@ -161,15 +161,15 @@ class ColumnsBody final : public PeakCounting {
 // CSV: rows, so every channel of a few chunks at a time.
 class CsvBody final : public PeakCounting {
  public:
-  CsvBody(Store& store, std::int64_t run_id, SeriesPlan plan, std::size_t piece_values)
-      : store_(store), run_id_(run_id), plan_(std::move(plan)),
+  CsvBody(Store& store, std::int64_t run_id, SeriesPlan plan, std::size_t piece_values, std::string units_row)
+      : store_(store), run_id_(run_id), plan_(std::move(plan)), units_row_(std::move(units_row)),
         groups_(piece_values / std::max<std::size_t>(plan_.channels.size(), 1)),
         columns_(plan_.channels.size()) {}
 
   std::optional<std::string> Next() override {
     std::string piece;
     if (!header_sent_) {
-      piece = ChannelList(plan_.channels) + '\n';
+      piece = ChannelList(plan_.channels) + '\n' + units_row_;
       header_sent_ = true;
     }
     if (groups_.done(plan_.chunks)) {
@@ -193,6 +193,7 @@ class CsvBody final : public PeakCounting {
   Store& store_;
   std::int64_t run_id_;
   SeriesPlan plan_;
+  std::string units_row_;  // "s,m,m\n" or empty
   ChunkGroups groups_;
   std::vector<std::vector<double>> columns_;
   bool header_sent_ = false;
@@ -254,9 +255,13 @@ class ExportBody final : public PeakCounting {
   int event_offset_ = 0;
 };
 
+// The CSV units row (after the names) when units were asked for, else "".
+std::string UnitsRow(const std::vector<std::string>& units) { return units.empty() ? "" : ChannelList(units) + '\n'; }
+
 std::string JsonSeriesPrefix(std::int64_t run_id, const std::vector<std::string>& channels, std::int64_t total,
-                             std::size_t window, bool downsampled) {
+                             std::size_t window, bool downsampled, const std::vector<std::string>& units) {
   return "{\"run_id\":" + std::to_string(run_id) + ",\"channels\":" + SafeDump(channels) +
+         (units.empty() ? "" : ",\"units\":" + SafeDump(units)) +
          ",\"total_samples\":" + std::to_string(total) + ",\"window_samples\":" + std::to_string(window) +
          ",\"downsampled\":" + (downsampled ? "true" : "false") + ",\"downsampling\":" +
          (downsampled ? "\"minmax\"" : "\"none\"") + ",\"values\":{";
@@ -280,14 +285,15 @@ Response Float64Head(const std::vector<std::string>& channels, std::size_t rows,
 
 }  // namespace
 
-Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat format) {
+Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat format,
+                        const std::vector<std::string>& units) {
   const std::size_t rows = series.columns.empty() ? 0 : series.columns.front().size();
   Response response;
   std::string body;
   switch (format) {
     case SeriesFormat::kCsv:
       response = CsvHead();
-      body = ChannelList(series.channels) + '\n';
+      body = ChannelList(series.channels) + '\n' + UnitsRow(units);
       body.reserve(body.size() + rows * series.channels.size() * 12);
       AppendCsvRows(body, series.columns);
       break;
@@ -295,6 +301,7 @@ Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat 
       // Raw little-endian doubles, channel after channel: every value comes back bit for bit,
       // NaN and infinities included, and no number is formatted (most of a large JSON answer's cost).
       response = Float64Head(series.channels, rows, series.total_samples, series.downsampled);
+      if (!units.empty()) response.set("X-Wmrlab-Units", ChannelList(units));
       body.reserve(rows * series.columns.size() * sizeof(double));
       for (const auto& column : series.columns) AppendRawDoubles(body, column);
       break;
@@ -302,7 +309,8 @@ Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat 
       // Written directly rather than through a json DOM: to_chars into one string is several
       // times faster than building nodes.
       response = JsonTextResponse(http::status::ok, {});
-      body = JsonSeriesPrefix(run_id, series.channels, series.total_samples, series.window_samples, series.downsampled);
+      body = JsonSeriesPrefix(run_id, series.channels, series.total_samples, series.window_samples, series.downsampled,
+                              units);
       for (std::size_t c = 0; c < series.channels.size(); ++c) {
         if (c) body += ',';
         body += SafeDump(json(series.channels[c]));
@@ -376,18 +384,20 @@ Series DownsampleSeries(Store& store, std::int64_t run_id, const SeriesPlan& pla
 }
 
 Response StreamedSeriesResponse(Store& store, std::int64_t run_id, SeriesPlan plan, SeriesFormat format,
-                                std::size_t piece_values) {
+                                std::size_t piece_values, const std::vector<std::string>& units) {
   if (format == SeriesFormat::kCsv)
-    return StreamOrBuffer(CsvHead(), std::make_shared<CsvBody>(store, run_id, std::move(plan), piece_values));
+    return StreamOrBuffer(CsvHead(),
+                          std::make_shared<CsvBody>(store, run_id, std::move(plan), piece_values, UnitsRow(units)));
   std::vector<std::size_t> order(plan.channels.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   if (format == SeriesFormat::kFloat64) {
     Response head = Float64Head(plan.channels, plan.window_samples, plan.total_samples, false);
+    if (!units.empty()) head.set("X-Wmrlab-Units", ChannelList(units));
     return StreamOrBuffer(std::move(head),
                           std::make_shared<ColumnsBody>(ColumnsProducer(store, run_id, std::move(plan), std::move(order),
                                                                         /*text=*/false, "", nullptr, "", piece_values)));
   }
-  std::string prefix = JsonSeriesPrefix(run_id, plan.channels, plan.total_samples, plan.window_samples, false);
+  std::string prefix = JsonSeriesPrefix(run_id, plan.channels, plan.total_samples, plan.window_samples, false, units);
   auto open = [names = plan.channels](std::size_t k) {
     return std::string(k ? "," : "") + SafeDump(json(names[k])) + ":[";
   };

@@ -27,7 +27,10 @@ enum class SeriesFormat { kJson, kCsv, kFloat64 };
 
 // The whole response for a series already read (a downsampled one): the format's body and
 // headers, Content-Length set.
-Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat format);
+// `units` (one per series channel, in its order; GET .../series?units=1) adds the units: a
+// second CSV header row, a "units" array in JSON, an X-Wmrlab-Units header for f64.
+Response SeriesResponse(std::int64_t run_id, const Series& series, SeriesFormat format,
+                        const std::vector<std::string>& units = {});
 
 // The window of `plan` min/max-downsampled to `max_points` rows exactly as Store::GetSeries
 // downsamples, read a few chunks at a time: what is held is the reduced columns (max_points
@@ -38,7 +41,8 @@ Series DownsampleSeries(Store& store, std::int64_t run_id, const SeriesPlan& pla
 // The response for `plan`'s window, not downsampled: its headers, and its body streamed (or
 // joined, see StreamOrBuffer). `piece_values` is for tests.
 Response StreamedSeriesResponse(Store& store, std::int64_t run_id, SeriesPlan plan, SeriesFormat format,
-                                std::size_t piece_values = kStreamPieceValues);
+                                std::size_t piece_values = kStreamPieceValues,
+                                const std::vector<std::string>& units = {});
 
 // The export document of `run` {"events": [...], "run": {...}, "series": {"channels": [...],
 // "values": {name: [...]}}} over `plan` (every channel, the whole run), streamed.

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "server/common/json_response.h"
+#include "sim/channel_spec.h"
 
 namespace wmrlab {
 namespace {
@@ -39,8 +40,12 @@ void RunBroadcaster::OnStart(const ChannelLayout& layout) {
 
 void RunBroadcaster::Greet(Viewer& viewer) {
   if (viewer.greeted) return;
+  // The run JSON the viewer joined with carries the scenario, whose solver names the codes.
+  json meta = ChannelMetaJson(layout_.names, layout_.units,
+                              viewer.run.is_object() ? viewer.run.value("scenario", json()) : json());
   json hello = {{"type", "hello"}, {"run", std::move(viewer.run)}, {"channels", layout_.names},
                 {"channel_units", layout_.units},
+                {"channel_meta", std::move(meta)},
                 {"history", HistoryJson()}, {"live", !finished_}};
   viewer.handle.send(std::make_shared<const std::string>(SafeDump(hello)));
   viewer.greeted = true;

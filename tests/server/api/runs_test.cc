@@ -5,6 +5,7 @@
 #include <sqlite3.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <functional>
 #include <thread>
@@ -201,8 +202,13 @@ TEST_F(RunsServerTest, LiveTuningOverWebSocketAndPatchIsRecordedAsEvents) {
   });
   ASSERT_EQ(followed.status["status"], "finished");
   int acks = 0, errors = 0, events = 0;
+  double ack_t = std::nan(""), applied_t = std::nan("");
   for (const json& frame : followed.others) {
     if (frame["type"] == "ack") ++acks;
+    // The set_params ack waits for the tick that applied the change and says when.
+    if (frame["type"] == "ack" && frame["request_id"] == "a") ack_t = frame.at("t").get<double>();
+    if (frame["type"] == "event" && frame["kind"] == "params_changed" && frame["data"]["params"].contains("k1"))
+      applied_t = frame["t"].get<double>();
     if (frame["type"] == "error") {
       ++errors;
       EXPECT_EQ(frame["request_id"], "b");
@@ -211,6 +217,8 @@ TEST_F(RunsServerTest, LiveTuningOverWebSocketAndPatchIsRecordedAsEvents) {
     if (frame["type"] == "event" && frame["kind"] == "params_changed") ++events;
   }
   EXPECT_EQ(acks, 2);  // set_params a, set_rate
+  EXPECT_GT(ack_t, 0.0);
+  EXPECT_EQ(ack_t, applied_t);
   EXPECT_EQ(errors, 1);
   EXPECT_EQ(events, 2);
 
