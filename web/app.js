@@ -318,7 +318,7 @@ async function replayStored(id, { afterStatus = false } = {}) {
     setRunHeader(run, [runView.summary(run.metrics), series.downsampled ? `${series.window_samples || ''} samples shown as min/max` : ''].filter(Boolean).join(' · '));
     const hello = (Array.isArray(run.events) ? run.events : []).find((e) => e && e.kind === 'controller_hello');
     if (hello) tuning.declare(id, hello.data);
-    tuning.load(controllerOf(run), false, id);
+    tuning.load(controllerOf(run), false, id, run.events); // charts8: the gains in force at the end
     if (!hello) awaitDeclaration(id, run);
     runList.setActive(id);
   } catch (error) {

@@ -4,9 +4,15 @@
 // declared charts, then every other recorded channel grouped by quantity with a picker), the
 // event log and, for a stored run, a time scrubber with play/pause. Live frames (hello history,
 // samples) and a stored series fill the same arrays, so both go through the same drawing code.
+// Every axis is labelled from the server's channel units (channel_meta / channel_units); the
+// charts share two cursors (click: A, shift-click: B, with Δt and Δy per chart), the events'
+// marks on the time axis, and hovering or clicking a chart shows the top view at that time.
 
 import { TopView } from './canvas_view.js';
 import { TimeChart } from './charts.js';
+import { chartToolbar, cursorReadout, downloadCanvas } from './chart_tools.js';
+import { EVENT_MARKS, nearestIndex } from './chart_marks.js';
+import { installThemeToggle } from './chart_theme.js';
 import { element } from './param_form.js';
 import { formatNumber, formatSeconds, plottable } from './format.js';
 import { chartId, groupChannels, sharedUnit, SHOWN_ELSEWHERE, unitsByName, withUnit } from './channel_groups.js';
@@ -18,31 +24,53 @@ const DEFAULT_GROUPS = 6;
 
 const KEPT = ['t', 'x', 'y', 'theta', 'x_ref', 'y_ref', 'theta_ref', 'x_e', 'y_e', 'theta_e', 'u0', 'u1', 'solve_us'];
 const MAX_TRAIL = 200000;
+const MAX_MARKS = 500; // event marks drawn on the time axis (a chattering solver may fail at every tick)
+const INPUT = /^u\d+$/;
 
-// Units of the inputs by plant (docs/models.md, "Plants"): the unicycle takes [v, ω]; the diffdrive wheel
-// torques, or voltages when it models its motors.
-function inputSpec(scenario) {
-  const plant = (scenario && scenario.plant) || {};
-  if (plant.type === 'diffdrive') {
-    const motors = plant.params && plant.params.motors;
-    const unit = motors ? 'V' : 'N·m';
-    const name = motors ? 'voltage' : 'τ';
-    return {
-      series: [
-        { label: `u0 = ${name} right [${unit}]`, scale: 'left' },
-        { label: `u1 = ${name} left [${unit}]`, scale: 'left' },
-      ],
-      left: { label: `${motors ? 'wheel voltage' : 'wheel torque'} [${unit}]` },
-    };
-  }
-  return {
-    series: [
-      { label: 'u0 = v [m/s]', scale: 'left' },
-      { label: 'u1 = ω [rad/s]', scale: 'right' },
-    ],
-    left: { label: 'v [m/s]', color: '#9467bd' },
-    right: { label: 'ω [rad/s]', color: '#ff7f0e' },
+// What an axis unit is a quantity of, for an axis title when several channels share it.
+const QUANTITY_OF_UNIT = { 'N·m': 'torque', V: 'voltage', N: 'force', 'm/s': 'velocity', 'rad/s': 'angular velocity', m: 'position', rad: 'angle' };
+
+// Series of `channels` with their labels, on the left and right y axes by unit: the first unit
+// on the left, the second on the right, a third or more on the left too with every unit in the
+// left title. Each axis title carries its unit (from the server's channel table).
+export function seriesByUnit(channels, labels, units, title) {
+  const order = [];
+  for (const c of channels) if (!order.includes(units[c] || '')) order.push(units[c] || '');
+  const right = order.length === 2 ? order[1] : null;
+  const series = channels.map((c, i) => ({ channel: c, label: withUnit(labels[i], units[c]), scale: right !== null && (units[c] || '') === right ? 'right' : 'left' }));
+  const axisTitle = (unitList) => {
+    const names = channels.filter((c) => unitList.includes(units[c] || '')).map((c) => labels[channels.indexOf(c)]);
+    const base = title || (unitList.length === 1 && QUANTITY_OF_UNIT[unitList[0]] && names.length > 2 ? QUANTITY_OF_UNIT[unitList[0]] : names.join(', '));
+    const known = unitList.filter(Boolean);
+    return known.length ? `${base} [${known.join(' | ')}]` : base;
   };
+  const spec = { series, left: { label: axisTitle(right === null ? order : [order[0]]) } };
+  if (right !== null) spec.right = { label: axisTitle([right]) };
+  return spec;
+}
+
+// The control inputs (u0, u1, ...) with the units the plant declares for them; the names from a
+// scene hook's inputLabels(scenario) when one knows them (the manipulator's τ_R, τ_L, τ_1, τ_2),
+// else the common ones for [m/s, rad/s] (v, ω), else u0, u1, ...
+function inputSpec(scenario, channels, units, scenes) {
+  const inputs = channels.filter((c) => INPUT.test(c)).sort((a, b) => Number(a.slice(1)) - Number(b.slice(1)));
+  let names = null;
+  for (const scene of scenes) {
+    if (typeof scene.inputLabels !== 'function') continue;
+    try {
+      names = scene.inputLabels(scenario, inputs) || names;
+    } catch (error) {
+      console.warn(`scene ${scene.name}: ${error.message}`);
+    }
+  }
+  const plant = (scenario && scenario.plant) || {};
+  if (!names && units.u0 === 'm/s' && units.u1 === 'rad/s') names = ['v', 'ω'];
+  if (!names && plant.type === 'diffdrive') names = units.u0 === 'V' ? ['voltage right', 'voltage left'] : ['τ right', 'τ left'];
+  const short = inputs.map((c, i) => (names && names[i]) || c);
+  const spec = seriesByUnit(inputs, inputs.map((c, i) => (short[i] === c ? c : `${c} = ${short[i]}`)), units, null);
+  // Axis titles name the quantity, not "u0 = v": v [m/s], ω [rad/s], torque [N·m].
+  const titled = seriesByUnit(inputs, short, units, null);
+  return { ...spec, left: titled.left, right: titled.right };
 }
 
 export class RunView {
@@ -62,9 +90,57 @@ export class RunView {
       this.showIndex(Number(this.el.scrubber.value));
     });
     this.el.play.addEventListener('click', () => (this.playing ? this.pause() : this.play()));
+    // PNG of the top view, beside its fit button.
+    const png = element('button', { type: 'button', class: 'small-button', id: 'top-view-png', title: 'save the top view as a PNG image', text: 'PNG' });
+    png.addEventListener('click', () => downloadCanvas(this.el.canvas, `run-${(this.run && this.run.id) || 'view'}-top-view`));
+    this.el.fit.after(png);
+    // The light/dark toggle lives in the top bar; the charts follow it (web/js/chart_theme.js).
+    installThemeToggle(document.querySelector('.topbar'));
     this.charts = [];
     this.panels = [];
     this.clear();
+  }
+
+  // Cursor A (click) or B (shift-click) at time t, on every chart; the top view goes there.
+  pick(t, event) {
+    if (event && (event.shiftKey || event.altKey)) this.cursors[1] = t;
+    else this.cursors[0] = t;
+    this.showCursors();
+    const i = nearestIndex(this.data.t, t);
+    if (i < 0) return;
+    if (!this.el.replay.hidden) {
+      this.pause();
+      this.el.scrubber.value = String(i);
+      this.showIndex(i);
+    } else {
+      this.updateScene(i);
+    }
+  }
+
+  clearCursors() {
+    this.cursors = [null, null];
+    this.showCursors();
+  }
+
+  showCursors() {
+    const [a, b] = this.cursors;
+    for (const entry of this.boxes) {
+      entry.chart.setCursors(a, b);
+      const text = cursorReadout(entry.chart, a, b);
+      entry.readout.textContent = text;
+      entry.readout.title = text;
+    }
+    this.el.charts.dataset.cursors = [a, b].filter(Number.isFinite).length.toString();
+  }
+
+  // The top view at the time under the pointer (not while playing); back to the scrubber's
+  // time (or the live end) when the pointer leaves.
+  hover(t) {
+    if (this.playing) return;
+    const i = t === null ? null : nearestIndex(this.data.t, t);
+    if (i === null || i < 0) this.updateScene(this.replayIndex === null ? undefined : this.replayIndex);
+    else this.updateScene(i);
+    this.el.canvas.dataset.shownTime = i === null || i < 0 ? '' : String(this.data.t[i]);
   }
 
   clear() {
@@ -75,6 +151,9 @@ export class RunView {
     this.view.clear();
     for (const chart of this.charts) chart.destroy();
     this.charts = [];
+    this.boxes = []; // {chart, readout, node}
+    this.cursors = [null, null];
+    this.marks = [];
     this.extraCharts = []; // {chart, channels}
     for (const panel of this.panels || []) panel.destroy();
     this.panels = [];
@@ -98,12 +177,31 @@ export class RunView {
     this.units = units || {};
     this.index = Object.fromEntries(channels.map((name, i) => [name, i]));
     this.el.charts.replaceChildren();
+    this.meta = (run && run.channel_meta && typeof run.channel_meta === 'object') ? run.channel_meta : {};
+    for (const [name, entry] of Object.entries(this.meta)) if (!this.units[name] && entry && entry.unit) this.units[name] = entry.unit;
     const box = (id, title) => {
-      const node = element('div', { class: 'chart' }, [element('div', { class: 'chart-title', text: title })]);
+      const node = element('div', { class: 'chart' }, [element('div', { class: 'chart-head' }, [element('span', { class: 'chart-title', text: title })])]);
       const body = element('div', { class: 'chart-body', id }); // TimeChart publishes data-points here
       node.append(body);
       this.el.charts.append(node);
       return body;
+    };
+    // A chart in a box made by box(): cursors, hover and marks wired, toolbar and readout added.
+    this.chartIn = (body, title, spec) => {
+      const chart = new TimeChart(body, {
+        ...spec,
+        series: spec.series.map((s) => (s.channel && this.codesOf(s.channel) ? { ...s, codes: this.codesOf(s.channel) } : s)),
+        group: 'run',
+        onPick: (t, event) => this.pick(t, event),
+        onHover: (t) => this.hover(t),
+      });
+      const head = body.parentElement.querySelector('.chart-head');
+      const readout = element('span', { class: 'chart-readout mono' });
+      readout.addEventListener('click', () => this.clearCursors());
+      head.append(readout, chartToolbar(chart, title));
+      this.boxes.push({ chart, readout, node: body.parentElement });
+      chart.setEvents(this.marks);
+      return chart;
     };
     const has = (name) => name in this.index;
     this.hasReference = has('x_ref') && has('y_ref');
@@ -111,37 +209,40 @@ export class RunView {
     this.inputChart = null;
     this.solveChart = null;
     if (has('x_e') || has('y_e') || has('theta_e')) {
-      this.errorChart = new TimeChart(box('chart-errors', 'Tracking errors (robot frame)'), {
+      const u = (name, fallback) => this.units[name] || fallback;
+      this.errorChart = this.chartIn(box('chart-errors', 'Tracking errors (robot frame)'), 'Tracking errors (robot frame)', {
         series: [
-          { label: 'x_e [m]', scale: 'left', color: '#1f77b4' },
-          { label: 'y_e [m]', scale: 'left', color: '#d62728' },
-          { label: 'θ_e [rad]', scale: 'right', color: '#2ca02c', dash: [5, 3] },
+          { label: withUnit('x_e', u('x_e', 'm')), scale: 'left', color: '#1f77b4' },
+          { label: withUnit('y_e', u('y_e', 'm')), scale: 'left', color: '#d62728' },
+          { label: withUnit('θ_e', u('theta_e', 'rad')), scale: 'right', color: '#2ca02c', dash: [5, 3] },
         ],
-        left: { label: 'x_e, y_e [m]' },
-        right: { label: 'θ_e [rad]', color: '#2ca02c' },
-        group: 'run',
+        left: { label: withUnit('x_e, y_e', u('x_e', 'm')) },
+        right: { label: withUnit('θ_e', u('theta_e', 'rad')), color: '#2ca02c' },
       });
       this.charts.push(this.errorChart);
     }
-    if (has('u0') || has('u1')) {
-      const spec = inputSpec(run && run.scenario);
-      this.inputChart = new TimeChart(box('chart-inputs', 'Control inputs'), {
+    for (const name of channels) if (!(name in this.data)) this.data[name] = [];
+    this.scenes = scenesFor(run && run.scenario, channels);
+    this.inputChannels = channels.filter((c) => INPUT.test(c));
+    if (this.inputChannels.length) {
+      const spec = inputSpec(run && run.scenario, channels, this.units, this.scenes);
+      this.inputChannels = spec.series.map((s) => s.channel);
+      this.inputChart = this.chartIn(box('chart-inputs', 'Control inputs'), 'Control inputs', {
         ...spec,
-        series: spec.series.map((s, i) => ({ ...s, color: ['#9467bd', '#ff7f0e'][i] })),
-        group: 'run',
+        series: spec.series.map((s, i) => ({ ...s, color: ['#9467bd', '#ff7f0e', '#8c564b', '#e377c2', '#17becf', '#bcbd22'][i % 6] })),
       });
       this.charts.push(this.inputChart);
     }
     if (has('solve_us')) {
-      this.solveChart = new TimeChart(box('chart-solve', 'MPC solve time'), {
-        series: [{ label: 'solve time [µs]', scale: 'left', color: '#17becf' }],
-        left: { label: 'solve time [µs]' },
-        group: 'run',
+      // Log by default: the first solve (cold start, often 100× the others) would flatten the rest.
+      const unit = this.units.solve_us || 'µs';
+      this.solveChart = this.chartIn(box('chart-solve', 'MPC solve time'), 'MPC solve time', {
+        series: [{ label: withUnit('solve time', unit), scale: 'left', color: '#17becf' }],
+        left: { label: withUnit('solve time', unit) },
+        log: true,
       });
       this.charts.push(this.solveChart);
     }
-    for (const name of channels) if (!(name in this.data)) this.data[name] = [];
-    this.scenes = scenesFor(run && run.scenario, channels);
     this.addExtraCharts(run, channels, box);
     for (const scene of this.scenes) {
       if (!scene.panel || !this.el.panels) continue;
@@ -173,7 +274,7 @@ export class RunView {
         console.warn(`scene ${scene.name}: ${error.message}`);
       }
     }
-    const claimed = new Set(SHOWN_ELSEWHERE);
+    const claimed = new Set([...SHOWN_ELSEWHERE, ...(this.inputChannels || [])]);
     for (const spec of declared) for (const s of spec.series) claimed.add(s.channel);
     const groups = groupChannels(channels, claimed);
     const make = (key, title, spec, visible) => {
@@ -181,19 +282,21 @@ export class RunView {
       const node = body.parentElement;
       node.dataset.group = key;
       node.hidden = !visible;
-      const chart = new TimeChart(body, { ...spec, group: 'run' });
+      const chart = this.chartIn(body, title, spec);
       const entry = { key, title, chart, node, channels: spec.series.map((s) => s.channel) };
       this.extraCharts.push(entry);
       this.charts.push(chart);
       return entry;
     };
     for (const spec of declared) make(spec.key, spec.title, spec, true);
-    groups.forEach((group, i) =>
-      make(group.key, group.title, {
-        series: group.channels.map((c) => ({ channel: c, label: withUnit(c, this.units[c]), scale: 'left' })),
-        left: { label: withUnit(group.key.startsWith('*_') ? group.title : group.key, sharedUnit(group.channels, this.units)) },
-      }, i < DEFAULT_GROUPS),
-    );
+    groups.forEach((group, i) => {
+      const shared = sharedUnit(group.channels, this.units);
+      const title = group.key.startsWith('*_') ? group.title : group.key;
+      const spec = shared || group.channels.length === 1
+        ? { series: group.channels.map((c) => ({ channel: c, label: withUnit(c, this.units[c]), scale: 'left' })), left: { label: withUnit(title, shared || this.units[group.channels[0]]) } }
+        : seriesByUnit(group.channels, group.channels, this.units, null);
+      make(group.key, group.title, spec, i < DEFAULT_GROUPS);
+    });
     if (!groups.length) return;
     // The picker: one toggle per group, above the extra charts.
     const picker = element('div', { class: 'channel-picker', id: 'channel-picker' }, [element('span', { class: 'muted small', text: 'channels:' })]);
@@ -222,7 +325,7 @@ export class RunView {
     this.samples = n;
     this.lastT = n ? t[n - 1] : NaN;
     if (this.errorChart) this.errorChart.setData(t, [this.data.x_e, this.data.y_e, this.data.theta_e]);
-    if (this.inputChart) this.inputChart.setData(t, [this.data.u0, this.data.u1]);
+    if (this.inputChart) this.inputChart.setData(t, this.inputChannels.map((c) => this.data[c]));
     if (this.solveChart) this.solveChart.setData(t, [this.data.solve_us]);
     for (const extra of this.extraCharts) extra.chart.setData(t, extra.channels.map((c) => this.data[c]));
     this.updateScene();
@@ -246,7 +349,7 @@ export class RunView {
     }
     this.samples += 1;
     if (this.errorChart) this.errorChart.append(t, [value('x_e'), value('y_e'), value('theta_e')]);
-    if (this.inputChart) this.inputChart.append(t, [value('u0'), value('u1')]);
+    if (this.inputChart) this.inputChart.append(t, this.inputChannels.map(value));
     if (this.solveChart) this.solveChart.append(t, [value('solve_us')]);
     for (const extra of this.extraCharts) extra.chart.append(t, extra.channels.map(value));
     if ('horizon' in frame) this.view.setHorizon(Array.isArray(frame.horizon) ? frame.horizon.filter((p) => Array.isArray(p) && p.length >= 2) : null);
@@ -287,8 +390,19 @@ export class RunView {
     this.el.time.textContent = i >= 0 && Number.isFinite(d.t[i]) ? `t = ${formatSeconds(d.t[i])}` : '';
   }
 
+  // The meanings of an enumerated channel's codes (channel_meta.values, .flagged), or null.
+  codesOf(channel) {
+    const entry = this.meta && this.meta[channel];
+    return entry && entry.values && typeof entry.values === 'object' && Object.keys(entry.values).length ? { values: entry.values, flagged: Array.isArray(entry.flagged) ? entry.flagged : [] } : null;
+  }
+
   addEvent(frame) {
     this.eventCount += 1;
+    if (EVENT_MARKS[frame.kind] && Number.isFinite(frame.t) && this.marks.length < MAX_MARKS) {
+      this.marks.push({ t: frame.t, kind: frame.kind });
+      for (const entry of this.boxes) entry.chart.setEvents(this.marks);
+      this.el.charts.dataset.marks = String(this.marks.length);
+    }
     const data = frame.data && typeof frame.data === 'object' ? frame.data : {};
     const summary = frame.kind === 'params_changed' ? JSON.stringify(data.params || data) : JSON.stringify(data);
     const item = element('li', { class: `event event-${frame.kind}` }, [

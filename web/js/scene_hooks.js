@@ -10,6 +10,8 @@
 //                                 (TopView's path and robot shapes, see canvas_view.js);
 //   panel                      -> {create(container, scenario), update(data, n), destroy()}
 //                                 an extra view of its own beside the top view (e.g. a side view).
+//   inputLabels(scenario, inputs) -> ['τ_R', ...] names of the inputs u0, u1, ... for the
+//                                 "Control inputs" chart (their units come from the channel table).
 // A hook: {name, applies(scenario, channels) -> bool, charts?, scene?, panel?}.
 
 const hooks = [];

@@ -1,8 +1,11 @@
 // Live tuning: a slider (and an exact number box) for each tunable parameter (schema
 // "tunable": true) of the running controller; a cascade shows its outer and inner law. A
-// change is sent on release as {"type": "set_params"} through the run's socket (a cascade's
-// changes nest under "outer"/"inner"), and the row shows the server's ack or its error with
-// the field it names. Sliders are logarithmic for positive gains without an upper bound
+// change is sent as {"type": "set_params"} through the run's socket (a cascade's changes nest
+// under "outer"/"inner") once per adjustment: on release of the pointer, or when the slider has
+// been still for COMMIT_IDLE_MS (arrow keys fire a change at every press and while held, which
+// would otherwise send dozens). The row shows the server's ack with the simulated time the
+// change took effect at ("applied at t = … s"), or its error with the field it names. A run that
+// has ended shows the gains in force at its end (its params_changed events over the start). Sliders are logarithmic for positive gains without an upper bound
 // (a decade either side of the start value), linear inside a declared range.
 // An `external` controller's tunables are not in the catalog: they are the ones its hello
 // declares (the run's controller_hello event, handed over by declare()); its changes nest under
@@ -12,6 +15,27 @@ import { element, describeRange } from './param_form.js';
 import { formatNumber } from './format.js';
 
 const STEPS = 1000;
+const COMMIT_IDLE_MS = 300;
+
+// `component` ({type, params}) with a params_changed event's change merged in: a change nests
+// under a sub-controller's name (a cascade's "outer"/"inner") as nest() built it.
+export function mergeChange(component, change) {
+  if (!component || typeof component !== 'object' || !change || typeof change !== 'object') return component;
+  const params = { ...(component.params || {}) };
+  for (const [key, value] of Object.entries(change)) {
+    const sub = params[key];
+    if (value && typeof value === 'object' && !Array.isArray(value) && sub && typeof sub === 'object' && sub.type) params[key] = mergeChange(sub, value);
+    else params[key] = value;
+  }
+  return { ...component, params };
+}
+
+// The controller in force after the run's params_changed events, and how many there were.
+export function finalController(controller, events) {
+  const changes = (Array.isArray(events) ? events : []).filter((e) => e && e.kind === 'params_changed' && e.data && e.data.params && typeof e.data.params === 'object');
+  changes.sort((a, b) => (a.t || 0) - (b.t || 0));
+  return { controller: changes.reduce((c, e) => mergeChange(c, e.data.params), controller), changes: changes.length, lastT: changes.length ? changes[changes.length - 1].t : null };
+}
 
 function sliderScale(spec, value) {
   const lo0 = spec.minimum, hi0 = spec.maximum;
@@ -81,10 +105,16 @@ export class TuningPanel {
   }
 
   // controller: the run's {type, params}; live: whether changes can be sent now; runId: whose
-  // controller_hello (declare()) an external controller's tunables come from.
-  load(controller, live, runId) {
-    this.loaded = [controller, live, runId];
+  // controller_hello (declare()) an external controller's tunables come from; events: the run's
+  // events, whose params_changed ones give the gains in force at the end (a run that has ended).
+  load(controller, live, runId, events) {
+    this.loaded = [controller, live, runId, events];
     this.container.replaceChildren();
+    let final = null;
+    if (!live && Array.isArray(events)) {
+      final = finalController(controller, events);
+      controller = final.controller;
+    }
     this.rows = [];
     const groups = [];
     let awaitingHello = false;
@@ -119,6 +149,9 @@ export class TuningPanel {
     if (!groups.length) {
       this.showEmpty(controller ? `${controller.type} declares no tunable parameters.` : 'No controller.');
       return;
+    }
+    if (final && final.changes) {
+      this.container.append(element('p', { class: 'muted small tuning-final', id: 'tuning-final', text: `Gains in force at the end: ${final.changes} change${final.changes === 1 ? '' : 's'} during the run, the last at t = ${Number.isFinite(final.lastT) ? final.lastT.toFixed(2) : '?'} s.` }));
     }
     for (const group of groups) {
       const box = element('div', { class: 'tuning-group' }, [element('h3', { text: group.title })]);
@@ -167,12 +200,28 @@ export class TuningPanel {
     row.revert = () => {
       slider.value = String(toPosition(scale, row.accepted));
       if (arrayInfo) arrayInfo.array[arrayInfo.index] = row.accepted;
+      sent = row.accepted; // the same value may be tried again
     };
     this.rows.push(row);
 
+    // One change per adjustment: the pointer's release commits, so does COMMIT_IDLE_MS of no
+    // movement (keys); nothing is sent when the value is the one last sent.
+    let timer = null;
+    let sent = value;
+    const commitSlider = () => {
+      clearTimeout(timer);
+      timer = null;
+      const v = fromPosition(scale, Number(slider.value));
+      if (v === sent) return;
+      sent = v;
+      commit(v);
+    };
     slider.addEventListener('input', () => {
       number.value = String(fromPosition(scale, Number(slider.value)));
+      clearTimeout(timer);
+      timer = setTimeout(commitSlider, COMMIT_IDLE_MS);
     });
+    slider.addEventListener('pointerup', () => setTimeout(commitSlider, 0));
     const commit = (raw) => {
       const v = Number(raw);
       let changes;
@@ -184,10 +233,14 @@ export class TuningPanel {
       }
       this.submit(row, nest(path, changes), Number.isFinite(v) ? v : null);
     };
-    slider.addEventListener('change', () => commit(fromPosition(scale, Number(slider.value))));
+    slider.addEventListener('change', () => {
+      clearTimeout(timer);
+      timer = setTimeout(commitSlider, COMMIT_IDLE_MS);
+    });
     number.addEventListener('change', () => {
       const v = Number(number.value);
       if (Number.isFinite(v)) slider.value = String(toPosition(scale, v));
+      if (Number.isFinite(v)) sent = v;
       commit(number.value);
     });
     return node;

@@ -297,6 +297,9 @@ const panel = {
 registerScene({
   name: 'wmm',
   applies: (scenario, channels) => recordsAll(channels, EE),
+  // The names of the plant's inputs u0..u3 (its channel table gives their unit, N·m), for the
+  // run view's "Control inputs" chart.
+  inputLabels: () => ['τ_R', 'τ_L', 'τ_1', 'τ_2'],
   charts(channels) {
     const declared = [
       {
