@@ -97,6 +97,8 @@ export class TimeChart {
     this.plot.destroy();
     this.build();
     this.fitSize(true);
+    // The new legend is laid out for its values only once drawn: measure it again then.
+    requestAnimationFrame(() => this.fitSize(true));
     if (span) this.plot.setScale('x', { min: span[0], max: span[1] });
     this.showLatest();
   }
@@ -298,11 +300,16 @@ export class TimeChart {
   }
 
   fitSize(force = false) {
-    const width = Math.max(120, this.container.clientWidth);
+    // Twice: the legend's height depends on the width (its rows wrap), so it is measured again
+    // once the plot has its new width.
     const legend = this.plot.root.querySelector('.u-legend');
-    const legendHeight = legend ? legend.offsetHeight : 0;
-    const height = Math.max(80, this.container.clientHeight - legendHeight - 4);
-    if (force || width !== this.plot.width || height !== this.plot.height) this.plot.setSize({ width, height });
+    for (let pass = 0; pass < 2; pass++) {
+      const width = Math.max(120, this.container.clientWidth);
+      const legendHeight = legend ? legend.offsetHeight : 0;
+      const height = Math.max(80, this.container.clientHeight - legendHeight - 4);
+      if (!(force && pass === 0) && width === this.plot.width && height === this.plot.height) return;
+      this.plot.setSize({ width, height });
+    }
   }
 
   // Replaces the data: t and one array per series (same length as t).
