@@ -9,7 +9,7 @@
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { shareSession, until } from './harness.mjs';
+import { artifacts, shareSession, until } from './harness.mjs';
 
 let session;
 let page;
@@ -153,7 +153,7 @@ test('a stored rmpc run: log solve time, solver codes with meanings, y zoom, cur
   assert.ok(rights.length > 0 && rights.every((r) => r <= 900), `a chart is cut off at 900 px: ${rights.join(', ')}`);
   const canvasRight = await page.locator('#top-view').evaluate((n) => n.getBoundingClientRect().right);
   assert.ok(canvasRight <= 900, `the top view is cut off at 900 px (${canvasRight})`);
-  await session.screenshot('charts-04-900px.png');
+  await page.screenshot({ path: `${artifacts}/charts-04-900px.png`, fullPage: true });
   await page.setViewportSize({ width: 1280, height: 800 });
 });
 

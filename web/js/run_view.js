@@ -328,7 +328,39 @@ export class RunView {
     if (this.inputChart) this.inputChart.setData(t, this.inputChannels.map((c) => this.data[c]));
     if (this.solveChart) this.solveChart.setData(t, [this.data.solve_us]);
     for (const extra of this.extraCharts) extra.chart.setData(t, extra.channels.map((c) => this.data[c]));
+    this.showFlagged();
     this.updateScene();
+  }
+
+  // Beside the title of a chart of enumerated channels: how many samples carry a flagged code
+  // (a solver that hit its evaluation limit or failed), by meaning.
+  showFlagged() {
+    for (const entry of this.extraCharts) {
+      const head = entry.node.querySelector('.chart-head');
+      const counts = new Map();
+      for (const channel of entry.channels) {
+        const codes = this.codesOf(channel);
+        if (!codes || !codes.flagged.length) continue;
+        const flagged = new Set(codes.flagged.map(Number));
+        for (const v of this.data[channel] || []) if (v !== null && flagged.has(v)) {
+          const key = `${channel} ${codes.values[String(v)]}`;
+          counts.set(key, (counts.get(key) || 0) + 1);
+        }
+      }
+      let badge = head.querySelector('.chart-flagged');
+      if (!counts.size) {
+        if (badge) badge.remove();
+        continue;
+      }
+      if (!badge) {
+        badge = element('span', { class: 'chart-flagged' });
+        head.querySelector('.chart-title').after(badge);
+      }
+      const text = [...counts].map(([k, n]) => `${k}: ${n}`).join(' · ');
+      badge.textContent = `⚠ ${text}`;
+      badge.title = `samples recorded with a code that signals a problem (red marks on the chart): ${text}`;
+      entry.node.dataset.flagged = String([...counts.values()].reduce((a, b) => a + b, 0));
+    }
   }
 
   // A live sample: values in the order of the hello frame's channels.
