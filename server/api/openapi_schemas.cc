@@ -127,6 +127,8 @@ constexpr std::string_view kPieces[] = {
       "scenario": {"$ref": "#/components/schemas/Scenario"},
       "channels": {"type": "array", "items": {"type": "string"}},
       "channel_units": {"type": "array", "items": {"type": "string"}, "description": "one per channel, \"\" when unknown; empty for runs older than the units"},
+      "channel_meta": {"type": "object", "description": "per channel: unit, and for enumerated channels (solver_status) description, values (code -> meaning) and flagged (codes that signal a problem)",
+                       "additionalProperties": {"type": "object", "required": ["unit"], "properties": {"unit": {"type": "string"}, "description": {"type": "string"}, "values": {"type": "object", "additionalProperties": {"type": "string"}}, "flagged": {"type": "array", "items": {"type": "string"}}}}},
       "metrics": {"$ref": "#/components/schemas/MetricTree"},
       "event_count": {"type": "integer", "minimum": 0},
       "manifest": {"anyOf": [{"$ref": "#/components/schemas/Manifest"}, {"type": "null"}]}
