@@ -1,9 +1,9 @@
 // The codes of the solver channels, as SolverReport::status carries them (sim/controller.h):
 // NLopt's nlopt_result for the NLopt solvers, GaussNewtonStatus (controllers/numerics) for
-// gauss-newton-rti. Kept next to the channel spec so that the codes a chart shows and the
-// description controllers give (controllers/rmpc_controller.cc's SolverStatusCodes) agree.
+// gauss-newton-rti; they agree with the description controllers give of them
+// (controllers/rmpc_controller.cc's SolverStatusCodes).
 
-#include "sim/channel_spec.h"
+#include "sim/channel_meanings.h"
 
 #include <cmath>
 
@@ -68,12 +68,12 @@ nlohmann::json ChannelMetaJson(const std::vector<std::string>& names, const std:
   nlohmann::json meta = nlohmann::json::object();
   for (std::size_t i = 0; i < names.size(); ++i) {
     nlohmann::json entry = {{"unit", i < units.size() ? units[i] : ""}};
-    const ChannelSpec spec = SolverChannelSpec(names[i], solver);
-    if (!spec.name.empty()) {
-      entry["description"] = spec.description;
+    const EnumeratedChannel channel = SolverChannel(names[i], solver);
+    if (!channel.spec.name.empty()) {
+      entry["description"] = channel.spec.description;
       nlohmann::json values = nlohmann::json::object();
       nlohmann::json flagged = nlohmann::json::array();
-      for (const ChannelValueMeaning& code : spec.values) {
+      for (const ChannelValueMeaning& code : channel.values) {
         values[CodeKey(code.value)] = code.meaning;
         if (code.flagged) flagged.push_back(CodeKey(code.value));
       }
@@ -85,17 +85,17 @@ nlohmann::json ChannelMetaJson(const std::vector<std::string>& names, const std:
   return meta;
 }
 
-ChannelSpec SolverChannelSpec(std::string_view name, std::string_view solver) {
+EnumeratedChannel SolverChannel(std::string_view name, std::string_view solver) {
   const std::string_view base = WithoutRobotSuffix(name);
   if (base == "solver_status") {
     const bool gauss_newton = solver == "gauss-newton-rti";
-    return {std::string(name), "1",
-            gauss_newton ? "solver status: GaussNewtonStatus of the gauss-newton-rti solver"
-                         : "solver status: NLopt's nlopt_result",
+    return {{std::string(name), "1",
+             gauss_newton ? "solver status: GaussNewtonStatus of the gauss-newton-rti solver"
+                          : "solver status: NLopt's nlopt_result"},
             gauss_newton ? GaussNewtonCodes() : NloptCodes()};
   }
   if (base == "solver_failed")
-    return {std::string(name), "1", "1 when the solve failed (the run keeps the last plan or a fallback)",
+    return {{std::string(name), "1", "1 when the solve failed (the run keeps the last plan or a fallback)"},
             {{0, "ok", false}, {1, "failed", true}}};
   return {};
 }

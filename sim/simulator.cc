@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <thread>
 #include <utility>
 
@@ -70,18 +69,7 @@ Simulation::Simulation(std::unique_ptr<Plant> plant, std::unique_ptr<Reference> 
   BuildLayout();
 }
 
-Simulation::~Simulation() { DropPendingChanges(); }
-
-void Simulation::DropPendingChanges() {
-  std::vector<PendingChange> dropped;
-  {
-    std::lock_guard<std::mutex> lock(pending_mutex_);
-    dropped.swap(pending_changes_);
-    has_pending_.store(false, std::memory_order_release);
-  }
-  for (const PendingChange& change : dropped)
-    if (change.on_applied) change.on_applied(std::numeric_limits<double>::quiet_NaN());
-}
+Simulation::~Simulation() = default;
 
 // The one list of what a sample holds. Each row reads the loop state of the current step
 // (t_, x_, u_, reference_point_, step_errors_, tracking_, output_, outputs_), all filled before
@@ -162,11 +150,11 @@ void Simulation::BuildLayout() {
   recorded_values_.assign(layout_.names.size(), 0.0);
 }
 
-ValidationIssues Simulation::RequestParameterChange(const nlohmann::json& changes, AppliedCallback on_applied) {
+ValidationIssues Simulation::RequestParameterChange(const nlohmann::json& changes) {
   ValidationIssues issues = controller_->ValidateChanges(changes, "/params");
   if (issues.empty()) {
     std::lock_guard<std::mutex> lock(pending_mutex_);
-    pending_changes_.push_back({changes, std::move(on_applied)});
+    pending_changes_.push_back(changes);
     has_pending_.store(true, std::memory_order_release);
   }
   return issues;
@@ -296,16 +284,13 @@ void Simulation::ApplyParameterChanges(const Loop& loop) {
          scheduled_changes_[next_scheduled_].t <= loop.t + 0.5 * loop.dt)
     apply(scheduled_changes_[next_scheduled_++].params);
   if (!has_pending_.load(std::memory_order_acquire)) return;
-  std::vector<PendingChange> changes;
+  std::vector<nlohmann::json> changes;
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     changes.swap(pending_changes_);
     has_pending_.store(false, std::memory_order_release);
   }
-  for (const PendingChange& change : changes) {
-    apply(change.params);
-    if (change.on_applied) change.on_applied(loop.t);
-  }
+  for (const auto& change : changes) apply(change);
 }
 
 bool Simulation::ControlTick(Loop& loop, RunOutcome& outcome) {
@@ -433,7 +418,6 @@ RunOutcome Simulation::Run(std::span<SampleSink* const> sinks) {
   outcome.steps = loop.step;
   outcome.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop.wall_start).count();
   outcome.metrics = loop.metrics.Finish();
-  DropPendingChanges();  // changes that came after the last tick never took effect
   if (std::optional<RunEvent> end_event = controller_->Finish(outcome)) loop.Emit(*end_event);
   for (SampleSink* sink : sinks) sink->OnFinish(outcome);
   return outcome;

@@ -62,11 +62,7 @@ class Simulation {
 
   // Thread-safe: validates now; a valid change is applied at the next control tick and recorded
   // as a "params_changed" event with the time it took effect. Returns the issues (empty = accepted).
-  // `on_applied`, if given, is called once on the simulating thread with that time (s), or with
-  // NaN when the run ends before the change took effect; it must not block (the live tuning ack
-  // of server/api/run_viewer.cc only queues a frame).
-  using AppliedCallback = std::function<void(double t)>;
-  ValidationIssues RequestParameterChange(const nlohmann::json& changes, AppliedCallback on_applied = {});
+  ValidationIssues RequestParameterChange(const nlohmann::json& changes);
 
   // Call before Run: changes to apply at given times, as a stored run's "params_changed" events
   // record them (event replay). Each is applied at the first control tick at or after its time
@@ -137,12 +133,7 @@ class Simulation {
   std::atomic<bool> stop_requested_{false};
   std::atomic<double> progress_time_{0.0};
   std::mutex pending_mutex_;
-  struct PendingChange {
-    nlohmann::json params;
-    AppliedCallback on_applied;
-  };
-  std::vector<PendingChange> pending_changes_;
-  void DropPendingChanges();  // the run is over: tell each waiting caller its change never applied
+  std::vector<nlohmann::json> pending_changes_;
   std::atomic<bool> has_pending_{false};
   std::vector<TimedChange> scheduled_changes_;  // sorted by t; consumed in order
   std::size_t next_scheduled_ = 0;

@@ -12,7 +12,7 @@
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
 #include "server/common/json_response.h"
-#include "sim/channel_spec.h"
+#include "sim/channel_meanings.h"
 #include "sim/validation.h"
 
 namespace wmrlab {

@@ -4,8 +4,8 @@
 // downsampled history), live sample and event frames, a final status frame, then the close.
 // A finished run's viewer gets hello with the stored series min/max-downsampled to
 // kHistoryRows points per channel, then the status frame. Client messages: set_params (live
-// tuning, answered by ack carrying the simulated time t the change took effect at, or error)
-// and set_rate; anything else gets an error frame naming the
+// tuning, answered by error, or by ack once the change took effect, with the simulated time t
+// it did: server/api/tuning_acks.h) and set_rate; anything else gets an error frame naming the
 // field, and the connection stays open.
 //
 // Limits: a live run takes at most context.max_viewers_per_run viewers (the upgrade beyond is
@@ -19,6 +19,7 @@
 #include "server/api/api_routes.h"
 #include "server/api/request_parts.h"
 #include "server/api/series_stream.h"
+#include "server/api/tuning_acks.h"
 #include "server/live/viewer_rate.h"
 #include "server/common/json_response.h"
 #include "server/transport/request_pool.h"
@@ -41,6 +42,25 @@ std::string ErrorFrame(const json& request_id, const ApiError& error) {
                {"field", !error.has_field() ? json(nullptr) : json(error.field())},
                {"hint", error.hint().empty() ? json(nullptr) : json(error.hint())}};
   return SafeDump(json{{"type", "error"}, {"request_id", request_id}, {"error", std::move(body)}});
+}
+
+// What a viewer of a live run keeps (WebSocketSession::route_state): the broadcaster it joined
+// and its pending tuning acks.
+struct LiveViewer {
+  std::shared_ptr<RunBroadcaster> broadcaster;
+  std::shared_ptr<TuningAcks> acks;
+};
+
+std::shared_ptr<LiveViewer> LiveViewerOf(const WebSocketSession& session) {
+  return std::static_pointer_cast<LiveViewer>(session.route_state);
+}
+
+// The answer to an accepted set_params once its tick has run (t finite), or the run ended first.
+std::string AckFrame(const TuningAcks::Resolved& change) {
+  if (std::isfinite(change.t))
+    return SafeDump(json{{"type", "ack"}, {"request_id", change.request_id}, {"params", change.params}, {"t", change.t}});
+  return ErrorFrame(change.request_id, ApiError(http::status::conflict, "run_not_active",
+                                                "the run ended before the change took effect", "/params"));
 }
 
 ApiError TooManyViewersError(const ApiContext& context, std::int64_t id) {
@@ -109,9 +129,14 @@ void OnOpen(const ApiContext& context, const std::shared_ptr<WebSocketSession>& 
   }
   auto run = context.store->GetRun(id);
   const std::weak_ptr<WebSocketSession> weak = session;
+  auto acks = std::make_shared<TuningAcks>();
   ViewerHandle handle{session.get(),
-                      [weak](Frame frame) {
-                        if (auto viewer = weak.lock()) viewer->Send(std::move(frame));
+                      [weak, acks](Frame frame) {
+                        auto viewer = weak.lock();
+                        if (!viewer) return;
+                        const std::vector<TuningAcks::Resolved> resolved = acks->Seen(*frame);
+                        viewer->Send(std::move(frame));
+                        for (const TuningAcks::Resolved& change : resolved) viewer->Send(AckFrame(change));
                       },
                       [weak] {
                         if (auto viewer = weak.lock()) viewer->CloseWhenSent();
@@ -122,7 +147,7 @@ void OnOpen(const ApiContext& context, const std::shared_ptr<WebSocketSession>& 
     session->CloseWhenSent();
     return;
   }
-  session->route_state = broadcaster;
+  session->route_state = std::make_shared<LiveViewer>(LiveViewer{broadcaster, std::move(acks)});
 }
 
 void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession>& session, std::string_view text) {
@@ -157,7 +182,8 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
       const double rate = message["rate"].get<double>();
       if (!(rate >= kMinViewerRate && rate <= kMaxViewerRate))
         throw ApiError(http::status::bad_request, "out_of_range", "rate must be from 0.1 to 120 Hz", "/rate");
-      auto broadcaster = std::static_pointer_cast<RunBroadcaster>(session->route_state);
+      const auto live = LiveViewerOf(*session);
+      auto broadcaster = live ? live->broadcaster : nullptr;
       if (!broadcaster || !broadcaster->SetRate(session.get(), rate))
         throw ApiError(http::status::conflict, "run_not_active", "the run has ended", "/rate");
       session->Send(SafeDump(json{{"type", "ack"}, {"request_id", request_id}, {"rate", rate}}));
@@ -167,24 +193,19 @@ void OnMessage(const ApiContext& context, const std::shared_ptr<WebSocketSession
       known({"type", "request_id", "params"});
       if (!message.contains("params") || !message["params"].is_object() || message["params"].empty())
         throw ApiError(http::status::bad_request, "invalid_type", "params must be a non-empty object", "/params");
-      // The ack waits for the control tick that applies the change, so that it can say when
-      // (t, simulated s; "applied at t = ..." in the tuning panel). It is sent from the run's
-      // worker, which only queues the frame; a run that ends first answers run_not_active.
-      std::weak_ptr<WebSocketSession> weak = session;
-      auto on_applied = [weak, request_id, params = message["params"]](double t) {
-        auto viewer = weak.lock();
-        if (!viewer) return;
-        if (std::isfinite(t))
-          viewer->Send(SafeDump(json{{"type", "ack"}, {"request_id", request_id}, {"params", params}, {"t", t}}));
-        else
-          viewer->Send(ErrorFrame(request_id, ApiError(http::status::conflict, "run_not_active",
-                                                       "the run ended before the change took effect", "/params")));
-      };
-      const auto outcome =
-          context.runs ? context.runs->ChangeParameters(id, message["params"], on_applied) : RunManager::ChangeOutcome{};
+      // The ack waits for the tick that applies the change, so that it can say when (t,
+      // simulated s; "applied at t = ..." in the tuning panel): TuningAcks sees the change's
+      // params_changed event on its way to this viewer. Expected before it is requested, so
+      // that the tick cannot come first.
+      const auto live = LiveViewerOf(*session);
+      if (live) live->acks->Expect(request_id, message["params"]);
+      const auto outcome = context.runs ? context.runs->ChangeParameters(id, message["params"]) : RunManager::ChangeOutcome{};
+      if (live && outcome.result != RunManager::ChangeResult::kAccepted) live->acks->Forget(request_id, message["params"]);
       switch (outcome.result) {
         case RunManager::ChangeResult::kAccepted:
-          return;  // acked by on_applied
+          if (!live)  // not joined to the run's broadcaster: no event will say when
+            session->Send(SafeDump(json{{"type", "ack"}, {"request_id", request_id}, {"params", message["params"]}}));
+          return;
         case RunManager::ChangeResult::kRejected:
           session->Send(SafeDump(json{{"type", "error"},
                                       {"request_id", request_id},
@@ -225,13 +246,11 @@ std::vector<WebSocketRoute> ApiWebSocketRoutes(std::shared_ptr<const ApiContext>
     OnMessage(*context, session, text);
   };
   route.on_close = [](const std::shared_ptr<WebSocketSession>& session) {
-    if (auto broadcaster = std::static_pointer_cast<RunBroadcaster>(session->route_state))
-      broadcaster->Leave(session.get());
+    if (auto live = LiveViewerOf(*session)) live->broadcaster->Leave(session.get());
     session->route_state.reset();
   };
   route.on_server_stop = [](const std::shared_ptr<WebSocketSession>& session) {
-    if (auto broadcaster = std::static_pointer_cast<RunBroadcaster>(session->route_state))
-      broadcaster->ServerStopping(session.get());
+    if (auto live = LiveViewerOf(*session)) live->broadcaster->ServerStopping(session.get());
   };
   route.idle_timeout = context->viewer_idle_timeout;
   return {route, ControllerWebSocketRoute(context)};

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "server/common/json_response.h"
-#include "sim/channel_spec.h"
+#include "sim/channel_meanings.h"
 
 namespace wmrlab {
 namespace {

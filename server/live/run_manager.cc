@@ -412,8 +412,7 @@ bool RunManager::Stop(std::int64_t id) {
   return true;
 }
 
-RunManager::ChangeOutcome RunManager::ChangeParameters(std::int64_t id, const nlohmann::json& params,
-                                                       std::function<void(double t)> on_applied) {
+RunManager::ChangeOutcome RunManager::ChangeParameters(std::int64_t id, const nlohmann::json& params) {
   ChangeOutcome outcome;
   auto run = Find(id);
   if (!run) return outcome;
@@ -423,7 +422,7 @@ RunManager::ChangeOutcome RunManager::ChangeParameters(std::int64_t id, const nl
     outcome.result = ChangeResult::kNotStarted;
     return outcome;
   }
-  outcome.issues = run->simulation->RequestParameterChange(params, std::move(on_applied));
+  outcome.issues = run->simulation->RequestParameterChange(params);
   outcome.result = outcome.issues.empty() ? ChangeResult::kAccepted : ChangeResult::kRejected;
   return outcome;
 }

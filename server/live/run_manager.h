@@ -173,11 +173,8 @@ class RunManager {
     ValidationIssues issues;  // kRejected: pointers under /params
   };
   // Validates now; an accepted change takes effect at the run's next control tick and is
-  // stored as a "params_changed" event with that time. `on_applied` (accepted changes only) is
-  // called on the run's worker with that time, or NaN if the run ended first (Simulation::
-  // RequestParameterChange); it must only queue work (the live tuning ack).
-  ChangeOutcome ChangeParameters(std::int64_t id, const nlohmann::json& params,
-                                 std::function<void(double t)> on_applied = {});
+  // stored as a "params_changed" event with that time.
+  ChangeOutcome ChangeParameters(std::int64_t id, const nlohmann::json& params);
 
   // The mailbox an external controller of run `id` connects to over the WebSocket; null when
   // the run is not active here or its controller is not one that connects (another type, or a

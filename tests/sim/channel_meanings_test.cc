@@ -1,4 +1,4 @@
-// ChannelMetaJson (sim/channel_spec.h): what GET /api/runs/{id} says of a run's channels: the
+// ChannelMetaJson (sim/channel_meanings.h): what GET /api/runs/{id} says of a run's channels: the
 // unit of each, and for the solver's enumerated channels the meaning of each code and which
 // codes are a problem, with the codes of the solver the scenario's controller uses.
 
@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/channel_spec.h"
+#include "sim/channel_meanings.h"
 
 namespace wmrlab {
 namespace {
@@ -43,7 +43,7 @@ TEST(ChannelMeanings, MissingUnitsAndNoScenario) {
   const json meta = ChannelMetaJson({"a", "solver_status_rx"}, {}, json());
   EXPECT_EQ(meta["a"]["unit"], "");
   EXPECT_FALSE(meta["solver_status_rx"].contains("values"));  // not a robot suffix
-  EXPECT_TRUE(SolverChannelSpec("x_e", "nlopt").name.empty());
+  EXPECT_TRUE(SolverChannel("x_e", "nlopt").spec.name.empty());
 }
 
 }  // namespace

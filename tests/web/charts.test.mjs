@@ -72,7 +72,8 @@ test('over every shipped preset, every chart axis and every CSV column carries a
 });
 
 test('a stored rmpc run: log solve time, solver codes with meanings, y zoom, cursors, PNG, dark mode, 900 px', async () => {
-  const id = await finishedRun({ preset: 'rmpc-kinematic', overrides: { '/duration': 6, '/realtime_factor': 0 } });
+  // NLopt's codes (the preset may default to gauss-newton-rti, whose codes differ).
+  const id = await finishedRun({ preset: 'rmpc-kinematic', overrides: { '/duration': 6, '/realtime_factor': 0, '/controller/params/solver': 'nlopt' } });
   const run = await session.getJson(`/api/runs/${id}`);
   assert.equal(run.channel_meta.solver_status.values['5'], 'hit max evaluations');
   assert.ok(run.channel_meta.solver_status.flagged.includes('5'));
