@@ -288,7 +288,7 @@ export class RunView {
       this.charts.push(chart);
       return entry;
     };
-    for (const spec of declared) make(spec.key, spec.title, spec, true);
+    for (const spec of declared) make(spec.key, spec.title, this.withAxisUnits(spec), true);
     groups.forEach((group, i) => {
       const shared = sharedUnit(group.channels, this.units);
       const title = group.key.startsWith('*_') ? group.title : group.key;
@@ -420,6 +420,20 @@ export class RunView {
     this.view.setPaths(paths);
     this.view.setRobots(robots);
     this.el.time.textContent = i >= 0 && Number.isFinite(d.t[i]) ? `t = ${formatSeconds(d.t[i])}` : '';
+  }
+
+  // A scene hook's chart with a unit in every axis title: a title without "[…]" gets the unit
+  // its channels share on that axis (the server's channel table); a title that is the unit
+  // alone ("m/s") becomes "value [m/s]".
+  withAxisUnits(spec) {
+    const fix = (axis, scale) => {
+      if (!axis || /\[[^\]]+\]/.test(axis.label || '')) return axis;
+      const channels = spec.series.filter((s) => (s.scale === 'right' ? 'right' : 'left') === scale).map((s) => s.channel);
+      const unit = sharedUnit(channels, this.units);
+      if (!unit) return axis;
+      return { ...axis, label: axis.label === unit ? `value [${unit}]` : withUnit(axis.label || 'value', unit) };
+    };
+    return { ...spec, left: fix(spec.left, 'left'), ...(spec.right ? { right: fix(spec.right, 'right') } : {}) };
   }
 
   // The meanings of an enumerated channel's codes (channel_meta.values, .flagged), or null.
