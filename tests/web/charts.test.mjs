@@ -28,6 +28,8 @@ async function finishedRun(body) {
 
 async function openStored(id) {
   await session.open(`/#run=${id}`);
+  // A new hash may not reload the page: wait for this run's stored series in the charts.
+  await page.waitForFunction((run) => document.querySelector('#charts').dataset.run === run && document.querySelector('#charts').dataset.replay === 'true', String(id), { timeout: 15000 });
   await page.locator('#replay').waitFor({ state: 'visible', timeout: 15000 });
   await until('charts with data', async () => (await page.locator('#charts .chart-body[data-points]').evaluateAll((n) => n.filter((x) => Number(x.dataset.points) > 5).length)) > 0);
 }

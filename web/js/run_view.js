@@ -255,6 +255,8 @@ export class RunView {
         console.warn(`scene ${scene.name}: ${error.message}`);
       }
     }
+    this.el.charts.dataset.run = run && run.id !== undefined ? String(run.id) : '';
+    this.el.charts.dataset.replay = 'false';
     if (!this.charts.length) this.el.charts.replaceChildren(element('p', { class: 'muted placeholder', text: `This run records no channel to chart (channels: ${channels.join(', ') || 'none'}).` }));
     this.el.charts.dataset.count = String(this.charts.length);
   }
@@ -466,6 +468,7 @@ export class RunView {
     const n = this.data.t.length;
     if (n < 2) return;
     this.el.replay.hidden = false;
+    this.el.charts.dataset.replay = 'true'; // the stored series is in the charts
     this.el.scrubber.min = '0';
     this.el.scrubber.max = String(n - 1);
     this.el.scrubber.value = String(n - 1);
