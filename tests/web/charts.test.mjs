@@ -108,6 +108,16 @@ test('a stored rmpc run: log solve time, solver codes with meanings, y zoom, cur
   await until('the error chart zoomed in y', async () => (await errors.getAttribute('data-y-zoomed')) === 'true');
   await errors.locator('xpath=..').locator('[data-tool="reset"]').click();
   await until('the zoom reset', async () => (await errors.getAttribute('data-y-zoomed')) === null);
+  // Dragging the axis pans it (and fixes its range until reset). Measured again: the click on
+  // reset may have scrolled the panel.
+  const dragBox = await axis.boundingBox();
+  await page.mouse.move(dragBox.x + dragBox.width / 2, dragBox.y + dragBox.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(dragBox.x + dragBox.width / 2, dragBox.y + dragBox.height / 2 + 30, { steps: 4 });
+  await page.mouse.up();
+  await until('the error chart panned in y', async () => (await errors.getAttribute('data-y-zoomed')) === 'true');
+  await errors.locator('xpath=..').locator('[data-tool="reset"]').click();
+  await until('the pan reset', async () => (await errors.getAttribute('data-y-zoomed')) === null);
 
   // Cursors: click sets A, shift-click B; the readout gives Δt and Δy with units; the top view moves.
   const scrubberBefore = Number(await page.locator('#replay-scrubber').inputValue());
