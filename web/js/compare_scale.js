@@ -94,3 +94,21 @@ export function aggregateTable(result) {
   table.append(body);
   return table;
 }
+
+// Runs `task(item, index)` over `items` with at most `limit` in flight (the compare view of 100
+// runs asks the server one request per run: details, series, golden checks; never all at
+// once). Resolves to the results in the items' order; `onEach(done, total)` after each. A task
+// that throws rejects the whole map unless it catches itself.
+export async function mapLimited(items, limit, task, onEach = () => {}) {
+  const results = new Array(items.length);
+  let next = 0, done = 0;
+  const worker = async () => {
+    while (next < items.length) {
+      const i = next++;
+      results[i] = await task(items[i], i);
+      onEach(++done, items.length);
+    }
+  };
+  await Promise.all(Array.from({ length: Math.min(limit, items.length) }, worker));
+  return results;
+}

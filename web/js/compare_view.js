@@ -1,17 +1,27 @@
 // Compare view: the selected runs' XY paths overlaid on one top view, their position errors
-// ‖(x_e, y_e)‖ overlaid on one chart, and a metric table (one row per run) in which the best
-// value of each column is marked. Data from GET /api/runs/{id} (scenario, metrics) and
-// GET /api/runs/{id}/series; the scenario differences from GET /api/compare when it answers.
+// ‖(x_e, y_e)‖ overlaid on one chart, the legend as a searchable list (compare_legend.js: click
+// a run to highlight it in every plot, colour by a parameter or metric with a colour bar), one
+// sortable table of the varying parameters and the metrics (compare_table.js), the difference
+// to a baseline with the tolerance band and the golden check per channel (compare_baseline.js),
+// then the research half (research_compare.js). Data from GET /api/runs/{id} (scenario,
+// metrics) and GET /api/runs/{id}/series, a few requests at a time, and GET /api/compare.
 
 import { api } from './api.js';
 import { TopView } from './canvas_view.js';
-import { TimeChart, joinSeries, PALETTE } from './charts.js';
+import { joinSeries } from './charts.js';
 import { element } from './param_form.js';
-import { KEY_METRICS, formatNumber, metricAt } from './format.js';
 import { ResearchCompare } from './research_compare.js';
-import { COMPARE_PAGE, aggregateSelection, aggregateTable, sampleIds, sampleNote } from './compare_scale.js';
+import { COMPARE_PAGE, aggregateSelection, aggregateTable, mapLimited, sampleIds, sampleNote } from './compare_scale.js';
+import { CompareChart } from './compare_chart.js';
+import { CompareLegend, COLOR_BY_RUN } from './compare_legend.js';
+import { CompareTable } from './compare_table.js';
+import { BaselineView } from './compare_baseline.js';
+import { buildModel, runLabel } from './compare_model.js';
+import { distinctColors, faint, mapColors } from './compare_colors.js';
 
 const SERIES_POINTS = 3000;
+const LOAD_CONCURRENCY = 6; // requests in flight while loading the runs (a browser's per-host limit)
+let catalogPromise = null; // the catalog (parameter units), asked once per page
 
 function positionError(xe, ye) {
   const n = Math.min(xe.length, ye.length);
@@ -28,9 +38,17 @@ export class CompareView {
     this.chartBox = root.querySelector('#compare-chart');
     this.tableBox = root.querySelector('#compare-table');
     this.differencesBox = root.querySelector('#compare-differences');
-    this.view = new TopView(this.canvas, { legendElement: root.querySelector('#compare-legend') });
+    // No legend on the canvas: the legend list beside it names every run.
+    this.view = new TopView(this.canvas, { legend: false });
     this.chart = null;
-    this.research = new ResearchCompare(root.querySelector('#compare-research'));
+    this.colors = new Map(); // run id → colour, shared by every plot of the view
+    this.colorBy = COLOR_BY_RUN;
+    this.highlighted = null;
+    const colorOf = (id) => this.colors.get(id) || '#9aa3af';
+    this.research = new ResearchCompare(root.querySelector('#compare-research'), { colorOf, onHighlight: (id) => this.highlight(id) });
+    this.legend = new CompareLegend(root.querySelector('#compare-runs-legend'), { onHighlight: (id) => this.highlight(id), onColorBy: (key) => this.setColorBy(key) });
+    this.table = new CompareTable(this.tableBox, { onHighlight: (id) => this.highlight(id) });
+    this.baseline = new BaselineView(root.querySelector('#compare-baseline-view'), { colorOf });
   }
 
   // `selection`: what GET /api/compare is asked (default {ids}); a batch or tuning passes its own.
@@ -46,32 +64,79 @@ export class CompareView {
     this.showSampleNote(large ? `Paths, position errors and the table below: ${sampleNote(ids.length, total)}.` : null);
     this.tableBox.replaceChildren(element('p', { class: 'muted', text: large ? `Loading a sample of ${ids.length} of ${total} runs…` : `Loading runs ${ids.join(', ')}…` }));
     const aggregates = large ? this.showAggregates(selection, total) : (this.aggregatesBox().replaceChildren(), null);
+    if (!catalogPromise) catalogPromise = api.catalog().catch(() => null);
+    const comparisonPromise = api.compare(ids).catch(() => null); // optional: older servers have none
     let runs;
     try {
-      runs = await Promise.all(
-        ids.map(async (id) => {
-          const detail = await api.run(id);
-          const available = new Set(detail.channels || []);
-          const wanted = ['t', 'x', 'y', 'x_ref', 'y_ref', 'x_e', 'y_e'].filter((c) => available.has(c));
-          let series = { values: {} };
-          if (wanted.length) series = await api.series(id, wanted, points);
-          return { id, detail, values: series.values || {} };
-        }),
-      );
+      runs = await mapLimited(ids, LOAD_CONCURRENCY, async (id) => {
+        const detail = await api.run(id);
+        const available = new Set(detail.channels || []);
+        const wanted = ['t', 'x', 'y', 'x_ref', 'y_ref', 'x_e', 'y_e'].filter((c) => available.has(c));
+        let series = { values: {} };
+        if (wanted.length) series = await api.series(id, wanted, points);
+        return { id, detail, values: series.values || {} };
+      });
     } catch (error) {
       this.root.dataset.state = 'error';
       this.tableBox.replaceChildren(element('p', { class: 'error-text', text: error.describe ? error.describe() : String(error) }));
       this.onError(error);
       return;
     }
-    runs.forEach((run, i) => (run.color = PALETTE[i % PALETTE.length]));
+    for (const run of runs) run.label = runLabel(run);
+    const [comparison, catalog] = await Promise.all([comparisonPromise, catalogPromise]);
+    this.runs = runs;
+    this.model = buildModel(runs, comparison, catalog);
+    this.highlighted = null;
+    // A colour-by pointer this comparison lacks falls back to distinct colours.
+    if (!this.model.columns.some((c) => c.numeric && c.pointer === this.colorBy)) this.colorBy = COLOR_BY_RUN;
+    this.computeColors();
     this.drawPaths(runs);
     this.drawErrors(runs);
-    this.drawTable(runs);
-    this.loadDifferences(ids);
-    await Promise.all([this.research.show(selection || { ids: ids.join(',') }), aggregates]);
+    this.legend.show(this.model, this.colors, this.colorBy, this.scale);
+    this.table.show(this.model, this.colors);
+    this.drawDifferences(ids, comparison);
+    await Promise.all([this.research.show(selection || { ids: ids.join(',') }), aggregates, this.baseline.show(runs, comparison)]);
     this.root.dataset.state = 'ready';
     this.root.dataset.runs = ids.join(',');
+  }
+
+  // Distinct colours by run, or a parameter's or metric's value on the sequential map.
+  computeColors() {
+    const runs = this.runs;
+    const column = this.model.columns.find((c) => c.pointer === this.colorBy);
+    if (column) {
+      this.scale = mapColors(runs.map((run) => { const v = column.byId.get(run.id); return typeof v === 'number' ? v : null; }));
+      this.colors = new Map(runs.map((run, i) => [run.id, this.scale.colors[i]]));
+    } else {
+      this.scale = null;
+      const colors = distinctColors(runs.length);
+      this.colors = new Map(runs.map((run, i) => [run.id, colors[i]]));
+    }
+    for (const run of runs) run.color = this.colors.get(run.id);
+    this.root.dataset.colorBy = this.colorBy;
+  }
+
+  setColorBy(key) {
+    this.colorBy = key;
+    this.computeColors();
+    this.drawPaths(this.runs);
+    this.drawErrors(this.runs);
+    this.legend.show(this.model, this.colors, this.colorBy, this.scale);
+    this.table.show(this.model, this.colors);
+    this.baseline.draw();
+    this.research.recolor();
+  }
+
+  // One run drawn over the others (which fade) in every plot of the view; null: none.
+  highlight(id) {
+    this.highlighted = id;
+    this.root.dataset.highlighted = id === null ? '' : String(id);
+    this.legend.setHighlight(id);
+    this.table.setHighlight(id);
+    this.drawPaths(this.runs);
+    if (this.chart) this.chart.highlight(id === null ? null : this.errorIndex.get(id));
+    this.baseline.highlight(id);
+    this.research.highlight(id);
   }
 
   showSampleNote(text) {
@@ -113,10 +178,6 @@ export class CompareView {
     }
   }
 
-  label(run) {
-    return `#${run.id} ${run.detail.name || run.detail.preset || ''}`.trim();
-  }
-
   drawPaths(runs) {
     const paths = [];
     // References first, under the robots' paths; a reference shared by all runs is drawn once.
@@ -129,9 +190,13 @@ export class CompareView {
       seen.add(key);
       paths.push({ label: seen.size === 1 ? 'reference' : `reference #${run.id}`, color: '#9aa3af', width: 1.5, dash: [6, 4], x: v.x_ref, y: v.y_ref });
     }
-    for (const run of runs) {
+    // A highlighted run is drawn last and wide, over the others made faint.
+    const lit = this.highlighted;
+    const ordered = lit === null ? runs : [...runs.filter((r) => r.id !== lit), ...runs.filter((r) => r.id === lit)];
+    for (const run of ordered) {
       const v = run.values;
-      if (v.x && v.y) paths.push({ label: this.label(run), color: run.color, width: 2, x: v.x, y: v.y, startMarker: true });
+      const color = lit === null || run.id === lit ? run.color : faint(run.color);
+      if (v.x && v.y) paths.push({ label: run.label, color, width: run.id === lit ? 3.5 : runs.length > 20 ? 1.25 : 2, x: v.x, y: v.y, startMarker: true });
     }
     const robots = runs
       .filter((run) => run.values.x && run.values.x.length)
@@ -139,7 +204,7 @@ export class CompareView {
         const n = run.values.x.length - 1;
         const xs = run.values.x, ys = run.values.y;
         const theta = n > 0 ? Math.atan2(ys[n] - ys[n - 1], xs[n] - xs[n - 1]) : 0;
-        return { x: xs[n], y: ys[n], theta, color: run.color };
+        return { x: xs[n], y: ys[n], theta, color: lit === null || run.id === lit ? run.color : faint(run.color) };
       });
     this.view.clear();
     this.view.setPaths(paths);
@@ -149,80 +214,44 @@ export class CompareView {
   drawErrors(runs) {
     const pairs = [];
     const series = [];
+    this.errorIndex = new Map();
     for (const run of runs) {
       const v = run.values;
       if (!v.t || !v.x_e || !v.y_e) continue;
-      pairs.push([v.t, positionError(v.x_e, v.y_e)]);
-      series.push({ label: this.label(run), color: run.color, scale: 'left' });
+      if (!run.error) run.error = positionError(v.x_e, v.y_e);
+      this.errorIndex.set(run.id, series.length);
+      pairs.push([v.t, run.error]);
+      series.push({ label: run.label, color: run.color, scale: 'left' });
     }
     if (this.chart) this.chart.destroy();
     this.chartBox.replaceChildren();
-    this.chart = new TimeChart(this.chartBox, { series, left: { label: '‖e_p‖ = √(x_e² + y_e²) [m]' }, maxPoints: 1e6 });
+    this.chart = new CompareChart(this.chartBox, { series, left: { label: '‖e_p‖ = √(x_e² + y_e²) [m]' }, maxPoints: 1e6 });
     if (pairs.length) {
       const joined = joinSeries(pairs);
       this.chart.setData(joined[0], joined.slice(1));
     }
+    if (this.highlighted !== null && this.errorIndex.has(this.highlighted)) this.chart.highlight(this.errorIndex.get(this.highlighted));
   }
 
-  drawTable(runs) {
-    // Columns every run lacks (no solver on a kinematic law) are left out.
-    const columns = KEY_METRICS.filter((m) => runs.some((run) => typeof metricAt(run.detail.metrics, m.path) === 'number'));
-    const best = new Map();
-    for (const m of columns) {
-      const values = runs.map((run) => metricAt(run.detail.metrics, m.path)).filter((v) => Number.isFinite(v)); // NaN is never best
-      if (values.length > 1) best.set(m.id, Math.min(...values.map(Math.abs)));
-    }
-    const table = element('table', { class: 'metrics' });
-    table.append(
-      element('thead', {}, [
-        element('tr', {}, [
-          element('th', { text: 'run' }),
-          ...columns.map((m) => element('th', { class: 'num', title: `${m.description}; lower is better`, text: m.unit ? `${m.label} [${m.unit}]` : m.label })),
-        ]),
-      ]),
-    );
-    const body = element('tbody');
-    for (const run of runs) {
-      const cells = columns.map((m) => {
-        const v = metricAt(run.detail.metrics, m.path);
-        const isBest = Number.isFinite(v) && best.has(m.id) && Math.abs(v) === best.get(m.id);
-        return element('td', { class: `num${isBest ? ' best' : ''}`, title: isBest ? 'best in this column' : '', text: typeof v === 'number' ? formatNumber(v, 3) : '—' });
-      });
-      body.append(
-        element('tr', {}, [
-          element('td', { class: 'run-cell' }, [
-            element('span', { class: 'swatch', style: `background:${run.color}` }),
-            element('span', { text: this.label(run) }),
-            element('span', { class: 'muted', text: `${run.detail.controller || ''} · ${run.detail.status}` }),
-          ]),
-          ...cells,
-        ]),
-      );
-    }
-    table.append(body);
-    this.tableBox.replaceChildren(table, element('p', { class: 'muted small', text: '★ marks the best (lowest) value of each column; hover a header for its definition.' }));
-  }
-
-  async loadDifferences(ids) {
+  // The scenario leaves that differ, one column per run (the first 40 leaves, 50 runs at most:
+  // the run table above holds every varying numeric parameter of every run).
+  drawDifferences(ids, answer) {
     this.differencesBox.replaceChildren();
-    let answer;
-    try {
-      answer = await api.compare(ids);
-    } catch {
-      return; // optional: older servers have no /api/compare
-    }
+    if (!answer) return;
     const differences = Array.isArray(answer && answer.differences) ? answer.differences : [];
     if (!differences.length) {
       this.differencesBox.append(element('p', { class: 'muted small', text: 'The scenarios are identical.' }));
       return;
     }
     const table = element('table', { class: 'differences' });
-    table.append(element('thead', {}, [element('tr', {}, [element('th', { text: 'scenario difference' }), ...ids.map((id) => element('th', { text: `#${id}` }))])]));
+    const shown = ids.slice(0, 50);
+    table.append(element('thead', {}, [element('tr', {}, [element('th', { text: 'scenario difference' }), ...shown.map((id) => element('th', { text: `#${id}` }))])]));
     const body = element('tbody');
     for (const d of differences.slice(0, 40)) {
-      body.append(element('tr', {}, [element('td', { class: 'mono', text: d.pointer }), ...(d.values || []).map((v) => element('td', { class: 'mono', text: v === undefined ? '—' : JSON.stringify(v) }))]));
+      body.append(element('tr', {}, [element('td', { class: 'mono', text: d.pointer }), ...(d.values || []).slice(0, shown.length).map((v) => element('td', { class: 'mono', text: v === undefined ? '—' : JSON.stringify(v) }))]));
     }
     table.append(body);
     this.differencesBox.append(table);
+    if (ids.length > shown.length) this.differencesBox.append(element('p', { class: 'muted small', text: `The first ${shown.length} of ${ids.length} runs; the run table above has every run's varying parameters.` }));
   }
 }

@@ -5,10 +5,12 @@
 // GET /api/compare, /api/compare/bands, /api/runs/{id}/series and POST /api/runs/{id}/check.
 
 import { api, fetchWithToken } from './api.js';
-import { TimeChart, joinSeries, PALETTE } from './charts.js';
+import { joinSeries } from './charts.js';
 import { element } from './param_form.js';
 import { bars, band, downloadBlob, downloadSvg, parallelCoordinates, scatter } from './research_plots.js';
-import { pageText, sampleIds, sampleNote } from './compare_scale.js';
+import { mapLimited, pageText, sampleIds, sampleNote } from './compare_scale.js';
+import { CompareChart } from './compare_chart.js';
+import { distinctColors } from './compare_colors.js';
 
 const CHANNEL_POINTS = 1500;
 const DEFAULT_METRICS = ['/errors/position_error/itae', '/errors/position_error/rms', '/effort'];
@@ -24,12 +26,19 @@ function option(value, label, selected = false) {
   return node;
 }
 
+const SERIES_CONCURRENCY = 6;
+
 export class ResearchCompare {
-  constructor(root) {
+  // colorOf(id): the compare view's colour of a run (null/undefined: not one of its runs, e.g.
+  // a run of another page: then a distinct colour by position); onHighlight(id | null).
+  constructor(root, { colorOf = () => null, onHighlight = () => {} } = {}) {
     this.root = root;
+    this.colorOf = colorOf;
+    this.onHighlight = onHighlight;
     this.comparison = null;
     this.selection = null;
     this.chart = null;
+    this.highlighted = null;
   }
 
   // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes).
@@ -47,9 +56,41 @@ export class ResearchCompare {
     const page = this.comparison.page;
     // Only a selection larger than one page is paged; a small one renders as it always did.
     this.paged = Boolean(page && (page.total > page.returned || page.offset > 0));
-    this.colors = this.comparison.runs.map((_, i) => PALETTE[i % PALETTE.length]);
+    this.channelAnswers = new Map();
+    this.pickColors();
     this.labels = this.comparison.runs.map((run) => `#${run.id}`);
     this.render();
+  }
+
+  pickColors() {
+    const runs = this.comparison.runs;
+    const fallback = distinctColors(runs.length);
+    this.colors = runs.map((run, i) => this.colorOf(run.id) || fallback[i]);
+  }
+
+  // The compare view's colours changed (colour by): redraw what carries them, data kept.
+  recolor() {
+    if (!this.comparison || this.root.dataset.state !== 'ready') return;
+    this.pickColors();
+    this.drawParallel(this.axes());
+    this.drawScatter(this.root.querySelector('#scatter-x').value, this.root.querySelector('#scatter-y').value);
+    this.drawBars(this.root.querySelector('#bars-metric').value);
+    const channel = this.root.querySelector('#compare-channel');
+    if (channel && channel.value) this.drawChannel(channel.value);
+    this.renderParameters(this.parameters.dataset.only === 'true');
+  }
+
+  // The run drawn over the others in the SVG plots and the channel chart (null: none).
+  highlight(id) {
+    this.highlighted = id;
+    if (!this.comparison) return;
+    const index = this.comparison.runs.findIndex((run) => run.id === id);
+    for (const node of this.root.querySelectorAll('svg [data-run]')) {
+      const lit = id === null || Number(node.dataset.run) === index;
+      node.style.opacity = lit ? '' : '0.12';
+      if (lit && id !== null) node.parentNode.append(node); // on top
+    }
+    if (this.chart) this.chart.highlight(id === null || !this.channelIndex || !this.channelIndex.has(id) ? null : this.channelIndex.get(id));
   }
 
   metric(pointer) {
@@ -188,11 +229,23 @@ export class ResearchCompare {
     this.parallel = parallelCoordinates(axes, this.colors, { title: `Parallel coordinates over ${over}` });
     this.parallel.id = 'compare-parallel';
     this.plots.replaceChildren(this.parallel);
+    this.clickable(this.parallel);
+  }
+
+  // A click on a run's line, dot or bar highlights it everywhere (again: releases it).
+  clickable(svg) {
+    svg.addEventListener('click', (event) => {
+      const node = event.target.closest('[data-run]');
+      const run = node && this.comparison.runs[Number(node.dataset.run)];
+      if (run) this.onHighlight(this.highlighted === run.id ? null : run.id);
+    });
+    if (this.highlighted !== null) queueMicrotask(() => this.highlight(this.highlighted));
   }
 
   drawScatter(xPointer, yPointer) {
     this.scatterPlot = scatter(this.valuesOf(xPointer), this.valuesOf(yPointer), this.colors, this.labels, { xLabel: shortName(xPointer), yLabel: shortName(yPointer), title: 'Scatter' });
     this.scatterBox.replaceChildren(this.scatterPlot);
+    this.clickable(this.scatterPlot);
   }
 
   drawBars(pointer) {
@@ -200,6 +253,7 @@ export class ResearchCompare {
     if (!m) return;
     this.barsPlot = bars(m.values, this.colors, this.labels, { title: `${shortName(pointer)} per run (best outlined)`, best: m.best });
     this.barsBox.replaceChildren(this.barsPlot);
+    this.clickable(this.barsPlot);
   }
 
   // A paged selection overlays a deterministic sample of the page's runs (one series request each).
@@ -207,11 +261,16 @@ export class ResearchCompare {
     const all = this.comparison.runs;
     const indices = this.paged ? sampleIds(all.map((_, i) => i)) : all.map((_, i) => i);
     const points = indices.length > 20 ? 300 : CHANNEL_POINTS;
-    const answers = await Promise.all(indices.map((i) => api.series(all[i].id, [channel], points).catch(() => null)));
+    // Fetched once per channel (a recolour redraws from them), a few requests at a time.
+    if (!this.channelAnswers.has(channel))
+      this.channelAnswers.set(channel, await mapLimited(indices, SERIES_CONCURRENCY, (i) => api.series(all[i].id, [channel], points).catch(() => null)));
+    const answers = this.channelAnswers.get(channel);
     const pairs = [], series = [];
+    this.channelIndex = new Map();
     answers.forEach((answer, k) => {
       const i = indices[k];
       if (!answer || !answer.values || !answer.values.t) return;
+      this.channelIndex.set(all[i].id, series.length);
       pairs.push([answer.values.t, answer.values[channel]]);
       series.push({ label: this.labels[i], color: this.colors[i], scale: 'left' });
     });
@@ -219,12 +278,13 @@ export class ResearchCompare {
     if (this.paged) this.channelNote.textContent = `Channel overlay: ${sampleNote(indices.length, all.length)} of this page.`;
     if (this.chart) this.chart.destroy();
     this.channelBox.replaceChildren();
-    this.chart = new TimeChart(this.channelBox, { series, left: { label: channel }, maxPoints: 1e6 });
+    this.chart = new CompareChart(this.channelBox, { series, left: { label: channel }, maxPoints: 1e6 });
     if (pairs.length) {
       const joined = joinSeries(pairs);
       this.chart.setData(joined[0], joined.slice(1));
     }
     this.channelBox.dataset.channel = channel;
+    if (this.highlighted !== null) this.highlight(this.highlighted);
   }
 
   async drawBand(channel) {

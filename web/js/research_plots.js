@@ -140,6 +140,8 @@ export function lines(series, { width = 420, height = 200, title = '', xLabel = 
   return svg;
 }
 
+let bandClips = 0; // unique clipPath ids: several band plots may share a page
+
 // bands: the GET /api/compare/bands answer.
 export function band(bands, { width = 720, height = 240, title = '' } = {}) {
   const svg = frame(width, height, title || `${bands.channel}: mean and 95 % band over ${bands.n} runs`);
@@ -154,9 +156,15 @@ export function band(bands, { width = 720, height = 240, title = '' } = {}) {
     const down = t.map((v, i) => (lower[i] == null ? null : `${X(v)},${Y(lower[i])}`)).filter(Boolean).reverse();
     return [...up, ...down].join(' ');
   };
-  svg.append(svgEl('polygon', { points: polygon(bands.max, bands.min), fill: '#cbd5e1', opacity: 0.5, class: 'band-range' }));
-  svg.append(svgEl('polygon', { points: polygon(bands.upper, bands.lower), fill: '#60a5fa', opacity: 0.5, class: 'band-ci' }));
-  svg.append(svgEl('polyline', { points: t.map((v, i) => (bands.mean[i] == null ? null : `${X(v)},${Y(bands.mean[i])}`)).filter(Boolean).join(' '), fill: 'none', stroke: '#1d4ed8', 'stroke-width': 1.5 }));
+  // The 95 % band of the mean is wider than min..max when few runs differ (t(0.975, 1) = 12.7):
+  // everything is clipped to the plot's box (the axis scales to min..max).
+  const clipId = `band-clip-${(bandClips += 1)}`;
+  svg.append(svgEl('clipPath', { id: clipId }, [svgEl('rect', { x: left, y: top, width: right - left, height: bottom - top })]));
+  const clip = svgEl('g', { 'clip-path': `url(#${clipId})`, class: 'band-plot-area' });
+  clip.append(svgEl('polygon', { points: polygon(bands.max, bands.min), fill: '#cbd5e1', opacity: 0.5, class: 'band-range' }));
+  clip.append(svgEl('polygon', { points: polygon(bands.upper, bands.lower), fill: '#60a5fa', opacity: 0.5, class: 'band-ci' }));
+  clip.append(svgEl('polyline', { points: t.map((v, i) => (bands.mean[i] == null ? null : `${X(v)},${Y(bands.mean[i])}`)).filter(Boolean).join(' '), fill: 'none', stroke: '#1d4ed8', 'stroke-width': 1.5 }));
+  svg.append(clip);
   svg.append(svgEl('line', { x1: left, y1: bottom, x2: right, y2: bottom, stroke: '#94a3b8' }));
   svg.append(text(left - 4, bottom, short(y0), { 'text-anchor': 'end' }));
   svg.append(text(left - 4, top + 8, short(y1), { 'text-anchor': 'end' }));
