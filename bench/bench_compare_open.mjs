@@ -4,7 +4,11 @@
 // 0.5 s kanayama-circle recorded at 10 Hz is run on a fresh `wmrlab serve`, then /#batch=ID is
 // opened R times. Per open it prints the ms from navigation to the first paint of the sampled
 // paths and table (#compare-table filled), to the research half's first page, and to the view's
-// "ready" (the metric aggregates over all M members included), then one JSON line.
+// "ready" (the metric aggregates over all M members included; the legend list, the run table
+// and the difference-to-baseline plot of every shown run drawn), then one JSON line.
+//
+// Issue 12's figure is the 100-run compare: `--members 100` (a batch of up to 500 is shown whole:
+// 100 paths, 100 legend rows, 100 table rows, 100 differences to the baseline).
 //
 // With --db STORE --batch ID it opens that store's batch instead (e.g. one merged from Slurm
 // shards, docs/scale-out.md) and runs nothing.
@@ -53,15 +57,17 @@ try {
     const research = Date.now() - t0;
     await page.locator('#compare-panel[data-state="ready"]').waitFor({ timeout: 600e3 });
     const ready = Date.now() - t0;
-    const aggregated = Number(await page.locator('#compare-aggregates').getAttribute('data-runs'));
-    opens.push({ table, research, ready, aggregated });
-    console.log(`open ${i + 1}: sample table ${table} ms, research page ${research} ms, ready (aggregates over ${aggregated} runs) ${ready} ms`);
+    const aggregated = Number(await page.locator('#compare-aggregates').getAttribute('data-runs')) || 0;
+    const legendRows = await page.locator('#compare-run-list li').count();
+    const diffRuns = Number(await page.locator('#compare-diff-chart').getAttribute('data-runs'));
+    opens.push({ table, research, ready, aggregated, legendRows, diffRuns });
+    console.log(`open ${i + 1}: table ${table} ms, research page ${research} ms, ready ${ready} ms (${legendRows} legend rows, ${diffRuns} runs minus the baseline, aggregates over ${aggregated} runs)`);
   }
   const median = (key) => opens.map((o) => o[key]).sort((a, b) => a - b)[Math.floor(opens.length / 2)];
   const max = (key) => Math.max(...opens.map((o) => o[key]));
   console.log(`median: table ${median('table')} ms, research ${median('research')} ms, ready ${median('ready')} ms (max ${max('ready')} ms)`);
   console.log(JSON.stringify({ batch: id, repeats, batch_s: batchSeconds, table_ms_median: median('table'), research_ms_median: median('research'),
-    ready_ms_median: median('ready'), ready_ms_max: max('ready'), aggregated: opens.map((o) => o.aggregated) }));
+    ready_ms_median: median('ready'), ready_ms_max: max('ready'), aggregated: opens.map((o) => o.aggregated), legend_rows: opens[0].legendRows, diff_runs: opens[0].diffRuns }));
 } finally {
   await session.close();
 }

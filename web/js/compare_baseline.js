@@ -11,7 +11,6 @@ import { formatNumber } from './format.js';
 import { CompareChart } from './compare_chart.js';
 import { mapLimited } from './compare_scale.js';
 
-const SERIES_CONCURRENCY = 6;
 const CHECK_CONCURRENCY = 4;
 const BAND_FILL = 'rgba(34, 197, 94, 0.14)';
 
@@ -69,16 +68,16 @@ export class BaselineView {
   constructor(root, { colorOf = () => '#1f77b4' } = {}) {
     this.root = root;
     this.colorOf = colorOf;
-    this.series = new Map(); // channel → Map(id → {t, v})
+    this.series = null; // the compare view's SeriesCache
     this.chart = null;
     this.highlighted = null;
   }
 
   // runs: [{id, label, detail}] of the compare view; comparison: GET /api/compare's answer
   // (common_channels, baseline), or null; units: channel → unit when the server says.
-  show(runs, comparison) {
+  show(runs, comparison, series) {
     this.runs = runs;
-    this.series.clear();
+    this.series = series;
     this.reports = null;
     const golden = comparison && comparison.baseline ? comparison.baseline.run_id : null;
     const ids = runs.map((r) => r.id);
@@ -126,20 +125,6 @@ export class BaselineView {
     return { abs: readTolerance(this.absInput, 'abs'), rel: readTolerance(this.relInput, 'rel'), time: readTolerance(this.timeInput, 'time') };
   }
 
-  // The channel of every run (and of a baseline outside the compared runs), fetched once.
-  async load(channel, baseline) {
-    if (!this.series.has(channel)) this.series.set(channel, new Map());
-    const cache = this.series.get(channel);
-    const ids = [...new Set([baseline, ...this.runs.map((r) => r.id)])].filter((id) => !cache.has(id));
-    const points = this.runs.length > 20 ? 500 : 2000;
-    await mapLimited(ids, SERIES_CONCURRENCY, async (id) => {
-      const answer = await api.series(id, [channel], points).catch(() => null);
-      const values = answer && answer.values;
-      cache.set(id, values && values.t && values[channel] ? { t: values.t, v: values[channel] } : null);
-    });
-    return cache;
-  }
-
   async draw() {
     const channel = this.channelSelect.value;
     const baseline = Number(this.baselineSelect.value);
@@ -153,8 +138,9 @@ export class BaselineView {
       this.root.dataset.state = 'error';
       return;
     }
-    const cache = await this.load(channel, baseline);
-    const base = cache.get(baseline);
+    // The channel of every run, and of a baseline outside the compared runs (fetched once).
+    await this.series.load([...new Set([baseline, ...this.runs.map((r) => r.id)])], [channel]);
+    const base = this.series.channel(baseline, channel);
     const units = (this.runs[0] && this.runs[0].detail.channel_units) || {};
     const unit = typeof units[channel] === 'string' ? units[channel] : '';
     this.root.querySelector('#compare-tol-abs-unit').textContent = unit;
@@ -173,7 +159,7 @@ export class BaselineView {
     this.seriesIndex = new Map();
     let outside = 0;
     for (const run of this.runs) {
-      const data = cache.get(run.id);
+      const data = this.series.channel(run.id, channel);
       if (!data) continue;
       const compared = resample(data.t, data.v, base.t);
       const diff = compared.map((v, i) => (v === null || base.v[i] === null ? null : v - base.v[i]));

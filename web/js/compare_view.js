@@ -11,7 +11,8 @@ import { TopView } from './canvas_view.js';
 import { joinSeries } from './charts.js';
 import { element } from './param_form.js';
 import { ResearchCompare } from './research_compare.js';
-import { COMPARE_PAGE, aggregateSelection, aggregateTable, mapLimited, sampleIds, sampleNote } from './compare_scale.js';
+import { COMPARE_PAGE, aggregateSelection, aggregateTable, sampleIds, sampleNote } from './compare_scale.js';
+import { SeriesCache } from './compare_series.js';
 import { CompareChart } from './compare_chart.js';
 import { CompareLegend, COLOR_BY_RUN } from './compare_legend.js';
 import { CompareTable } from './compare_table.js';
@@ -20,7 +21,8 @@ import { buildModel, runLabel } from './compare_model.js';
 import { distinctColors, faint, mapColors } from './compare_colors.js';
 
 const SERIES_POINTS = 3000;
-const LOAD_CONCURRENCY = 6; // requests in flight while loading the runs (a browser's per-host limit)
+const PATH_CHANNELS = ['t', 'x', 'y', 'x_e', 'y_e'];
+const REFERENCE_CHANNELS = ['x_ref', 'y_ref'];
 let catalogPromise = null; // the catalog (parameter units), asked once per page
 
 function positionError(xe, ye) {
@@ -65,17 +67,31 @@ export class CompareView {
     this.tableBox.replaceChildren(element('p', { class: 'muted', text: large ? `Loading a sample of ${ids.length} of ${total} runs…` : `Loading runs ${ids.join(', ')}…` }));
     const aggregates = large ? this.showAggregates(selection, total) : (this.aggregatesBox().replaceChildren(), null);
     if (!catalogPromise) catalogPromise = api.catalog().catch(() => null);
-    const comparisonPromise = api.compare(ids).catch(() => null); // optional: older servers have none
-    let runs;
+    // One GET /api/compare serves the legend, the table, the differences and (unless the
+    // selection is paged) the research half; the first run's detail adds its scenario (units).
+    const shared = !large;
+    const request = shared && selection ? api.compareSelection(selection) : api.compare(ids);
+    this.series = new SeriesCache(points);
+    let runs, comparison;
     try {
-      runs = await mapLimited(ids, LOAD_CONCURRENCY, async (id) => {
-        const detail = await api.run(id);
-        const available = new Set(detail.channels || []);
-        const wanted = ['t', 'x', 'y', 'x_ref', 'y_ref', 'x_e', 'y_e'].filter((c) => available.has(c));
-        let series = { values: {} };
-        if (wanted.length) series = await api.series(id, wanted, points);
-        return { id, detail, values: series.values || {} };
-      });
+      // The samples are asked as soon as the first run says its channels (the others of a batch
+      // have the same; a run that lacks one is asked again below with its own).
+      // The reference is drawn once unless it differs between the runs: only the first run's
+      // is asked until the comparison says so.
+      const firstPromise = api.run(ids[0]);
+      const early = firstPromise.then(async (first) => {
+        const has = () => new Set(first.channels || []);
+        await Promise.all([this.series.load([ids[0]], [...PATH_CHANNELS, ...REFERENCE_CHANNELS], has), this.series.load(ids.slice(1), PATH_CHANNELS, has)]);
+      }).catch(() => {});
+      const [answer, first] = await Promise.all([request, firstPromise, early]);
+      comparison = answer;
+      this.referenceDiffers = (comparison.differences || []).some((d) => d.pointer.startsWith('/reference'));
+      const byId = new Map(answer.runs.map((run) => [run.id, run]));
+      runs = ids.filter((id) => byId.has(id)).map((id) => ({ id, detail: id === first.id ? { ...byId.get(id), ...first } : byId.get(id) }));
+      const channels = [...PATH_CHANNELS, ...(this.referenceDiffers ? REFERENCE_CHANNELS : [])];
+      await this.series.load(runs.map((run) => run.id), channels, (id) => new Set(byId.get(id).channels || []));
+      if (runs.length) await this.series.load([runs[0].id], REFERENCE_CHANNELS, (id) => new Set(byId.get(id).channels || []));
+      for (const run of runs) run.values = this.series.values(run.id);
     } catch (error) {
       this.root.dataset.state = 'error';
       this.tableBox.replaceChildren(element('p', { class: 'error-text', text: error.describe ? error.describe() : String(error) }));
@@ -83,7 +99,7 @@ export class CompareView {
       return;
     }
     for (const run of runs) run.label = runLabel(run);
-    const [comparison, catalog] = await Promise.all([comparisonPromise, catalogPromise]);
+    const catalog = await catalogPromise;
     this.runs = runs;
     this.model = buildModel(runs, comparison, catalog);
     this.highlighted = null;
@@ -95,7 +111,8 @@ export class CompareView {
     this.legend.show(this.model, this.colors, this.colorBy, this.scale);
     this.table.show(this.model, this.colors);
     this.drawDifferences(ids, comparison);
-    await Promise.all([this.research.show(selection || { ids: ids.join(',') }), aggregates, this.baseline.show(runs, comparison)]);
+    const research = this.research.show(selection || { ids: ids.join(',') }, { comparison: shared ? comparison : null, series: this.series });
+    await Promise.all([research, aggregates, this.baseline.show(runs, comparison, this.series)]);
     this.root.dataset.state = 'ready';
     this.root.dataset.runs = ids.join(',');
   }
@@ -181,14 +198,12 @@ export class CompareView {
   drawPaths(runs) {
     const paths = [];
     // References first, under the robots' paths; a reference shared by all runs is drawn once.
-    const seen = new Set();
+    // (GET /api/compare's differences say whether any /reference leaf differs.)
     for (const run of runs) {
       const v = run.values;
       if (!v.x_ref || !v.y_ref) continue;
-      const key = JSON.stringify(run.detail.scenario && run.detail.scenario.reference);
-      if (seen.has(key)) continue;
-      seen.add(key);
-      paths.push({ label: seen.size === 1 ? 'reference' : `reference #${run.id}`, color: '#9aa3af', width: 1.5, dash: [6, 4], x: v.x_ref, y: v.y_ref });
+      paths.push({ label: this.referenceDiffers ? `reference #${run.id}` : 'reference', color: '#9aa3af', width: 1.5, dash: [6, 4], x: v.x_ref, y: v.y_ref });
+      if (!this.referenceDiffers) break;
     }
     // A highlighted run is drawn last and wide, over the others made faint.
     const lit = this.highlighted;

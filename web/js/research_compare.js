@@ -8,8 +8,9 @@ import { api, fetchWithToken } from './api.js';
 import { joinSeries } from './charts.js';
 import { element } from './param_form.js';
 import { bars, band, downloadBlob, downloadSvg, parallelCoordinates, scatter } from './research_plots.js';
-import { mapLimited, pageText, sampleIds, sampleNote } from './compare_scale.js';
+import { pageText, sampleIds, sampleNote } from './compare_scale.js';
 import { CompareChart } from './compare_chart.js';
+import { SeriesCache } from './compare_series.js';
 import { distinctColors } from './compare_colors.js';
 
 const CHANNEL_POINTS = 1500;
@@ -26,8 +27,6 @@ function option(value, label, selected = false) {
   return node;
 }
 
-const SERIES_CONCURRENCY = 6;
-
 export class ResearchCompare {
   // colorOf(id): the compare view's colour of a run (null/undefined: not one of its runs, e.g.
   // a run of another page: then a distinct colour by position); onHighlight(id | null).
@@ -41,14 +40,16 @@ export class ResearchCompare {
     this.highlighted = null;
   }
 
-  // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes).
-  async show(selection) {
+  // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes); comparison: its
+  // answer when the compare view has it already; series: the view's SeriesCache (compare_series.js).
+  async show(selection, { comparison = null, series = null } = {}) {
+    this.seriesCache = series || new SeriesCache(CHANNEL_POINTS);
     this.selection = selection;
     this.root.dataset.state = 'loading';
     this.root.dataset.selection = JSON.stringify(selection);
     this.root.replaceChildren(element('p', { class: 'muted', text: 'Loading the comparison…' }));
     try {
-      this.comparison = await api.compareSelection(selection);
+      this.comparison = comparison || (await api.compareSelection(selection));
     } catch (error) {
       this.root.replaceChildren(element('p', { class: 'error-text', text: error.describe ? error.describe() : String(error) }));
       return;
@@ -56,7 +57,6 @@ export class ResearchCompare {
     const page = this.comparison.page;
     // Only a selection larger than one page is paged; a small one renders as it always did.
     this.paged = Boolean(page && (page.total > page.returned || page.offset > 0));
-    this.channelAnswers = new Map();
     this.pickColors();
     this.labels = this.comparison.runs.map((run) => `#${run.id}`);
     this.render();
@@ -260,20 +260,17 @@ export class ResearchCompare {
   async drawChannel(channel) {
     const all = this.comparison.runs;
     const indices = this.paged ? sampleIds(all.map((_, i) => i)) : all.map((_, i) => i);
-    const points = indices.length > 20 ? 300 : CHANNEL_POINTS;
-    // Fetched once per channel (a recolour redraws from them), a few requests at a time.
-    if (!this.channelAnswers.has(channel))
-      this.channelAnswers.set(channel, await mapLimited(indices, SERIES_CONCURRENCY, (i) => api.series(all[i].id, [channel], points).catch(() => null)));
-    const answers = this.channelAnswers.get(channel);
+    // From the compare view's samples (fetched once per run and channel, a few at a time).
+    await this.seriesCache.load(indices.map((i) => all[i].id), [channel]);
     const pairs = [], series = [];
     this.channelIndex = new Map();
-    answers.forEach((answer, k) => {
-      const i = indices[k];
-      if (!answer || !answer.values || !answer.values.t) return;
+    for (const i of indices) {
+      const data = this.seriesCache.channel(all[i].id, channel);
+      if (!data) continue;
       this.channelIndex.set(all[i].id, series.length);
-      pairs.push([answer.values.t, answer.values[channel]]);
+      pairs.push([data.t, data.v]);
       series.push({ label: this.labels[i], color: this.colors[i], scale: 'left' });
-    });
+    }
     this.channelBox.dataset.sample = this.paged ? `${indices.length} of ${all.length}` : '';
     if (this.paged) this.channelNote.textContent = `Channel overlay: ${sampleNote(indices.length, all.length)} of this page.`;
     if (this.chart) this.chart.destroy();
