@@ -42,6 +42,7 @@ test(`a ${MEMBERS}-run sweep opens in the compare view with a legend list`, asyn
   const legend = page.locator('#compare-runs-legend');
   assert.equal(await legend.locator('li.compare-run').count(), MEMBERS);
   assert.match(await page.locator('#compare-legend-count').textContent(), /^100 runs$/);
+  assert.doesNotMatch(await legend.textContent(), /null|undefined|NaN/);
   // 100 distinct colours (none repeats after 10).
   const swatches = await legend.locator('li.compare-run .swatch').evaluateAll((nodes) => nodes.map((n) => n.style.background));
   assert.equal(new Set(swatches).size, MEMBERS);
@@ -93,6 +94,7 @@ test('colour by k1: a sequential map with a colour bar in 1/s', async () => {
   const color = (id) => page.locator(`#compare-runs-legend li[data-run="${id}"] .swatch`).evaluate((n) => getComputedStyle(n).backgroundColor);
   assert.equal(await color(members[0]), 'rgb(68, 1, 84)');
   assert.equal(await color(members[MEMBERS - 1]), 'rgb(253, 231, 37)');
+  assert.equal(await page.locator(`#compare-runs-legend li[data-run="${members[0]}"] .compare-run-value`).textContent(), '0.6 1/s');
   await session.screenshot('compare100-colour-by-k1.png');
   await page.locator('#compare-color-by').selectOption('run');
   assert.equal(await page.locator('#compare-colorbar').count(), 0);
@@ -136,21 +138,32 @@ test('difference to the golden run: every run with the tolerance band, pass/fail
   assert.ok(Number(await chart.getAttribute('data-points')) > 50);
   assert.ok(Number(await chart.getAttribute('data-outside')) > 0, 'no run leaves a 1 mm band although k1 spans 0.6–2.58');
 
-  // Only the plotted channel, 1 mm: the runs nearest k1 = 1 pass, the far ones fail.
+  // Only the plotted channel, 5 mm: the runs nearest k1 = 1 pass, the far ones fail.
   await view.locator('#compare-check-scope').selectOption('channel');
+  await view.locator('#compare-tol-abs').fill('0.005');
+  await view.locator('#compare-tol-abs').dispatchEvent('change');
+  await page.locator('#compare-baseline-view[data-state="ready"]').waitFor();
   await view.locator('#compare-check-run').click();
   await page.locator('#compare-check-results[data-state="ready"]').waitFor({ timeout: 30000 });
   const verdicts = await view.locator('#compare-check-table tbody tr').evaluateAll((rows) => rows.map((r) => [Number(r.dataset.run), r.dataset.pass]));
   assert.equal(verdicts.length, MEMBERS - 1);
   assert.ok(!verdicts.some(([id]) => id === golden), 'the baseline was checked against itself');
   const verdictOf = new Map(verdicts);
+  assert.equal(verdictOf.get(members[GOLDEN_INDEX - 1]), 'true');
+  assert.equal(verdictOf.get(members[GOLDEN_INDEX + 1]), 'true');
   assert.equal(verdictOf.get(members[0]), 'false');
   assert.equal(verdictOf.get(members[MEMBERS - 1]), 'false');
   assert.equal(await view.locator(`#compare-check-table tr[data-run="${members[0]}"] td[data-channel="x_e"]`).textContent(), '✗');
   assert.equal(await view.locator('#compare-check-table thead th.check-channel').allTextContents().then((a) => a.join()), 'x_e');
   // The server's verdicts agree with the route asked directly.
-  const direct = await session.sendJson('POST', `/api/runs/${members[GOLDEN_INDEX + 1]}/check`, { baseline: golden, default: { abs: 0.001, rel: 0, time: 0 }, channels: { x_e: { abs: 0.001, rel: 0, time: 0 } }, only_listed: true });
-  assert.equal(verdictOf.get(members[GOLDEN_INDEX + 1]), String(direct.body.pass));
+  const direct = await session.sendJson('POST', `/api/runs/${members[GOLDEN_INDEX + 1]}/check`, { baseline: golden, default: { abs: 0.005, rel: 0, time: 0 }, channels: { x_e: { abs: 0.005, rel: 0, time: 0 } }, only_listed: true });
+  const far = await session.sendJson('POST', `/api/runs/${members[MEMBERS - 1]}/check`, { baseline: golden, channels: { x_e: { abs: 0.005, rel: 0, time: 0 } }, only_listed: true });
+  assert.equal(direct.body.pass, true);
+  assert.equal(far.body.pass, false);
+  // The legend of the check: how many pass, and the plot's own count of runs leaving the band.
+  const passed = verdicts.filter(([, pass]) => pass === 'true').length;
+  assert.ok(passed >= 2 && passed < MEMBERS - 1, `${passed} pass`);
+  assert.equal(await view.locator('#compare-check-results').getAttribute('data-passed'), String(passed));
   await session.screenshot('compare100-diff-to-golden.png');
 
   // Every channel, with a tolerance of 100 (in each channel's unit): everything passes per channel.

@@ -41,9 +41,11 @@ export class CompareLegend {
     for (const run of model.runs) {
       const title = [run.label, run.detail.name ? `name: ${run.detail.name}` : null, `${run.detail.controller || ''} · ${run.detail.status}`,
         ...model.columns.map((c) => `${c.label}: ${columnValueText(c, run.id, (v) => formatNumber(v, 4))}`)].filter(Boolean).join('\n');
+      // Coloured by a value: the value beside the label, so the map reads both ways.
       const item = element('li', { class: 'compare-run', 'data-run': String(run.id), tabindex: '0', title }, [
         element('span', { class: 'swatch', style: `background:${colors.get(run.id)}` }),
         element('span', { class: 'compare-run-label', text: run.label }),
+        column ? element('span', { class: 'compare-run-value muted', text: columnValueText(column, run.id, (v) => formatNumber(v, 3)) }) : null,
       ]);
       item.dataset.search = title.toLowerCase();
       const toggle = () => this.onHighlight(this.highlighted === run.id ? null : run.id);
@@ -57,12 +59,12 @@ export class CompareLegend {
       this.list.append(item);
     }
     search.addEventListener('input', () => this.filter(search.value));
-    this.box.replaceChildren(
+    this.box.replaceChildren(...[
       element('label', { class: 'compare-color-by' }, [document.createTextNode('colour by '), select]),
       bar,
       element('div', { class: 'compare-legend-search' }, [search, this.count]),
       this.list,
-    );
+    ].filter(Boolean));
     this.box.dataset.colorBy = colorBy;
     this.filter('');
     this.setHighlight(this.highlighted);
