@@ -134,6 +134,8 @@ test('difference to the golden run: every run with the tolerance band, pass/fail
   assert.match(await view.locator(`#compare-baseline option[value="${golden}"]`).textContent(), /golden of kanayama-circle/);
   const chart = view.locator('#compare-diff-chart');
   assert.equal(await chart.getAttribute('data-channel'), 'x_e');
+  assert.equal(await view.locator('#compare-tol-abs-unit').textContent(), 'm');
+  assert.equal(await chart.getAttribute('data-axis-label'), 'x_e − baseline [m]');
   assert.equal(await chart.getAttribute('data-runs'), String(MEMBERS));
   assert.ok(Number(await chart.getAttribute('data-points')) > 50);
   assert.ok(Number(await chart.getAttribute('data-outside')) > 0, 'no run leaves a 1 mm band although k1 spans 0.6–2.58');

@@ -74,10 +74,12 @@ export class BaselineView {
   }
 
   // runs: [{id, label, detail}] of the compare view; comparison: GET /api/compare's answer
-  // (common_channels, baseline), or null; units: channel → unit when the server says.
-  show(runs, comparison, series) {
+  // (common_channels, baseline); series: the view's SeriesCache.
+  // units: channel → unit (channel_groups.js's unitsByName of a run's channel_units).
+  show(runs, comparison, series, units = {}) {
     this.runs = runs;
     this.series = series;
+    this.units = units;
     this.reports = null;
     const golden = comparison && comparison.baseline ? comparison.baseline.run_id : null;
     const ids = runs.map((r) => r.id);
@@ -141,8 +143,7 @@ export class BaselineView {
     // The channel of every run, and of a baseline outside the compared runs (fetched once).
     await this.series.load([...new Set([baseline, ...this.runs.map((r) => r.id)])], [channel]);
     const base = this.series.channel(baseline, channel);
-    const units = (this.runs[0] && this.runs[0].detail.channel_units) || {};
-    const unit = typeof units[channel] === 'string' ? units[channel] : '';
+    const unit = this.units[channel] || '';
     this.root.querySelector('#compare-tol-abs-unit').textContent = unit;
     if (!base) {
       this.note.className = 'error-text';
@@ -170,7 +171,9 @@ export class BaselineView {
     }
     if (this.chart) this.chart.destroy();
     this.chartBox.replaceChildren();
-    this.chart = new CompareChart(this.chartBox, { series, left: { label: `${channel} − baseline${unit ? ` [${unit}]` : ''}` }, maxPoints: 1e6, bands: [{ series: [0, 1], fill: BAND_FILL }] });
+    const axisLabel = `${channel} − baseline${unit ? ` [${unit}]` : ''}`;
+    this.chart = new CompareChart(this.chartBox, { series, left: { label: axisLabel }, maxPoints: 1e6, bands: [{ series: [0, 1], fill: BAND_FILL }] });
+    this.chartBox.dataset.axisLabel = axisLabel; // uPlot draws it on the canvas
     this.chart.setData(base.t, columns);
     this.highlight(this.highlighted);
     const plotted = this.seriesIndex.size;

@@ -13,6 +13,7 @@ import { element } from './param_form.js';
 import { ResearchCompare } from './research_compare.js';
 import { COMPARE_PAGE, aggregateSelection, aggregateTable, sampleIds, sampleNote } from './compare_scale.js';
 import { SeriesCache } from './compare_series.js';
+import { unitsByName } from './channel_groups.js';
 import { CompareChart } from './compare_chart.js';
 import { CompareLegend, COLOR_BY_RUN } from './compare_legend.js';
 import { CompareTable } from './compare_table.js';
@@ -111,8 +112,10 @@ export class CompareView {
     this.legend.show(this.model, this.colors, this.colorBy, this.scale);
     this.table.show(this.model, this.colors);
     this.drawDifferences(ids, comparison);
-    const research = this.research.show(selection || { ids: ids.join(',') }, { comparison: shared ? comparison : null, series: this.series });
-    await Promise.all([research, aggregates, this.baseline.show(runs, comparison, this.series)]);
+    // Channel units from the first run (GET /api/runs/{id} channel_units; a batch shares them).
+    const units = runs.length ? unitsByName(runs[0].detail.channels, runs[0].detail.channel_units) : {};
+    const research = this.research.show(selection || { ids: ids.join(',') }, { comparison: shared ? comparison : null, series: this.series, units });
+    await Promise.all([research, aggregates, this.baseline.show(runs, comparison, this.series, units)]);
     this.root.dataset.state = 'ready';
     this.root.dataset.runs = ids.join(',');
   }

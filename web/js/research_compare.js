@@ -41,9 +41,11 @@ export class ResearchCompare {
   }
 
   // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes); comparison: its
-  // answer when the compare view has it already; series: the view's SeriesCache (compare_series.js).
-  async show(selection, { comparison = null, series = null } = {}) {
+  // answer when the compare view has it already; series: the view's SeriesCache (compare_series.js);
+  // units: channel → unit.
+  async show(selection, { comparison = null, series = null, units = {} } = {}) {
     this.seriesCache = series || new SeriesCache(CHANNEL_POINTS);
+    this.units = units;
     this.selection = selection;
     this.root.dataset.state = 'loading';
     this.root.dataset.selection = JSON.stringify(selection);
@@ -170,7 +172,7 @@ export class ResearchCompare {
   // "runs 501–1,000 of 10,000" with previous/next: one GET /api/compare page at a time.
   pager() {
     const { offset, limit, returned, total } = this.comparison.page;
-    const go = (to) => this.show({ ...this.selection, offset: to, limit });
+    const go = (to) => this.show({ ...this.selection, offset: to, limit }, { units: this.units });
     const previous = this.button('compare-page-prev', '‹ previous', `the previous ${limit} runs`, () => go(Math.max(0, offset - limit)));
     const next = this.button('compare-page-next', 'next ›', `the next ${limit} runs`, () => go(offset + limit));
     previous.disabled = offset === 0;
@@ -275,7 +277,8 @@ export class ResearchCompare {
     if (this.paged) this.channelNote.textContent = `Channel overlay: ${sampleNote(indices.length, all.length)} of this page.`;
     if (this.chart) this.chart.destroy();
     this.channelBox.replaceChildren();
-    this.chart = new CompareChart(this.channelBox, { series, left: { label: channel }, maxPoints: 1e6 });
+    const unit = this.units[channel];
+    this.chart = new CompareChart(this.channelBox, { series, left: { label: unit ? `${channel} [${unit}]` : channel }, maxPoints: 1e6 });
     if (pairs.length) {
       const joined = joinSeries(pairs);
       this.chart.setData(joined[0], joined.slice(1));
