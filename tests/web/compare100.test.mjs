@@ -196,6 +196,41 @@ test('the Monte Carlo band is clipped to its plot box', async () => {
   assert.equal(await svg.locator('g.band-plot-area polygon.band-ci').count(), 1);
 });
 
+test('the helpers: bounded concurrency, the check route\'s band, distinct colours', async () => {
+  const result = await page.evaluate(async () => {
+    const { mapLimited } = await import('/js/compare_scale.js');
+    const { resample, toleranceBand } = await import('/js/compare_baseline.js');
+    const { distinctColors, mapColors } = await import('/js/compare_colors.js');
+    let inFlight = 0, most = 0;
+    const order = await mapLimited([...Array(20).keys()], 4, async (i) => {
+      most = Math.max(most, ++inFlight);
+      await new Promise((r) => setTimeout(r, 5 + (i % 3) * 5));
+      inFlight--;
+      return i * 2;
+    });
+    // Baseline 0, 1, 2, 3 at t = 0..3: with time ± 1, lo/hi at t = 1 are 0 and 2; allowed = 0.5 + 0.1 · 2.
+    const band = toleranceBand([0, 1, 2, 3], [0, 1, 2, 3], { abs: 0.5, rel: 0.1, time: 1 });
+    return {
+      most, order,
+      upper: band.upper, lower: band.lower,
+      resampled: resample([0, 1, 2], [0, 10, null], [-1, 0, 0.5, 1, 1.5, 2, 3]),
+      distinct: new Set(distinctColors(100)).size, small: distinctColors(3),
+      map: mapColors([1, null, 3, NaN]),
+    };
+  });
+  assert.equal(result.most, 4);
+  assert.deepEqual(result.order, [...Array(20).keys()].map((i) => i * 2));
+  const close = (a, b) => a.every((v, i) => Math.abs(v - b[i]) < 1e-12);
+  assert.ok(close(result.upper, [1 + 0.6 - 0, 2 + 0.7 - 1, 3 + 0.8 - 2, 3 + 0.8 - 3]), JSON.stringify(result.upper));
+  assert.ok(close(result.lower, [0 - 0.6 - 0, 0 - 0.7 - 1, 1 - 0.8 - 2, 2 - 0.8 - 3]), JSON.stringify(result.lower));
+  assert.deepEqual(result.resampled, [null, 0, 5, 10, null, null, null]);
+  assert.equal(result.distinct, 100);
+  assert.deepEqual(result.small, ['#1f77b4', '#d62728', '#2ca02c']);
+  assert.equal(result.map.missing, 2);
+  assert.deepEqual([result.map.min, result.map.max], [1, 3]);
+  assert.deepEqual(result.map.colors, ['#440154', '#9aa3af', '#fde725', '#9aa3af']);
+});
+
 test('the page raised no script errors', () => {
   assert.deepEqual(session.pageErrors, []);
 });
