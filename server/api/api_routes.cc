@@ -310,6 +310,17 @@ const std::vector<RouteSpec>& RouteSpecs() {
                           }(),
                           Integer("points", 2, 5000, "time grid points", 200)}),
        "", {200, 400, 404}, "Bands"},
+      // Compare at scale (issue 12): every compared run's samples in one request.
+      {verb::get, "/api/compare/series", &HandleCompareSeries, false,
+       "the samples of every selected run in one answer (min/max-downsampled to max_points each); a run "
+       "lacking a channel names it in missing",
+       Plus(Selection(), {[] {
+                            QueryParameter channels = Text("channels", "channel names, comma-separated (1 to 32)");
+                            channels.required = true;
+                            return channels;
+                          }(),
+                          Integer("max_points", 2, 5000, "rows per run at most (runs x columns x max_points <= 2000000)", 500)}),
+       "", {200, 400, 404}, "CompareSeries"},
       {verb::get, "/api/golden", &HandleListGolden, false, "the golden (baseline) run of each preset", {}, "", {200, 503},
        "GoldenList"},
       {verb::get, "/api/presets/{name}/golden", &HandleGetGolden, false, "a preset's golden run", {}, "", {200, 400, 404, 503},
@@ -384,6 +395,7 @@ bool RunsOffTheIoThreads(const RouteSpec& spec) {
       {http::verb::post, "/api/runs/{id}/rerun"},
       {http::verb::get, "/api/compare"},
       {http::verb::get, "/api/compare/bands"},
+      {http::verb::get, "/api/compare/series"},
       {http::verb::post, "/api/batches"},
       {http::verb::post, "/api/batches/{id}/cancel"},  // a Slurm batch's cancel runs scancel
       {http::verb::post, "/api/tunings"},

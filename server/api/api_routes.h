@@ -91,6 +91,7 @@ Response HandleCompare(const ApiContext& context, const RouteRequest& request);
 // The research loop (server/api/compare_handlers.cc, rerun_handlers.cc, campaign_handlers.cc;
 // docs/research-api.md).
 Response HandleCompareBands(const ApiContext& context, const RouteRequest& request);
+Response HandleCompareSeries(const ApiContext& context, const RouteRequest& request);  // compare at scale (issue 12)
 Response HandleListGolden(const ApiContext& context, const RouteRequest& request);
 Response HandleGetGolden(const ApiContext& context, const RouteRequest& request);
 Response HandleSetGolden(const ApiContext& context, const RouteRequest& request);

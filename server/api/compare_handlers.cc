@@ -187,6 +187,67 @@ Response HandleCompareBands(const ApiContext& context, const RouteRequest& reque
   return JsonResponse(http::status::ok, bands);
 }
 
+// The samples of many runs in one answer (the dashboard's compare view of 100 runs asked one
+// GET /api/runs/{id}/series per run: under load the requests, not the reads, were the cost).
+// Bounded before anything is read: one compare page of runs, at most kMaxCompareSeriesChannels
+// channels, max_points 2..5000, and runs x channels x max_points at most
+// kMaxCompareSeriesValues. A run that lacks a channel answers the others and names it.
+Response HandleCompareSeries(const ApiContext& context, const RouteRequest& request) {
+  constexpr std::size_t kMaxCompareSeriesChannels = 32;
+  constexpr std::size_t kMaxCompareSeriesValues = 2000000;  // ~16 MB of doubles, ~40 MB of text
+  const auto list = request.Query("channels");
+  if (!list) throw ApiError(http::status::bad_request, "missing_parameter", "channels is required", "channels", "e.g. t,x,y");
+  // t is always answered first (as GET /api/runs/{id}/series does), asked or not.
+  std::vector<std::string> channels = SplitList(*list, "channels");
+  std::erase(channels, std::string("t"));
+  if (channels.empty() || channels.size() > kMaxCompareSeriesChannels)
+    throw ApiError(http::status::bad_request, "invalid_parameter",
+                   "channels lists " + std::to_string(channels.size()) + " channels; 1 to " +
+                       std::to_string(kMaxCompareSeriesChannels) + " may be asked",
+                   "channels");
+  const int max_points = QueryInteger(request, "max_points", 500, 2, 5000);
+  const RunSelection selection = SelectRuns(context, request);
+  const std::size_t bound = selection.ids.size() * (channels.size() + 1) * static_cast<std::size_t>(max_points);
+  if (bound > kMaxCompareSeriesValues)
+    throw ApiError(http::status::bad_request, "too_many_values",
+                   std::to_string(selection.ids.size()) + " runs x " + std::to_string(channels.size() + 1) +
+                       " columns x max_points " + std::to_string(max_points) + " = " + std::to_string(bound) +
+                       " values; at most " + std::to_string(kMaxCompareSeriesValues) + " in one answer",
+                   "max_points", "ask fewer points, channels or runs (limit pages a batch)");
+  Store& store = RequireStore(context);
+  json runs = json::array();
+  for (std::int64_t id : selection.ids) {
+    SeriesQuery query;
+    query.channels = channels;
+    query.max_points = static_cast<std::size_t>(max_points);
+    json missing = json::array();
+    std::optional<Series> series;
+    try {
+      series = store.GetSeries(id, query);
+    } catch (const UnknownChannelError& e) {
+      // Read again with the channels this run has; the others are named in `missing`.
+      std::vector<std::string> present;
+      for (const std::string& name : channels) {
+        if (std::find(e.available().begin(), e.available().end(), name) != e.available().end())
+          present.push_back(name);
+        else
+          missing.push_back(name);
+      }
+      query.channels = present;
+      if (!present.empty()) series = store.GetSeries(id, query);
+    }
+    if (!series && missing.size() < channels.size())
+      throw ApiError(http::status::not_found, "run_not_found",
+                     "no run " + std::to_string(id) + " (named by " + selection.field + ")", selection.field);
+    json values = json::object();
+    if (series)
+      for (std::size_t c = 0; c < series->channels.size(); ++c) values[series->channels[c]] = series->columns[c];
+    runs.push_back({{"id", id}, {"values", std::move(values)}, {"missing", std::move(missing)},
+                    {"total_samples", series ? series->total_samples : 0}, {"downsampled", series && series->downsampled}});
+  }
+  return JsonResponse(http::status::ok, {{"max_points", max_points}, {"runs", std::move(runs)}, {"page", selection.Page()}});
+}
+
 Response HandleListGolden(const ApiContext& context, const RouteRequest& /*request*/) {
   json list = json::array();
   for (const auto& golden : RequireResearch(context).ListGolden())

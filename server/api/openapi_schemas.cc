@@ -477,6 +477,20 @@ constexpr std::string_view kPieces[] = {
       "page": {"$ref": "#/components/schemas/Page"}
     }
   },
+  "CompareSeries": {
+    "type": "object",
+    "description": "the samples of every selected run, each as GET /api/runs/{id}/series's values (t first)",
+    "required": ["max_points", "runs", "page"],
+    "properties": {
+      "max_points": {"type": "integer"},
+      "runs": {"type": "array", "items": {"type": "object", "required": ["id", "values", "missing", "total_samples", "downsampled"],
+        "properties": {"id": {"type": "integer"},
+          "values": {"type": "object", "additionalProperties": {"type": "array", "items": {"$ref": "#/components/schemas/NullableNumber"}}},
+          "missing": {"type": "array", "items": {"type": "string"}, "description": "asked channels this run did not record"},
+          "total_samples": {"type": "integer"}, "downsampled": {"type": "boolean"}}}},
+      "page": {"$ref": "#/components/schemas/Page"}
+    }
+  },
   "Golden": {
     "type": "object",
     "required": ["preset", "run_id"],

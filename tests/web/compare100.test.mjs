@@ -37,8 +37,16 @@ test(`a ${MEMBERS}-run sweep opens in the compare view with a legend list`, asyn
   assert.equal(k1.indexOf(1), GOLDEN_INDEX);
   assert.equal((await session.sendJson('PUT', '/api/presets/kanayama-circle/golden', { run_id: golden })).status, 200);
 
+  const asked = [];
+  const onRequest = (r) => asked.push(new URL(r.url()).pathname);
+  page.on('request', onRequest);
   await session.open(`/#batch=${batch}`);
   await page.locator('#compare-panel[data-state="ready"]').waitFor({ timeout: 60000 });
+  page.off('request', onRequest);
+  // The samples came 25 runs an answer (GET /api/compare/series), not one request per run.
+  assert.equal(asked.filter((p) => /^\/api\/runs\/\d+\/series$/.test(p)).length, 0);
+  const many = asked.filter((p) => p === '/api/compare/series').length;
+  assert.ok(many >= 4 && many <= 8, `${many} GET /api/compare/series`);
   const legend = page.locator('#compare-runs-legend');
   assert.equal(await legend.locator('li.compare-run').count(), MEMBERS);
   assert.match(await page.locator('#compare-legend-count').textContent(), /^100 runs$/);

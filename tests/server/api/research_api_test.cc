@@ -346,6 +346,46 @@ TEST_F(ResearchApiTest, MonteCarloBandsOverSeeds) {
   EXPECT_EQ(Send(http::verb::get, "/api/compare/bands?batch=1&channel=nope").body["error"]["field"], "channel");
 }
 
+// Compare at scale (issue 12): GET /api/compare/series answers every run's samples at once,
+// the same values as GET /api/runs/{id}/series, and refuses what it cannot bound.
+TEST_F(ResearchApiTest, CompareSeriesAnswersEveryRunAsTheSeriesRouteDoes) {
+  const std::int64_t a = StartRun({{"/duration", 1}, {"/record/rate", 50}});
+  const std::int64_t b = StartRun({{"/duration", 1}, {"/record/rate", 50}, {"/controller/params/k1", 2.0}});
+  WaitRun(a);
+  WaitRun(b);
+  const std::string ids = std::to_string(a) + "," + std::to_string(b);
+  const json answer = Get("/api/compare/series?ids=" + ids + "&channels=t,x,x_e,nope&max_points=20");
+  ASSERT_EQ(answer["runs"].size(), 2u) << answer.dump();
+  EXPECT_EQ(answer["max_points"], 20);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const json& run = answer["runs"][i];
+    const std::int64_t id = i == 0 ? a : b;
+    EXPECT_EQ(run["id"], id);
+    EXPECT_EQ(run["missing"], json::array({"nope"}));
+    const json single = Get("/api/runs/" + std::to_string(id) + "/series?channels=x,x_e&max_points=20");
+    for (const char* channel : {"t", "x", "x_e"}) EXPECT_EQ(run["values"][channel], single["values"][channel]) << channel;
+    EXPECT_EQ(run["values"]["t"].size(), 20u);
+    EXPECT_TRUE(run["downsampled"]);
+  }
+  EXPECT_NE(answer["runs"][0]["values"]["x"], answer["runs"][1]["values"]["x"]);  // k1 differs
+  // Bounds, each naming its field.
+  EXPECT_EQ(Send(http::verb::get, "/api/compare/series?ids=" + ids).body["error"]["field"], "channels");
+  EXPECT_EQ(Send(http::verb::get, "/api/compare/series?ids=" + ids + "&channels=x&max_points=1").body["error"]["field"], "max_points");
+  EXPECT_EQ(Send(http::verb::get, "/api/compare/series?ids=" + ids + "&channels=x&max_points=5001").body["error"]["field"], "max_points");
+  std::string many = "x";
+  for (int i = 0; i < 32; ++i) many += ",x_e";
+  EXPECT_EQ(Send(http::verb::get, "/api/compare/series?ids=" + ids + "&channels=" + many).body["error"]["field"], "channels");
+  std::string ten_columns = "x";
+  for (int i = 0; i < 9; ++i) ten_columns += ",y";
+  std::string hundreds = ids;
+  for (int i = 0; i < 98; ++i) hundreds += "," + std::to_string(a);
+  const Answer too_many = Send(http::verb::get, "/api/compare/series?ids=" + hundreds + "&channels=" + ten_columns + "&max_points=5000");
+  EXPECT_EQ(too_many.status, 400);
+  EXPECT_EQ(too_many.body["error"]["code"], "too_many_values") << too_many.text;
+  EXPECT_EQ(Send(http::verb::get, "/api/compare/series?ids=999999&channels=x").status, 404);
+  EXPECT_TRUE(Get("/api/openapi.json")["paths"].contains("/api/compare/series"));
+}
+
 TEST_F(ResearchApiTest, BadBatchesAndTuningsNameEveryField) {
   const Answer batch = Send(http::verb::post, "/api/batches",
                             {{"base", {{"preset", "kanayama-circle"}}},
