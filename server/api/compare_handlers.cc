@@ -202,9 +202,9 @@ Response HandleCompareSeries(const ApiContext& context, const RouteRequest& requ
   std::erase(channels, std::string("t"));
   if (channels.empty() || channels.size() > kMaxCompareSeriesChannels)
     throw ApiError(http::status::bad_request, "invalid_parameter",
-                   "channels lists " + std::to_string(channels.size()) + " channels; 1 to " +
+                   "channels lists " + std::to_string(channels.size()) + " channels besides t; 1 to " +
                        std::to_string(kMaxCompareSeriesChannels) + " may be asked",
-                   "channels");
+                   "channels", "t is always answered first; name the others, e.g. t,x,y");
   const int max_points = QueryInteger(request, "max_points", 500, 2, 5000);
   const RunSelection selection = SelectRuns(context, request);
   const std::size_t bound = selection.ids.size() * (channels.size() + 1) * static_cast<std::size_t>(max_points);

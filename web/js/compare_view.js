@@ -76,7 +76,8 @@ export class CompareView {
     let runs, comparison;
     try {
       // The samples are asked as soon as the first run says its channels (the others of a batch
-      // have the same; a run that lacks one is asked again below with its own).
+      // have the same; GET /api/compare/series names what a run lacks, and on a server without
+      // it a failed per-run request is asked again below with the run's own channels).
       // The reference is drawn once unless it differs between the runs: only the first run's
       // is asked until the comparison says so.
       const firstPromise = api.run(ids[0]);
@@ -103,7 +104,9 @@ export class CompareView {
     const catalog = await catalogPromise;
     this.runs = runs;
     this.model = buildModel(runs, comparison, catalog);
-    this.highlighted = null;
+    // A new comparison starts with no run highlighted, in every part of the view.
+    this.highlighted = this.legend.highlighted = this.table.highlighted = this.baseline.highlighted = this.research.highlighted = null;
+    this.root.dataset.highlighted = '';
     // A colour-by pointer this comparison lacks falls back to distinct colours.
     if (!this.model.columns.some((c) => c.numeric && c.pointer === this.colorBy)) this.colorBy = COLOR_BY_RUN;
     this.computeColors();
