@@ -1,5 +1,5 @@
 // Colours of the compared runs: distinct colours by run (the ten of charts.js's PALETTE, then
-// evenly spaced hues, so 100 runs never share one), or a sequential colour map (viridis) over a
+// golden-angle hues, so 100 runs never share one), or a sequential colour map (viridis) over a
 // chosen parameter or metric, with the colour bar that reads it back (range and unit).
 
 import { PALETTE } from './charts.js';
@@ -28,20 +28,23 @@ function hslToHex(h, s, l) {
   return rgbToHex([f(0), f(8), f(4)]);
 }
 
-// n colours, no two equal: the palette up to 10, else n hues around the wheel, alternating
-// darker and lighter so neighbours in hue still differ (hex, so callers may append an alpha).
+// n colours, no two equal: the palette up to 10, else hues stepped by the golden angle
+// (consecutive runs land far apart on the wheel, and no hue recurs) at three lightnesses (hex,
+// so callers may append an alpha).
+const GOLDEN_ANGLE = 137.50776405003785;
+const LIGHTNESS = [0.42, 0.3, 0.56];
 export function distinctColors(n) {
   if (n <= PALETTE.length) return PALETTE.slice(0, n);
-  const out = [];
-  for (let i = 0; i < n; i++) out.push(hslToHex((i * 360) / n, 0.72, i % 2 ? 0.58 : 0.38));
-  // Rounding to 8 bits could in principle merge two hues of a very large n: nudge any repeat.
   const seen = new Set();
-  return out.map((c, i) => {
-    let color = c;
-    for (let k = 1; seen.has(color); k++) color = hslToHex((i * 360) / n + k * 0.37, 0.72, i % 2 ? 0.58 : 0.38);
+  const out = [];
+  for (let i = 0; i < n; i++) {
+    // Rounding to 8 bits could in principle merge two colours of a very large n: nudge a repeat.
+    let color = hslToHex((i * GOLDEN_ANGLE) % 360, 0.72, LIGHTNESS[i % 3]);
+    for (let k = 1; seen.has(color); k++) color = hslToHex((i * GOLDEN_ANGLE + k * 0.37) % 360, 0.72, LIGHTNESS[i % 3]);
     seen.add(color);
-    return color;
-  });
+    out.push(color);
+  }
+  return out;
 }
 
 // Viridis at u in [0, 1].
