@@ -5,10 +5,13 @@
 // GET /api/compare, /api/compare/bands, /api/runs/{id}/series and POST /api/runs/{id}/check.
 
 import { api, fetchWithToken } from './api.js';
-import { TimeChart, joinSeries, PALETTE } from './charts.js';
+import { joinSeries } from './charts.js';
 import { element } from './param_form.js';
 import { bars, band, downloadBlob, downloadSvg, parallelCoordinates, scatter } from './research_plots.js';
 import { pageText, sampleIds, sampleNote } from './compare_scale.js';
+import { CompareChart } from './compare_chart.js';
+import { SeriesCache } from './compare_series.js';
+import { distinctColors } from './compare_colors.js';
 
 const CHANNEL_POINTS = 1500;
 const DEFAULT_METRICS = ['/errors/position_error/itae', '/errors/position_error/rms', '/effort'];
@@ -25,21 +28,30 @@ function option(value, label, selected = false) {
 }
 
 export class ResearchCompare {
-  constructor(root) {
+  // colorOf(id): the compare view's colour of a run (null/undefined: not one of its runs, e.g.
+  // a run of another page: then a distinct colour by position); onHighlight(id | null).
+  constructor(root, { colorOf = () => null, onHighlight = () => {} } = {}) {
     this.root = root;
+    this.colorOf = colorOf;
+    this.onHighlight = onHighlight;
     this.comparison = null;
     this.selection = null;
     this.chart = null;
+    this.highlighted = null;
   }
 
-  // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes).
-  async show(selection) {
+  // selection: {ids: '1,2,3'} or {batch: 7} (anything GET /api/compare takes); comparison: its
+  // answer when the compare view has it already; series: the view's SeriesCache (compare_series.js);
+  // units: channel → unit.
+  async show(selection, { comparison = null, series = null, units = {} } = {}) {
+    this.seriesCache = series || new SeriesCache(CHANNEL_POINTS);
+    this.units = units;
     this.selection = selection;
     this.root.dataset.state = 'loading';
     this.root.dataset.selection = JSON.stringify(selection);
     this.root.replaceChildren(element('p', { class: 'muted', text: 'Loading the comparison…' }));
     try {
-      this.comparison = await api.compareSelection(selection);
+      this.comparison = comparison || (await api.compareSelection(selection));
     } catch (error) {
       this.root.replaceChildren(element('p', { class: 'error-text', text: error.describe ? error.describe() : String(error) }));
       return;
@@ -47,9 +59,40 @@ export class ResearchCompare {
     const page = this.comparison.page;
     // Only a selection larger than one page is paged; a small one renders as it always did.
     this.paged = Boolean(page && (page.total > page.returned || page.offset > 0));
-    this.colors = this.comparison.runs.map((_, i) => PALETTE[i % PALETTE.length]);
+    this.pickColors();
     this.labels = this.comparison.runs.map((run) => `#${run.id}`);
     this.render();
+  }
+
+  pickColors() {
+    const runs = this.comparison.runs;
+    const fallback = distinctColors(runs.length);
+    this.colors = runs.map((run, i) => this.colorOf(run.id) || fallback[i]);
+  }
+
+  // The compare view's colours changed (colour by): redraw what carries them, data kept.
+  recolor() {
+    if (!this.comparison || this.root.dataset.state !== 'ready') return;
+    this.pickColors();
+    this.drawParallel(this.axes());
+    this.drawScatter(this.root.querySelector('#scatter-x').value, this.root.querySelector('#scatter-y').value);
+    this.drawBars(this.root.querySelector('#bars-metric').value);
+    const channel = this.root.querySelector('#compare-channel');
+    if (channel && channel.value) this.drawChannel(channel.value);
+    this.renderParameters(this.parameters.dataset.only === 'true');
+  }
+
+  // The run drawn over the others in the SVG plots and the channel chart (null: none).
+  highlight(id) {
+    this.highlighted = id;
+    if (!this.comparison) return;
+    const index = this.comparison.runs.findIndex((run) => run.id === id);
+    for (const node of this.root.querySelectorAll('svg [data-run]')) {
+      const lit = id === null || Number(node.dataset.run) === index;
+      node.style.opacity = lit ? '' : '0.12';
+      if (lit && id !== null) node.parentNode.append(node); // on top
+    }
+    if (this.chart) this.chart.highlight(id === null || !this.channelIndex || !this.channelIndex.has(id) ? null : this.channelIndex.get(id));
   }
 
   metric(pointer) {
@@ -129,7 +172,7 @@ export class ResearchCompare {
   // "runs 501–1,000 of 10,000" with previous/next: one GET /api/compare page at a time.
   pager() {
     const { offset, limit, returned, total } = this.comparison.page;
-    const go = (to) => this.show({ ...this.selection, offset: to, limit });
+    const go = (to) => this.show({ ...this.selection, offset: to, limit }, { units: this.units });
     const previous = this.button('compare-page-prev', '‹ previous', `the previous ${limit} runs`, () => go(Math.max(0, offset - limit)));
     const next = this.button('compare-page-next', 'next ›', `the next ${limit} runs`, () => go(offset + limit));
     previous.disabled = offset === 0;
@@ -188,11 +231,23 @@ export class ResearchCompare {
     this.parallel = parallelCoordinates(axes, this.colors, { title: `Parallel coordinates over ${over}` });
     this.parallel.id = 'compare-parallel';
     this.plots.replaceChildren(this.parallel);
+    this.clickable(this.parallel);
+  }
+
+  // A click on a run's line, dot or bar highlights it everywhere (again: releases it).
+  clickable(svg) {
+    svg.addEventListener('click', (event) => {
+      const node = event.target.closest('[data-run]');
+      const run = node && this.comparison.runs[Number(node.dataset.run)];
+      if (run) this.onHighlight(this.highlighted === run.id ? null : run.id);
+    });
+    if (this.highlighted !== null) queueMicrotask(() => this.highlight(this.highlighted));
   }
 
   drawScatter(xPointer, yPointer) {
     this.scatterPlot = scatter(this.valuesOf(xPointer), this.valuesOf(yPointer), this.colors, this.labels, { xLabel: shortName(xPointer), yLabel: shortName(yPointer), title: 'Scatter' });
     this.scatterBox.replaceChildren(this.scatterPlot);
+    this.clickable(this.scatterPlot);
   }
 
   drawBars(pointer) {
@@ -200,31 +255,36 @@ export class ResearchCompare {
     if (!m) return;
     this.barsPlot = bars(m.values, this.colors, this.labels, { title: `${shortName(pointer)} per run (best outlined)`, best: m.best });
     this.barsBox.replaceChildren(this.barsPlot);
+    this.clickable(this.barsPlot);
   }
 
   // A paged selection overlays a deterministic sample of the page's runs (one series request each).
   async drawChannel(channel) {
     const all = this.comparison.runs;
     const indices = this.paged ? sampleIds(all.map((_, i) => i)) : all.map((_, i) => i);
-    const points = indices.length > 20 ? 300 : CHANNEL_POINTS;
-    const answers = await Promise.all(indices.map((i) => api.series(all[i].id, [channel], points).catch(() => null)));
+    // From the compare view's samples (fetched once per run and channel, a few at a time).
+    await this.seriesCache.load(indices.map((i) => all[i].id), [channel]);
     const pairs = [], series = [];
-    answers.forEach((answer, k) => {
-      const i = indices[k];
-      if (!answer || !answer.values || !answer.values.t) return;
-      pairs.push([answer.values.t, answer.values[channel]]);
+    this.channelIndex = new Map();
+    for (const i of indices) {
+      const data = this.seriesCache.channel(all[i].id, channel);
+      if (!data) continue;
+      this.channelIndex.set(all[i].id, series.length);
+      pairs.push([data.t, data.v]);
       series.push({ label: this.labels[i], color: this.colors[i], scale: 'left' });
-    });
+    }
     this.channelBox.dataset.sample = this.paged ? `${indices.length} of ${all.length}` : '';
     if (this.paged) this.channelNote.textContent = `Channel overlay: ${sampleNote(indices.length, all.length)} of this page.`;
     if (this.chart) this.chart.destroy();
     this.channelBox.replaceChildren();
-    this.chart = new TimeChart(this.channelBox, { series, left: { label: channel }, maxPoints: 1e6 });
+    const unit = this.units[channel];
+    this.chart = new CompareChart(this.channelBox, { series, left: { label: unit ? `${channel} [${unit}]` : channel }, maxPoints: 1e6 });
     if (pairs.length) {
       const joined = joinSeries(pairs);
       this.chart.setData(joined[0], joined.slice(1));
     }
     this.channelBox.dataset.channel = channel;
+    if (this.highlighted !== null) this.highlight(this.highlighted);
   }
 
   async drawBand(channel) {
