@@ -13,6 +13,8 @@ import { TuningPanel } from './js/tuning_panel.js';
 import { RunList } from './js/run_list.js';
 import { CompareView } from './js/compare_view.js';
 import { ResearchPanel } from './js/research_panel.js';
+import { RunTable } from './js/run_table.js';
+import { RunFormExtras } from './js/run_table_form.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -90,6 +92,7 @@ async function loadPreset(name) {
     const scenario = name === BLANK ? blankScenario() : await api.preset(name);
     state.presetScenario = scenario;
     form.instance.load(scenario);
+    formExtras.setSource(name === BLANK ? null : name, name === BLANK ? null : scenario);
     $('preset-summary').textContent = scenario.name || name;
     $('preset-description').textContent = scenario.description || '(no description)';
     $('start-button').disabled = false;
@@ -125,6 +128,8 @@ let tuning;
 let runList;
 let compareView;
 let research;
+let runTable;
+let formExtras;
 
 function closeSocket() {
   if (state.socket) state.socket.close();
@@ -132,6 +137,7 @@ function closeSocket() {
 }
 
 function setRunHeader(run, extra = '') {
+  $('edit-run-button').hidden = !run;
   if (!run) {
     $('run-title').textContent = 'No run open';
     $('run-meta').replaceChildren();
@@ -360,13 +366,19 @@ function openRun(run) {
 }
 
 async function startRun() {
-  const scenario = form.instance.value();
   form.instance.clearIssues();
+  // preset + the overrides changed, the labels; or the fields to fix (js/run_table_form.js)
+  const prepared = formExtras.request();
+  if (!prepared.body) {
+    if (prepared.issues.length) showMessage('error', 'Fix the marked fields first', { code: 'invalid_input', message: 'marked in the form:', issues: prepared.issues });
+    return;
+  }
+  const scenario = prepared.scenario;
   $('start-button').disabled = true;
   try {
-    const answer = await api.startRun(scenario);
+    const answer = await api.startRun(prepared.body);
     showMessage('info', `Run #${answer.id} ${answer.status || 'started'}`);
-    const run = { id: answer.id, status: answer.status || 'queued', name: scenario.name, controller: scenario.controller && scenario.controller.type, scenario };
+    const run = { id: answer.id, status: answer.status || 'queued', name: prepared.body.name || scenario.name, controller: scenario.controller && scenario.controller.type, scenario };
     openRun(run);
     runList.refresh();
   } catch (error) {
@@ -415,8 +427,10 @@ function showTab(name) {
   $('live-panel').hidden = name !== 'live';
   $('compare-panel').hidden = name !== 'compare';
   $('research-panel').hidden = name !== 'research';
+  $('runs-panel').hidden = name !== 'runs';
+  if (name === 'runs' && runTable) runTable.show();
   // The compare and research views have no use for the scenario form and want the width.
-  document.querySelector('.layout').classList.toggle('wide', name === 'compare' || name === 'research');
+  document.querySelector('.layout').classList.toggle('wide', name === 'compare' || name === 'research' || name === 'runs');
   document.body.dataset.tab = name;
 }
 
@@ -509,6 +523,30 @@ async function init() {
       if (text !== lastListError) showMessage('error', 'The run list could not be refreshed', error);
       lastListError = text;
     },
+  });
+
+  // issue 12 "Runs": the labels, Watch live, "edit this run" and the Runs tab.
+  formExtras = new RunFormExtras({
+    catalog: state.catalog,
+    form: () => form.instance,
+    labels: $('run-labels'),
+    start: $('start-button'),
+    presetSelect: $('preset-select'),
+    onLoaded: (run) => {
+      state.presetScenario = run.scenario;
+      $('preset-summary').textContent = `run #${run.id}: ${run.name}`;
+      $('start-button').disabled = false;
+      showTab('live');
+    },
+  });
+  const editRun = (id) => formExtras.editRun(id).catch((error) => showMessage('error', `Run #${id} could not be loaded into the form`, error));
+  $('edit-run-button').addEventListener('click', () => state.run && editRun(state.run.id));
+  runTable = new RunTable($('runs-panel'), {
+    catalog: state.catalog,
+    onOpen: openRun,
+    onEdit: editRun,
+    onCompare: compare,
+    onError: (title, error) => showMessage('error', title, error),
   });
 
   $('start-button').addEventListener('click', startRun);

@@ -42,7 +42,9 @@ json RunToJson(const RunRecord& run, bool detail) {
               {"sample_count", run.sample_count},
               {"samples_dropped", run.samples_dropped},
               {"steps", Optional(run.steps)},
-              {"wall_seconds", Optional(run.wall_seconds)}};
+              {"wall_seconds", Optional(run.wall_seconds)},
+              {"tags", run.tags},
+              {"note", run.note}};
   if (detail) {
     out["scenario"] = run.scenario;
     out["channels"] = run.channels;
@@ -80,30 +82,7 @@ Response HandleCatalog(const ApiContext& context, const RouteRequest& /*request*
   return JsonResponse(http::status::ok, context.catalog());
 }
 
-Response HandleListRuns(const ApiContext& context, const RouteRequest& request) {
-  RunQuery query;
-  query.limit = static_cast<int>(OptionalInteger(request, "limit", 1, kMaxRunsPageSize).value_or(50));
-  query.offset = static_cast<int>(OptionalInteger(request, "offset", 0, std::numeric_limits<int>::max()).value_or(0));
-  if (auto status = request.Query("status")) {
-    query.statuses = SplitList(*status, "status");
-    for (const auto& name : query.statuses) {
-      if (IsKnownRunStatus(name)) continue;
-      std::string known;
-      for (const auto& k : KnownRunStatuses()) known += (known.empty() ? "" : ", ") + k;
-      throw ApiError(http::status::bad_request, "invalid_parameter", "unknown run status " + Quoted(name), "status",
-                     "known: " + known);
-    }
-  }
-  query.controller = request.Query("controller");
-  query.preset = request.Query("preset");
-  query.name_contains = request.Query("name");
-
-  const RunPage page = RequireStore(context).ListRuns(query);
-  json runs = json::array();
-  for (const auto& run : page.runs) runs.push_back(RunToJson(run, false));
-  return JsonResponse(http::status::ok,
-                      {{"runs", std::move(runs)}, {"total", page.total}, {"limit", query.limit}, {"offset", query.offset}});
-}
+// HandleListRuns and HandlePatchRun: server/api/run_handlers.cc (the run query, the labels).
 
 namespace {
 
@@ -269,10 +248,18 @@ const std::vector<RouteSpec>& RouteSpecs() {
        {}, "", {200, 503}, "PresetList"},
       {verb::get, "/api/presets/{name}", &HandleGetPreset, false, "one preset's full scenario JSON", {}, "",
        {200, 404, 503}, "Scenario"},
-      {verb::get, "/api/runs", &HandleListRuns, false, "stored runs, newest first",
+      {verb::get, "/api/runs", &HandleListRuns, false, "stored runs, newest first, or as a query selects and sorts them",
        {Limit(kMaxRunsPageSize, 50), Offset(), Text("status", "run statuses, comma-separated (finished,diverged)"),
-        Text("controller", "controller type"), Text("preset", "preset name"), Text("name", "name contains")},
+        Text("controller", "controller type"), Text("preset", "preset name"), Text("name", "name contains"),
+        // issue 12 run table (server/research/run_query.h)
+        Text("filter", "a query: controller = rmpc and metrics.errors.position_error.rms < 0.05 and tag = thesis "
+                       "(at most 2000 characters; docs/research-api.md \"Run query\")"),
+        Text("metrics", "metric pointers to return with each run, comma-separated (/errors/position_error/rms; at most 32)"),
+        Text("sort", "a field (name, created, status, ...), params.<path>, metrics.<path> or a metric pointer"),
+        Choice("order", {"asc", "desc"}, "desc", "sort direction")},
        "", {200, 400}, "RunList"},
+      {verb::patch, "/api/runs/{id}", &HandlePatchRun, true, "rename a run, set its tags or its note", {},
+       "PatchRunRequest", {200, 400, 404, 507}, "RunSummary"},
       {verb::post, "/api/runs", &HandleCreateRun, true,
        "start a run: it starts at once or queues; every scenario problem is reported here", {}, "CreateRunRequest",
        {201, 400, 404, 429, 507}, "Submitted"},
@@ -376,6 +363,7 @@ bool RunsOffTheIoThreads(const RouteSpec& spec) {
       {http::verb::get, "/api/runs"},
       {http::verb::post, "/api/runs"},
       {http::verb::get, "/api/runs/{id}"},
+      {http::verb::patch, "/api/runs/{id}"},  // a write on the store's one write connection
       {http::verb::get, "/api/runs/{id}/series"},
       {http::verb::get, "/api/runs/{id}/events"},
       {http::verb::get, "/api/runs/{id}/export"},

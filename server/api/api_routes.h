@@ -8,6 +8,7 @@
 //   GET    /api/runs/{id}              one run with scenario, channels, metrics; ?wait=S: once it ended or after S s
 //   GET    /api/runs/{id}/series       ?channels=x,y&max_points=2000&from=0&to=10
 //   GET    /api/runs/{id}/events       ?kind=&limit=1000&offset=0
+//   PATCH  /api/runs/{id}              {"name", "tags", "note"} (any of them)
 //   DELETE /api/runs/{id}              with its samples, metrics and events (409 while active)
 //   POST   /api/runs                   a scenario, or {"preset": name, "overrides": {"/ptr": v}} -> 201
 //   POST   /api/runs/{id}/stop         202
@@ -82,6 +83,7 @@ Response HandleGetRun(const ApiContext& context, const RouteRequest& request);
 Response HandleGetSeries(const ApiContext& context, const RouteRequest& request);
 Response HandleListEvents(const ApiContext& context, const RouteRequest& request);
 Response HandleDeleteRun(const ApiContext& context, const RouteRequest& request);
+Response HandlePatchRun(const ApiContext& context, const RouteRequest& request);
 Response HandleCreateRun(const ApiContext& context, const RouteRequest& request);
 Response HandleStopRun(const ApiContext& context, const RouteRequest& request);
 Response HandleChangeParams(const ApiContext& context, const RouteRequest& request);

@@ -77,9 +77,12 @@ constexpr std::string_view kPieces[] = {
     "type": "object",
     "description": "a run as GET /api/runs lists it; times: *_ms Unix milliseconds, end_time simulated seconds",
     "required": ["id", "name", "preset", "controller", "status", "message", "created_at_ms", "started_at_ms", "ended_at_ms",
-                 "code_version", "end_time", "sample_count", "samples_dropped", "steps", "wall_seconds"],
+                 "code_version", "end_time", "sample_count", "samples_dropped", "steps", "wall_seconds", "tags", "note"],
     "properties": {
       "id": {"type": "integer", "minimum": 1},
+      "tags": {"$ref": "#/components/schemas/RunTags"},
+      "note": {"type": "string", "maxLength": 10000},
+      "metric_values": {"type": "object", "description": "GET /api/runs?metrics=: each metric asked for -> its value (null when the run has none)"},
       "name": {"type": "string"},
       "preset": {"type": ["string", "null"]},
       "controller": {"type": "string", "description": "the controller type"},
@@ -99,6 +102,20 @@ constexpr std::string_view kPieces[] = {
                   "message": "", "created_at_ms": 1765990000000, "started_at_ms": 1765990000010, "ended_at_ms": 1765990000300,
                   "code_version": "0.1.0+abc123", "end_time": 20, "sample_count": 2001, "samples_dropped": 0, "steps": 20000,
                   "wall_seconds": 0.29}]
+  },
+  "RunTags": {
+    "type": "array", "maxItems": 32, "uniqueItems": true,
+    "items": {"type": "string", "pattern": "^[A-Za-z0-9_.:-]{1,64}$"},
+    "examples": [["thesis", "batch:7"]]
+  },
+  "PatchRunRequest": {
+    "type": "object",
+    "description": "a run's labels, any of them; tags replace the run's tags",
+    "additionalProperties": false,
+    "minProperties": 1,
+    "properties": {"name": {"type": "string", "minLength": 1, "maxLength": 200}, "tags": {"$ref": "#/components/schemas/RunTags"},
+                   "note": {"type": "string", "maxLength": 10000}},
+    "examples": [{"name": "k1 = 2, the thesis run", "tags": ["thesis", "ch3"], "note": "before the wheel fix"}]
   },
   "MetricTree": {
     "description": "the run's metrics: nested objects whose leaves are Numbers (null: the metric does not apply, e.g. settling_time when never settled)",
@@ -198,6 +215,8 @@ constexpr std::string_view kPieces[] = {
       "duration": {"type": "number", "description": "simulated s"},
       "dt": {"type": "number", "description": "integration step, s"},
       "seed": {"type": "integer"},
+      "tags": {"$ref": "#/components/schemas/RunTags"},
+      "note": {"type": "string", "maxLength": 10000, "description": "POST /api/runs: the run's note (not part of the scenario)"},
       "realtime_factor": {"type": "number", "description": "0: as fast as possible; 1: real time"},
       "record": {"type": "object", "properties": {"rate": {"type": "number", "description": "Hz; 0 every step"}, "channels": {"type": "array", "items": {"type": "string"}}}}
     }
@@ -213,13 +232,17 @@ constexpr std::string_view kPieces[] = {
     "type": "object",
     "required": ["preset"],
     "additionalProperties": false,
-    "properties": {"preset": {"type": "string", "description": "a shipped or promoted preset"}, "overrides": {"$ref": "#/components/schemas/Overrides"}}
+    "properties": {"preset": {"type": "string", "description": "a shipped or promoted preset"}, "overrides": {"$ref": "#/components/schemas/Overrides"},
+                   "name": {"type": "string", "minLength": 1, "maxLength": 200, "description": "the run's name (default: the scenario's)"},
+                   "tags": {"$ref": "#/components/schemas/RunTags"}, "note": {"type": "string", "maxLength": 10000}}
   },
   "ScenarioSource": {
     "type": "object",
     "required": ["scenario"],
     "additionalProperties": false,
-    "properties": {"scenario": {"$ref": "#/components/schemas/Scenario"}, "overrides": {"$ref": "#/components/schemas/Overrides"}}
+    "properties": {"scenario": {"$ref": "#/components/schemas/Scenario"}, "overrides": {"$ref": "#/components/schemas/Overrides"},
+                   "name": {"type": "string", "minLength": 1, "maxLength": 200, "description": "the run's name (default: the scenario's)"},
+                   "tags": {"$ref": "#/components/schemas/RunTags"}, "note": {"type": "string", "maxLength": 10000}}
   },
   "CreateRunRequest": {
     "description": "{\"preset\", \"overrides\"}, {\"scenario\", \"overrides\"}, or a whole scenario (a body with neither preset nor scenario at its top)",
@@ -228,7 +251,7 @@ constexpr std::string_view kPieces[] = {
       {"$ref": "#/components/schemas/ScenarioSource"},
       {"allOf": [{"$ref": "#/components/schemas/Scenario"}, {"not": {"anyOf": [{"type": "object", "required": ["preset"], "properties": {"preset": true}}, {"type": "object", "required": ["scenario"], "properties": {"scenario": true}}]}}]}
     ],
-    "examples": [{"preset": "kanayama-circle", "overrides": {"/duration": 5, "/controller/params/k1": 2}}]
+    "examples": [{"preset": "kanayama-circle", "overrides": {"/duration": 5, "/controller/params/k1": 2}, "name": "k1 = 2", "tags": ["thesis"]}]
   },
   "Submitted": {
     "type": "object",

@@ -2,6 +2,7 @@
 // server/api/api_routes.h, bound in its route table).
 
 #include <algorithm>
+#include <limits>
 #include <set>
 
 #include "server/api/api_routes.h"
@@ -11,7 +12,9 @@
 #include "server/common/json_response.h"
 #include "server/scenarios/json_file.h"
 #include "server/scenarios/scenario_source.h"
+#include "server/research/run_query.h"
 #include "server/storage/research_store.h"
+#include "server/storage/run_metadata.h"
 
 namespace wmrlab {
 namespace {
@@ -58,6 +61,20 @@ json PresetSummary(const std::string& name, const json& scenario) {
           {"plant", type("plant")}, {"controller", type("controller")}};
 }
 
+[[noreturn]] void ThrowLabelProblem(const RunLabelProblem& problem) {
+  throw ApiError(http::status::bad_request, "invalid_label", problem.message + ": must be " + problem.rule, problem.field,
+                 problem.rule);
+}
+
+// 400 invalid_query: the message names the character (1-based), `position` gives it 0-based.
+Response InvalidQueryResponse(const QueryError& e) {
+  json error = {{"code", "invalid_query"}, {"message", e.what()}, {"field", "filter"},
+                {"hint", "fields: id, name, preset, controller, status, note, tag, created, params.<path>, "
+                         "metrics.<path>; operators = != < <= > >= ~; and, or, parentheses"},
+                {"position", e.position()}};
+  return JsonResponse(http::status::bad_request, {{"error", std::move(error)}});
+}
+
 }  // namespace
 
 Response SubmitRunResponse(RunManager& runs, const json& scenario, RunManager::SubmitOptions options, const json& extra) {
@@ -80,16 +97,101 @@ Response HandleCreateRun(const ApiContext& context, const RouteRequest& request)
   // {"preset", "overrides"}, {"scenario"} or the scenario itself, under the one set of rules of
   // server/scenarios/scenario_source.h; every problem of the source is reported at once.
   if (body.contains("preset")) RequirePresets(context);
+  // The run's labels sit beside preset/overrides/scenario; in a bare scenario, `name` is the
+  // scenario's own (and so the run's), tags and note sit beside it.
+  const bool sourced_body = body.contains("preset") || body.contains("scenario");
+  json source = body;
+  RunLabels labels;
+  json label_fields = json::object();
+  for (const char* key : {"name", "tags", "note"})
+    if (source.contains(key) && (sourced_body || std::string_view(key) != "name")) {
+      label_fields[key] = source[key];
+      source.erase(key);
+    }
+  if (auto problem = ParseRunLabels(label_fields, labels)) ThrowLabelProblem(*problem);
   ValidationIssues issues;
   SourcedScenario sourced =
-      ScenarioFromSource(body, "", MakePresetLoader(context.presets, context.research), issues, BareScenario::kAllowed);
+      ScenarioFromSource(source, "", MakePresetLoader(context.presets, context.research), issues, BareScenario::kAllowed);
   if (sourced.unknown_preset)
     throw ApiError(http::status::not_found, "preset_not_found", "no preset " + SafeDump(body["preset"]), "/preset",
                    "GET /api/presets lists the names");
   if (!sourced.ok) return ScenarioErrorResponse(issues.issues());
   RunManager::SubmitOptions options;
   options.preset = std::move(sourced.preset);
+  options.name = std::move(labels.name);
+  if (labels.tags) options.tags = std::move(*labels.tags);
+  if (labels.note) options.note = std::move(*labels.note);
   return SubmitRunResponse(runs, sourced.scenario, std::move(options));
+}
+
+Response HandleListRuns(const ApiContext& context, const RouteRequest& request) {
+  RunListRequest query;
+  query.limit = static_cast<int>(OptionalInteger(request, "limit", 1, kMaxRunsPageSize).value_or(50));
+  query.offset = static_cast<int>(OptionalInteger(request, "offset", 0, std::numeric_limits<int>::max()).value_or(0));
+  if (auto status = request.Query("status")) {
+    query.statuses = SplitList(*status, "status");
+    for (const auto& name : query.statuses) {
+      if (IsKnownRunStatus(name)) continue;
+      std::string known;
+      for (const auto& k : KnownRunStatuses()) known += (known.empty() ? "" : ", ") + k;
+      throw ApiError(http::status::bad_request, "invalid_parameter", "unknown run status " + Quoted(name), "status",
+                     "known: " + known);
+    }
+  }
+  query.controller = request.Query("controller");
+  query.preset = request.Query("preset");
+  query.name_contains = request.Query("name");
+  query.filter = request.Query("filter").value_or("");
+  if (auto metrics = request.Query("metrics")) query.metrics = SplitList(*metrics, "metrics");
+  query.sort = request.Query("sort");
+  const std::string order = request.Query("order").value_or("desc");
+  if (order != "asc" && order != "desc")
+    throw ApiError(http::status::bad_request, "invalid_parameter", "order must be asc or desc, got " + Quoted(order),
+                   "order");
+  query.ascending = order == "asc";
+
+  RunListPage page;
+  try {
+    page = ListRunsByQuery(RequireStore(context), query);
+  } catch (const QueryError& e) {
+    return InvalidQueryResponse(e);
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    if (what == "sort")
+      throw ApiError(http::status::bad_request, "invalid_parameter", "sort " + Quoted(*query.sort) + " names no field",
+                     "sort", "a field (id, name, preset, controller, status, note, created), params.<path>, "
+                             "metrics.<path> or a metric pointer (/errors/position_error/rms)");
+    throw ApiError(http::status::bad_request, "invalid_parameter", what, "metrics",
+                   "metric pointers such as /errors/position_error/rms, comma-separated");
+  }
+  json runs = json::array();
+  for (const auto& row : page.rows) {
+    json entry = RunToJson(row.run, false);
+    if (!query.metrics.empty()) entry["metric_values"] = row.metric_values;
+    runs.push_back(std::move(entry));
+  }
+  return JsonResponse(http::status::ok,
+                      {{"runs", std::move(runs)}, {"total", page.total}, {"limit", query.limit}, {"offset", query.offset}});
+}
+
+Response HandlePatchRun(const ApiContext& context, const RouteRequest& request) {
+  RequireWritableStore(context);
+  const std::int64_t id = ParseRunId(request.Param("id"));
+  const json body = RequireObjectBody(request);
+  for (const auto& [key, value] : body.items())
+    if (key != "name" && key != "tags" && key != "note")
+      throw ApiError(http::status::bad_request, "unknown_field", "unknown field " + SafeDump(json(key)),
+                     "/" + EscapePointerToken(key), "a run's labels are name, tags and note");
+  RunLabels labels;
+  if (auto problem = ParseRunLabels(body, labels)) ThrowLabelProblem(*problem);
+  if (labels.empty())
+    throw ApiError(http::status::bad_request, "missing_field", "nothing to change", "",
+                   "send any of {\"name\": ..., \"tags\": [...], \"note\": ...}");
+  Store& store = RequireStore(context);
+  if (!UpdateRunLabels(store, id, labels)) throw RunNotFoundError(id);
+  auto run = store.GetRun(id);
+  if (!run) throw RunNotFoundError(id);
+  return JsonResponse(http::status::ok, RunToJson(*run, false));
 }
 
 Response HandleStopRun(const ApiContext& context, const RouteRequest& request) {

@@ -18,6 +18,7 @@
 #include "server/common/json_output.h"
 #include "server/scenarios/json_file.h"
 #include "server/scenarios/preset_directory.h"
+#include "server/storage/run_metadata.h"
 #include "server/scenarios/presets.h"
 #include "server/scenarios/scenario_overrides.h"
 #include "server/scenarios/scenario_source.h"
@@ -31,13 +32,16 @@ using nlohmann::json;
 
 constexpr std::string_view kUsage =
     "usage: wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]\n"
-    "                  [--controller-cmd \"COMMAND LINE\"]";
+    "                  [--name NAME] [--tag TAG ...] [--note TEXT] [--controller-cmd \"COMMAND LINE\"]";
 
 struct RunOptions {
   std::string scenario;
   std::string samples;
   std::vector<std::string> overrides;
   std::string controller_command;  // --controller-cmd: starts the external controller
+  // --name, --tag (repeatable), --note: the run's labels, bounded as the server bounds them
+  // (server/storage/run_metadata.h) and printed with the outcome.
+  nlohmann::json labels = nlohmann::json::object();
   bool help = false;
 };
 
@@ -68,12 +72,20 @@ RunOptions ParseOptions(std::span<const std::string> args) {
       if (options.samples.empty()) throw InputError("--samples needs a file name");
     } else if (!only_positional && is_option("--set")) {
       options.overrides.push_back(value_of("--set"));
+    } else if (!only_positional && is_option("--name")) {
+      if (options.labels.contains("name")) throw InputError("--name given twice");
+      options.labels["name"] = value_of("--name");
+    } else if (!only_positional && is_option("--tag")) {
+      options.labels["tags"].push_back(value_of("--tag"));
+    } else if (!only_positional && is_option("--note")) {
+      if (options.labels.contains("note")) throw InputError("--note given twice");
+      options.labels["note"] = value_of("--note");
     } else if (!only_positional && is_option("--controller-cmd")) {
       if (!options.controller_command.empty()) throw InputError("--controller-cmd given twice");
       options.controller_command = value_of("--controller-cmd");
       if (options.controller_command.empty()) throw InputError("--controller-cmd needs a command line");
     } else if (!only_positional && arg.size() > 1 && arg[0] == '-') {
-      throw InputError("unknown option '" + arg + "' (known: --samples, --set, --controller-cmd, --help)");
+      throw InputError("unknown option '" + arg + "' (known: --samples, --set, --name, --tag, --note, --controller-cmd, --help)");
     } else if (options.scenario.empty()) {
       options.scenario = arg;
     } else {
@@ -81,6 +93,10 @@ RunOptions ParseOptions(std::span<const std::string> args) {
     }
   }
   if (!options.help && options.scenario.empty()) throw InputError("which scenario? give a JSON file or a preset name");
+  RunLabels labels;
+  if (auto problem = ParseRunLabels(options.labels, labels))
+    throw InputError("--" + std::string(problem->field == "/name" ? "name" : problem->field == "/note" ? "note" : "tag") +
+                     ": " + problem->message + ": must be " + problem->rule);
   return options;
 }
 
@@ -104,6 +120,9 @@ void PrintHelp(std::ostream& out) {
       << "                    .json ({\"channels\": [...], \"data\": {name: [...]}})\n"
       << "  --set /ptr=value  override one field before validation, e.g. --set /seed=7\n"
       << "                    --set /controller/params/k1=2 (value read as JSON, else as a string)\n"
+      << "  --name NAME       the run's name (default: the scenario's), 1 to 200 characters\n"
+      << "  --tag TAG         a tag (repeatable; at most 32 of 1 to 64 characters [A-Za-z0-9_.:-])\n"
+      << "  --note TEXT       a note (at most 10,000 characters); all three are printed with the outcome\n"
       << "  --controller-cmd \"CMD\"  start CMD (under /bin/sh -c) as the scenario's external controller\n"
       << "                    (controller type \"external\"), speaking the protocol on its stdin/stdout\n"
       << "                    (docs/external-controllers.md); its stderr is kept as the controller log\n"
@@ -314,7 +333,11 @@ int RunCommand(std::span<const std::string> args, std::ostream& out, std::ostrea
     StopOnSignal stop_on_signal(*simulation);
     outcome = simulation->Run(sinks);
   }
-  out << DumpJson(OutcomeJson(scenario, outcome)) << std::endl;
+  json printed = OutcomeJson(scenario, outcome);
+  printed["name"] = options.labels.value("name", scenario.name);
+  printed["tags"] = options.labels.value("tags", json::array());
+  printed["note"] = options.labels.value("note", std::string());
+  out << DumpJson(printed) << std::endl;
   if (samples && !samples->error().empty()) {
     err << "wmrlab run: " << samples->error() << "\n";
     return kExitBadInput;

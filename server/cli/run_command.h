@@ -1,5 +1,6 @@
 #pragma once
 // `wmrlab run <scenario.json | preset-name> [--samples FILE.csv|FILE.json] [--set /pointer=value ...]
+//   [--name NAME] [--tag TAG ...] [--note TEXT]
 //   [--controller-cmd "python3 my_law.py"]` (the command of an external controller: BindControllerCommand)
 //
 // Runs one scenario headless (paced only if its realtime_factor asks), prints the outcome and

@@ -214,7 +214,9 @@ RunManager::Submitted RunManager::Submit(PreparedRun prepared, SubmitOptions opt
     prepared.simulation->ScheduleParameterChanges(options.scheduled_changes).ThrowIfAny();
   auto run = std::make_shared<ActiveRun>();
   NewRun record;
-  record.name = prepared.scenario.name;
+  record.name = options.name ? std::move(*options.name) : prepared.scenario.name;
+  record.tags = std::move(options.tags);
+  record.note = std::move(options.note);
   record.preset = std::move(options.preset);
   record.controller = prepared.scenario.controller.type;
   record.scenario = std::move(prepared.canonical);

@@ -121,6 +121,11 @@ class RunManager {
     std::vector<Simulation::TimedChange> scheduled_changes;
     std::optional<std::int64_t> replayed_from;  // recorded in the manifest
     RunOrigin origin = RunOrigin::kInteractive;
+    // Labels (server/storage/run_metadata.h, bounded by the caller): the run's name (default:
+    // the scenario's), tags and note.
+    std::optional<std::string> name;
+    std::vector<std::string> tags;
+    std::string note;
   };
   // Also throws QueueFullError for an interactive run when max_queued_runs are waiting.
   Submitted Submit(const nlohmann::json& scenario, SubmitOptions options);

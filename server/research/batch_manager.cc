@@ -6,6 +6,24 @@
 #include "server/research/active_drives.h"
 
 namespace wmrlab {
+namespace {
+
+// "k1 sweep #17 k1=2 seed=3": the batch's name and id, then each swept value under the last
+// token of its pointer, so that twelve members are not twelve identical names (issue 12).
+std::string MemberRunName(const std::string& batch_name, std::int64_t batch_id, const BatchMember& member) {
+  std::string name = batch_name + " #" + std::to_string(batch_id);
+  for (const auto& [pointer, value] : member.values.items()) {
+    const std::size_t slash = pointer.rfind('/');
+    std::string value_text = value.is_string() ? value.get<std::string>() : value.dump();
+    if (value_text.size() > 24) value_text = value_text.substr(0, 21) + "...";
+    name += " " + (slash == std::string::npos ? pointer : pointer.substr(slash + 1)) + "=" + value_text;
+    if (name.size() > 180) break;
+  }
+  if (member.seed) name += " seed=" + std::to_string(*member.seed);
+  return name.size() > 200 ? name.substr(0, 200) : name;
+}
+
+}  // namespace
 using json = nlohmann::json;
 
 BatchManager::BatchManager(ResearchStore& research, RunManager& runs, PresetLoader presets)
@@ -56,6 +74,7 @@ BatchManager::Started BatchManager::Start(const json& document) {
   json plan = json::array();
   for (const BatchMember& member : batch->members) plan.push_back(member.ToJson());
   batch->id = research_.CreateBatch(spec.name, document, plan);
+  batch->name = spec.name;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) throw std::runtime_error("the server is stopping");
@@ -144,6 +163,8 @@ void BatchManager::Fill(ActiveBatch& batch) {
     RunManager::SubmitOptions options;
     options.preset = batch.preset;
     options.origin = RunOrigin::kResearch;
+    options.name = MemberRunName(batch.name, batch.id, batch.members[index]);
+    options.tags = {"batch:" + std::to_string(batch.id)};
     std::int64_t run_id = 0;
     try {
       auto kept = batch.prepared.extract(index);

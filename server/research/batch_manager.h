@@ -65,6 +65,7 @@ class BatchManager {
  private:
   struct ActiveBatch {
     std::int64_t id = 0;
+    std::string name;  // the spec's: each member's run is named after it and its values
     nlohmann::json base;
     std::optional<std::string> preset;
     std::vector<BatchMember> members;

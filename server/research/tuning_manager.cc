@@ -88,12 +88,17 @@ std::optional<TuningManager::TrialResult> TuningManager::Evaluate(Active& tuning
   std::vector<std::uint64_t> seeds = spec.seeds;
   if (seeds.empty()) seeds.push_back(scenario_with_gains.value("seed", std::uint64_t{1}));
   TrialResult result;
+  const int trial = tuning.trials_started++;
   for (std::uint64_t seed : seeds) {
     json scenario = scenario_with_gains;
     scenario["seed"] = seed;
     RunManager::SubmitOptions options;
     options.preset = spec.preset;
     options.origin = RunOrigin::kResearch;
+    options.name = spec.name + " #" + std::to_string(tuning.id) + " trial " + std::to_string(trial) +
+                   (seeds.size() > 1 ? " seed=" + std::to_string(seed) : "");
+    if (options.name->size() > 200) options.name->resize(200);
+    options.tags = {"tuning:" + std::to_string(tuning.id)};
     std::lock_guard<std::mutex> lock(mutex_);  // watched before it can end
     const std::int64_t id = runs_.Submit(scenario, std::move(options)).id;
     finished_[id] = "";

@@ -64,6 +64,7 @@ class TuningManager {
     std::int64_t id = 0;
     TuningSpec spec;
     std::atomic<bool> cancelled{false};
+    int trials_started = 0;  // names the trial runs ("<name> #3 trial 5"); the driver thread only
     RunManager::ResearchSlot slot;
   };
   void DriverLoop();

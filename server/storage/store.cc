@@ -13,6 +13,7 @@
 
 #include <sqlite3.h>
 
+#include "server/storage/run_metadata.h"
 #include "server/storage/store_read_lease.h"
 #include "server/storage/store_schema.h"
 #include "server/storage/store_space.h"
@@ -29,6 +30,14 @@ namespace {
 using json = nlohmann::json;
 
 std::span<const std::byte> AsBytes(std::span<const double> values) { return std::as_bytes(values); }
+
+constexpr std::string_view kRunSummaryColumns =
+    "id, name, preset, controller, status, message, created_at, started_at, ended_at, code_version, "
+    "end_time, sample_count, samples_dropped, steps, wall_seconds";
+
+}  // namespace
+
+std::string_view RunSummaryColumns() { return kRunSummaryColumns; }
 
 RunRecord ReadRunSummary(const Statement& row) {
   // Column order of kRunSummaryColumns.
@@ -51,9 +60,7 @@ RunRecord ReadRunSummary(const Statement& row) {
   return run;
 }
 
-constexpr std::string_view kRunSummaryColumns =
-    "id, name, preset, controller, status, message, created_at, started_at, ended_at, code_version, "
-    "end_time, sample_count, samples_dropped, steps, wall_seconds";
+namespace {
 
 // LIKE pattern matching `text` literally anywhere, with '\' as the escape character.
 std::string ContainsPattern(const std::string& text) {
@@ -179,8 +186,8 @@ std::int64_t Store::CreateRun(const NewRun& run, const json& manifest) {
   std::lock_guard lock(write_mutex_);
   WriteTransaction transaction(*writer_);
   Statement insert(*writer_, R"sql(
-    INSERT INTO runs (name, preset, controller, scenario, status, created_at, code_version, manifest)
-    VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6, ?7))sql");
+    INSERT INTO runs (name, preset, controller, scenario, status, created_at, code_version, manifest, note)
+    VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6, ?7, ?8))sql");
   insert.Bind(1, std::string_view(run.name))
       .Bind(2, run.preset)
       .Bind(3, std::string_view(run.controller))
@@ -189,8 +196,10 @@ std::int64_t Store::CreateRun(const NewRun& run, const json& manifest) {
       .Bind(6, std::string_view(run.code_version));
   if (manifest.is_null()) insert.BindNull(7);
   else insert.Bind(7, std::string_view(DumpForStorage(manifest)));
+  insert.Bind(8, std::string_view(run.note));
   insert.Run();
   const std::int64_t id = writer_->LastInsertRowId();
+  InsertRunTags(*writer_, id, run.tags);
   transaction.Commit();
   return id;
   });
@@ -355,7 +364,8 @@ std::optional<RunRecord> Store::GetRun(std::int64_t id) {
   auto lease = AcquireReader();
   Database& db = *lease;
   ReadTransaction snapshot(db);
-  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) + ", scenario, channels, manifest, channel_units FROM runs WHERE id = ?1");
+  Statement select(db, "SELECT " + std::string(kRunSummaryColumns) +
+                           ", scenario, channels, manifest, channel_units, note FROM runs WHERE id = ?1");
   select.Bind(1, id);
   if (!select.Step()) return std::nullopt;
   RunRecord run = ReadRunSummary(select);
@@ -368,6 +378,8 @@ std::optional<RunRecord> Store::GetRun(std::int64_t id) {
   const json units = ParseStored(select.OptionalText(18));
   if (units.is_array())
     for (const auto& unit : units) run.channel_units.push_back(unit.is_string() ? unit.get<std::string>() : "");
+  run.note = select.Text(19);
+  run.tags = ReadRunTags(db, id);
 
   Statement metrics(db, "SELECT data FROM metrics WHERE run_id = ?1");
   metrics.Bind(1, id);

@@ -77,7 +77,7 @@ class UnknownChannelError : public StoreError {
 
 inline constexpr std::size_t kSamplesPerChunk = 1000;
 inline constexpr int kStorePageBytes = 4096;  // page size of a store created now (SQLite's default)
-inline constexpr int kStoreSchemaVersion = 3;
+inline constexpr int kStoreSchemaVersion = 4;
 inline constexpr int kStoreBusyTimeoutMs = 5000;
 inline constexpr std::int64_t kDefaultMaxStoreBytes = std::int64_t{8} << 30;  // 8 GiB
 // Free space a full file system must show again before the store probes it as writable: room
@@ -104,6 +104,10 @@ struct NewRun {
   std::string controller;             // controller type ("rmpc", "cascade", ...)
   nlohmann::json scenario;            // the validated scenario
   std::string code_version;
+  // Run labels (server/storage/run_metadata.h bounds them): free text and tags. ({}: an
+  // aggregate initialisation that leaves them out draws no missing-initializer warning.)
+  std::string note{};
+  std::vector<std::string> tags{};
 };
 
 struct RunRecord {
@@ -122,6 +126,8 @@ struct RunRecord {
   std::int64_t samples_dropped = 0;  // recorded but not stored (a full disk, the size cap, a writer failure)
   std::optional<std::int64_t> steps;
   std::optional<double> wall_seconds;
+  std::string note;               // labels (server/storage/run_metadata.h); filled by GetRun and
+  std::vector<std::string> tags;  // the run query (server/research/run_query.h), not ListRuns
   // Filled by GetRun only (ListRuns leaves them empty/null to stay light).
   nlohmann::json scenario;
   std::vector<std::string> channels;
@@ -328,6 +334,10 @@ class Store {
   std::vector<std::unique_ptr<Database>> idle_readers_;
   int recovered_interrupted_ = 0;
 };
+
+// One row of a SELECT starting with RunSummaryColumns(), as a RunRecord (summary fields only).
+RunRecord ReadRunSummary(const Statement& row);
+std::string_view RunSummaryColumns();  // column names of the runs table, comma-separated
 
 // Unix time now, in milliseconds.
 std::int64_t UnixMillisNow();

@@ -128,6 +128,21 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
       [](Database& db) {
         db.Execute("ALTER TABLE runs ADD COLUMN channel_units TEXT NOT NULL DEFAULT '[]';  -- JSON array, as channels");
       },
+      // 3 -> 4: run labels (issue 12 "Runs"; server/storage/run_metadata.h): a note per run and
+      // its tags, one row each, indexed by tag so that `tag = thesis` over 10,000 runs is a
+      // lookup, not a scan.
+      [](Database& db) {
+        db.Execute(R"sql(
+          ALTER TABLE runs ADD COLUMN note TEXT NOT NULL DEFAULT '';
+          CREATE TABLE run_tags (
+            run_id INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+            tag    TEXT NOT NULL,
+            PRIMARY KEY (run_id, tag)
+          );
+          CREATE INDEX run_tags_by_tag ON run_tags(tag, run_id);
+          CREATE INDEX runs_by_created ON runs(created_at);
+        )sql");
+      },
   };
   return migrations;
 }
@@ -136,7 +151,7 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
 
 void MigrateStoreSchema(Database& db) {
   const auto& migrations = Migrations();
-  static_assert(kStoreSchemaVersion == 3, "add a migration when the schema version changes");
+  static_assert(kStoreSchemaVersion == 4, "add a migration when the schema version changes");
   while (true) {
     WriteTransaction transaction(db);  // re-read inside the lock: another process may migrate too
     const std::int64_t version = db.QueryInteger("PRAGMA user_version");

@@ -125,6 +125,7 @@ export const api = {
   startRun: (scenario) => request('POST', '/api/runs', scenario),
   stopRun: (id) => request('POST', `/api/runs/${id}/stop`, {}),
   deleteRun: (id) => request('DELETE', `/api/runs/${id}`),
+  patchRun: (id, labels) => request('PATCH', `/api/runs/${id}`, labels), // {name, tags, note}: issue 12
   setParams: (id, params) => request('PATCH', `/api/runs/${id}/params`, { params }),
   compare: (ids) => request('GET', `/api/compare${query({ ids: ids.join(',') })}`),
   // The research loop (docs/research-api.md).

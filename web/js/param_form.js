@@ -68,12 +68,35 @@ function isComponent(value) {
 }
 
 // Reads a number input: a number when it parses, the raw text otherwise (the server then names
-// the field and the rule), undefined when empty (the default applies).
+// the field and the rule), undefined when empty (the default applies). The inputs are text
+// inputs (inputmode decimal), not type=number: a number input hides what was typed (Chromium
+// gives "" or drops the comma, so `1,5` became 15 or the default without a word, issue 12).
 function readNumber(input) {
   const text = input.value.trim();
   if (text === '') return undefined;
   const value = Number(text);
   return Number.isFinite(value) ? value : text;
+}
+
+// What is wrong with a number input's text, or '' (checked as one types and before a start).
+export function numberProblem(text, integer = false) {
+  const trimmed = text.trim();
+  if (trimmed === '') return '';
+  if (/^[+-]?(\d+,\d*|\d*,\d+)$/.test(trimmed)) return `decimal comma: write ${trimmed.replace(',', '.')} (with a point), got ${trimmed}`;
+  const value = Number(trimmed);
+  if (!Number.isFinite(value) || !/^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$/.test(trimmed)) return `must be a number, got ${trimmed}`;
+  if (integer && !Number.isInteger(value)) return `must be an integer, got ${trimmed}`;
+  return '';
+}
+
+// Shows (or clears) a number input's problem beside it, as the server's issues are shown.
+function markNumber(input) {
+  const problem = numberProblem(input.value, input.dataset.integer === 'true');
+  const row = input.closest('.field') || input.parentElement;
+  for (const old of row.querySelectorAll('.issue.local')) old.remove();
+  input.classList.toggle('invalid', Boolean(problem));
+  if (problem) row.append(element('div', { class: 'issue local', text: problem, title: input.dataset.pointer || '' }));
+  return problem;
 }
 
 // One field. Returns {node, read()} where read() gives the value or undefined (= leave out).
@@ -88,15 +111,18 @@ function renderField(spec, value, pointer, onChange) {
   let control;
   let read;
   const numberAttributes = (s) => ({
-    type: 'number',
-    step: 'any',
-    min: s.minimum !== undefined && !s.exclusive_minimum ? s.minimum : undefined,
-    max: s.maximum !== undefined && !s.exclusive_maximum ? s.maximum : undefined,
+    type: 'text',
+    inputmode: 'decimal',
+    'data-number': 'true',
+    'data-integer': s.kind === 'integer' ? 'true' : undefined,
+    'data-min': s.minimum !== undefined && !s.exclusive_minimum ? s.minimum : undefined,
+    'data-max': s.maximum !== undefined && !s.exclusive_maximum ? s.maximum : undefined,
   });
   switch (spec.kind) {
     case 'real':
     case 'integer': {
-      control = element('input', { id, ...numberAttributes(spec), step: spec.kind === 'integer' ? 1 : 'any', 'data-pointer': pointer, title: tooltip(spec) });
+      control = element('input', { id, ...numberAttributes(spec), 'data-pointer': pointer, title: tooltip(spec) });
+      control.addEventListener('input', () => markNumber(control));
       control.value = current === undefined || current === null ? '' : String(current);
       read = () => readNumber(control);
       break;
@@ -127,6 +153,7 @@ function renderField(spec, value, pointer, onChange) {
         const inputs = [];
         for (let i = 0; i < spec.length; i++) {
           const input = element('input', { ...numberAttributes(spec), 'data-pointer': `${pointer}/${i}`, title: `${tooltip(spec)}\nelement ${i}`, id: i === 0 ? id : undefined });
+          input.addEventListener('input', () => markNumber(input));
           input.value = values[i] === undefined ? '' : String(values[i]);
           inputs.push(input);
           control.append(input);
@@ -356,6 +383,17 @@ export class ScenarioForm {
     if (out.description === undefined) delete out.description;
     if (out.name === undefined) delete out.name;
     return out;
+  }
+
+  // The number fields whose text is not a number (a decimal comma, a typo), marked beside each
+  // field; as the server's issues: [{pointer, rule, got}]. A start is refused while any is left.
+  localIssues() {
+    const issues = [];
+    for (const input of this.container.querySelectorAll('input[data-number]')) {
+      const problem = markNumber(input);
+      if (problem) issues.push({ pointer: input.dataset.pointer, rule: problem, got: null, message: `${input.dataset.pointer}: ${problem}` });
+    }
+    return issues;
   }
 
   clearIssues() {

@@ -1,5 +1,5 @@
 // The run list from the store (GET /api/runs, newest first), refreshed every few seconds: id,
-// name, controller, status, the key metrics (RMS and largest position error) and a checkbox
+// name (wrapped whole, not cut: the Runs tab has the full table), controller, tags, status, the key metrics (RMS and largest position error) and a checkbox
 // to pick runs for the compare view. The list endpoint carries no metrics, so a finished run's
 // metrics are read once from GET /api/runs/{id} and kept (a finished run no longer changes).
 
@@ -136,7 +136,7 @@ export class RunList {
         element('td', {}, [checkbox]),
         element('td', { class: 'name' }, [
           element('div', {}, [element('span', { class: 'id', text: `#${run.id} ` }), element('span', { text: run.name || run.preset || '(unnamed)' })]),
-          element('div', { class: 'muted small', text: `${run.controller} · ${formatClock(run.created_at_ms)}` }),
+          element('div', { class: 'muted small', text: `${run.controller} · ${formatClock(run.created_at_ms)}${run.tags && run.tags.length ? ` · ${run.tags.join(' ')}` : ''}` }),
         ]),
         element('td', {}, [element('span', { class: `badge status-${run.status}`, text: run.status, title: run.message || run.status })]),
         element('td', { class: 'num', text: rms === undefined ? (isTerminal(run.status) ? '…' : '') : formatNumber(rms, 3) }),

@@ -14,7 +14,6 @@ import sys
 import tempfile
 import unittest
 import urllib.request
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -127,11 +126,15 @@ class Runs(unittest.TestCase):
 
     def test_a_scenario_dict_with_overrides_and_tags(self) -> None:
         scenario = CLIENT.preset("kanayama-circle")
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            run = CLIENT.run(scenario, {"/duration": 0.5, "/controller/params/k1": 2.0}, tags=["a", "b"])
-        self.assertTrue(any("tags" in str(w.message) for w in caught))
-        self.assertEqual(run.tags, ["a", "b"])
+        run = CLIENT.run(scenario, {"/duration": 0.5, "/controller/params/k1": 2.0}, name="dict run", tags=["a", "b"],
+                         note="from a dict")
+        self.assertEqual(run.tags, ["a", "b"])  # stored by the server (issue 12)
+        self.assertEqual((run.name, run.note), ("dict run", "from a dict"))
+        found = CLIENT.runs(filter='tag = a and name = "dict run"', metrics=["/errors/position_error/rms"])
+        self.assertEqual([r.id for r in found], [run.id])
+        self.assertIn("/errors/position_error/rms", found[0].metric_values)
+        run.label(name="renamed", tags=["c"])
+        self.assertEqual((CLIENT.get_run(run.id).name, CLIENT.get_run(run.id).tags), ("renamed", ["c"]))
         self.assertEqual(run.scenario["controller"]["params"]["k1"], 2.0)
         self.assertEqual(scenario["duration"], CLIENT.preset("kanayama-circle")["duration"])  # not mutated
 

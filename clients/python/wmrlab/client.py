@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import warnings
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 
 from ._http import Transport
@@ -48,29 +47,32 @@ class Client:
     # --- runs ----------------------------------------------------------------------------
     def run(self, preset_or_scenario: Union[str, Scenario], overrides: Optional[Mapping[str, Any]] = None,
             name: Optional[str] = None, tags: Optional[Sequence[str]] = None, wait: bool = True,
-            timeout: Optional[float] = None) -> Run:
+            timeout: Optional[float] = None, note: Optional[str] = None) -> Run:
         """Starts a run and (``wait``) waits until it has ended.
 
         ``preset_or_scenario``: a preset name or a whole scenario dict. ``overrides``:
         {JSON pointer: value}, e.g. {"/duration": 5, "/controller/params/k1": 2}. ``name``:
-        the run's name (the scenario's ``name``). ``tags``: kept on the returned Run only: the
-        server does not store tags yet. Raises BadRequest with every ``issues`` entry for an
-        invalid scenario, NotFound for an unknown preset, TooManyRequests when the queue is full.
+        the run's name (default: the scenario's), 1..200 characters; ``tags``: at most 32 of
+        1..64 characters [A-Za-z0-9_.:-]; ``note``: at most 10,000 characters. The server
+        stores all three (edit them later with Run.label()). Raises BadRequest with every
+        ``issues`` entry for an invalid scenario, NotFound for an unknown preset,
+        TooManyRequests when the queue is full.
         """
         pointers: Dict[str, Any] = dict(overrides or {})
-        if name is not None:
-            pointers["/name"] = name
         if isinstance(preset_or_scenario, str):
             body: Dict[str, Any] = {"preset": preset_or_scenario, "overrides": pointers}
         elif isinstance(preset_or_scenario, Mapping):
-            body = _with_overrides(preset_or_scenario, pointers)
+            body = {"scenario": dict(preset_or_scenario), "overrides": pointers}
         else:
             raise TypeError("run() takes a preset name or a scenario dict, got " + type(preset_or_scenario).__name__)
+        if name is not None:
+            body["name"] = name
         if tags:
-            warnings.warn("wmrlab: the server does not store run tags yet; they are kept on the returned Run only",
-                          UserWarning, stacklevel=2)
+            body["tags"] = list(tags)
+        if note is not None:
+            body["note"] = note
         created = self._transport.json("POST", "/api/runs", body=body)
-        run = Run(self, created, tags)
+        run = Run(self, created)
         return run.wait(timeout) if wait else run
 
     def run_external(self, preset_or_scenario: Union[str, Scenario], controller: Union[Controller, type],
@@ -131,13 +133,21 @@ class Client:
 
     def runs(self, status: Union[None, str, Sequence[str]] = None, preset: Optional[str] = None,
              controller: Optional[str] = None, name: Optional[str] = None, limit: int = 50,
-             offset: int = 0) -> List[Run]:
+             offset: int = 0, filter: Optional[str] = None, metrics: Optional[Sequence[str]] = None,
+             sort: Optional[str] = None, order: Optional[str] = None) -> List[Run]:
         """Stored runs, newest first (GET /api/runs). ``status``: one or several; ``name``: a
-        substring; ``limit`` 1..500 a page. The Runs hold the summary; detail loads on use."""
+        substring; ``limit`` 1..500 a page. ``filter``: the run query (docs/research-api.md
+        "Run query"), e.g. ``"controller = rmpc and metrics.errors.position_error.rms < 0.05 and
+        tag = thesis"``; ``metrics``: metric pointers whose values each Run carries in
+        ``metric_values``; ``sort``: a field, params.<path> or metrics.<path>; ``order``: "asc"
+        or "desc". The Runs hold the summary; detail loads on use. A bad filter raises
+        BadRequest (code ``invalid_query``, the position in its message)."""
         statuses = [status] if isinstance(status, str) else status
         answer = self._transport.json("GET", "/api/runs", {"status": list(statuses) if statuses else None,
                                                            "preset": preset, "controller": controller, "name": name,
-                                                           "limit": limit, "offset": offset})
+                                                           "limit": limit, "offset": offset, "filter": filter,
+                                                           "metrics": list(metrics) if metrics else None,
+                                                           "sort": sort, "order": order})
         return [Run(self, record) for record in answer["runs"]]
 
     def compare(self, runs: Sequence[Union[int, Run]], metrics: Optional[Sequence[str]] = None,

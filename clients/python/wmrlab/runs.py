@@ -37,12 +37,39 @@ class Run(Record):
 
     def __init__(self, client: "Client", data: Dict[str, Any], tags: Optional[Sequence[str]] = None) -> None:
         super().__init__(client, data)
-        #: Kept on this object only: the server does not store tags yet (see docs/python.md).
-        self.tags: List[str] = list(tags or [])
+        if tags is not None and "tags" not in self._data:
+            self._data["tags"] = list(tags)
         #: For a run served by Client.run_external: the server's end message to the law
         #: (controller_protocol.Ending), once the run has ended.
         self.ending = None
         self._serving = None  # run_external's thread serving the law (client._ServingThread)
+
+    @property
+    def tags(self) -> List[str]:
+        """The run's tags as the server stores them (refresh() reads them again)."""
+        return list(self._data.get("tags") or [])
+
+    @property
+    def note(self) -> str:
+        return str(self._data.get("note") or "")
+
+    @property
+    def metric_values(self) -> Dict[str, Any]:
+        """Client.runs(metrics=...): each metric asked for -> its value."""
+        return dict(self._data.get("metric_values") or {})
+
+    def label(self, name: Optional[str] = None, tags: Optional[Sequence[str]] = None,
+              note: Optional[str] = None) -> "Run":
+        """Renames the run, replaces its tags or its note (PATCH /api/runs/{id})."""
+        body: Dict[str, Any] = {}
+        if name is not None:
+            body["name"] = name
+        if tags is not None:
+            body["tags"] = list(tags)
+        if note is not None:
+            body["note"] = note
+        self._data.update(self._client._transport.json("PATCH", f"/api/runs/{self.id}", body=body))
+        return self
 
     @property
     def ended(self) -> bool:
