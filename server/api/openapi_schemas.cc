@@ -37,7 +37,7 @@ constexpr std::string_view kPieces[] = {
     "description": "what went wrong, for programs to branch on",
     "enum": ["bad_request", "bad_target", "batch_not_active", "batch_not_found", "body_too_large", "busy",
              "controller_connected", "cross_origin", "golden_not_found", "headers_too_large", "internal", "invalid", "invalid_body",
-             "invalid_field", "invalid_json", "invalid_message", "invalid_parameter", "invalid_params",
+             "invalid_field", "invalid_json", "invalid_label", "invalid_message", "invalid_parameter", "invalid_params", "invalid_query",
              "invalid_scenario", "invalid_type", "method_not_allowed", "misdirected_host", "missing_field",
              "missing_parameter", "missing_subprotocol", "no_baseline", "no_batches", "no_catalog", "no_external_controller", "no_manifest", "no_presets",
              "no_research", "no_runs", "no_store", "no_trials", "no_tunings", "not_found", "out_of_range",
@@ -60,6 +60,7 @@ constexpr std::string_view kPieces[] = {
           "message": {"type": "string"},
           "field": {"type": ["string", "null"], "description": "a JSON Pointer into the body (\"\" the whole body), a query or path parameter's bare name, a header's name, \"method\" or \"target\"; null when the request is not at fault"},
           "hint": {"type": ["string", "null"]},
+          "position": {"type": "integer", "minimum": 0, "description": "invalid_query: the 0-based character of the filter at fault"},
           "issues": {"type": "array", "items": {"$ref": "#/components/schemas/Issue"}, "description": "every problem, for validation errors (codes invalid, invalid_scenario, invalid_params)"}
         }
       }
@@ -101,7 +102,7 @@ constexpr std::string_view kPieces[] = {
     "examples": [{"id": 12, "name": "kanayama-circle", "preset": "kanayama-circle", "controller": "kanayama", "status": "finished",
                   "message": "", "created_at_ms": 1765990000000, "started_at_ms": 1765990000010, "ended_at_ms": 1765990000300,
                   "code_version": "0.1.0+abc123", "end_time": 20, "sample_count": 2001, "samples_dropped": 0, "steps": 20000,
-                  "wall_seconds": 0.29}]
+                  "wall_seconds": 0.29, "tags": ["thesis"], "note": ""}]
   },
   "RunTags": {
     "type": "array", "maxItems": 32, "uniqueItems": true,

@@ -5,7 +5,10 @@
 #include <charconv>
 #include <cmath>
 #include <memory>
+#include <type_traits>
 #include <variant>
+
+#include "server/storage/run_metadata.h"
 
 namespace wmrlab {
 namespace {
@@ -121,16 +124,6 @@ std::optional<RunColumn> ColumnOf(const std::string& text) {
 
 std::string JsonDocument(const RunColumn& column) {
   return column.kind == RunColumn::Kind::kScenario ? "runs.scenario" : "m.data";
-}
-
-// `%text%` for LIKE with '\' as the escape character.
-std::string ContainsPattern(const std::string& text) {
-  std::string pattern = "%";
-  for (char c : text) {
-    if (c == '%' || c == '_' || c == '\\') pattern += '\\';
-    pattern += c;
-  }
-  return pattern + "%";
 }
 
 // Unix ms of an ISO date (UTC): YYYY-MM-DD, optionally THH:MM, :SS, .fff and a trailing Z.

@@ -62,6 +62,15 @@ std::optional<RunLabelProblem> ParseRunLabels(const json& body, RunLabels& label
   return std::nullopt;
 }
 
+std::string ContainsPattern(const std::string& text) {
+  std::string pattern = "%";
+  for (char c : text) {
+    if (c == '%' || c == '_' || c == '\\') pattern += '\\';
+    pattern += c;
+  }
+  return pattern + "%";
+}
+
 void InsertRunTags(Database& db, std::int64_t run_id, const std::vector<std::string>& tags) {
   if (tags.empty()) return;
   Statement insert(db, "INSERT OR IGNORE INTO run_tags (run_id, tag) VALUES (?1, ?2)");

@@ -46,6 +46,10 @@ struct RunLabels {
 std::optional<RunLabelProblem> ParseRunLabels(const nlohmann::json& body, RunLabels& labels);
 bool IsValidRunTag(const std::string& tag);
 
+// The LIKE pattern (escape character '\\') matching `text` literally anywhere: the runs list's
+// `name` filter and the run query's `~`.
+std::string ContainsPattern(const std::string& text);
+
 // Inserts the tags of a new run (inside the caller's write transaction).
 void InsertRunTags(Database& db, std::int64_t run_id, const std::vector<std::string>& tags);
 // The run's tags, sorted.

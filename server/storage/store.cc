@@ -62,16 +62,6 @@ RunRecord ReadRunSummary(const Statement& row) {
 
 namespace {
 
-// LIKE pattern matching `text` literally anywhere, with '\' as the escape character.
-std::string ContainsPattern(const std::string& text) {
-  std::string pattern = "%";
-  for (char c : text) {
-    if (c == '%' || c == '_' || c == '\\') pattern += '\\';
-    pattern += c;
-  }
-  return pattern + "%";
-}
-
 
 }  // namespace
 

@@ -274,6 +274,16 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'GET', '/api/runs?limit=0', 400);
   await call(base, 'GET', '/api/runs?limt=5', 400);
   await call(base, 'GET', '/api/runs?status=bogus', 400);
+  // Run labels and the run query (issue 12).
+  await call(base, 'PATCH', `/api/runs/${id}`, 200, { body: { name: 'renamed', tags: ['thesis', 'batch:1'], note: 'a note' } });
+  await call(base, 'PATCH', `/api/runs/${id}`, 400, { body: { tags: ['has space'] } });
+  await call(base, 'PATCH', `/api/runs/${id}`, 400, { body: { color: 'red' } });
+  await call(base, 'PATCH', '/api/runs/999999', 404, { body: { name: 'x' } });
+  const { body: queried } = await call(base, 'GET', `/api/runs?filter=${encodeURIComponent('tag = thesis and metrics.errors.position_error.rms >= 0')}&metrics=/errors/position_error/rms&sort=created&order=asc`, 200);
+  assert.deepEqual(queried.runs.map((r) => r.id), [id]);
+  await call(base, 'GET', `/api/runs?filter=${encodeURIComponent('tag = ')}`, 400);
+  await call(base, 'GET', '/api/runs?sort=nonsense', 400);
+  await call(base, 'POST', '/api/runs', 400, { body: { preset: 'kanayama-circle', name: '' } });
 
   const channel = run.channels.find((c) => c !== 't');
   await call(base, 'GET', `/api/runs/${id}/series`, 200);
