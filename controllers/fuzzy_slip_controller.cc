@@ -36,6 +36,8 @@ FuzzyRuleBaseParams RuleBaseParams(FuzzyKind kind, const nlohmann::json& p) {
   rule_base.width = p.at("width").get<double>();
   rule_base.footprint = kind == FuzzyKind::kIntervalType2 ? p.at("footprint").get<double>() : 0.0;
   rule_base.kind = kind;
+  if (kind == FuzzyKind::kIntervalType2 && p.at("type_reduction").get<std::string>() == "nie-tan")
+    rule_base.type_reduction = TypeReduction::kNieTan;
   return rule_base;
 }
 
@@ -110,6 +112,10 @@ class FuzzySlipController final : public SchemaTunedController {
         schema.Add(Between(Real("footprint", 0.3, "",
                                 "footprint of uncertainty: the IT2 widths span [σ(1 − fou), σ(1 + fou)] (0 = type-1)"),
                            0.0, 1.0));
+      if (k == FuzzyKind::kIntervalType2)
+        schema.Add(Choice("type_reduction", "karnik-mendel", {"karnik-mendel", "nie-tan"},
+                          "karnik-mendel: the exact centroid (y_l + y_r)/2 over switch points; nie-tan: the closed "
+                          "form Σ(f_lower + f_upper)φ / Σ(f_lower + f_upper)"));
       return schema;
     };
     static const ParameterSchema type1 = make(FuzzyKind::kType1);

@@ -21,7 +21,8 @@ double Percentile(std::vector<double> values, double fraction) {
 }  // namespace
 
 MetricsAccumulator::MetricsAccumulator(std::vector<std::string> error_names, std::vector<std::string> input_names,
-                                       std::vector<double> settling_bands) {
+                                       std::vector<double> settling_bands, MetricOptions options)
+    : options_(options) {
   for (std::size_t i = 0; i < error_names.size(); ++i) {
     ErrorChannel channel;
     channel.name = std::move(error_names[i]);
@@ -43,6 +44,8 @@ void MetricsAccumulator::AddStep(double t, double dt, std::span<const double> er
   // Measured from first to last time rather than summed, so 20 000 steps of 1 ms make 20 s exactly.
   duration_ = t + dt - first_t_;
   const double elapsed = t - first_t_;
+  const bool late = options_.start_time > 0 && elapsed >= options_.start_time - 1e-9 * dt;
+  if (late) late_duration_ += dt;
   const std::size_t n_errors = std::min(errors.size(), errors_.size());
   for (std::size_t i = 0; i < n_errors; ++i) {
     ErrorChannel& c = errors_[i];
@@ -53,6 +56,11 @@ void MetricsAccumulator::AddStep(double t, double dt, std::span<const double> er
     c.iae += magnitude * dt;
     c.itae += elapsed * magnitude * dt;
     c.last = e;
+    if (late) {
+      c.late_max_abs = std::max(c.late_max_abs, magnitude);
+      c.late_sum += e * dt;
+      c.late_sum_sq += e * e * dt;
+    }
     if (magnitude > c.band) {
       c.last_outside = elapsed;
       c.ever_outside = true;
@@ -64,6 +72,10 @@ void MetricsAccumulator::AddStep(double t, double dt, std::span<const double> er
     c.sum += inputs[i] * dt;
     c.sum_sq += inputs[i] * inputs[i] * dt;
     c.peak = std::max(c.peak, std::fabs(inputs[i]));
+    if (late) {
+      c.late_sum += inputs[i] * dt;
+      c.late_sum_sq += inputs[i] * inputs[i] * dt;
+    }
   }
 }
 
@@ -87,8 +99,9 @@ void MetricsAccumulator::DeclareOutputs(std::vector<std::string> names) {
   }
 }
 
-void MetricsAccumulator::AddOutputs(double dt, std::span<const double> values) {
+void MetricsAccumulator::AddOutputs(double t, double dt, std::span<const double> values) {
   const std::size_t n = std::min(values.size(), outputs_.size());
+  const bool late = options_.start_time > 0 && t - first_t_ >= options_.start_time - 1e-9 * dt;
   for (std::size_t i = 0; i < n; ++i) {
     OutputChannel& c = outputs_[i];
     const double y = values[i];
@@ -99,6 +112,14 @@ void MetricsAccumulator::AddOutputs(double dt, std::span<const double> values) {
     c.sum_sq += y * y * dt;
     c.time += dt;
     c.last = y;
+    if (late) {
+      c.late_min = c.late_seen ? std::min(c.late_min, y) : y;
+      c.late_max = c.late_seen ? std::max(c.late_max, y) : y;
+      c.late_seen = true;
+      c.late_sum += y * dt;
+      c.late_sum_sq += y * y * dt;
+      c.late_time += dt;
+    }
   }
 }
 
@@ -122,9 +143,29 @@ nlohmann::json MetricsAccumulator::Finish() const {
         {"settling_time", std::fabs(c.last) > c.band ? nlohmann::json(nullptr)
                                                       : MetricValue(c.ever_outside ? c.last_outside : 0.0)},
     };
+    // Σ_k e_k / T over samples h apart = (∫e dt / h) / T: the time integral counts each sample dt/h times.
+    const double h = options_.sample_period;
+    const auto sample_sums = [h](double integral, double integral_sq, double window) {
+      return nlohmann::json{{"sample_period", MetricValue(h)},
+                            {"mean", MetricValue(window > 0 ? integral / h / window : 0.0)},
+                            {"s2", MetricValue(window > 0 ? integral_sq / h / window : 0.0)}};
+    };
+    if (h > 0) errors[c.name]["sample_sums"] = sample_sums(c.sum, c.sum_sq, T);
+    if (options_.start_time > 0) {
+      const double W = late_duration_;
+      const double late_mean_square = W > 0 ? c.late_sum_sq / W : 0.0;
+      nlohmann::json window = {{"start_time", MetricValue(options_.start_time)},
+                               {"duration", MetricValue(W)},
+                               {"e_max", MetricValue(c.late_max_abs)},
+                               {"mean", MetricValue(W > 0 ? c.late_sum / W : 0.0)},
+                               {"s2", MetricValue(late_mean_square)},
+                               {"rms", MetricValue(std::sqrt(late_mean_square))}};
+      if (h > 0) window["sample_sums"] = sample_sums(c.late_sum, c.late_sum_sq, W);
+      errors[c.name]["from_start"] = std::move(window);
+    }
   }
   nlohmann::json inputs = nlohmann::json::object();
-  double effort = 0, chattering = 0;
+  double effort = 0, chattering = 0, late_chattering = 0;
   for (const auto& c : inputs_) {
     const double mean = T > 0 ? c.sum / T : 0.0;
     // ∫(u − ū)² dt / T = mean of u² − ū²; clamp the rounding that can make it slightly negative.
@@ -133,12 +174,23 @@ nlohmann::json MetricsAccumulator::Finish() const {
     chattering += variance;
     inputs[c.name] = {{"mean", MetricValue(mean)}, {"peak", MetricValue(c.peak)}, {"effort", MetricValue(c.sum_sq)},
                       {"chattering_l2", MetricValue(variance)}};
+    if (options_.start_time > 0) {
+      const double W = late_duration_;
+      const double late_mean = W > 0 ? c.late_sum / W : 0.0;
+      const double late_variance = W > 0 ? std::max(0.0, c.late_sum_sq / W - late_mean * late_mean) : 0.0;
+      late_chattering += late_variance;
+      inputs[c.name]["from_start"] = {{"start_time", MetricValue(options_.start_time)},
+                                      {"mean", MetricValue(late_mean)},
+                                      {"chattering_l2", MetricValue(late_variance)}};
+    }
   }
   nlohmann::json out = {{"duration", MetricValue(T)},
                         {"errors", std::move(errors)},
                         {"inputs", std::move(inputs)},
                         {"effort", MetricValue(effort)},
                         {"chattering_l2", MetricValue(chattering)}};
+  if (options_.start_time > 0)
+    out["from_start"] = {{"start_time", MetricValue(options_.start_time)}, {"chattering_l2", MetricValue(late_chattering)}};
   if (!outputs_.empty()) {
     nlohmann::json outputs = nlohmann::json::object();
     for (const auto& c : outputs_) {
@@ -146,6 +198,14 @@ nlohmann::json MetricsAccumulator::Finish() const {
       const double mean_square = c.time > 0 ? c.sum_sq / c.time : c.last * c.last;
       outputs[c.name] = {{"min", MetricValue(c.min)}, {"max", MetricValue(c.max)}, {"mean", MetricValue(mean)},
                          {"rms", MetricValue(std::sqrt(mean_square))}, {"final", MetricValue(c.last)}};
+      if (options_.start_time > 0) {
+        const double W = c.late_time;
+        outputs[c.name]["from_start"] = {{"start_time", MetricValue(options_.start_time)},
+                                         {"min", MetricValue(c.late_min)},
+                                         {"max", MetricValue(c.late_max)},
+                                         {"mean", MetricValue(W > 0 ? c.late_sum / W : c.last)},
+                                         {"rms", MetricValue(std::sqrt(W > 0 ? c.late_sum_sq / W : c.last * c.last))}};
+      }
     }
     out["outputs"] = std::move(outputs);
   }

@@ -17,6 +17,14 @@ struct RecordSpec {
   bool operator==(const RecordSpec&) const = default;
 };
 
+// Options of the run's metrics (sim/metrics.h): a window that starts later than t = 0 (issue 16,
+// paper 003's "e_max after the start transient") and the paper's Σ/T reading of its statistics.
+struct MetricOptions {
+  double start_time = 0.0;     // s; > 0 adds every error channel's statistics over t >= start_time
+  double sample_period = 0.0;  // s; > 0 adds Σ_k e_k / T and Σ_k e_k² / T over samples of this period
+  bool operator==(const MetricOptions&) const = default;
+};
+
 struct RunSettings {
   double duration = 30.0;        // simulated seconds
   double dt = 1e-3;              // integration step, s
@@ -27,6 +35,7 @@ struct RunSettings {
   // order x_e [m], y_e [m], theta_e [rad], position_error [m], then the plant's tracking errors
   // (Plant::tracking_error_names); a channel past the end of the list gets 0.05.
   std::vector<double> settling_bands = {0.05, 0.05, 0.05, 0.05};
+  MetricOptions metric_options;
 
   bool operator==(const RunSettings&) const = default;
 };

@@ -307,6 +307,20 @@ Field<RecordSpec> RecordChannels() {
   return field;
 }
 
+const std::vector<Field<MetricOptions>>& MetricOptionFields() {
+  static const std::vector<Field<MetricOptions>> rows = {
+      NumberField<MetricOptions>(
+          "start_time", &MetricOptions::start_time, "in [0, " + FormatNumber(ScenarioLimits::kMaxDuration) + "] s",
+          [](double v) { return v >= 0 && v <= ScenarioLimits::kMaxDuration; },
+          "> 0: every error channel also reports e_max, mean, s2 and rms over t >= start_time (under from_start)"),
+      NumberField<MetricOptions>(
+          "sample_period", &MetricOptions::sample_period, "in [0, 1] s", [](double v) { return v >= 0 && v <= 1; },
+          "> 0: every error channel also reports the sums over samples of this period divided by the duration "
+          "in seconds, Σe/T and Σe²/T (paper 003's reading of eqs. 21-22; under sample_sums)"),
+  };
+  return rows;
+}
+
 const std::vector<Field<RecordSpec>>& RecordFields() {
   static const std::vector<Field<RecordSpec>> rows = {RecordRate(), RecordChannels()};
   return rows;
@@ -451,6 +465,8 @@ const std::vector<Field<Scenario>>& ScenarioFields() {
           "simulated seconds per wall second"),
       ObjectField<RecordSpec>("record", &Scenario::record, RecordFields(), "what is recorded, and how often"),
       SettlingBandsField(),
+      ObjectField<MetricOptions>("metric_options", &Scenario::metric_options, MetricOptionFields(),
+                                 "a later start of the error statistics and the Σ/T reading of them"),
   };
   return rows;
 }

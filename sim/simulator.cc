@@ -256,7 +256,7 @@ Simulation::Loop Simulation::StartLoop(std::span<SampleSink* const> sinks, bool 
   output_.command = Eigen::VectorXd::Zero(controller_->command_size());
   output_.diagnostics = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(diagnostics_.size()));
   MetricsAccumulator metrics(Concatenated(ErrorNames(), plant_->tracking_error_names()), plant_->input_names(),
-                             settings_.settling_bands);
+                             settings_.settling_bands, settings_.metric_options);
   std::vector<std::string> output_names = Concatenated(plant_->output_names(), NamesOf(diagnostics_));
   if (!output_names.empty()) metrics.DeclareOutputs(std::move(output_names));
 
@@ -337,7 +337,7 @@ void Simulation::AccumulateMetrics(Loop& loop) {
     std::copy(outputs_.begin(), outputs_.end(), metric_outputs_.begin());
     for (Eigen::Index i = 0; i < output_.diagnostics.size(); ++i)
       metric_outputs_[outputs_.size() + static_cast<std::size_t>(i)] = output_.diagnostics[i];
-    loop.metrics.AddOutputs(weight, metric_outputs_);
+    loop.metrics.AddOutputs(loop.t, weight, metric_outputs_);
   }
 }
 

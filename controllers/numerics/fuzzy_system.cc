@@ -141,6 +141,12 @@ double FuzzyRuleBase::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, const
     basis = upper_ / upper_.sum();
     return basis.dot(phi);
   }
+  if (params_.type_reduction == TypeReduction::kNieTan) {
+    // Σ upper > 0 always (the upper sets are Gaussians on a clamped input), so the sum is positive.
+    basis = lower_ + upper_;
+    basis /= basis.sum();
+    return basis.dot(phi);
+  }
   const IntervalCentroid centroid = KarnikMendelCentroid(lower_, upper_, phi, centroid_scratch_, &left_basis_, &right_basis_);
   basis = 0.5 * (left_basis_ + right_basis_);
   return 0.5 * (centroid.left + centroid.right);

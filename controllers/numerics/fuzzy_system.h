@@ -27,6 +27,12 @@
 // constant in φ): this is the ξ(e) the adaptive law φ̇ = −Γ ξ hᵀ e needs. With fou = 0 the
 // interval collapses to the type-1 firing and the result equals type-1's exactly.
 //
+// Type reduction alternative (type_reduction = kNieTan, Nie & Tan 2008): the closed form
+//   y = Σ (f̲_j + f̄_j) φ_j / Σ (f̲_j + f̄_j),
+// the centroid of the firing intervals' midpoints, with no sort and no switch point; its basis
+// ξ_j = (f̲_j + f̄_j) / Σ (f̲ + f̄) is exact (y is linear in φ). It is a type-1 system whose
+// membership is the average of the lower and upper sets, so it can differ from KM's (y_l + y_r)/2.
+//
 // Evaluate never allocates: the buffers are sized at construction.
 
 #include <vector>
@@ -36,6 +42,7 @@
 namespace wmrlab {
 
 enum class FuzzyKind { kType1, kIntervalType2 };
+enum class TypeReduction { kKarnikMendel, kNieTan };
 
 struct FuzzyRuleBaseParams {
   int inputs = 2;                // n
@@ -43,6 +50,7 @@ struct FuzzyRuleBaseParams {
   double width = 0.6;            // σ / Δ, > 0
   double footprint = 0.0;        // fou in [0, 1], IT2 only (1: the lower sets are spikes)
   FuzzyKind kind = FuzzyKind::kType1;
+  TypeReduction type_reduction = TypeReduction::kKarnikMendel;  // IT2 only
 };
 
 // The centroid of an interval type-2 set with consequents `y` and firing intervals

@@ -36,6 +36,51 @@ TEST(Metrics, IntegratesErrorStatisticsOverTheRun) {
   EXPECT_FALSE(m.contains("solver"));
 }
 
+// Issue 16 (paper 003): e_max after a start transient, and the Σ/T reading of mean and s².
+TEST(Metrics, StartTimeWindowAndSampleSumsReadings) {
+  MetricOptions options;
+  options.start_time = 0.5;
+  options.sample_period = 1e-3;
+  MetricsAccumulator metrics({"e"}, {}, {0.1}, options);
+  metrics.DeclareOutputs({"y"});
+  // e = 1 − t on [0, 1] at dt = 1e-3: over t ≥ 0.5 it is at most 0.5, its mean 0.25.
+  const double dt = 1e-3;
+  const int steps = 1000;
+  for (int k = 0; k < steps; ++k) {
+    const double e[] = {1.0 - k * dt};
+    metrics.AddStep(k * dt, dt, e, {});
+    metrics.AddOutputs(k * dt, dt, e);
+  }
+  const nlohmann::json m = metrics.Finish();
+  const auto& e = m["errors"]["e"];
+  EXPECT_NEAR(e["e_max"].get<double>(), 1.0, 1e-12);
+  const auto& late = e["from_start"];
+  EXPECT_NEAR(late["start_time"].get<double>(), 0.5, 1e-12);
+  EXPECT_NEAR(late["duration"].get<double>(), 0.5, 1e-9);
+  EXPECT_NEAR(late["e_max"].get<double>(), 0.5, 1e-12);
+  EXPECT_NEAR(late["mean"].get<double>(), 0.25, 1e-3);
+  EXPECT_NEAR(late["s2"].get<double>(), 1.0 / 12.0, 1e-3);  // ∫ over [0, 0.5] of s² ds / 0.5
+  // Σ_k e_k / T with 1000 samples over 1 s: 1000 × the time average.
+  double sum = 0, sum_sq = 0;
+  for (int k = 0; k < steps; ++k) sum += 1.0 - k * dt, sum_sq += (1.0 - k * dt) * (1.0 - k * dt);
+  EXPECT_NEAR(e["sample_sums"]["mean"].get<double>(), sum / 1.0, 1e-9);
+  EXPECT_NEAR(e["sample_sums"]["s2"].get<double>(), sum_sq / 1.0, 1e-9);
+  EXPECT_NEAR(late["sample_sums"]["mean"].get<double>(), 1000.0 * late["mean"].get<double>(), 1e-9);
+  const auto& y = m["outputs"]["y"];
+  EXPECT_NEAR(y["max"].get<double>(), 1.0, 1e-12);
+  EXPECT_NEAR(y["from_start"]["max"].get<double>(), 0.5, 1e-12);
+  EXPECT_NEAR(y["from_start"]["mean"].get<double>(), 0.25, 1e-3);
+}
+
+TEST(Metrics, NoOptionsNoExtraBlocks) {
+  MetricsAccumulator metrics({"e"}, {}, {0.1});
+  const double e[] = {1.0};
+  metrics.AddStep(0.0, 1e-3, e, {});
+  const nlohmann::json m = metrics.Finish();
+  EXPECT_FALSE(m["errors"]["e"].contains("from_start"));
+  EXPECT_FALSE(m["errors"]["e"].contains("sample_sums"));
+}
+
 TEST(Metrics, UnsettledChannelHasNoSettlingTime) {
   MetricsAccumulator metrics({"e"}, {}, {0.1});
   const double e[] = {1.0};
@@ -74,7 +119,7 @@ TEST(Metrics, SummarisesDeclaredOutputs) {
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt;
     const double outputs[] = {2.0 + std::sin(2 * M_PI * t), t >= 0.5 ? 1.0 : 0.0};
-    metrics.AddOutputs(k < steps ? dt : 0.0, outputs);
+    metrics.AddOutputs(t, k < steps ? dt : 0.0, outputs);
   }
   const nlohmann::json m = metrics.Finish();
   const auto& distance = m["outputs"]["distance"];

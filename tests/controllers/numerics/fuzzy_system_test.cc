@@ -179,6 +179,34 @@ TEST(FuzzyRuleBase, IntervalType2OutputLiesBetweenItsEndsAndItsBasisIsExact) {
   EXPECT_NEAR(y, 0.5 * (c.left + c.right), 1e-12);
 }
 
+// Nie-Tan type reduction: the closed form Σ(f̲ + f̄)φ / Σ(f̲ + f̄), finite up to fou = 1, inside
+// the KM interval [y_l, y_r] (it is a weighted average with weights inside the firing intervals).
+TEST(FuzzyRuleBase, NieTanIsTheMidpointCentroidAndLiesInTheKarnikMendelInterval) {
+  for (const double footprint : {0.0, 0.3, 0.9, 0.99, 1.0}) {
+    FuzzyRuleBaseParams p = Params(FuzzyKind::kIntervalType2, footprint);
+    p.type_reduction = TypeReduction::kNieTan;
+    FuzzyRuleBase nie_tan(p, {1.0, 1.0});
+    std::mt19937 random(11);
+    std::uniform_real_distribution<double> value(-1.0, 1.0);
+    Eigen::VectorXd phi(nie_tan.rule_count()), basis(nie_tan.rule_count());
+    Eigen::VectorXd lower(nie_tan.rule_count()), upper(nie_tan.rule_count());
+    for (int trial = 0; trial < 30; ++trial) {
+      for (int j = 0; j < phi.size(); ++j) phi[j] = 2.0 * value(random);
+      const Eigen::Vector2d x(1.1 * value(random), 1.1 * value(random));
+      const double y = nie_tan.Evaluate(x, phi, basis);
+      ASSERT_TRUE(std::isfinite(y)) << "footprint " << footprint;
+      nie_tan.Fire(x, lower, upper);
+      const Eigen::VectorXd mid = lower + upper;
+      EXPECT_NEAR(y, mid.dot(phi) / mid.sum(), 1e-12);
+      EXPECT_NEAR(basis.dot(phi), y, 1e-12);
+      KarnikMendelScratch scratch;
+      const IntervalCentroid c = KarnikMendelCentroid(lower, upper, phi, scratch);
+      EXPECT_GE(y, c.left - 1e-12);
+      EXPECT_LE(y, c.right + 1e-12);
+    }
+  }
+}
+
 TEST(FuzzyRuleBase, BasisIsAPartitionOfUnityAndPeaksAtTheNearestRule) {
   FuzzyRuleBase type1(Params(FuzzyKind::kType1, 0.0), {1.0, 1.0});
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(type1.rule_count()), basis(type1.rule_count());
