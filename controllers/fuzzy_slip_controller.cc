@@ -177,7 +177,11 @@ class FuzzySlipController final : public SchemaTunedController {
         {"weight_centre_position_right", "rad/s", "φ_p of the zero-error rule"},
         {"weight_centre_position_left", "rad/s", "φ_p of the zero-error rule"},
         {"weight_centre_velocity_right", "N·m", "φ_v of the zero-error rule"},
-        {"weight_centre_velocity_left", "N·m", "φ_v of the zero-error rule"}};
+        {"weight_centre_velocity_left", "N·m", "φ_v of the zero-error rule"},
+        // The smoothness measure of issue 16's IT2/T1 study: the real acceleration is M⁻¹ times
+        // the torque less smooth plant terms, so the torque's rate carries its rough part.
+        {"torque_rate_right", "N·m/s", "(τ_k − τ_(k−1)) / h, the commanded torque's rate (0 on the first tick)"},
+        {"torque_rate_left", "N·m/s", "(τ_k − τ_(k−1)) / h, the commanded torque's rate (0 on the first tick)"}};
     if (!true_disturbances_.empty())
       channels.insert(channels.end(), {{"slip_right", "m/s", "the scenario's true right wheel slip"},
                                        {"slip_left", "m/s", "the scenario's true left wheel slip"},
@@ -192,6 +196,9 @@ class FuzzySlipController final : public SchemaTunedController {
     for (auto& w : velocity_weights_) w.setZero();
     position_integral_.setZero();
     velocity_integral_.setZero();
+    previous_torque_.setZero();
+    torque_rate_.setZero();
+    first_torque_ = true;
     previous_wheel_ref_.setZero();
     wheel_ref_rate_.setZero();
     first_tick_ = true;
@@ -269,6 +276,9 @@ class FuzzySlipController final : public SchemaTunedController {
     }
     velocity_integral_ += step_ * e_v;
 
+    torque_rate_ = first_torque_ ? Eigen::Vector2d::Zero() : Eigen::Vector2d((torque - previous_torque_) / step_);
+    previous_torque_ = torque;
+    first_torque_ = false;
     const Eigen::Vector2d command = model_.motors ? model_.VoltageFor(torque, nu) : torque;
     out.command[0] = command[0];
     out.command[1] = command[1];
@@ -281,7 +291,8 @@ class FuzzySlipController final : public SchemaTunedController {
                          e_v[0], e_v[1], v_d, omega_d, fuzzy_position[0], fuzzy_position[1], fuzzy_velocity[0],
                          fuzzy_velocity[1], position_weights_[0].norm(), position_weights_[1].norm(),
                          velocity_weights_[0].norm(), velocity_weights_[1].norm(), position_weights_[0][centre_p],
-                         position_weights_[1][centre_p], velocity_weights_[0][centre_v], velocity_weights_[1][centre_v]})
+                         position_weights_[1][centre_p], velocity_weights_[0][centre_v], velocity_weights_[1][centre_v],
+                         torque_rate_[0], torque_rate_[1]})
       out.diagnostics[n++] = value;
     if (!true_disturbances_.empty()) {
       PlantDisturbance truth;
@@ -324,6 +335,8 @@ class FuzzySlipController final : public SchemaTunedController {
   double model_scale_ = 1.0;
   FuzzyRuleBase position_fuzzy_, velocity_fuzzy_;
   std::vector<std::unique_ptr<Disturbance>> true_disturbances_;  // diagnostics only
+  Eigen::Vector2d previous_torque_ = Eigen::Vector2d::Zero(), torque_rate_ = Eigen::Vector2d::Zero();
+  bool first_torque_ = true;
 
   // Memory restored by Reset.
   std::array<Eigen::VectorXd, 2> position_weights_, velocity_weights_;
