@@ -131,7 +131,7 @@ TEST_F(ScenarioTest, CanonicalJsonRoundTrips) {
   const json canonical = ToJson(s);
   // Every key is present in the canonical form, defaults included.
   for (const char* key : {"name", "description", "plant", "reference", "controller", "disturbances", "sensor_noise",
-                          "duration", "dt", "seed", "realtime_factor", "record", "settling_bands"})
+                          "duration", "dt", "seed", "realtime_factor", "record", "settling_bands", "metric_options"})
     EXPECT_TRUE(canonical.contains(key)) << key;
   EXPECT_EQ(canonical["controller"]["params"]["k2"], 1);
   EXPECT_EQ(canonical["sensor_noise"]["velocity_std"], 0.0);
@@ -173,7 +173,8 @@ TEST_F(ScenarioTest, RejectsNonObject) {
 TEST_F(ScenarioTest, RejectsUnknownTopLevelKey) {
   EXPECT_THAT(MessagesWith("/durration", 5),
               ElementsAre("/durration: is not a known key (known: name, description, plant, reference, controller, "
-                          "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record, settling_bands)"));
+                          "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record, settling_bands, "
+                          "metric_options)"));
 }
 
 TEST_F(ScenarioTest, RejectsMissingComponents) {
@@ -293,13 +294,30 @@ TEST_F(ScenarioTest, ReadsSettlingBandsAndBoundsEach) {
               ElementsAre("/settling_bands: must have at most 16 entries, got 17 entries"));
 }
 
+// Issue 16: the metrics' later start and the sum-over-samples reading, bounded like every number.
+TEST_F(ScenarioTest, MetricOptionsAreReadBoundedAndRoundTrip) {
+  json input = ValidScenario();
+  EXPECT_EQ(Parse(input).metric_options, MetricOptions{});
+  input["metric_options"] = {{"start_time", 2.0}, {"sample_period", 1e-3}};
+  const Scenario s = Parse(input);
+  EXPECT_EQ(s.metric_options.start_time, 2.0);
+  EXPECT_EQ(s.metric_options.sample_period, 1e-3);
+  EXPECT_EQ(Parse(ToJson(s)), s);
+  EXPECT_THAT(MessagesWith("/metric_options", json{{"start_time", -1.0}}),
+              ElementsAre(::testing::HasSubstr("/metric_options/start_time: must be in [0, ")));
+  EXPECT_THAT(MessagesWith("/metric_options", json{{"sample_period", 2.0}}),
+              ElementsAre("/metric_options/sample_period: must be in [0, 1] s, got 2"));
+  EXPECT_THAT(MessagesWith("/metric_options", json{{"start", 2.0}}),
+              ElementsAre(::testing::HasSubstr("/metric_options/start: is not a known key")));
+}
+
 TEST_F(ScenarioTest, DescribesEveryFieldOfTheTableInOrder) {
   const json rows = DescribeScenarioFields();
   std::vector<std::string> keys;
   for (const auto& row : rows) keys.push_back(row["key"]);
   EXPECT_EQ(keys, (std::vector<std::string>{"name", "description", "plant", "reference", "controller", "disturbances",
                                             "sensor_noise", "duration", "dt", "seed", "realtime_factor", "record",
-                                            "settling_bands"}));
+                                            "settling_bands", "metric_options"}));
   EXPECT_TRUE(rows[2]["default"].is_null());  // plant is required
   EXPECT_EQ(rows[7]["default"], 30.0);
   EXPECT_EQ(rows[7]["rule"], "in (0, 86400] s");
