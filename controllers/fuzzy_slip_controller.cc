@@ -36,6 +36,8 @@ FuzzyRuleBaseParams RuleBaseParams(FuzzyKind kind, const nlohmann::json& p) {
   rule_base.width = p.at("width").get<double>();
   rule_base.footprint = kind == FuzzyKind::kIntervalType2 ? p.at("footprint").get<double>() : 0.0;
   rule_base.kind = kind;
+  if (kind == FuzzyKind::kIntervalType2 && p.at("type_reduction").get<std::string>() == "nie-tan")
+    rule_base.type_reduction = TypeReduction::kNieTan;
   return rule_base;
 }
 
@@ -110,6 +112,10 @@ class FuzzySlipController final : public SchemaTunedController {
         schema.Add(Between(Real("footprint", 0.3, "",
                                 "footprint of uncertainty: the IT2 widths span [σ(1 − fou), σ(1 + fou)] (0 = type-1)"),
                            0.0, 1.0));
+      if (k == FuzzyKind::kIntervalType2)
+        schema.Add(Choice("type_reduction", "karnik-mendel", {"karnik-mendel", "nie-tan"},
+                          "karnik-mendel: the exact centroid (y_l + y_r)/2 over switch points; nie-tan: the closed "
+                          "form Σ(f_lower + f_upper)φ / Σ(f_lower + f_upper)"));
       return schema;
     };
     static const ParameterSchema type1 = make(FuzzyKind::kType1);
@@ -171,7 +177,11 @@ class FuzzySlipController final : public SchemaTunedController {
         {"weight_centre_position_right", "rad/s", "φ_p of the zero-error rule"},
         {"weight_centre_position_left", "rad/s", "φ_p of the zero-error rule"},
         {"weight_centre_velocity_right", "N·m", "φ_v of the zero-error rule"},
-        {"weight_centre_velocity_left", "N·m", "φ_v of the zero-error rule"}};
+        {"weight_centre_velocity_left", "N·m", "φ_v of the zero-error rule"},
+        // The smoothness measure of issue 16's IT2/T1 study: the real acceleration is M⁻¹ times
+        // the torque less smooth plant terms, so the torque's rate carries its rough part.
+        {"torque_rate_right", "N·m/s", "(τ_k − τ_(k−1)) / h, the commanded torque's rate (0 on the first tick)"},
+        {"torque_rate_left", "N·m/s", "(τ_k − τ_(k−1)) / h, the commanded torque's rate (0 on the first tick)"}};
     if (!true_disturbances_.empty())
       channels.insert(channels.end(), {{"slip_right", "m/s", "the scenario's true right wheel slip"},
                                        {"slip_left", "m/s", "the scenario's true left wheel slip"},
@@ -186,6 +196,9 @@ class FuzzySlipController final : public SchemaTunedController {
     for (auto& w : velocity_weights_) w.setZero();
     position_integral_.setZero();
     velocity_integral_.setZero();
+    previous_torque_.setZero();
+    torque_rate_.setZero();
+    first_torque_ = true;
     previous_wheel_ref_.setZero();
     wheel_ref_rate_.setZero();
     first_tick_ = true;
@@ -263,6 +276,9 @@ class FuzzySlipController final : public SchemaTunedController {
     }
     velocity_integral_ += step_ * e_v;
 
+    torque_rate_ = first_torque_ ? Eigen::Vector2d::Zero() : Eigen::Vector2d((torque - previous_torque_) / step_);
+    previous_torque_ = torque;
+    first_torque_ = false;
     const Eigen::Vector2d command = model_.motors ? model_.VoltageFor(torque, nu) : torque;
     out.command[0] = command[0];
     out.command[1] = command[1];
@@ -275,7 +291,8 @@ class FuzzySlipController final : public SchemaTunedController {
                          e_v[0], e_v[1], v_d, omega_d, fuzzy_position[0], fuzzy_position[1], fuzzy_velocity[0],
                          fuzzy_velocity[1], position_weights_[0].norm(), position_weights_[1].norm(),
                          velocity_weights_[0].norm(), velocity_weights_[1].norm(), position_weights_[0][centre_p],
-                         position_weights_[1][centre_p], velocity_weights_[0][centre_v], velocity_weights_[1][centre_v]})
+                         position_weights_[1][centre_p], velocity_weights_[0][centre_v], velocity_weights_[1][centre_v],
+                         torque_rate_[0], torque_rate_[1]})
       out.diagnostics[n++] = value;
     if (!true_disturbances_.empty()) {
       PlantDisturbance truth;
@@ -318,6 +335,8 @@ class FuzzySlipController final : public SchemaTunedController {
   double model_scale_ = 1.0;
   FuzzyRuleBase position_fuzzy_, velocity_fuzzy_;
   std::vector<std::unique_ptr<Disturbance>> true_disturbances_;  // diagnostics only
+  Eigen::Vector2d previous_torque_ = Eigen::Vector2d::Zero(), torque_rate_ = Eigen::Vector2d::Zero();
+  bool first_torque_ = true;
 
   // Memory restored by Reset.
   std::array<Eigen::VectorXd, 2> position_weights_, velocity_weights_;
