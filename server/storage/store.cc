@@ -100,9 +100,6 @@ namespace {
 // (tests/server/storage/storage_full_test.cc and tests/reliability/disk_full_test.py pass with it).
 constexpr int kNewStorePageBytes = 16384;
 
-// WAL bytes between two automatic checkpoints (see the constructor).
-constexpr int kWalCheckpointBytes = 64 << 20;
-
 // How much of the store file a read connection maps (address space, not memory).
 constexpr std::int64_t kReaderMmapBytes = std::int64_t{1} << 30;
 
@@ -127,11 +124,6 @@ Store::Store(const std::string& path) : path_(path) {
                      "\"); is the file on a network filesystem?");
   ConfigureConnection(*writer_);
   writer_->QueryInteger("PRAGMA journal_size_limit = " + std::to_string(kWalSizeLimitBytes));
-  // A checkpoint (the WAL copied into the file, and the fsyncs of both) every 64 MiB of WAL
-  // rather than SQLite's 1000 pages: a long run's ingest waited on those fsyncs about as long as
-  // it wrote (bench/bench_store). The WAL is bounded by it all the same; journal_size_limit
-  // truncates it after each checkpoint that empties it.
-  writer_->QueryInteger("PRAGMA wal_autocheckpoint = " + std::to_string(kWalCheckpointBytes / kNewStorePageBytes));
   MigrateStoreSchema(*writer_);
   recovered_interrupted_ = MarkInterrupted();
   KeepStoreReserve(path_);
