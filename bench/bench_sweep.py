@@ -104,6 +104,10 @@ def main():
         size = db + wal
         sample_bytes = int(harness.sqlite_query(server.db_path, "SELECT COALESCE(SUM(length(data)), 0) FROM samples")[0])
         pages = harness.sqlite_query(server.db_path, "PRAGMA page_size")[0]
+        # The rate the members ran with, from their stored scenario (the server's presets decide it).
+        stored_rate = harness.sqlite_query(server.db_path,
+                                           "SELECT json_extract(scenario, '$.record.rate') FROM runs LIMIT 1")
+        rate = float(stored_rate[0]) if stored_rate and stored_rate[0] else rate
         statuses = batch.get("statuses", {}) if batch else {}
         finished = statuses.get("finished", 0)
         print(f"sweep through the server: {args.members} members of {args.duration:g} s rmpc-cascade on "
