@@ -296,7 +296,7 @@ export class RunTable {
       this.editing = run.id;
       this.render();
     });
-    const remove = element('button', { type: 'button', class: 'small-button danger', text: '🗑', title: 'delete this run', 'aria-label': `delete run ${run.id}`, 'data-action': 'delete' });
+    const remove = element('button', { type: 'button', class: 'small-button danger', text: 'Delete', title: 'delete this run', 'aria-label': `delete run ${run.id}`, 'data-action': 'delete' });
     remove.addEventListener('click', () => this.remove(run));
     cells.push(element('td', { class: 'row-actions' }, [edit, label, remove]));
     return element('tr', { 'data-run': run.id }, cells);
