@@ -387,7 +387,9 @@ std::string WhereClause(const RunListRequest& request, Binder& binder) {
     where += " AND runs.name LIKE " + binder.Add(ContainsPattern(*request.name_contains)) + " ESCAPE '\\'";
   const bool blank = std::all_of(request.filter.begin(), request.filter.end(),
                                  [](unsigned char c) { return std::isspace(c) != 0; });
-  if (!blank) where += " AND (" + FilterCompiler(request.filter, binder).Compile() + ")";
+  // A blank query is no filter, but only within the bound (the compiler refuses a longer one).
+  if (!blank || request.filter.size() > kMaxQueryChars)
+    where += " AND (" + FilterCompiler(request.filter, binder).Compile() + ")";
   return where;
 }
 

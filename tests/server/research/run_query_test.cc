@@ -174,7 +174,7 @@ TEST(RunLabels, BoundsNameTheFieldValueAndRule) {
   EXPECT_EQ(problem({{"tags", json::array({"a", "a"})}}), "/tags/1");
   EXPECT_EQ(problem({{"tags", json::array({std::string(65, 'a')})}}), "/tags/0");
   json many = json::array();
-  for (int i = 0; i < 33; ++i) many.push_back("t" + std::to_string(i));
+  for (int i = 0; i < 33; ++i) many.push_back(std::string("t").append(std::to_string(i)));  // not "t" + ...: GCC 12 -Wrestrict
   EXPECT_EQ(problem({{"tags", many}}), "/tags");
   EXPECT_EQ(problem({{"note", std::string(10001, 'n')}}), "/note");
   EXPECT_EQ(problem({{"note", std::string(10000, 'n')}}), "none");
