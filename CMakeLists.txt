@@ -205,6 +205,20 @@ if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY AND EXISTS /usr/bin/python3)
     ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>;PYTHONDONTWRITEBYTECODE=1")
 endif()
 
+# Studies (issue 16; docs/studies.md): CTest studies_reduced (label studies) runs every
+# studies/*.json reduced and fails when a verdict differs from its expected one; the full
+# studies are the opt-in target studies_full (reports in reports/<name>/).
+if(WMRLAB_BUILD_TESTS AND WMRLAB_HAVE_BINARY)
+  add_test(NAME studies_reduced COMMAND bash tests/server/cli/run_studies.sh --reduced WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+  set_tests_properties(studies_reduced PROPERTIES TIMEOUT 300 LABELS studies ENVIRONMENT "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>")
+endif()
+if(WMRLAB_HAVE_BINARY)
+  add_custom_target(studies_full COMMAND "${CMAKE_COMMAND}" -E env "WMRLAB_BINARY=$<TARGET_FILE:wmrlab>"
+                    bash tests/server/cli/run_studies.sh --full DEPENDS wmrlab
+                    WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}" USES_TERMINAL
+                    COMMENT "every study in full (docs/studies.md gives their run times)")
+endif()
+
 # The Slurm tests (tests/slurm, label slurm): a one-node Slurm brought up by
 # tests/slurm/slurm-local.sh as a CTest fixture, shared by the tests and stopped after them.
 # They need Debian's slurm packages and munge (scripts/setup) and root (slurmd starts the jobs).

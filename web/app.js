@@ -13,6 +13,7 @@ import { TuningPanel } from './js/tuning_panel.js';
 import { RunList } from './js/run_list.js';
 import { CompareView } from './js/compare_view.js';
 import { ResearchPanel } from './js/research_panel.js';
+import { ReproductionsPage } from './js/reproductions.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -125,6 +126,7 @@ let tuning;
 let runList;
 let compareView;
 let research;
+let reproductions;
 
 function closeSocket() {
   if (state.socket) state.socket.close();
@@ -415,8 +417,11 @@ function showTab(name) {
   $('live-panel').hidden = name !== 'live';
   $('compare-panel').hidden = name !== 'compare';
   $('research-panel').hidden = name !== 'research';
-  // The compare and research views have no use for the scenario form and want the width.
-  document.querySelector('.layout').classList.toggle('wide', name === 'compare' || name === 'research');
+  // Reproductions (web/js/reproductions.js): loaded when first shown.
+  $('reproductions-panel').hidden = name !== 'reproductions';
+  if (name === 'reproductions') reproductions.show();
+  // The compare, research and reproductions views have no use for the scenario form and want the width.
+  document.querySelector('.layout').classList.toggle('wide', name === 'compare' || name === 'research' || name === 'reproductions');
   document.body.dataset.tab = name;
 }
 
@@ -477,6 +482,7 @@ async function init() {
       openRun({ id });
     },
   });
+  reproductions = new ReproductionsPage($('reproductions-panel'));
   for (const tab of document.querySelectorAll('.tab')) tab.addEventListener('click', () => showTab(tab.dataset.tab));
 
   api
@@ -538,7 +544,9 @@ function openFromHash() {
   if (location.hash === ownHash) return;
   ownHash = location.hash;
   const hash = new URLSearchParams(location.hash.slice(1));
-  if (hash.get('run')) {
+  if (hash.has('reproductions')) {
+    showTab('reproductions');
+  } else if (hash.get('run')) {
     const id = Number(hash.get('run'));
     if (Number.isInteger(id) && id > 0) api.run(id).then(openRun).catch((error) => showMessage('error', `Run #${id}`, error));
   } else if (hash.get('batch') || hash.get('tuning')) {

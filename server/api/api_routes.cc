@@ -362,6 +362,21 @@ const std::vector<RouteSpec>& RouteSpecs() {
        "Accepted"},
       {verb::post, "/api/tunings/{id}/apply", &HandleApplyTuning, true, "start a run with the best gains found", {}, "",
        {201, 409, 429, 503, 507}, "Submitted"},
+      // Studies (issue 16; server/api/study_handlers.cc, docs/studies.md).
+      {verb::post, "/api/studies", &HandleCreateStudy, true,
+       "run a study (studies/NAME.json): one batch per runs group, then its verdicts and report", {}, "StudyRequest",
+       {201, 400, 404, 429, 503, 507}, "StudyCreated"},
+      {verb::get, "/api/studies", &HandleListStudies, false,
+       "every study file (paper, claim, where, paper values, expected verdicts) with its last full and reduced results",
+       {}, "", {200, 503}, "StudyCatalog"},
+      {verb::get, "/api/studies/{id}", &HandleGetStudy, false,
+       "a study's status and progress (like a batch), its batch ids and, once ended, report.json", {}, "",
+       {200, 400, 404, 503}, "Study"},
+      {verb::post, "/api/studies/{id}/cancel", &HandleCancelStudy, true, "cancel a running study's batches", {}, "",
+       {202, 400, 409, 503}, "Accepted"},
+      {verb::get, "/api/studies/{id}/files/{file}", &HandleStudyFile, false,
+       "a file of the study's report: report.md, report.tex, report.json or <metric>.svg", {}, "", {200, 400, 404, 503},
+       "StudyFile", {"text/markdown", "application/x-tex", "image/svg+xml"}},
       {verb::get, "/api/openapi.json", &HandleOpenApi, false, "this document (OpenAPI 3.1)", {}, "", {200}, "OpenApi"},
   };
   return specs;
@@ -388,6 +403,11 @@ bool RunsOffTheIoThreads(const RouteSpec& spec) {
       {http::verb::post, "/api/batches/{id}/cancel"},  // a Slurm batch's cancel runs scancel
       {http::verb::post, "/api/tunings"},
       {http::verb::post, "/api/tunings/{id}/apply"},
+      {http::verb::post, "/api/studies"},                   // reads the study file, starts its batches
+      {http::verb::get, "/api/studies"},                    // reads every study file and the last reports
+      {http::verb::get, "/api/studies/{id}"},
+      {http::verb::post, "/api/studies/{id}/cancel"},
+      {http::verb::get, "/api/studies/{id}/files/{file}"},
   };
   return std::any_of(kHeavy.begin(), kHeavy.end(),
                      [&](const auto& heavy) { return heavy.first == spec.method && heavy.second == spec.pattern; });

@@ -48,6 +48,7 @@ class RequestPool;
 class BatchManager;
 class TuningManager;
 class SlurmBatches;
+class StudyManager;
 struct OperationDeclaration;
 
 struct ApiContext {
@@ -61,6 +62,7 @@ struct ApiContext {
   BatchManager* batches = nullptr;               // required by POST /api/batches
   TuningManager* tunings = nullptr;              // required by POST /api/tunings
   SlurmBatches* slurm_batches = nullptr;         // POST /api/batches with "executor": "slurm"
+  StudyManager* studies = nullptr;               // /api/studies (server/api/study_handlers.cc)
   // /ws/runs/{id}: live viewers of one run beyond this are refused (503 too_many_viewers), and
   // a viewer connection with no message either way for this long is closed.
   std::size_t max_viewers_per_run = 16;
@@ -109,6 +111,12 @@ Response HandleListTunings(const ApiContext& context, const RouteRequest& reques
 Response HandleGetTuning(const ApiContext& context, const RouteRequest& request);
 Response HandleCancelTuning(const ApiContext& context, const RouteRequest& request);
 Response HandleApplyTuning(const ApiContext& context, const RouteRequest& request);
+// Studies (server/api/study_handlers.cc; docs/studies.md).
+Response HandleCreateStudy(const ApiContext& context, const RouteRequest& request);
+Response HandleListStudies(const ApiContext& context, const RouteRequest& request);
+Response HandleGetStudy(const ApiContext& context, const RouteRequest& request);
+Response HandleCancelStudy(const ApiContext& context, const RouteRequest& request);
+Response HandleStudyFile(const ApiContext& context, const RouteRequest& request);
 
 // The OpenAPI 3.1 document of ApiRoutes and ApiWebSocketRoutes, and the declarations it is
 // built from (server/api/openapi_document.h): one per route of ApiRoutes, then /ws/runs/{id}.

@@ -45,7 +45,8 @@ constexpr std::string_view kPieces[] = {
              "run_not_active", "run_not_found", "run_not_started", "storage_full", "too_deep",
              "too_many_connections", "too_many_queued", "too_many_runs", "too_many_viewers", "tuning_not_active",
              "tuning_not_found", "unauthorized", "unknown_channel", "unknown_field", "unknown_parameter",
-             "unknown_type", "unsupported_media_type", "upgrade_required"]
+             "unknown_type", "unsupported_media_type", "upgrade_required",
+             "file_not_found", "invalid_study", "no_studies", "study_not_found", "study_not_running", "too_many_studies"]
   },
   "Error": {
     "type": "object",
@@ -669,6 +670,60 @@ constexpr std::string_view kPieces[] = {
     "required": ["tunings", "limit", "offset"],
     "properties": {"tunings": {"type": "array", "items": {"$ref": "#/components/schemas/Tuning"}}, "limit": {"type": "integer"}, "offset": {"type": "integer"}}
   }
+})json",
+    // --- studies (issue 16; server/api/study_handlers.cc, docs/studies.md) -----------------------
+    R"json({
+  "StudyRequest": {
+    "type": "object",
+    "required": ["name"],
+    "additionalProperties": false,
+    "properties": {
+      "name": {"type": "string", "pattern": "^[a-z0-9-]{1,64}$", "description": "a study file's name (GET /api/studies)"},
+      "reduced": {"type": "boolean", "default": false, "description": "CI's version: fewer seeds, a coarser grid"},
+      "executor": {"type": "string", "enum": ["local", "slurm"], "default": "local"}
+    },
+    "examples": [{"name": "p000-kanayama-rms", "reduced": true}]
+  },
+  "StudyCreated": {
+    "type": "object",
+    "required": ["id", "status", "batch_ids", "total"],
+    "properties": {"id": {"type": "integer"}, "status": {"const": "running"},
+                   "batch_ids": {"type": "array", "items": {"type": "integer"}, "description": "one batch per runs group"},
+                   "total": {"type": "integer", "description": "runs of all groups"}}
+  },
+  "Verdict": {"type": "string", "enum": ["reproduced", "not_reproduced", "unverifiable"]},
+  "Study": {
+    "type": "object",
+    "required": ["id", "name", "reduced", "status", "message", "created_at_ms", "ended_at_ms", "batch_ids", "verdict", "progress"],
+    "properties": {
+      "id": {"type": "integer"}, "name": {"type": "string"}, "reduced": {"type": "boolean"},
+      "status": {"$ref": "#/components/schemas/DriveStatus"}, "message": {"type": "string"},
+      "created_at_ms": {"type": "integer"}, "ended_at_ms": {"type": ["integer", "null"]},
+      "batch_ids": {"type": "array", "items": {"type": "integer"}},
+      "verdict": {"anyOf": [{"$ref": "#/components/schemas/Verdict"}, {"type": "null"}]},
+      "progress": {"type": "object", "required": ["done", "failed", "running", "total", "fraction"],
+        "properties": {"done": {"type": "integer"}, "failed": {"type": "integer"}, "running": {"type": "integer"},
+                       "total": {"type": "integer"}, "fraction": {"type": "number", "minimum": 0, "maximum": 1}}},
+      "report": {"type": "object", "description": "report.json once ended (docs/studies.md): verdicts with statistics, per-group summaries, per-member values"},
+      "files": {"type": "array", "items": {"type": "string"}, "description": "GET /api/studies/{id}/files/{file}"}
+    }
+  },
+  "StudyCatalog": {
+    "type": "object",
+    "required": ["studies", "directory"],
+    "properties": {
+      "directory": {"type": "string"},
+      "studies": {"type": "array", "items": {"type": "object", "required": ["name"], "properties": {
+        "name": {"type": "string"}, "paper": {"type": "string"}, "title": {"type": "string"}, "claim": {"type": "string"},
+        "where": {"type": "string"}, "preset_claim": {"type": "string"}, "paper_values": {"type": "array"},
+        "verdicts": {"type": "array"}, "runs": {"type": "integer"}, "has_reduced": {"type": "boolean"},
+        "running_id": {"type": ["integer", "null"]},
+        "error": {"type": "string", "description": "why the file does not load"},
+        "last": {"type": "object", "description": "the newest full run with a report"},
+        "last_reduced": {"type": "object", "description": "the newest reduced run with a report"}}}}
+    }
+  },
+  "StudyFile": {"type": "string", "description": "report.md (text/markdown), report.tex (application/x-tex), report.json or a figure (image/svg+xml)"}
 })json",
 };
 

@@ -17,6 +17,7 @@
 #include "server/cli/merge_command.h"
 #include "server/cli/run_command.h"
 #include "server/cli/serve_command.h"
+#include "server/cli/study_command.h"
 #include "server/common/version.h"
 
 namespace {
@@ -34,6 +35,7 @@ constexpr Subcommand kSubcommands[] = {
     {"batch", "run a batch (grid, random, Latin hypercube, list, Monte Carlo seeds) headless into the store",
      &wmrlab::BatchCommand},
     {"merge", "merge the shard files of a batch (wmrlab batch --shard i/N) into a store", &wmrlab::MergeCommand},
+    {"study", "run a paper's claim as a study (studies/NAME.json): its runs, verdict and report; --list shows them", &wmrlab::StudyCommand},
     {"export", "write a stored run as an MCAP file (Foxglove, Lichtblick) or as its JSON export", &wmrlab::ExportCommand},
     {"serve", "serve the dashboard, REST API and live WebSocket on http://127.0.0.1:8080 (runs stored in ./data)",
      &wmrlab::ServeCommand},

@@ -2,6 +2,7 @@
 
 #include "server/research/batch_manager.h"
 #include "server/research/slurm_batches.h"
+#include "server/research/study_manager.h"
 #include "server/storage/research_store.h"
 #include "server/research/tuning_manager.h"
 
@@ -239,6 +240,8 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
                                     .string(),
                                 std::filesystem::read_symlink("/proc/self/exe").string(), 2.0});
 
+    // POST /api/studies (docs/studies.md): a study's groups run as batches of the managers above.
+    StudyManager studies(research, batches, &slurm_batches, FindStudiesDirectory());
     // One thread sends stored runs to viewers (bounded: 16 waiting; beyond, the viewer is told
     // "busy"); destroyed before the store and the context it reads.
     RequestPool history_pool(1, 16);
@@ -253,6 +256,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     context->batches = &batches;
     context->tunings = &tunings;
     context->slurm_batches = &slurm_batches;
+    context->studies = &studies;
     context->max_viewers_per_run = options.max_viewers_per_run;
     context->viewer_idle_timeout = options.viewer_idle_timeout;
     context->history_pool = &history_pool;
@@ -281,6 +285,7 @@ int ServeCommand(std::span<const std::string> args, std::ostream& out, std::ostr
     server.Wait();  // until SIGINT/SIGTERM
     // Batches and tunings first (they would submit more), then the runs: running and queued
     // ones become interrupted; their samples so far are written.
+    studies.Shutdown();
     batches.Shutdown();
     slurm_batches.Shutdown();
     tunings.Shutdown();

@@ -77,7 +77,7 @@ class UnknownChannelError : public StoreError {
 
 inline constexpr std::size_t kSamplesPerChunk = 1000;
 inline constexpr int kStorePageBytes = 4096;  // page size of a store created now (SQLite's default)
-inline constexpr int kStoreSchemaVersion = 3;
+inline constexpr int kStoreSchemaVersion = 4;  // 4: studies (issue 16)
 inline constexpr int kStoreBusyTimeoutMs = 5000;
 inline constexpr std::int64_t kDefaultMaxStoreBytes = std::int64_t{8} << 30;  // 8 GiB
 // Free space a full file system must show again before the store probes it as writable: room

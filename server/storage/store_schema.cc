@@ -128,6 +128,26 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
       [](Database& db) {
         db.Execute("ALTER TABLE runs ADD COLUMN channel_units TEXT NOT NULL DEFAULT '[]';  -- JSON array, as channels");
       },
+      // 3 -> 4: studies (issue 16; server/research/study_store.h): a paper's claim run as batches,
+      // with its verdicts and report files.
+      [](Database& db) {
+        db.Execute(R"sql(
+          CREATE TABLE studies (
+            id         INTEGER PRIMARY KEY AUTOINCREMENT,
+            name       TEXT NOT NULL,                           -- the study file's stem
+            reduced    INTEGER NOT NULL DEFAULT 0,              -- 1: CI's reduced version
+            status     TEXT NOT NULL,                           -- running, finished, cancelled, failed, interrupted
+            message    TEXT NOT NULL DEFAULT '',
+            created_at INTEGER NOT NULL,                        -- Unix ms
+            ended_at   INTEGER,
+            batch_ids  TEXT NOT NULL DEFAULT '[]',              -- JSON array, one batch per runs group
+            verdict    TEXT,                                    -- reproduced, not_reproduced, unverifiable
+            report     TEXT,                                    -- report.json
+            files      TEXT                                     -- JSON object: file name -> text (report.md, *.svg)
+          );
+          CREATE INDEX studies_by_name ON studies(name, id);
+        )sql");
+      },
   };
   return migrations;
 }
@@ -136,7 +156,7 @@ const std::vector<std::function<void(Database&)>>& Migrations() {
 
 void MigrateStoreSchema(Database& db) {
   const auto& migrations = Migrations();
-  static_assert(kStoreSchemaVersion == 3, "add a migration when the schema version changes");
+  static_assert(kStoreSchemaVersion == 4, "add a migration when the schema version changes");
   while (true) {
     WriteTransaction transaction(db);  // re-read inside the lock: another process may migrate too
     const std::int64_t version = db.QueryInteger("PRAGMA user_version");
