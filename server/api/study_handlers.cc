@@ -32,19 +32,27 @@ Response HandleCreateStudy(const ApiContext& context, const RouteRequest& reques
     if (key != "name" && key != "reduced" && key != "executor")
       throw ApiError(http::status::bad_request, "invalid_body", Quoted(key) + " is not a field of a study request", "/" + PointerToken(key),
                      "fields: name, reduced, executor");
-  if (!body.contains("name") || !body["name"].is_string() || !IsStudyName(body["name"].get<std::string>()))
+  // Read through find(): the optimiser cannot prove operator[] of a const object non-null.
+  const auto name = body.find("name");
+  if (name == body.end() || !name->is_string() || !IsStudyName(name->get<std::string>()))
     throw ApiError(http::status::bad_request, "invalid_body",
-                   "name must be a study's name ([a-z0-9-]{1,64}), got " + (body.contains("name") ? RenderValue(body["name"]) : "nothing"),
+                   "name must be a study's name ([a-z0-9-]{1,64}), got " + (name == body.end() ? std::string("nothing") : RenderValue(*name)),
                    "/name", "GET /api/studies lists them");
-  if (body.contains("reduced") && !body["reduced"].is_boolean())
-    throw ApiError(http::status::bad_request, "invalid_body", "reduced must be true or false, got " + RenderValue(body["reduced"]),
-                   "/reduced");
-  const std::string executor = body.value("executor", json("local")).is_string() ? body.value("executor", std::string("local")) : "";
-  if (executor != "local" && executor != "slurm")
-    throw ApiError(http::status::bad_request, "invalid_body", "executor must be local or slurm, got " +
-                   RenderValue(body["executor"]), "/executor");
+  bool reduced = false;
+  if (const auto flag = body.find("reduced"); flag != body.end()) {
+    if (!flag->is_boolean())
+      throw ApiError(http::status::bad_request, "invalid_body", "reduced must be true or false, got " + RenderValue(*flag), "/reduced");
+    reduced = flag->get<bool>();
+  }
+  std::string executor = "local";
+  if (const auto chosen = body.find("executor"); chosen != body.end()) {
+    if (!chosen->is_string() || (chosen->get<std::string>() != "local" && chosen->get<std::string>() != "slurm"))
+      throw ApiError(http::status::bad_request, "invalid_body", "executor must be local or slurm, got " + RenderValue(*chosen),
+                     "/executor");
+    executor = chosen->get<std::string>();
+  }
   try {
-    const auto started = studies.Start(body["name"], body.value("reduced", false), executor);
+    const auto started = studies.Start(name->get<std::string>(), reduced, executor);
     return JsonResponse(http::status::created,
                         {{"id", started.id}, {"status", "running"}, {"batch_ids", started.batch_ids}, {"total", started.total}});
   } catch (const InputError& e) {

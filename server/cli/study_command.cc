@@ -116,8 +116,12 @@ int List(const fs::path& directory, bool print_json, std::ostream& out, std::ost
     }
     const Study& study = *listing.study;
     std::string expected;
-    for (const auto& verdict : study.verdicts)
-      expected += (expected.empty() ? "" : ",") + (study.verdicts.size() > 1 ? verdict.name + "=" : "") + verdict.expected;
+    for (const auto& verdict : study.verdicts) {
+      // Appended piece by piece: GCC 12's -Wrestrict misreads a chain of + on std::string here.
+      if (!expected.empty()) expected.append(",");
+      if (study.verdicts.size() > 1) expected.append(verdict.name).append("=");
+      expected.append(verdict.expected);
+    }
     list.push_back({{"name", study.name}, {"paper", study.paper}, {"where", study.where}, {"title", study.title},
                     {"expected", expected}});
     if (!print_json)
@@ -245,10 +249,14 @@ int StudyCommand(std::span<const std::string> args, std::ostream& out, std::ostr
       out << report.dump(2) << "\n";
     } else {
       for (const auto& verdict : report["verdicts"])
-        out << study.name << (study.verdicts.size() > 1 ? "/" + verdict["name"].get<std::string>() : "") << ": "
+      {
+        out << study.name;
+        if (study.verdicts.size() > 1) out << "/" << verdict["name"].get<std::string>();
+        out << ": "
             << VerdictWords(verdict["verdict"]) << " (expected " << VerdictWords(verdict["expected"]) << ")"
             << (verdict["matches_expected"].get<bool>() ? "" : "  DIFFERS") << ": " << verdict["reason"].get<std::string>()
             << "\n";
+      }
       out << "report: " << (out_dir / "report.md").string() << "\n";
     }
     return report["matches_expected"].get<bool>() ? kExitFinished : kExitVerdictDiffers;

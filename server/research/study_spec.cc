@@ -76,6 +76,13 @@ void ParseGroups(const Source& source, Study& study, ValidationIssues& issues) {
       issues.Add(at + "/label", "must be unique in the study", &item["label"]);
     group.batch = item;
     group.batch.erase("label");
+    // A group of one run (the base alone) is a list of one empty point: a batch needs
+    // parameters, points or seeds, but a study often compares single deterministic runs.
+    if (!group.batch.contains("parameters") && !group.batch.contains("points") && !group.batch.contains("seeds") &&
+        !group.batch.contains("mode")) {
+      group.batch["mode"] = "list";
+      group.batch["points"] = json::array({json::object()});
+    }
     if (item.contains("executor"))
       issues.Add(at + "/executor", "is chosen for the whole study (wmrlab study --executor), not per group", &item["executor"]);
     ValidationIssues batch_issues;

@@ -425,6 +425,22 @@ test('a tour of every operation: each answer is one the document lists, in its s
   });
   await call(base, 'POST', `/api/tunings/${slowTuning.id}/apply`, 409);
   await call(base, 'POST', `/api/tunings/${slowTuning.id}/cancel`, 202);
+
+  // Studies (docs/studies.md): the shipped p000 study, reduced (two short runs).
+  const { body: studies } = await call(base, 'GET', '/api/studies', 200);
+  assert.ok(studies.studies.some((s) => s.name === 'p000-kanayama-rms'));
+  const { body: study } = await call(base, 'POST', '/api/studies', 201, { body: { name: 'p000-kanayama-rms', reduced: true } });
+  await call(base, 'POST', '/api/studies', 404, { body: { name: 'no-such-study' } });
+  await call(base, 'POST', '/api/studies', 400, { body: { name: '../etc' } });
+  await call(base, 'POST', '/api/studies', 400, { body: { name: 'p000-kanayama-rms', reduced: 'yes' } });
+  await call(base, 'GET', '/api/studies/abc', 400);
+  await call(base, 'GET', '/api/studies/999999', 404);
+  await until(`study ${study.id} to end`, async () => (await call(base, 'GET', `/api/studies/${study.id}`, 200)).body.status !== 'running');
+  await call(base, 'GET', `/api/studies/${study.id}/files/report.md`, 200);
+  await call(base, 'GET', `/api/studies/${study.id}/files/final_error.svg`, 200);
+  await call(base, 'GET', `/api/studies/${study.id}/files/nothing.txt`, 404);
+  await call(base, 'POST', `/api/studies/${study.id}/cancel`, 409);
+  await call(base, 'POST', '/api/studies/0/cancel', 400);
   assertNoMismatches();
 });
 

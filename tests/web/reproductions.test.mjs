@@ -62,10 +62,6 @@ test('run reduced, then full, from the page: verdict, reason, values, provenance
   await claim.locator('.repro-figures summary').click();
   await until('the figures', async () => (await claim.locator('img.repro-figure').count()) >= 1);
   await session.screenshot('reproductions.png');
-
-  // The runs' link opens the batch in the compare view.
-  await batchLink.click();
-  await until('the compare view', async () => page.locator('#compare-panel').isVisible());
   assert.deepEqual(session.pageErrors, []);
 });
 
@@ -79,5 +75,13 @@ test('a paired study with several verdicts, and a compare link over its runs', a
   assert.ok(reasons.some((text) => /paired t = .*one-sided p = /.test(text)), reasons.join('\n'));
   const compare = await card('fixture-paired').locator('a.repro-compare-link').getAttribute('href');
   assert.match(compare, /^\/#compare=\d+(,\d+){7}$/);  // 2 groups x 4 seeds, reduced
+  // The compare link opens the compare view on those runs; a group's link, its batch.
+  await card('fixture-paired').locator('a.repro-compare-link').click();
+  await until('the compare view', async () => page.locator('#compare-panel').isVisible());
+  assert.match(await page.locator('#compare-hint').textContent(), /runs #\d+/);
+  await session.open('/#reproductions');
+  await page.locator('#reproductions-panel').waitFor({ state: 'visible', timeout: 20000 });
+  await card('fixture-paired').locator('a.repro-batch-link').first().click();
+  await until('the batch in the compare view', async () => /batch #\d+: 4 runs/.test(await page.locator('#compare-hint').textContent()));
   assert.deepEqual(session.pageErrors, []);
 });
