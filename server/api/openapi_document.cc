@@ -36,6 +36,10 @@ json PathParameter(const std::string& name) {
     return {{"name", name}, {"in", "path"}, {"required", true},
             {"description", "a preset name (GET /api/presets lists them)"},
             {"schema", {{"type", "string"}, {"pattern", "^[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}$"}}}};
+  if (name == "file")  // GET /api/studies/{id}/files/{file} (server/api/study_handlers.cc)
+    return {{"name", name}, {"in", "path"}, {"required", true},
+            {"description", "a file of a study's report: report.md, report.tex, report.json or <metric>.svg"},
+            {"schema", {{"type", "string"}, {"pattern", "^[A-Za-z0-9_.-]{1,100}$"}}}};
   throw std::logic_error("openapi: untyped path parameter {" + name + "}");
 }
 

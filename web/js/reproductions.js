@@ -185,7 +185,7 @@ export class ReproductionsPage {
     const status = element('span', { class: 'mono small repro-status' });
     const reduced = element('button', { type: 'button', class: 'secondary repro-run-reduced', text: '▶ Run reduced', disabled: !study.has_reduced || undefined,
       title: study.has_reduced ? 'the CI version: fewer seeds, a coarser grid' : 'this study has no reduced version' });
-    const full = element('button', { type: 'button', class: 'primary repro-run-full', text: `▶ Run full (${study.runs} runs)` });
+    const full = element('button', { type: 'button', class: 'primary repro-run-full', text: `▶ Run full (${study.runs} run${study.runs === 1 ? "" : "s"})` });
     reduced.addEventListener('click', () => this.start(study, true, status, [reduced, full]));
     full.addEventListener('click', () => this.start(study, false, status, [reduced, full]));
     const links = element('span', { class: 'repro-links small' });
