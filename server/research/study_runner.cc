@@ -27,7 +27,10 @@ std::vector<std::int64_t> StartStudyBatches(const Study& study, const StudyExecu
   std::vector<std::int64_t> ids;
   for (std::size_t i = 0; i < study.groups.size(); ++i) {
     json document = study.groups[i].batch;
-    if (!document.contains("name")) document["name"] = "study " + study.name + (study.reduced ? " (reduced) " : " ") + study.groups[i].label;
+    // study-<name>[-reduced]-<label>: only [A-Za-z0-9_.-], so that it also serves as a Slurm job
+    // name and a work directory (slurm_executor.h puts the batch's name in both).
+    if (!document.contains("name"))
+      document["name"] = "study-" + study.name + (study.reduced ? "-reduced-" : "-") + study.groups[i].label;
     for (const auto& [key, value] : batch_extras.items()) document[key] = value;
     try {
       ids.push_back(executor.start(document));
