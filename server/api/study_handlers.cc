@@ -65,7 +65,12 @@ Response HandleCreateStudy(const ApiContext& context, const RouteRequest& reques
     throw ApiError(http::status::too_many_requests, "too_many_studies", e.what(), std::nullopt, "retry when one has ended");
   } catch (const std::invalid_argument& e) {
     throw ApiError(http::status::service_unavailable, "no_slurm", e.what(), "/executor");
+  } catch (const ApiError&) {
+    throw;
   } catch (const std::runtime_error& e) {
+    // sbatch's refusal; any other failure (a store that cannot write) goes to the router's
+    // handling of it.
+    if (executor != "slurm") throw;
     throw ApiError(http::status::service_unavailable, "slurm_unavailable", e.what(), "/executor",
                    "is Slurm reachable from the server (sbatch, SLURM_CONF)?");
   }

@@ -44,7 +44,13 @@ StudyManager::Started StudyManager::Start(const std::string& name, bool reduced,
   active->started_at_ms = UnixMillisNow();
   active->begin = std::chrono::steady_clock::now();
   active->batch_ids = StartStudyBatches(active->study, executor, extras);
-  active->id = studies_.Create(active->study.name, reduced, active->batch_ids);
+  try {
+    active->id = studies_.Create(active->study.name, reduced, active->batch_ids);
+  } catch (...) {
+    // A store that cannot write (SQLITE_FULL): no row, so no batch may go on unwatched.
+    for (std::int64_t batch : active->batch_ids) executor.cancel(batch);
+    throw;
+  }
   Started started{active->id, active->batch_ids, 0};
   for (const auto& group : active->study.groups) started.total += group.members;
   {
