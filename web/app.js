@@ -17,6 +17,7 @@ import { installSweepButtons } from './js/study_sweep_hook.js';
 import { baseFromForm } from './js/study_fields.js';
 import { RunTable } from './js/run_table.js';
 import { RunFormExtras } from './js/run_table_form.js';
+import { ReproductionsPage } from './js/reproductions.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -132,6 +133,7 @@ let compareView;
 let research;
 let runTable;
 let formExtras;
+let reproductions;
 
 function closeSocket() {
   if (state.socket) state.socket.close();
@@ -431,8 +433,11 @@ function showTab(name) {
   $('research-panel').hidden = name !== 'research';
   $('runs-panel').hidden = name !== 'runs';
   if (name === 'runs' && runTable) runTable.show();
-  // The compare and research views have no use for the scenario form and want the width.
-  document.querySelector('.layout').classList.toggle('wide', name === 'compare' || name === 'research' || name === 'runs');
+  // Reproductions (web/js/reproductions.js): loaded when first shown.
+  $('reproductions-panel').hidden = name !== 'reproductions';
+  if (name === 'reproductions') reproductions.show();
+  // The compare, research, runs and reproductions views have no use for the scenario form and want the width.
+  document.querySelector('.layout').classList.toggle('wide', ['compare', 'research', 'runs', 'reproductions'].includes(name));
   document.body.dataset.tab = name;
 }
 
@@ -496,6 +501,7 @@ async function init() {
     },
     onHash: setHash,
   });
+  reproductions = new ReproductionsPage($('reproductions-panel'));
   for (const tab of document.querySelectorAll('.tab')) tab.addEventListener('click', () => showTab(tab.dataset.tab));
 
   api
@@ -586,7 +592,9 @@ function openFromHash() {
   if (location.hash === ownHash) return;
   ownHash = location.hash;
   const hash = new URLSearchParams(location.hash.slice(1));
-  if (hash.get('run')) {
+  if (hash.has('reproductions')) {
+    showTab('reproductions');
+  } else if (hash.get('run')) {
     const id = Number(hash.get('run'));
     if (Number.isInteger(id) && id > 0) api.run(id).then(openRun).catch((error) => showMessage('error', `Run #${id}`, error));
   } else if (hash.get('batch') || hash.get('tuning')) {

@@ -86,8 +86,8 @@ bool IsStorageFullError(const std::exception& error) {
 
 namespace {
 
-// The page size of a store created now (store.h's kStorePageBytes, SQLite's default 4 KiB, is
-// what stores made before this used). 16 KiB: a full chunk row (1000 doubles, 8 KB) stays on
+// The page size of a store created now (SQLite's default 4 KiB is what stores made before this
+// used; they keep it). 16 KiB: a full chunk row (1000 doubles, 8 KB) stays on
 // its leaf page, two to a page, instead of spilling into an overflow page as with 4 KiB, and
 // every page write, WAL frame and checkpoint copy moves 4x the bytes per system call. Measured
 // with bench/bench_store (500k samples x 31 channels, CPU s of ingest, all threads): 4 KiB 0.80,
