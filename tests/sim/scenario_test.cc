@@ -306,7 +306,7 @@ TEST_F(ScenarioTest, MetricOptionsAreReadBoundedAndRoundTrip) {
   EXPECT_THAT(MessagesWith("/metric_options", json{{"start_time", -1.0}}),
               ElementsAre(::testing::HasSubstr("/metric_options/start_time: must be in [0, ")));
   EXPECT_THAT(MessagesWith("/metric_options", json{{"sample_period", 2.0}}),
-              ElementsAre("/metric_options/sample_period: must be in [0, 1] s, got 2"));
+              ElementsAre("/metric_options/sample_period: must be in [0, 1] s, got 2.0"));
   EXPECT_THAT(MessagesWith("/metric_options", json{{"start", 2.0}}),
               ElementsAre(::testing::HasSubstr("/metric_options/start: is not a known key")));
 }
@@ -434,7 +434,7 @@ TEST_F(ScenarioTest, ListsEveryProblemAtOnce) {
   EXPECT_THAT(Messages(input),
               UnorderedElementsAreArray({
                   "/colour: is not a known key (known: name, description, plant, reference, controller, "
-                  "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record, settling_bands)",
+                  "disturbances, sensor_noise, duration, dt, seed, realtime_factor, record, settling_bands, metric_options)",
                   "/name: must be a string, got 12",
                   "/plant/params/initial_pose/1: must be a finite number, got \"x\"",
                   "/plant/params/max_speed: must be >= 0, got -1",
