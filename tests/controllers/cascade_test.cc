@@ -226,7 +226,7 @@ TEST(Cascade, PresetRmpcCascadeRunsTheTubeMpcOverComputedTorque) {
   std::printf("rmpc-cascade: enters |x_e|+|y_e| < 0.0542 for good at %.3g s, final position error %.3g m, "
               "max after 10 s %.3g m; solver %s\n",
               tube_entry, std::hypot(run.Last("x_e"), run.Last("y_e")), run.MaxPositionError(10.0), solver.dump().c_str());
-  // Measured: in the tube for good from 1.93 s, 1.9e-4 m at 30 s, 1.35e-3 m at most after 10 s.
+  // Measured: in the tube for good from 2.0 s, 1.9e-4 m at 30 s, 1.35e-3 m at most after 10 s.
   EXPECT_GT(tube_entry, 0.0);
   EXPECT_LT(tube_entry, 3.0);
   EXPECT_LT(run.MaxPositionError(10.0), 5e-3);
