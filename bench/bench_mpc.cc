@@ -14,12 +14,13 @@
 //     with the dense QP; the exponent fitted to median time against N (least squares in log-log).
 //  4. The MPC presets as shipped (through the simulator, the controller's own solve_us, which
 //     includes building the guess and the checks), the figures the presets' descriptions quote.
-// Solvers: gauss-newton-rti (1 SQP step per tick, the presets' default), gn-sqp (SQP to
+// Solvers: gauss-newton-rti (1 SQP step per tick, rmpc's default and the presets'), gn-sqp (SQP to
 // convergence, at most 50 steps), slsqp (NLopt, as rmpc configures it), ipopt (built with
 // WMRLAB_HAVE_IPOPT: exact Hessian of the Lagrangian, primal-dual warm start). Tolerances:
 // relative 1e-6 (cost, step, IPOPT's tol), constraints held to 1e-7.
 // `bench_mpc --presets` runs part 4 alone (with BENCH_MPC_METRICS=<dir> it also writes each
-// preset's run metrics there, <preset>.json, for the figures of its description). The last line of output is one JSON object.
+// preset's run metrics there, <preset>.json, for the figures of its description; bench/preset_timings.py
+// writes its median and p99 into each preset's description). The last line of output is one JSON object.
 
 #include <algorithm>
 #include <chrono>
