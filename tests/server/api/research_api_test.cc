@@ -378,7 +378,11 @@ TEST_F(ResearchApiTest, CompareSeriesAnswersEveryRunAsTheSeriesRouteDoes) {
   std::string ten_columns = "x";
   for (int i = 0; i < 9; ++i) ten_columns += ",y";
   std::string hundreds = ids;
-  for (int i = 0; i < 98; ++i) hundreds += "," + std::to_string(a);
+  const std::string again = std::to_string(a);
+  for (int i = 0; i < 98; ++i) {
+    hundreds += ',';
+    hundreds += again;
+  }
   const Answer too_many = Send(http::verb::get, "/api/compare/series?ids=" + hundreds + "&channels=" + ten_columns + "&max_points=5000");
   EXPECT_EQ(too_many.status, 400);
   EXPECT_EQ(too_many.body["error"]["code"], "too_many_values") << too_many.text;
