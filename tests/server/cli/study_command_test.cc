@@ -53,8 +53,12 @@ TEST(StudyCommandTest, RunsAStudyReducedAndWritesItsReport) {
   EXPECT_EQ(report["groups"][0]["members"][0]["status"], "finished");
   EXPECT_TRUE(report["paper_values"][0]["ours_value"].is_number());
   EXPECT_EQ(report["batch_ids"].size(), 1u);
+  // Read through a stringstream: GCC 12 at -O3 warns of a null dereference (a false positive)
+  // when an istreambuf_iterator range builds the string directly.
   std::ifstream svg(std::filesystem::path(report_dir) / "final_error.svg");
-  const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
+  std::ostringstream contents;
+  contents << svg.rdbuf();
+  const std::string text = contents.str();
   EXPECT_NE(text.find("final_error [m]"), std::string::npos);  // the axis title with its unit
 }
 
