@@ -348,6 +348,9 @@ test('a tour of every operation: each answer is one the document lists, in its s
   await call(base, 'GET', `/api/compare/bands?ids=${pair}`, 400);
   await call(base, 'GET', `/api/compare/bands?ids=${pair}&channel=${channel}&points=1`, 400);
   await call(base, 'GET', `/api/compare/bands?batch=999999&channel=${channel}`, 404);
+  await call(base, 'GET', `/api/compare/series?ids=${pair}&channels=${channel}&max_points=50`, 200);
+  await call(base, 'GET', `/api/compare/series?ids=${pair}&channels=${channel}&max_points=1`, 400);
+  await call(base, 'GET', `/api/compare/series?batch=999999&channels=${channel}`, 404);
 
   // Golden runs and checks.
   await call(base, 'POST', `/api/runs/${id}/check`, 404); // the preset has no golden run yet
