@@ -1,5 +1,5 @@
 // "Sweep this field": a small button beside every numeric input of the run form (the inputs
-// param_form.js marks with data-pointer) that opens the Sweeps & tuning tab with that field
+// param_form.js marks with data-number and data-pointer) that opens the Sweeps & tuning tab with that field
 // prefilled. Added from outside the form by watching it, so the form itself needs no change:
 // whenever the form is redrawn (another preset, another controller type) the buttons return.
 // The button names its field in data-sweep-pointer, not data-pointer: the form's issue marking
@@ -12,7 +12,7 @@ const SKIPPED = new Set(['/seed', '/realtime_factor', '/record/rate']);
 
 export function installSweepButtons(form, onSweep) {
   const decorate = () => {
-    for (const input of form.querySelectorAll('input[type="number"][data-pointer]')) {
+    for (const input of form.querySelectorAll('input[data-number="true"][data-pointer]')) {
       const pointer = input.dataset.pointer;
       if (SKIPPED.has(pointer) || input.dataset.sweepButton) continue;
       input.dataset.sweepButton = 'true';
