@@ -252,9 +252,12 @@ void CheckRule(const Study& study, const json& rule, const std::string& at, int 
                rule.contains("rule") ? &rule["rule"] : nullptr);
     return;
   }
-  for (const auto& [key, value] : rule.items())
+  // Not a structured binding: clang 14 (the fuzz build) cannot capture one in a lambda.
+  for (const auto& item : rule.items()) {
+    const std::string& key = item.key();
     if (std::find_if(known.begin(), known.end(), [&](const char* k) { return key == k; }) == known.end())
-      issues.Add(at + "/" + PointerToken(key), "is not a field of a " + kind + " rule", &value);
+      issues.Add(at + "/" + PointerToken(key), "is not a field of a " + kind + " rule", &item.value());
+  }
   if (rule.contains("where")) {
     const json& where = rule["where"];
     if (!where.is_object() || where.empty() || where.size() > kMaxBatchParameters) {

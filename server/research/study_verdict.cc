@@ -38,7 +38,10 @@ std::vector<const StudyMemberResult*> Members(const StudyGroupResult& group, con
   for (const auto& member : group.members) {
     bool keep = true;
     if (rule.contains("where") && rule["where"].is_object()) {
-      for (const auto& [pointer, wanted] : rule["where"].items()) {
+      // Not a structured binding: clang 14 (the fuzz build) cannot capture one in a lambda.
+      for (const auto& item : rule["where"].items()) {
+        const std::string& pointer = item.key();
+        const json& wanted = item.value();
         const bool varied = std::any_of(group.members.begin(), group.members.end(),
                                         [&](const StudyMemberResult& m) { return m.values.contains(pointer); });
         if (varied && (!member.values.contains(pointer) || !SameValue(member.values[pointer], wanted))) keep = false;
