@@ -138,10 +138,15 @@ class ControllerSocketTest : public ::testing::Test {
 TEST_F(ControllerSocketTest, KanayamaOverTheWebSocketEqualsTheBuiltIn) {
   const std::int64_t id = Post("/api/runs", ExternalRun())["id"].get<std::int64_t>();
   ControlClient client(server_.port(), id);
-  // One controller per run: a second connection is refused while the first holds the run.
-  EXPECT_TRUE(Refused(server_.port(), id));
   testing::FakeControllerLaw law("kanayama");
-  EXPECT_EQ(client.Serve(law), 2001);
+  // One controller per run: a second connection is refused while the first holds the run. Asked
+  // once the first has answered its first step, when it surely holds the run (asked right after
+  // the first handshake, the second could reach the run first on a loaded machine).
+  bool refused = false;
+  EXPECT_EQ(client.Serve(law, -1, [&](int step) {
+    if (step == 0) refused = Refused(server_.port(), id);
+  }), 2001);
+  EXPECT_TRUE(refused);
   const json run = Ended(id);
   ASSERT_EQ(run["status"], "finished") << run.dump();
   EXPECT_EQ(run["metrics"]["errors"], BuiltInMetrics()["errors"]);
